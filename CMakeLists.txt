@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.20)
+project(tandem VERSION 0.1 LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(TANDEM_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+if(TANDEM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Python of the project venv (./tandem passes it); generators and pytest run with it.
+if(NOT TANDEM_PYTHON)
+  find_program(TANDEM_PYTHON python3 REQUIRED)
+endif()
+
+set(TANDEM_GEN ${CMAKE_BINARY_DIR}/gen)
+file(MAKE_DIRECTORY ${TANDEM_GEN})
+
+# --- parameter schema -> C tables ------------------------------------------
+set(PARAMS_CSV ${CMAKE_SOURCE_DIR}/firmware/params/params.csv)
+add_custom_command(
+  OUTPUT ${TANDEM_GEN}/ctl_params_gen.h ${TANDEM_GEN}/tandem_params_all.h
+  COMMAND ${TANDEM_PYTHON} ${CMAKE_SOURCE_DIR}/firmware/params/gen_params.py ${PARAMS_CSV} ${TANDEM_GEN}
+  DEPENDS ${PARAMS_CSV} ${CMAKE_SOURCE_DIR}/firmware/params/gen_params.py
+  COMMENT "Generating parameter tables from params.csv")
+add_custom_target(tandem_params_gen DEPENDS ${TANDEM_GEN}/ctl_params_gen.h ${TANDEM_GEN}/tandem_params_all.h)
+
+# --- DBC -> C pack/unpack (cantools, integer only) --------------------------
+set(DBC ${CMAKE_SOURCE_DIR}/firmware/proto/tandem.dbc)
+add_custom_command(
+  OUTPUT ${TANDEM_GEN}/tandem_proto.c ${TANDEM_GEN}/tandem_proto.h
+  COMMAND ${TANDEM_PYTHON} -m cantools generate_c_source --no-floating-point-numbers
+          --database-name tandem_proto -o ${TANDEM_GEN} ${DBC}
+  DEPENDS ${DBC}
+  COMMENT "Generating CAN pack/unpack from tandem.dbc")
+add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c)
+target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN})
+
+add_subdirectory(firmware)
+add_subdirectory(hil)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

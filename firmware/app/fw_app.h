@@ -1,0 +1,38 @@
+/* fw_app.h - the controller node: CAN frames in, CAN frames out. Portable: it
+ * sees the bus only through the hooks, so the Linux host, the in-process HIL
+ * and the MCU port run the same code. */
+#ifndef FW_APP_H
+#define FW_APP_H
+
+#include "ctl_ctrl.h"
+#include "fw_trace.h"
+#include "hal_can.h"
+
+typedef struct {
+    void (*send)(void *ctx, const hal_can_frame_t *f);
+    void (*trace)(void *ctx, const fw_trace_t *t); /* may be NULL */
+    void *ctx;
+} fw_hooks_t;
+
+typedef struct {
+    fw_hooks_t hooks;
+    ctl_params_t params;
+    ctl_ctrl_config_t cfg;
+    ctl_ctrl_state_t st;
+    ctl_inputs_t in;
+    uint8_t have;            /* bit0 drive1, bit1 drive2, bit2 sensors this cycle */
+    bool stepped;            /* this cycle's step has run */
+    bool synced;             /* at least one SYNC seen */
+    uint8_t sync;
+    uint8_t alive;
+    uint32_t unknown_ids, bad_dlcs;
+    uint32_t steps;
+} fw_app_t;
+
+/* Start with the parameters given (schema defaults where p is NULL). */
+void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p);
+
+/* Handle one received frame; may send frames through the hooks. */
+void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f);
+
+#endif

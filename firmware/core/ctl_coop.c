@@ -1,0 +1,82 @@
+#include "ctl_coop.h"
+
+void ctl_coop_derive(ctl_coop_config_t *cfg)
+{
+    /* eq. 3-41: K_pm = M K_pmd, K_vm = M K_vmd, K_pi = W_i K_pid - K_i, K_vi = W_i K_vid.
+     * In one dimension A_i = 1, so the erratum (A^-1 K A printed, A K A^-1
+     * needed) does not arise here; the n-arm library carries it. */
+    cfg->kpm = num_mul(cfg->M, cfg->kpmd);
+    cfg->kvm = num_mul(cfg->M, cfg->kvmd);
+    for (int i = 0; i < 2; ++i) {
+        cfg->kp[i] = num_sub(num_mul(cfg->W[i], cfg->kpd[i]), cfg->k[i]);
+        cfg->kv[i] = num_mul(cfg->W[i], cfg->kvd[i]);
+        cfg->inv_k[i] = num_div(num_one(), cfg->k[i]);
+        cfg->inv_W[i] = num_div(num_one(), cfg->W[i]);
+    }
+    cfg->inv_M = num_div(num_one(), cfg->M);
+    cfg->inv_vel_eps = num_div(num_one(), cfg->vel_eps);
+}
+
+num_t ctl_coulomb(num_t fc, num_t v, num_t inv_vel_eps)
+{
+    num_t s = num_clamp(num_mul(v, inv_vel_eps), num_neg(num_one()), num_one());
+    return num_mul(fc, s);
+}
+
+void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_coop_out_t *out)
+{
+    const ctl_traj_sample_t *r = &in->target;
+    /* payload errors e = x_md - x_m and derivatives */
+    num_t e = num_sub(r->x, in->xm);
+    num_t de = num_sub(r->v, in->vm);
+    num_t dde = num_sub(r->a, in->am);
+    /* payload jerk from the springs' force rate (external force taken as constant):
+     * M x'''_m = sum_i k_i (v_i - v_m) + c_i (a_i - a_m) */
+    num_t dF_sum = num_zero();
+    for (int i = 0; i < 2; ++i) {
+        dF_sum = num_add(dF_sum, num_mac2(cfg->k[i], num_sub(in->v[i], in->vm), cfg->c[i], num_sub(in->a[i], in->am)));
+    }
+    num_t jm = num_mul(dF_sum, cfg->inv_M);
+    num_t ddde = num_sub(r->j, jm);
+
+    /* eq. 3-30 split into feedforward and feedback parts (Phi = 0 on a horizontal rail):
+     * F_md = M x''_md + K_pm e + K_vm e' ; and its first two time derivatives */
+    num_t ff0 = num_mul(cfg->M, r->a), ff1 = num_mul(cfg->M, r->j), ff2 = num_mul(cfg->M, r->s);
+    num_t fb0 = num_mac2(cfg->kpm, e, cfg->kvm, de);
+    num_t fb1 = num_mac2(cfg->kpm, de, cfg->kvm, dde);
+    num_t fb2 = num_mac2(cfg->kpm, dde, cfg->kvm, ddde);
+    out->fmd = num_add(ff0, fb0);
+    out->em = e;
+    out->dem = de;
+
+    /* allocation (3.4, eq. 3-12/3-13 per component) plus the internal force:
+     * F_1d = a_ff ff + a_fb fb + F_in,  F_2d = (1-a_ff) ff + (1-a_fb) fb - F_in */
+    num_t share_ff[2] = {cfg->alpha_ff, num_sub(num_one(), cfg->alpha_ff)};
+    num_t share_fb[2] = {cfg->alpha_fb, num_sub(num_one(), cfg->alpha_fb)};
+    for (int i = 0; i < 2; ++i) {
+        num_t sgn = i == 0 ? num_one() : num_neg(num_one());
+        num_t F0 = num_add(num_mac2(share_ff[i], ff0, share_fb[i], fb0), num_mul(sgn, in->f_in.x));
+        num_t F1 = num_add(num_mac2(share_ff[i], ff1, share_fb[i], fb1), num_mul(sgn, in->f_in.v));
+        num_t F2 = num_add(num_mac2(share_ff[i], ff2, share_fb[i], fb2), num_mul(sgn, in->f_in.a));
+        out->fd[i] = F0;
+        /* hand targets, eq. 3-27 with the viscous term of 3-28 (sign as in 3-32/3-35, erratum):
+         * x_id = x_m + (F_id - c_i (v_i - v_m)) / k_i, differentiated twice. The term
+         * c_i x'''_i / k_i of the second derivative (arm jerk, 2.5 ms x jerk by default)
+         * is left out: measuring jerk is noise. */
+        num_t rel_v = num_sub(in->v[i], in->vm);
+        num_t rel_a = num_sub(in->a[i], in->am);
+        out->xd[i] = num_add(in->xm, num_mul(num_sub(F0, num_mul(cfg->c[i], rel_v)), cfg->inv_k[i]));
+        out->vd[i] = num_add(in->vm, num_mul(num_sub(F1, num_mul(cfg->c[i], rel_a)), cfg->inv_k[i]));
+        out->ad[i] = num_add(in->am, num_mul(num_add(F2, num_mul(cfg->c[i], jm)), cfg->inv_k[i]));
+        out->e[i] = num_sub(out->xd[i], in->x[i]);
+        out->de[i] = num_sub(out->vd[i], in->v[i]);
+        /* eq. 3-29 on a linear axis (J = 1, H = W, no Coriolis or gravity along the rail):
+         * u_i = W_i x''_id + F_id + K_vi (x'_id - x'_i) + K_pi (x_id - x_i) + friction model */
+        num_t u = num_add(num_mul(cfg->W[i], out->ad[i]), F0);
+        u = num_add(u, num_mac2(cfg->kv[i], out->de[i], cfg->kp[i], out->e[i]));
+        if (cfg->friction_comp) {
+            u = num_add(u, num_add(num_mul(cfg->b[i], in->v[i]), ctl_coulomb(cfg->fc[i], out->vd[i], cfg->inv_vel_eps)));
+        }
+        out->u[i] = u;
+    }
+}

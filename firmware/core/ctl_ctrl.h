@@ -1,0 +1,140 @@
+/* ctl_ctrl.h - the controller of the two-axis testbed: one pure step over both
+ * axes per period. It owns the supervisor (modes), the observers, the
+ * trajectory, the grasp check and the servo; the cooperative law itself is
+ * ctl_coop. Inputs and outputs are the scaled integers of the CAN protocol. */
+#ifndef CTL_CTRL_H
+#define CTL_CTRL_H
+
+#include "ctl_coop.h"
+#include "ctl_observer.h"
+#include "ctl_params.h"
+#include "ctl_traj.h"
+
+typedef enum {
+    CTL_MODE_IDLE = 0,
+    CTL_MODE_APPROACH = 1,
+    CTL_MODE_GRASP = 2,
+    CTL_MODE_HOLD = 3,
+    CTL_MODE_MOVE = 4,
+    CTL_MODE_INSERT = 5,
+    CTL_MODE_RELEASE = 6,
+    CTL_MODE_FAULT = 7,
+} ctl_mode_t;
+
+typedef enum {
+    CTL_FAULT_NONE = 0,
+    CTL_FAULT_PAYLOAD_LOST = 1,   /* the payload sensor no longer sees the payload */
+    CTL_FAULT_DEFLECTION = 2,     /* a tip deflection beyond ctl.fault_defl */
+    CTL_FAULT_INPUT_TIMEOUT = 3,  /* incomplete input sets for ctl.sensor_timeout cycles */
+    CTL_FAULT_DRIVE = 4,          /* a drive reports a fault or a command timeout */
+} ctl_fault_t;
+
+/* which grasp limit a refused move would break */
+typedef enum {
+    CTL_LIMIT_NONE = 0,
+    CTL_LIMIT_PAD1_PUSH = 1,      /* pad 1 would push less than ctl.grasp_margin */
+    CTL_LIMIT_PAD2_PUSH = 2,      /* pad 2 would push less than ctl.grasp_margin */
+    CTL_LIMIT_FRICTION = 3,       /* mu (N1 + N2) below ctl.friction_safety * m g */
+    CTL_LIMIT_PLAN = 4,           /* transition longer than half the duration */
+} ctl_limit_t;
+
+/* sensor status bits (DBC SENSORS.status) and drive status bits (DRIVEx_FB.status) */
+#define CTL_SENS_PAYLOAD_PRESENT 0x1u
+#define CTL_DRIVE_ENABLED 0x1u
+#define CTL_DRIVE_TIMEOUT 0x2u
+#define CTL_DRIVE_FAULT 0x8u
+
+typedef struct {
+    ctl_coop_config_t coop;
+    ctl_obs_config_t obs_m, obs_arm;
+    num_t period;                 /* s */
+    num_t m_per_count;            /* encoder scale */
+    num_t force_per_amp, inv_force_per_amp, current_limit;
+    num_t f_in, squeeze_ramp, approach_speed, contact_defl, fault_defl;
+    num_t grasp_margin, friction_safety, m_payload, mu, gravity;
+    num_t move_duration, move_transition;
+    uint32_t sensor_timeout;
+} ctl_ctrl_config_t;
+
+/* one cycle's inputs, as on the bus */
+typedef struct {
+    int32_t enc[2];               /* 24-bit encoder counts (wrapping) */
+    uint8_t drive_status[2];
+    int32_t defl_um[2];           /* x_i - x_m in micrometres */
+    int32_t xm_um;                /* payload position in micrometres */
+    uint8_t sens_status;
+    bool complete;                /* all three frames arrived this cycle */
+} ctl_inputs_t;
+
+typedef struct {
+    int32_t current_ma[2];
+    bool enable[2];
+    bool saturated[2];
+} ctl_outputs_t;
+
+/* everything telemetry reports, refreshed every step */
+typedef struct {
+    ctl_traj_sample_t target, f_in;
+    num_t xm, vm, am, wm;         /* payload estimate (predicted to the next sample) */
+    num_t x[2], v[2], a[2];       /* hand estimates */
+    ctl_coop_out_t law;
+    num_t u_applied[2];
+} ctl_ctrl_tel_t;
+
+typedef struct {
+    ctl_mode_t mode;
+    ctl_fault_t fault;
+    uint32_t cycle;
+    uint32_t missing_inputs;
+    bool have_enc;
+    int32_t enc_last[2];
+    int32_t pos_counts[2];        /* unwrapped encoder position */
+    ctl_obs_state_t obs_m, obs_arm[2];
+    num_t t_mode;                 /* time since the current mode began */
+    num_t t_traj;                 /* trajectory clock */
+    ctl_traj_t traj;              /* payload target */
+    num_t t_fin;
+    ctl_traj_t fin;               /* internal force profile */
+    num_t approach_ref[2];
+    bool contact[2];
+    num_t u_prev[2];              /* force actually applied over the coming period */
+    ctl_ctrl_tel_t tel;
+} ctl_ctrl_state_t;
+
+typedef struct {
+    ctl_limit_t limit;
+    num_t value;                  /* the worst value met (N) */
+    num_t required;               /* what the limit asks for (N) */
+    num_t at_time;                /* when along the move (s) */
+} ctl_grasp_report_t;
+
+/* Build the configuration from parameters (gains by eq. 3-41, observer gains). */
+void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *cfg);
+
+/* Power-on state: IDLE, outputs disabled. */
+void ctl_ctrl_init(ctl_ctrl_state_t *st);
+
+/* One period: inputs sampled at t_n, outputs to be applied from t_n + period. */
+void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in, ctl_outputs_t *out);
+
+/* Host mode request: GRASP (from IDLE), RELEASE, IDLE (also clears FAULT).
+ * Returns false when the current mode does not allow it. */
+bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_mode_t mode);
+
+/* Start a move (or an insertion) of the payload target by distance over
+ * ctl.move_duration. The grasp check runs first along the whole move; a move
+ * it refuses leaves the state untouched and fills rep. A zero duration steps
+ * the target (used to disturb the payload from its target). */
+bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t distance, bool insert,
+                           bool step, ctl_grasp_report_t *rep, bool *wrong_state);
+
+/* Check a planned move against the grasp limits with internal force f_in and
+ * allocation alpha: each pad pushes by at least the margin and friction holds
+ * the weight, sampled every 2 ms and at the peaks of acceleration. */
+bool ctl_grasp_check(const ctl_ctrl_config_t *cfg, const ctl_traj_t *traj, num_t f_in, num_t extra_feedback,
+                     ctl_grasp_report_t *rep);
+
+/* React to a parameter write: a new ctl.f_in ramps there jerk-continuously. */
+void ctl_ctrl_param_changed(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, uint32_t index);
+
+#endif

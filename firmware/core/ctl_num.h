@@ -1,0 +1,265 @@
+/* ctl_num.h - the one numeric type of the control core, built two ways.
+ *
+ * CTL_FIXED=0: num_t is IEEE single precision (float). Compiled with
+ *   -Wdouble-promotion -Werror, so no double arithmetic sneaks in.
+ * CTL_FIXED=1: num_t is Q31.32 in an int64_t ("q32"): 31 integer bits,
+ *   32 fraction bits, range +-2.1e9, resolution 2.3e-10. Every operation below
+ *   saturates at the range ends instead of wrapping. A product takes four
+ *   32x32->64 partial products (no __int128, so it builds for any 32-bit MCU);
+ *   the accumulator is that 128-bit sum, rounded to nearest once. Division is
+ *   a shift-subtract loop and is used only when a configuration is built,
+ *   never in the 1 kHz step.
+ *
+ * The core code is written once against these helpers; tests hold the fixed
+ * build against the float build.
+ */
+#ifndef CTL_NUM_H
+#define CTL_NUM_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#ifndef CTL_FIXED
+#define CTL_FIXED 0
+#endif
+
+#if CTL_FIXED
+typedef int64_t num_t;
+#define NUM_FRAC_BITS 32
+#define NUM_MAX INT64_MAX
+#define NUM_MIN (-INT64_MAX)
+
+/* magnitude and sign to num, saturating. */
+static inline num_t num_sat_(uint64_t mag, bool neg)
+{
+    if (mag > (uint64_t)INT64_MAX) {
+        return neg ? NUM_MIN : NUM_MAX;
+    }
+    return neg ? -(num_t)mag : (num_t)mag;
+}
+
+/* a + b, saturating. */
+static inline num_t num_add(num_t a, num_t b)
+{
+    if (b > 0 && a > NUM_MAX - b) {
+        return NUM_MAX;
+    }
+    if (b < 0 && a < NUM_MIN - b) {
+        return NUM_MIN;
+    }
+    return a + b;
+}
+
+/* -a (saturates INT64_MIN, which never occurs since NUM_MIN = -INT64_MAX). */
+static inline num_t num_neg(num_t a) { return -a; }
+
+/* a - b, saturating. */
+static inline num_t num_sub(num_t a, num_t b) { return num_add(a, num_neg(b)); }
+
+/* a * b in Q31.32: 128-bit accumulator from four partial products, rounded to
+ * nearest, saturating. */
+static inline num_t num_mul(num_t a, num_t b)
+{
+    bool neg = (a < 0) != (b < 0);
+    uint64_t ua = a < 0 ? (uint64_t)(-a) : (uint64_t)a;
+    uint64_t ub = b < 0 ? (uint64_t)(-b) : (uint64_t)b;
+    uint64_t a_hi = ua >> 32, a_lo = ua & 0xFFFFFFFFu;
+    uint64_t b_hi = ub >> 32, b_lo = ub & 0xFFFFFFFFu;
+    uint64_t ll = a_lo * b_lo;
+    uint64_t lh = a_lo * b_hi;
+    uint64_t hl = a_hi * b_lo;
+    uint64_t hh = a_hi * b_hi;
+    /* 128-bit product = hh<<64 + (lh+hl)<<32 + ll; we want it >> 32, rounded */
+    uint64_t mid = (ll >> 32) + (lh & 0xFFFFFFFFu) + (hl & 0xFFFFFFFFu);
+    uint64_t round = (ll >> 31) & 1u; /* bit 31 of the discarded part */
+    uint64_t res_lo32 = (mid & 0xFFFFFFFFu);
+    uint64_t carry = mid >> 32;
+    uint64_t res_hi = hh + (lh >> 32) + (hl >> 32) + carry; /* bits 64..127 */
+    if (res_hi >> 31) {
+        return neg ? NUM_MIN : NUM_MAX;
+    }
+    uint64_t mag = (res_hi << 32) | res_lo32;
+    mag += round;
+    return num_sat_(mag, neg);
+}
+
+/* a / b in Q31.32 by restoring division, truncated toward zero, saturating;
+ * b == 0 gives the saturated value with the sign of a. Configuration time only. */
+static inline num_t num_div(num_t a, num_t b)
+{
+    bool neg = (a < 0) != (b < 0);
+    uint64_t ua = a < 0 ? (uint64_t)(-a) : (uint64_t)a;
+    uint64_t ub = b < 0 ? (uint64_t)(-b) : (uint64_t)b;
+    if (ub == 0) {
+        return neg ? NUM_MIN : NUM_MAX;
+    }
+    /* numerator is ua << 32 (96 bits): long division bit by bit */
+    uint64_t q = 0, r = 0;
+    for (int i = 95; i >= 0; --i) {
+        uint64_t bit = (i >= 32) ? ((ua >> (i - 32)) & 1u) : 0u;
+        bool top = (r >> 63) != 0;
+        r = (r << 1) | bit;
+        if (top || r >= ub) {
+            r -= ub;
+            if (q >> 63) {
+                return neg ? NUM_MIN : NUM_MAX;
+            }
+            q = (q << 1) | 1u;
+        } else {
+            if (q >> 63) {
+                return neg ? NUM_MIN : NUM_MAX;
+            }
+            q <<= 1;
+        }
+    }
+    return num_sat_(q, neg);
+}
+
+/* integer n as num. */
+static inline num_t num_from_int(int32_t n) { return (num_t)n * ((num_t)1 << 32); }
+
+/* n / d, exact to the last bit (d > 0). */
+static inline num_t num_ratio(int32_t n, int32_t d)
+{
+    int64_t num = (int64_t)n * ((int64_t)1 << 32);
+    int64_t q = num / d;
+    int64_t rem = num % d;
+    if (2 * (rem < 0 ? -rem : rem) >= (d < 0 ? -(int64_t)d : d)) {
+        q += ((num < 0) != (d < 0)) ? -1 : 1;
+    }
+    return q;
+}
+
+/* value v given in units of 10^e (decimal, as carried on the wire and in
+ * parameter files), rounded to nearest; saturates. */
+static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
+{
+    int64_t m = mantissa;
+    if (exp10 >= 0) {
+        int64_t scaled = m;
+        for (int i = 0; i < exp10; ++i) {
+            if (scaled > INT32_MAX / 10 || scaled < INT32_MIN / 10) {
+                return m < 0 ? NUM_MIN : NUM_MAX;
+            }
+            scaled *= 10;
+        }
+        return (num_t)scaled * ((num_t)1 << 32);
+    }
+    int64_t den = 1;
+    for (int i = 0; i < -exp10 && i < 18; ++i) {
+        den *= 10;
+    }
+    /* (m << 32) / den, rounded: |m| < 2^31 so m << 32 fits */
+    int64_t num = m * ((int64_t)1 << 32);
+    int64_t q = num / den;
+    int64_t rem = num % den;
+    if (2 * (rem < 0 ? -rem : rem) >= den) {
+        q += (num < 0) ? -1 : 1;
+    }
+    return q;
+}
+
+/* trunc(v * 10^9) as int64 (nano-units), for telemetry; saturates. */
+static inline int64_t num_to_nano(num_t v)
+{
+    bool neg = v < 0;
+    uint64_t u = neg ? (uint64_t)(-v) : (uint64_t)v;
+    uint64_t ip = u >> 32, fp = u & 0xFFFFFFFFu;
+    if (ip > 9000000000ull) {
+        return neg ? -INT64_MAX : INT64_MAX;
+    }
+    uint64_t r = ip * 1000000000ull + ((fp * 1000000000ull) >> 32);
+    return neg ? -(int64_t)r : (int64_t)r;
+}
+
+/* round(v) as int32, saturating. */
+static inline int32_t num_to_int(num_t v)
+{
+    int64_t r = (v >= 0) ? ((v + ((num_t)1 << 31)) >> 32) : -((-v + ((num_t)1 << 31)) >> 32);
+    if (r > INT32_MAX) {
+        return INT32_MAX;
+    }
+    if (r < INT32_MIN) {
+        return INT32_MIN;
+    }
+    return (int32_t)r;
+}
+
+#else /* float build */
+
+typedef float num_t;
+
+static inline num_t num_add(num_t a, num_t b) { return a + b; }
+static inline num_t num_sub(num_t a, num_t b) { return a - b; }
+static inline num_t num_neg(num_t a) { return -a; }
+static inline num_t num_mul(num_t a, num_t b) { return a * b; }
+static inline num_t num_div(num_t a, num_t b) { return a / b; }
+static inline num_t num_from_int(int32_t n) { return (num_t)n; }
+static inline num_t num_ratio(int32_t n, int32_t d) { return (num_t)n / (num_t)d; }
+
+static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
+{
+    num_t v = (num_t)mantissa;
+    for (int i = 0; i < exp10; ++i) {
+        v *= 10.0f;
+    }
+    for (int i = 0; i < -exp10; ++i) {
+        v /= 10.0f;
+    }
+    return v;
+}
+
+static inline int64_t num_to_nano(num_t v)
+{
+    /* split to keep float's 24-bit mantissa from dropping the small part */
+    float ip = (float)(int64_t)v;
+    float fp = v - ip;
+    return (int64_t)ip * 1000000000ll + (int64_t)(fp * 1.0e9f);
+}
+
+static inline int32_t num_to_int(num_t v)
+{
+    if (v >= 2147483647.0f) {
+        return INT32_MAX;
+    }
+    if (v <= -2147483648.0f) {
+        return INT32_MIN;
+    }
+    return (int32_t)(v >= 0.0f ? v + 0.5f : v - 0.5f);
+}
+#endif
+
+/* helpers common to both builds */
+static inline num_t num_zero(void) { return num_from_int(0); }
+static inline num_t num_one(void) { return num_from_int(1); }
+static inline bool num_lt(num_t a, num_t b) { return a < b; }
+static inline num_t num_abs(num_t a) { return a < num_zero() ? num_neg(a) : a; }
+static inline num_t num_min(num_t a, num_t b) { return a < b ? a : b; }
+static inline num_t num_max(num_t a, num_t b) { return a > b ? a : b; }
+static inline num_t num_clamp(num_t v, num_t lo, num_t hi) { return num_min(num_max(v, lo), hi); }
+static inline num_t num_mul3(num_t a, num_t b, num_t c) { return num_mul(num_mul(a, b), c); }
+/* a*b + c*d */
+static inline num_t num_mac2(num_t a, num_t b, num_t c, num_t d) { return num_add(num_mul(a, b), num_mul(c, d)); }
+
+/* e^{-x} for 0 <= x <= 4 by 16-term series with range halving; configuration
+ * time only (observer poles). */
+static inline num_t num_exp_neg(num_t x)
+{
+    int halvings = 0;
+    num_t y = x;
+    while (y > num_ratio(1, 4) && halvings < 8) {
+        y = num_mul(y, num_ratio(1, 2));
+        ++halvings;
+    }
+    num_t term = num_one(), sum = num_one();
+    for (int k = 1; k <= 16; ++k) {
+        term = num_div(num_mul(term, num_neg(y)), num_from_int(k));
+        sum = num_add(sum, term);
+    }
+    for (int i = 0; i < halvings; ++i) {
+        sum = num_mul(sum, sum);
+    }
+    return sum;
+}
+
+#endif

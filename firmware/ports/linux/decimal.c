@@ -1,0 +1,67 @@
+#include "decimal.h"
+
+#include <ctype.h>
+#include <stdlib.h>
+
+int decimal_parse(const char *s, int32_t *mantissa, int8_t *exp10)
+{
+    while (isspace((unsigned char)*s)) {
+        ++s;
+    }
+    int neg = 0;
+    if (*s == '+' || *s == '-') {
+        neg = *s == '-';
+        ++s;
+    }
+    int64_t m = 0;
+    int e = 0, digits = 0, frac = 0;
+    for (; *s; ++s) {
+        if (isdigit((unsigned char)*s)) {
+            if (m > 214748364) {
+                /* more digits than an int32 carries: drop trailing integer digits only if zero-free */
+                if (frac) {
+                    continue; /* excess fraction digits are dropped (truncation) */
+                }
+                return 0;
+            }
+            m = m * 10 + (*s - '0');
+            if (frac) {
+                --e;
+            }
+            ++digits;
+        } else if (*s == '.' && !frac) {
+            frac = 1;
+        } else {
+            break;
+        }
+    }
+    if (!digits) {
+        return 0;
+    }
+    if (*s == 'e' || *s == 'E') {
+        char *end;
+        long x = strtol(s + 1, &end, 10);
+        if (end == s + 1 || x < -60 || x > 60) {
+            return 0;
+        }
+        e += (int)x;
+        s = end;
+    }
+    while (isspace((unsigned char)*s)) {
+        ++s;
+    }
+    if (*s || m > INT32_MAX || e < -100 || e > 100) {
+        return 0;
+    }
+    /* normalise: strip trailing zeros of the mantissa */
+    while (m != 0 && m % 10 == 0 && e < 100) {
+        m /= 10;
+        ++e;
+    }
+    if (e < -127 || e > 127) {
+        return 0;
+    }
+    *mantissa = (int32_t)(neg ? -m : m);
+    *exp10 = (int8_t)e;
+    return 1;
+}

@@ -1,0 +1,115 @@
+/* tandem_fw_<numeric>: the controller as a Linux process on a CAN bus. */
+#include <errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "fw_app.h"
+#include "fw_params_file.h"
+#include "tandem_bus.h"
+
+#ifndef FW_NUMERIC_NAME
+#define FW_NUMERIC_NAME "float"
+#endif
+
+typedef struct {
+    tandem_bus_t *bus;
+    int trace_fd;
+    int bus_dead;
+} host_t;
+
+static void on_send(void *ctx, const hal_can_frame_t *f)
+{
+    host_t *h = ctx;
+    if (tandem_bus_send(h->bus, f) != 0) {
+        h->bus_dead = 1;
+    }
+}
+
+static void on_trace(void *ctx, const fw_trace_t *t)
+{
+    host_t *h = ctx;
+    const char *p = (const char *)t;
+    size_t n = sizeof *t;
+    while (n) {
+        ssize_t w = write(h->trace_fd, p, n);
+        if (w < 0 && errno == EINTR) {
+            continue;
+        }
+        if (w <= 0) {
+            h->trace_fd = -1;
+            return;
+        }
+        p += w;
+        n -= (size_t)w;
+    }
+}
+
+static void usage(FILE *o)
+{
+    fprintf(o,
+            "usage: tandem_fw_%s --bus URL [--params FILE] [--trace-fd N]\n"
+            "  The Tandem controller (%s build) as a CAN node.\n"
+            "  --bus URL       socketcan:IF | hub:HOST:PORT\n"
+            "  --params FILE   'name value' lines (ctl.* and model.* of firmware/params/params.csv)\n"
+            "  --trace-fd N    write the per-cycle trace (fw_trace_t records) to file descriptor N\n"
+            "  Exits 0 when the bus closes, 2 on bad arguments or parameters, 1 when the bus cannot be opened.\n",
+            FW_NUMERIC_NAME, FW_NUMERIC_NAME);
+}
+
+int main(int argc, char **argv)
+{
+    const char *url = NULL, *params = NULL;
+    int trace_fd = -1;
+    for (int i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--bus") && i + 1 < argc) {
+            url = argv[++i];
+        } else if (!strcmp(argv[i], "--params") && i + 1 < argc) {
+            params = argv[++i];
+        } else if (!strcmp(argv[i], "--trace-fd") && i + 1 < argc) {
+            trace_fd = atoi(argv[++i]);
+        } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            usage(stdout);
+            return 0;
+        } else {
+            fprintf(stderr, "tandem_fw: unknown argument '%s'\n", argv[i]);
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (!url) {
+        usage(stderr);
+        return 2;
+    }
+    signal(SIGPIPE, SIG_IGN);
+    static ctl_params_t p;
+    ctl_params_defaults(&p);
+    char err[512];
+    if (params && fw_params_load(params, &p, err, sizeof err) != 0) {
+        fprintf(stderr, "tandem_fw: %s\n", err);
+        return 2;
+    }
+    host_t h = {.trace_fd = trace_fd};
+    h.bus = tandem_bus_open(url, err, sizeof err);
+    if (!h.bus) {
+        fprintf(stderr, "tandem_fw: %s\n", err);
+        return 1;
+    }
+    static fw_app_t app;
+    fw_hooks_t hooks = {.send = on_send, .trace = trace_fd >= 0 ? on_trace : NULL, .ctx = &h};
+    fw_app_init(&app, &hooks, &p);
+    for (;;) {
+        hal_can_frame_t f;
+        int r = tandem_bus_recv(h.bus, &f, 1000);
+        if (r < 0 || h.bus_dead) {
+            break;
+        }
+        if (r == 1) {
+            fw_app_on_frame(&app, &f);
+        }
+    }
+    tandem_bus_close(h.bus);
+    return 0;
+}

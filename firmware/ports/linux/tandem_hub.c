@@ -1,0 +1,203 @@
+#define _GNU_SOURCE
+#include "tandem_hub.h"
+
+#include <arpa/inet.h>
+#include <errno.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "socketcand_text.h"
+
+#define MAX_CLIENTS 32
+
+typedef struct {
+    int fd;
+    int state; /* 0 greeted, 1 opened, 2 rawmode */
+    char buf[4096];
+    size_t len;
+} client_t;
+
+struct tandem_hub {
+    int lfd, port;
+    int wake[2];
+    pthread_t th;
+    client_t c[MAX_CLIENTS];
+    int n;
+    unsigned long dropped, malformed;
+};
+
+static void say(int fd, const char *s) { (void)!send(fd, s, strlen(s), MSG_NOSIGNAL); }
+
+static void drop_client(tandem_hub_t *h, int i)
+{
+    close(h->c[i].fd);
+    h->c[i] = h->c[h->n - 1];
+    h->n--;
+}
+
+static void broadcast(tandem_hub_t *h, int from, const hal_can_frame_t *f)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    char line[96];
+    int k = socketcand_format_frame(line, sizeof line, f, (long)ts.tv_sec, ts.tv_nsec / 1000);
+    for (int i = 0; i < h->n; ++i) {
+        if (i == from || h->c[i].state != 2) {
+            continue;
+        }
+        ssize_t w = send(h->c[i].fd, line, (size_t)k, MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (w != k) {
+            h->dropped++;
+        }
+    }
+}
+
+/* handle every complete element in client i's buffer */
+static void serve(tandem_hub_t *h, int i)
+{
+    client_t *c = &h->c[i];
+    for (;;) {
+        char *gt = memchr(c->buf, '>', c->len);
+        if (!gt) {
+            if (c->len >= sizeof c->buf - 1) {
+                h->malformed++;
+                c->len = 0;
+            }
+            return;
+        }
+        size_t n = (size_t)(gt - c->buf) + 1;
+        char el[256];
+        size_t m = n < sizeof el - 1 ? n : sizeof el - 1;
+        memcpy(el, c->buf, m);
+        el[m] = 0;
+        memmove(c->buf, c->buf + n, c->len - n);
+        c->len -= n;
+        char *s = el;
+        while (*s == ' ' || *s == '\n' || *s == '\r') {
+            ++s;
+        }
+        hal_can_frame_t f;
+        if (c->state == 2 && socketcand_parse_send(s, strlen(s), &f)) {
+            broadcast(h, i, &f);
+        } else if (strncmp(s, "< open ", 7) == 0) {
+            c->state = 1;
+            say(c->fd, "< ok >");
+        } else if (strcmp(s, "< rawmode >") == 0 && c->state >= 1) {
+            c->state = 2;
+            say(c->fd, "< ok >");
+        } else if (strcmp(s, "< echo >") == 0) {
+            say(c->fd, "< echo >");
+        } else {
+            h->malformed++;
+            say(c->fd, "< error malformed >");
+        }
+    }
+}
+
+static void *run(void *arg)
+{
+    tandem_hub_t *h = arg;
+    struct pollfd p[MAX_CLIENTS + 2];
+    for (;;) {
+        p[0] = (struct pollfd){.fd = h->lfd, .events = POLLIN};
+        p[1] = (struct pollfd){.fd = h->wake[0], .events = POLLIN};
+        for (int i = 0; i < h->n; ++i) {
+            p[i + 2] = (struct pollfd){.fd = h->c[i].fd, .events = POLLIN};
+        }
+        int nc = h->n;
+        if (poll(p, (nfds_t)(nc + 2), -1) < 0) {
+            if (errno == EINTR) {
+                continue;
+            }
+            break;
+        }
+        if (p[1].revents) {
+            break;
+        }
+        /* serve clients in index order: deterministic for a given arrival order */
+        for (int i = nc - 1; i >= 0; --i) {
+            if (!(p[i + 2].revents & (POLLIN | POLLHUP | POLLERR))) {
+                continue;
+            }
+            client_t *c = &h->c[i];
+            ssize_t r = recv(c->fd, c->buf + c->len, sizeof c->buf - 1 - c->len, 0);
+            if (r <= 0) {
+                drop_client(h, i);
+                continue;
+            }
+            c->len += (size_t)r;
+            serve(h, i);
+        }
+        if (p[0].revents & POLLIN) {
+            int fd = accept(h->lfd, NULL, NULL);
+            if (fd >= 0) {
+                if (h->n >= MAX_CLIENTS) {
+                    close(fd);
+                } else {
+                    int one = 1;
+                    setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+                    int sz = 1 << 20;
+                    setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof sz);
+                    h->c[h->n++] = (client_t){.fd = fd};
+                    say(fd, "< hi >");
+                }
+            }
+        }
+    }
+    return NULL;
+}
+
+tandem_hub_t *tandem_hub_start(const char *host, int port, char *err, unsigned long errlen)
+{
+    tandem_hub_t *h = calloc(1, sizeof *h);
+    h->lfd = socket(AF_INET, SOCK_STREAM, 0);
+    int one = 1;
+    setsockopt(h->lfd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+    if (inet_pton(AF_INET, host, &a.sin_addr) != 1 || bind(h->lfd, (struct sockaddr *)&a, sizeof a) != 0 ||
+        listen(h->lfd, 16) != 0) {
+        if (err) {
+            snprintf(err, errlen, "hub cannot listen on %s:%d: %s", host, port, strerror(errno));
+        }
+        close(h->lfd);
+        free(h);
+        return NULL;
+    }
+    socklen_t al = sizeof a;
+    getsockname(h->lfd, (struct sockaddr *)&a, &al);
+    h->port = ntohs(a.sin_port);
+    if (pipe(h->wake) != 0 || pthread_create(&h->th, NULL, run, h) != 0) {
+        close(h->lfd);
+        free(h);
+        return NULL;
+    }
+    return h;
+}
+
+int tandem_hub_port(const tandem_hub_t *h) { return h->port; }
+unsigned long tandem_hub_dropped(const tandem_hub_t *h) { return h->dropped; }
+unsigned long tandem_hub_malformed(const tandem_hub_t *h) { return h->malformed; }
+
+void tandem_hub_stop(tandem_hub_t *h)
+{
+    if (!h) {
+        return;
+    }
+    (void)!write(h->wake[1], "x", 1);
+    pthread_join(h->th, NULL);
+    for (int i = 0; i < h->n; ++i) {
+        close(h->c[i].fd);
+    }
+    close(h->lfd);
+    close(h->wake[0]);
+    close(h->wake[1]);
+    free(h);
+}

@@ -1,0 +1,29 @@
+/* tandem_hub.h - the loopback CAN hub: a TCP server speaking the socketcand
+ * rawmode protocol. Every frame a client sends reaches every other client in
+ * rawmode, in the order the hub read them; a sender never hears itself (as
+ * with SocketCAN's default). A client that does not keep up loses frames
+ * (counted) rather than stalling the bus. */
+#ifndef TANDEM_HUB_H
+#define TANDEM_HUB_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct tandem_hub tandem_hub_t;
+
+/* Listen on host:port (port 0 picks a free one) and serve in a thread. */
+tandem_hub_t *tandem_hub_start(const char *host, int port, char *err, unsigned long errlen);
+/* The port it listens on. */
+int tandem_hub_port(const tandem_hub_t *h);
+/* Frames dropped because a client's socket was full; malformed elements. */
+unsigned long tandem_hub_dropped(const tandem_hub_t *h);
+unsigned long tandem_hub_malformed(const tandem_hub_t *h);
+/* Stop serving, close every client, free. */
+void tandem_hub_stop(tandem_hub_t *h);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,28 @@
+# The ODE testbed simulator (C++17) and its LCM telemetry.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+find_package(lcm REQUIRED)
+find_program(LCM_GEN lcm-gen REQUIRED HINTS ${TANDEM_VENV}/bin)
+
+file(GLOB LCM_TYPES ${CMAKE_SOURCE_DIR}/lcmtypes/*.lcm)
+set(LCM_CPP_OUT ${TANDEM_GEN}/lcmtypes)
+set(LCM_PY_OUT ${TANDEM_GEN}/python)
+set(LCM_HPP)
+foreach(t ${LCM_TYPES})
+  get_filename_component(n ${t} NAME_WE)
+  string(REPLACE "tandem_" "" short ${n})
+  list(APPEND LCM_HPP ${LCM_CPP_OUT}/tandem/${short}.hpp)
+endforeach()
+add_custom_command(
+  OUTPUT ${LCM_HPP} ${LCM_PY_OUT}/tandem/__init__.py
+  COMMAND ${LCM_GEN} --cpp --cpp-hpath ${LCM_CPP_OUT} ${LCM_TYPES}
+  COMMAND ${LCM_GEN} --python --ppath ${LCM_PY_OUT} ${LCM_TYPES}
+  DEPENDS ${LCM_TYPES}
+  COMMENT "Generating LCM types (C++, Python)")
+add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
+
+add_executable(tandem_hil hil_main.cpp plant.cpp params.cpp link.cpp analysis.cpp)
+add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
+target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_proto ${CMAKE_DL_LIBS})
+target_compile_options(tandem_hil PRIVATE -Wall -Wextra)

@@ -1,0 +1,282 @@
+#include "link.hpp"
+
+#include <dlfcn.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <deque>
+#include <stdexcept>
+
+#include "tandem_proto.h"
+
+extern char **environ;
+
+namespace tandem {
+
+namespace {
+
+// The firmware in this process: frames in by call, out by callback.
+class InprocLink : public Link {
+public:
+    explicit InprocLink(const LinkOptions &o)
+    {
+        std::string path = o.firmware_dir + "/tandem_fw_" + o.numeric + ".so";
+        dl_ = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+        if (!dl_) {
+            throw std::runtime_error("cannot load " + path + ": " + dlerror());
+        }
+        auto create = (fw_create_fn)dlsym(dl_, FW_CREATE_SYMBOL);
+        frame_ = (fw_frame_fn)dlsym(dl_, FW_FRAME_SYMBOL);
+        destroy_ = (fw_destroy_fn)dlsym(dl_, FW_DESTROY_SYMBOL);
+        if (!create || !frame_ || !destroy_) {
+            throw std::runtime_error(path + " lacks the firmware entry points");
+        }
+        char err[512] = "";
+        fw_ = create(o.params_path.c_str(), &InprocLink::on_send, &InprocLink::on_trace, this, err, sizeof err);
+        if (!fw_) {
+            throw std::runtime_error(std::string("firmware refused its parameters: ") + err);
+        }
+    }
+    ~InprocLink() override
+    {
+        if (fw_) {
+            destroy_(fw_);
+        }
+        if (dl_) {
+            dlclose(dl_);
+        }
+    }
+    void send(const hal_can_frame_t &f) override { frame_(fw_, &f); }
+    bool wait_boot(int) override
+    {
+        bool got = false;
+        while (!out_.empty()) {
+            got = got || out_.front().id == TANDEM_PROTO_HB_CTRL_FRAME_ID;
+            out_.pop_front();
+        }
+        return got;
+    }
+    bool wait_command(std::vector<hal_can_frame_t> &rx, fw_trace_t &trace, int) override
+    {
+        bool got = false;
+        while (!out_.empty()) {
+            rx.push_back(out_.front());
+            if (out_.front().id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+                got = true;
+            }
+            out_.pop_front();
+        }
+        if (got) {
+            trace = trace_;
+        }
+        return got;
+    }
+
+private:
+    static void on_send(void *ctx, const hal_can_frame_t *f) { static_cast<InprocLink *>(ctx)->out_.push_back(*f); }
+    static void on_trace(void *ctx, const fw_trace_t *t) { static_cast<InprocLink *>(ctx)->trace_ = *t; }
+    void *dl_ = nullptr;
+    void *fw_ = nullptr;
+    fw_frame_fn frame_ = nullptr;
+    fw_destroy_fn destroy_ = nullptr;
+    std::deque<hal_can_frame_t> out_;
+    fw_trace_t trace_{};
+};
+
+// The firmware as its own process on a real transport.
+class ProcessLink : public Link {
+public:
+    explicit ProcessLink(const LinkOptions &o)
+    {
+        std::string url = o.bus;
+        if (url == "hub") {
+            char err[256];
+            hub_ = tandem_hub_start("127.0.0.1", 0, err, sizeof err);
+            if (!hub_) {
+                throw std::runtime_error(err);
+            }
+            url = "hub:127.0.0.1:" + std::to_string(tandem_hub_port(hub_));
+        }
+        char err[512];
+        bus_ = tandem_bus_open(url.c_str(), err, sizeof err);
+        if (!bus_) {
+            stop_hub();
+            throw std::runtime_error(err);
+        }
+        int fds[2];
+        if (pipe(fds) != 0) {
+            throw std::runtime_error("pipe failed");
+        }
+        trace_fd_ = fds[0];
+        std::string exe = o.firmware_dir + "/tandem_fw_" + o.numeric;
+        std::string tfd = std::to_string(fds[1]);
+        std::vector<std::string> args = {exe, "--bus", url, "--params", o.params_path, "--trace-fd", tfd};
+        std::vector<char *> argv;
+        for (auto &a : args) {
+            argv.push_back(a.data());
+        }
+        argv.push_back(nullptr);
+        posix_spawn_file_actions_t fa;
+        posix_spawn_file_actions_init(&fa);
+        posix_spawn_file_actions_addclose(&fa, fds[0]);
+        if (posix_spawn(&pid_, exe.c_str(), &fa, nullptr, argv.data(), environ) != 0) {
+            close(fds[1]);
+            throw std::runtime_error("cannot start " + exe);
+        }
+        posix_spawn_file_actions_destroy(&fa);
+        close(fds[1]);
+    }
+    ~ProcessLink() override { finish(); }
+
+    void send(const hal_can_frame_t &f) override
+    {
+        if (bus_) {
+            tandem_bus_send(bus_, &f);
+        }
+    }
+
+    bool firmware_gone() override
+    {
+        if (pid_ <= 0) {
+            return true;
+        }
+        int st;
+        if (waitpid(pid_, &st, WNOHANG) == pid_) {
+            status_ = st;
+            pid_ = -1;
+            return true;
+        }
+        return false;
+    }
+
+    void kill_firmware() override
+    {
+        if (pid_ > 0) {
+            ::kill(pid_, SIGKILL);
+        }
+    }
+
+    bool wait_boot(int timeout_ms) override
+    {
+        for (int waited = 0; waited < timeout_ms; waited += 20) {
+            hal_can_frame_t f;
+            int r = tandem_bus_recv(bus_, &f, 20);
+            if (r < 0) {
+                return false;
+            }
+            if (r == 1 && f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
+                return true;
+            }
+            if (r == 0 && firmware_gone()) {
+                return false;
+            }
+        }
+        return false;
+    }
+
+    bool wait_command(std::vector<hal_can_frame_t> &rx, fw_trace_t &trace, int timeout_ms) override
+    {
+        using clk = std::chrono::steady_clock;
+        auto deadline = clk::now() + std::chrono::milliseconds(timeout_ms);
+        for (;;) {
+            int left = (int)std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clk::now()).count();
+            if (left < 0) {
+                return false;
+            }
+            hal_can_frame_t f;
+            int r = tandem_bus_recv(bus_, &f, std::min(left, 20));
+            if (r < 0) {
+                return false;
+            }
+            if (r == 0) {
+                if (firmware_gone()) {
+                    return false;
+                }
+                continue;
+            }
+            rx.push_back(f);
+            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+                // the trace of this step was written before the command was sent
+                return read_trace(trace, std::max(left, 200));
+            }
+        }
+    }
+
+    int finish() override
+    {
+        if (bus_) {
+            tandem_bus_close(bus_);
+            bus_ = nullptr;
+        }
+        if (pid_ > 0) {
+            // the firmware exits when its bus closes; give it a moment, then insist
+            for (int i = 0; i < 200 && !firmware_gone(); ++i) {
+                usleep(5000);
+            }
+            if (pid_ > 0) {
+                ::kill(pid_, SIGKILL);
+                waitpid(pid_, &status_, 0);
+                pid_ = -1;
+            }
+        }
+        if (trace_fd_ >= 0) {
+            close(trace_fd_);
+            trace_fd_ = -1;
+        }
+        stop_hub();
+        return WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_);
+    }
+
+private:
+    bool read_trace(fw_trace_t &t, int timeout_ms)
+    {
+        char *p = reinterpret_cast<char *>(&t);
+        size_t n = sizeof t;
+        while (n) {
+            struct pollfd pf = {trace_fd_, POLLIN, 0};
+            if (poll(&pf, 1, timeout_ms) <= 0) {
+                return false;
+            }
+            ssize_t r = read(trace_fd_, p, n);
+            if (r <= 0) {
+                return false;
+            }
+            p += r;
+            n -= (size_t)r;
+        }
+        return true;
+    }
+    void stop_hub()
+    {
+        if (hub_) {
+            tandem_hub_stop(hub_);
+            hub_ = nullptr;
+        }
+    }
+    tandem_hub_t *hub_ = nullptr;
+    tandem_bus_t *bus_ = nullptr;
+    pid_t pid_ = -1;
+    int status_ = 0;
+    int trace_fd_ = -1;
+};
+
+}  // namespace
+
+std::unique_ptr<Link> open_link(const LinkOptions &o)
+{
+    if (o.bus == "inproc") {
+        return std::make_unique<InprocLink>(o);
+    }
+    if (o.bus == "hub" || o.bus.rfind("hub:", 0) == 0 || o.bus.rfind("socketcan:", 0) == 0) {
+        return std::make_unique<ProcessLink>(o);
+    }
+    throw std::runtime_error("unknown --bus '" + o.bus + "' (want inproc, hub, hub:HOST:PORT or socketcan:IF)");
+}
+
+}  // namespace tandem

@@ -1,0 +1,46 @@
+// link.hpp - how the HIL reaches the controller: a separate firmware process
+// on a bus (hub or SocketCAN), with its per-cycle trace on a pipe, or the
+// firmware module loaded into this process (--bus inproc).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+extern "C" {
+#include "fw_host.h"
+#include "fw_trace.h"
+#include "hal_can.h"
+#include "tandem_bus.h"
+#include "tandem_hub.h"
+}
+
+namespace tandem {
+
+class Link {
+public:
+    virtual ~Link() = default;
+    virtual void send(const hal_can_frame_t &f) = 0;
+    // Collect frames from the controller until its DRIVE_CMD arrives or the
+    // wall-clock timeout passes; returns true with the command's trace when it came.
+    virtual bool wait_command(std::vector<hal_can_frame_t> &rx, fw_trace_t &trace, int timeout_ms) = 0;
+    // Wait until the controller has announced itself (boot-up heartbeat).
+    virtual bool wait_boot(int timeout_ms) = 0;
+    // The firmware process is known to be gone (never for inproc).
+    virtual bool firmware_gone() { return false; }
+    virtual void kill_firmware() {}
+    // Close the bus and reap the firmware; returns its exit status (0 for inproc).
+    virtual int finish() { return 0; }
+};
+
+struct LinkOptions {
+    std::string bus;            // inproc | hub | hub:HOST:PORT | socketcan:IF
+    std::string numeric;        // float | fixed
+    std::string firmware_dir;   // where tandem_fw_<numeric>[.so] live
+    std::string params_path;    // the firmware's parameter file
+};
+
+// Open the link (start the hub and the firmware as needed); throws std::runtime_error.
+std::unique_ptr<Link> open_link(const LinkOptions &o);
+
+}  // namespace tandem

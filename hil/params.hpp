@@ -1,0 +1,40 @@
+// params.hpp - every parameter of a run (plant, ctl, model, scenario) by name,
+// validated against the one schema (firmware/params/params.csv).
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace tandem {
+
+struct ParamError {
+    std::string key, message;
+};
+
+class Params {
+public:
+    Params();  // schema defaults
+    // Set name=value from text; throws ParamError naming the key when unknown,
+    // not a number, or out of the schema's [min, max].
+    void set(const std::string &name, const std::string &value);
+    void set_number(const std::string &name, double value);
+    double get(const std::string &name) const;
+    bool was_set(const std::string &name) const { return explicit_.count(name) != 0; }
+    // Resolve model.* from plant.* unless set explicitly (the controller is
+    // told the testbed it runs on, as if calibrated).
+    void resolve_model();
+    // The text the firmware loads: "name value" for ctl.* and model.*.
+    std::string firmware_file_text() const;
+    // Exact decimal text of a value as written (for param writes over CAN).
+    std::string text(const std::string &name) const;
+    const std::vector<std::string> &names() const { return order_; }
+
+private:
+    std::map<std::string, double> v_;
+    std::map<std::string, std::string> txt_;
+    std::map<std::string, int> explicit_;
+    std::vector<std::string> order_;
+};
+
+}  // namespace tandem

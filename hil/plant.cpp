@@ -1,0 +1,221 @@
+#include "plant.hpp"
+
+#include <cmath>
+
+namespace tandem {
+
+namespace {
+constexpr int kMaxContacts = 4;
+}  // namespace
+
+Plant::Plant(const Params &p)
+{
+    static bool inited = false;
+    if (!inited) {
+        dInitODE2(0);
+        inited = true;
+    }
+    const double r = p.get("plant.lead") / (2.0 * M_PI);
+    const double W = p.get("plant.carriage_mass") + p.get("plant.rotor_inertia") / (r * r);
+    kt_over_r_ = p.get("plant.kt") / r;
+    i_limit_ = p.get("plant.current_limit");
+    tau_i_ = 1.0 / (2.0 * M_PI * p.get("plant.current_bw"));
+    k_[0] = p.get("plant.k1");
+    k_[1] = p.get("plant.k2");
+    c_[0] = p.get("plant.c1");
+    c_[1] = p.get("plant.c2");
+    travel_ = p.get("plant.spring_travel");
+    fc_ = p.get("plant.coulomb");
+    b_ = p.get("plant.viscous");
+    wall_x_ = p.get("plant.wall_x");
+    wall_k_ = p.get("plant.wall_k");
+    mu_ = p.get("plant.mu");
+    substeps_ = (int)p.get("plant.substeps");
+    width_ = p.get("plant.payload_width");
+    pad_t_ = 0.01;
+    pad_h_ = 0.03;
+    payload_h_ = 0.06;
+    L0_ = 0.03;
+    const double M = p.get("plant.payload_mass");
+    const double m_pad = p.get("plant.pad_mass");
+    wall_c_ = 2.0 * 0.2 * std::sqrt(wall_k_ * (M + 2 * m_pad));  // lightly damped contact
+    const double gap = p.get("plant.start_gap");
+
+    world_ = dWorldCreate();
+    dWorldSetGravity(world_, 0, 0, -p.get("plant.gravity"));
+    dWorldSetCFM(world_, 1e-10);
+    contacts_ = dJointGroupCreate(0);
+
+    dMass m;
+    payload_ = dBodyCreate(world_);
+    dMassSetBoxTotal(&m, M, width_, 0.04, payload_h_);
+    dBodySetMass(payload_, &m);
+    dBodySetPosition(payload_, 0, 0, 0);
+    payload_geom_ = dCreateBox(nullptr, width_, 0.04, payload_h_);
+    dGeomSetBody(payload_geom_, payload_);
+
+    for (int i = 0; i < 2; ++i) {
+        const double side = i == 0 ? -1.0 : 1.0;
+        const double pad_x = side * (width_ / 2 + pad_t_ / 2 + gap);
+        const double car_x = pad_x + side * L0_;
+        offset_[i] = -side * (L0_ + pad_t_ / 2 + width_ / 2);
+        carriage_[i] = dBodyCreate(world_);
+        dMassSetBoxTotal(&m, W, 0.05, 0.05, 0.05);
+        dBodySetMass(carriage_[i], &m);
+        dBodySetPosition(carriage_[i], car_x, 0, 0);
+        dBodySetGravityMode(carriage_[i], 1);
+        rail_[i] = dJointCreateSlider(world_, nullptr);
+        dJointAttach(rail_[i], carriage_[i], nullptr);
+        dJointSetSliderAxis(rail_[i], 1, 0, 0);
+        // Coulomb friction: a motor that wants zero velocity, with force cap f_c
+        dJointSetSliderParam(rail_[i], dParamVel, 0);
+        dJointSetSliderParam(rail_[i], dParamFMax, fc_);
+
+        pad_[i] = dBodyCreate(world_);
+        dMassSetBoxTotal(&m, m_pad, pad_t_, 0.03, pad_h_);
+        dBodySetMass(pad_[i], &m);
+        dBodySetPosition(pad_[i], pad_x, 0, 0);
+        pad_slider_[i] = dJointCreateSlider(world_, nullptr);
+        dJointAttach(pad_slider_[i], carriage_[i], pad_[i]);
+        dJointSetSliderAxis(pad_slider_[i], 1, 0, 0);
+        pad_geom_[i] = dCreateBox(nullptr, pad_t_, 0.03, pad_h_);
+        dGeomSetBody(pad_geom_[i], pad_[i]);
+    }
+    // stand under the payload (narrower than it, below the pads), and the tray
+    stand_geom_ = dCreateBox(nullptr, width_ * 0.5, 0.04, 0.02);
+    dGeomSetPosition(stand_geom_, 0, 0, -payload_h_ / 2 - 0.01);
+    tray_geom_ = dCreatePlane(nullptr, 0, 0, 1, -0.25);
+    feedback_.reserve(64);
+}
+
+Plant::~Plant()
+{
+    dJointGroupDestroy(contacts_);
+    for (dGeomID g : {pad_geom_[0], pad_geom_[1], payload_geom_, stand_geom_, tray_geom_}) {
+        dGeomDestroy(g);
+    }
+    dWorldDestroy(world_);
+}
+
+void Plant::command(int axis, double amps, bool enabled)
+{
+    i_cmd_[axis] = enabled ? std::fmax(-i_limit_, std::fmin(i_limit_, amps)) : 0.0;
+    enabled_[axis] = enabled;
+}
+
+void Plant::remove_stand() { stand_ = false; }
+
+void Plant::collide(dGeomID a, dGeomID b, int pad)
+{
+    dContactGeom cg[kMaxContacts];
+    int n = dCollide(a, b, kMaxContacts, cg, sizeof(dContactGeom));
+    for (int k = 0; k < n; ++k) {
+        dContact c{};
+        c.geom = cg[k];
+        c.surface.mode = dContactApprox1;
+        c.surface.mu = pad >= 0 ? mu_ : 0.3;
+        dJointID j = dJointCreateContact(world_, contacts_, &c);
+        dJointAttach(j, dGeomGetBody(a), dGeomGetBody(b));
+        if (pad >= 0) {
+            // capacity is reserved, so the address stays valid for this substep
+            feedback_.emplace_back();
+            feedback_pad_.push_back(pad);
+            dJointSetFeedback(j, &feedback_.back());
+        }
+    }
+}
+
+void Plant::substep(double h)
+{
+    feedback_.clear();
+    feedback_pad_.clear();
+    // contacts: pads with the payload (feedback kept), stand, tray, pad with pad
+    for (int i = 0; i < 2; ++i) {
+        collide(pad_geom_[i], payload_geom_, i);
+    }
+    if (stand_) {
+        collide(payload_geom_, stand_geom_, -1);
+    }
+    collide(payload_geom_, tray_geom_, -1);
+    collide(pad_geom_[0], pad_geom_[1], -2);
+    for (int i = 0; i < 2; ++i) {
+        // motor: first-order current loop, exact over the substep for a held set-point
+        const double a = std::exp(-h / tau_i_);
+        const double i0 = i_[i];
+        i_[i] = i_cmd_[i] + (i0 - i_cmd_[i]) * a;
+        const double i_avg = i_cmd_[i] + (i0 - i_cmd_[i]) * (tau_i_ / h) * (1 - a);
+        const dReal *vc = dBodyGetLinearVel(carriage_[i]);
+        const dReal *vp = dBodyGetLinearVel(pad_[i]);
+        const dReal *pc = dBodyGetPosition(carriage_[i]);
+        const dReal *pp = dBodyGetPosition(pad_[i]);
+        double fm = kt_over_r_ * i_avg - b_ * vc[0];
+        // spring: deflection = x_i - x_m as seen at the pad
+        const double side = i == 0 ? -1.0 : 1.0;
+        const double defl = pc[0] - side * L0_ - pp[0];
+        double fs = k_[i] * defl + c_[i] * (vc[0] - vp[0]);
+        const double over = std::fabs(defl) - travel_;
+        if (over > 0) {  // end stop: stiff and damped
+            fs += (defl > 0 ? 1 : -1) * (2e5 * over) + 50.0 * (vc[0] - vp[0]);
+        }
+        dBodyAddForce(pad_[i], fs, 0, 0);
+        dBodyAddForce(carriage_[i], fm - fs, 0, 0);
+    }
+    const dReal *pm = dBodyGetPosition(payload_);
+    const dReal *vm = dBodyGetLinearVel(payload_);
+    f_wall_ = 0;
+    const double pen = pm[0] + width_ / 2 - wall_x_;
+    if (pen > 0 && std::fabs(pm[2]) < payload_h_) {
+        f_wall_ = -(wall_k_ * pen + wall_c_ * std::fmax(0.0, vm[0]));
+        if (f_wall_ > 0) {
+            f_wall_ = 0;
+        }
+    }
+    dBodyAddForce(payload_, f_wall_ + f_ext_, 0, 0);
+    dWorldStep(world_, h);
+    normal_ = {0, 0};
+    for (size_t k = 0; k < feedback_.size(); ++k) {
+        // the force on the payload (body 2 of the pad contact) along x, pushed inward
+        const double fx = feedback_[k].f2[0];
+        normal_[feedback_pad_[k]] += feedback_pad_[k] == 0 ? fx : -fx;
+    }
+    dJointGroupEmpty(contacts_);
+}
+
+void Plant::step(double period)
+{
+    const double h = period / substeps_;
+    for (int s = 0; s < substeps_; ++s) {
+        substep(h);
+    }
+    t_ += period;
+}
+
+Truth Plant::truth() const
+{
+    Truth t{};
+    const dReal *pm = dBodyGetPosition(payload_);
+    const dReal *vm = dBodyGetLinearVel(payload_);
+    t.x_m = pm[0];
+    t.v_m = vm[0];
+    t.z_m = pm[2];
+    for (int i = 0; i < 2; ++i) {
+        const dReal *pc = dBodyGetPosition(carriage_[i]);
+        const dReal *vc = dBodyGetLinearVel(carriage_[i]);
+        const dReal *pp = dBodyGetPosition(pad_[i]);
+        const dReal *vp = dBodyGetLinearVel(pad_[i]);
+        const double side = i == 0 ? -1.0 : 1.0;
+        t.x[i] = pc[0] + offset_[i];
+        t.v[i] = vc[0];
+        t.defl[i] = pc[0] - side * L0_ - pp[0];
+        t.f[i] = k_[i] * t.defl[i] + c_[i] * (vc[0] - vp[0]);
+        t.n[i] = normal_[i];
+        t.current[i] = i_[i];
+    }
+    t.f_wall = f_wall_;
+    t.f_ext = f_ext_;
+    t.dropped = t.z_m < -(payload_h_ / 2 + pad_h_ / 2);
+    t.present = std::fabs(t.z_m) < 0.01;
+    return t;
+}
+
+}  // namespace tandem

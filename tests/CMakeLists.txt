@@ -1,0 +1,16 @@
+# Tier 1, unit (milliseconds): the core in both numeric builds, the protocol, the transports.
+find_package(GTest REQUIRED)
+
+foreach(numeric float fixed)
+  add_executable(test_core_${numeric} unit/test_traj.cpp unit/test_law.cpp unit/test_params.cpp unit/test_num.cpp)
+  target_link_libraries(test_core_${numeric} PRIVATE tandem_core_${numeric} GTest::gtest_main)
+  gtest_discover_tests(test_core_${numeric} TEST_PREFIX "${numeric}." DISCOVERY_TIMEOUT 30)
+endforeach()
+
+add_executable(test_host unit/test_host.cpp)
+target_link_libraries(test_host PRIVATE tandem_host tandem_app_float GTest::gtest_main)
+gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
+
+# helper for the Python tests: packs signal values with the generated C code
+add_executable(proto_pack unit/proto_pack.c)
+target_link_libraries(proto_pack PRIVATE tandem_proto)

@@ -1,0 +1,43 @@
+"""Shared helpers: run the HIL and read its report and log."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
+sys.path.insert(0, str(ROOT / "tools"))
+
+HIL = BUILD / "hil" / "tandem_hil"
+SCENARIOS = ROOT / "hil" / "scenarios"
+
+
+class Run:
+    def __init__(self, proc, report, log):
+        self.proc, self.report, self.log = proc, report, log
+        self.rc = proc.returncode
+        self.out = proc.stdout + proc.stderr
+
+    @property
+    def figures(self):
+        return self.report["figures"]
+
+
+def run_hil(tmp_path, scenario, *args, name="run", timeout=300):
+    report = tmp_path / f"{name}.json"
+    log = tmp_path / f"{name}.lcm"
+    sc = scenario if os.path.exists(str(scenario)) else SCENARIOS / f"{scenario}.scn"
+    cmd = [str(HIL), "run", str(sc), "--report", str(report), "--log", str(log), "--quiet", *map(str, args)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    rep = json.loads(report.read_text()) if report.exists() else None
+    return Run(proc, rep, log)
+
+
+@pytest.fixture
+def hil(tmp_path):
+    def _run(scenario, *args, name="run", timeout=300):
+        return run_hil(tmp_path, scenario, *args, name=name, timeout=timeout)
+    return _run

@@ -1,0 +1,160 @@
+// Host transports and the controller node's frame handling.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstring>
+#include <vector>
+
+extern "C" {
+#include "decimal.h"
+#include "fw_app.h"
+#include "socketcand_text.h"
+#include "tandem_bus.h"
+#include "tandem_hub.h"
+#include "tandem_proto.h"
+}
+
+TEST(Socketcand, send_and_frame_elements_round_trip)
+{
+    hal_can_frame_t f{0x181, 3, {0xde, 0x01, 0xff}};
+    char line[96];
+    int n = socketcand_format_send(line, sizeof line, &f);
+    EXPECT_STREQ(line, "< send 181 3 DE 01 FF >");
+    hal_can_frame_t g{};
+    ASSERT_TRUE(socketcand_parse_send(line, (size_t)n, &g));
+    EXPECT_EQ(g.id, 0x181u);
+    EXPECT_EQ(g.dlc, 3);
+    EXPECT_EQ(std::memcmp(g.data, f.data, 3), 0);
+    n = socketcand_format_frame(line, sizeof line, &f, 12, 345);
+    EXPECT_STREQ(line, "< frame 181 12.000345 DE01FF >");
+    ASSERT_TRUE(socketcand_parse_frame(line, (size_t)n, &g));
+    EXPECT_EQ(g.dlc, 3);
+    EXPECT_FALSE(socketcand_parse_frame("< frame 1234 1.0 00 >", 21, &g)); /* not an 11-bit id */
+    EXPECT_FALSE(socketcand_parse_send("< send 181 9 >", 14, &g));        /* dlc > 8 */
+}
+
+TEST(Decimal, parses_exactly_and_rejects_garbage)
+{
+    int32_t m;
+    int8_t e;
+    ASSERT_TRUE(decimal_parse("-12.50e-3", &m, &e));
+    EXPECT_EQ(m, -125);
+    EXPECT_EQ(e, -4);
+    ASSERT_TRUE(decimal_parse("800", &m, &e));
+    EXPECT_EQ(m, 8);
+    EXPECT_EQ(e, 2);
+    EXPECT_FALSE(decimal_parse("8x", &m, &e));
+    EXPECT_FALSE(decimal_parse("", &m, &e));
+    EXPECT_FALSE(decimal_parse("99999999999", &m, &e));
+}
+
+TEST(Hub, frames_reach_every_other_client_in_order_and_not_the_sender)
+{
+    char err[256];
+    tandem_hub_t *h = tandem_hub_start("127.0.0.1", 0, err, sizeof err);
+    ASSERT_NE(h, nullptr) << err;
+    std::string url = "hub:127.0.0.1:" + std::to_string(tandem_hub_port(h));
+    tandem_bus_t *a = tandem_bus_open(url.c_str(), err, sizeof err);
+    tandem_bus_t *b = tandem_bus_open(url.c_str(), err, sizeof err);
+    tandem_bus_t *c = tandem_bus_open(url.c_str(), err, sizeof err);
+    ASSERT_TRUE(a && b && c) << err;
+    for (int i = 0; i < 100; ++i) {
+        hal_can_frame_t f{(uint32_t)(0x100 + i), 1, {(uint8_t)i}};
+        ASSERT_EQ(tandem_bus_send(a, &f), 0);
+    }
+    for (tandem_bus_t *rx : {b, c}) {
+        for (int i = 0; i < 100; ++i) {
+            hal_can_frame_t f{};
+            ASSERT_EQ(tandem_bus_recv(rx, &f, 2000), 1);
+            EXPECT_EQ(f.id, (uint32_t)(0x100 + i));
+            EXPECT_EQ(f.data[0], i);
+        }
+    }
+    hal_can_frame_t f{};
+    EXPECT_EQ(tandem_bus_recv(a, &f, 50), 0); /* the sender does not hear itself */
+    tandem_bus_close(a);
+    tandem_bus_close(b);
+    tandem_bus_close(c);
+    tandem_hub_stop(h);
+}
+
+TEST(Bus, unknown_url_and_missing_hub_give_clear_errors)
+{
+    char err[256] = "";
+    EXPECT_EQ(tandem_bus_open("carrier-pigeon:1", err, sizeof err), nullptr);
+    EXPECT_NE(std::string(err).find("unknown bus"), std::string::npos);
+    EXPECT_EQ(tandem_bus_open("hub:127.0.0.1:1", err, sizeof err), nullptr);
+    EXPECT_NE(std::string(err).find("cannot connect"), std::string::npos);
+}
+
+TEST(Bus, socketcan_is_used_where_the_kernel_has_it_and_explained_where_not)
+{
+    char err[256] = "";
+    tandem_bus_t *b = tandem_bus_open("socketcan:vcan0", err, sizeof err);
+    if (!b) {
+        // this machine's kernel has no AF_CAN (or no vcan0): the error must say which
+        GTEST_SKIP() << "SocketCAN not available here: " << err;
+    }
+    hal_can_frame_t f{0x123, 2, {1, 2}};
+    EXPECT_EQ(tandem_bus_send(b, &f), 0);
+    tandem_bus_close(b);
+}
+
+TEST(Bus, inproc_broadcasts_to_the_other_endpoints_of_a_name)
+{
+    char err[64];
+    tandem_bus_t *a = tandem_bus_open("inproc:t", err, sizeof err);
+    tandem_bus_t *b = tandem_bus_open("inproc:t", err, sizeof err);
+    tandem_bus_t *other = tandem_bus_open("inproc:u", err, sizeof err);
+    hal_can_frame_t f{0x80, 1, {7}}, g{};
+    tandem_bus_send(a, &f);
+    EXPECT_EQ(tandem_bus_recv(b, &g, 0), 1);
+    EXPECT_EQ(g.data[0], 7);
+    EXPECT_EQ(tandem_bus_recv(a, &g, 0), 0);
+    EXPECT_EQ(tandem_bus_recv(other, &g, 0), 0);
+    tandem_bus_close(a);
+    tandem_bus_close(b);
+    tandem_bus_close(other);
+}
+
+namespace {
+std::vector<hal_can_frame_t> g_sent;
+void capture(void *, const hal_can_frame_t *f) { g_sent.push_back(*f); }
+}  // namespace
+
+TEST(FwApp, counts_and_ignores_unknown_ids_and_wrong_lengths)
+{
+    static fw_app_t app;
+    fw_hooks_t hooks{capture, nullptr, nullptr};
+    g_sent.clear();
+    fw_app_init(&app, &hooks, nullptr);
+    hal_can_frame_t unknown{0x123, 8, {}};
+    hal_can_frame_t short_sync{TANDEM_PROTO_SYNC_FRAME_ID, 0, {}};
+    hal_can_frame_t long_sensors{TANDEM_PROTO_SENSORS_FRAME_ID, 6, {}};
+    fw_app_on_frame(&app, &unknown);
+    fw_app_on_frame(&app, &short_sync);
+    fw_app_on_frame(&app, &long_sensors);
+    EXPECT_EQ(app.unknown_ids, 1u);
+    EXPECT_EQ(app.bad_dlcs, 2u);
+    EXPECT_EQ(app.steps, 0u);
+    EXPECT_EQ(g_sent.size(), 1u); /* only the boot-up heartbeat */
+}
+
+TEST(FwApp, out_of_range_parameter_write_gets_an_error_reply)
+{
+    static fw_app_t app;
+    fw_hooks_t hooks{capture, nullptr, nullptr};
+    g_sent.clear();
+    fw_app_init(&app, &hooks, nullptr);
+    struct tandem_proto_host_cmd_t c = {1, 3, (uint8_t)ctl_param_find("ctl.kpmd"), 0, -5};
+    hal_can_frame_t f{TANDEM_PROTO_HOST_CMD_FRAME_ID, TANDEM_PROTO_HOST_CMD_LENGTH, {}};
+    tandem_proto_host_cmd_pack(f.data, &c, 8);
+    fw_app_on_frame(&app, &f);
+    ASSERT_EQ(g_sent.size(), 2u);
+    struct tandem_proto_host_reply_t r;
+    ASSERT_EQ(tandem_proto_host_reply_unpack(&r, g_sent[1].data, g_sent[1].dlc), 0);
+    EXPECT_EQ(r.status, 2); /* out of range */
+    EXPECT_EQ(r.seq, 3);
+    EXPECT_NEAR((double)app.params.v[ctl_param_find("ctl.kpmd")], 900.0, 1e-9); /* unchanged */
+}

@@ -1,0 +1,199 @@
+// The cooperative law (thesis 3.6 in one dimension) against its own theory:
+// gains by eq. 3-41, and on an ideal plant (exact states, no delay, no noise)
+// the error system of eq. 3-39 with the designed poles of eq. 3-40.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+
+#include "num_ref.hpp"
+extern "C" {
+#include "ctl_coop.h"
+#include "ctl_ctrl.h"
+#include "ctl_observer.h"
+}
+
+namespace {
+
+ctl_coop_config_t testbed_config()
+{
+    ctl_coop_config_t c{};
+    c.M = N(0.6);
+    c.W[0] = c.W[1] = N(4.7479);
+    c.k[0] = N(800);
+    c.k[1] = N(1200);
+    c.c[0] = c.c[1] = N(2);
+    c.vel_eps = N(0.002);
+    c.friction_comp = false;
+    c.kpmd = N(900);
+    c.kvmd = N(60);
+    c.kpd[0] = c.kpd[1] = N(1e4);
+    c.kvd[0] = c.kvd[1] = N(200);
+    c.alpha_ff = c.alpha_fb = N(0.5);
+    ctl_coop_derive(&c);
+    return c;
+}
+
+struct Err {
+    double e, de, e1, de1, e2, de2;
+};
+
+// the designed error system (eq. 3-40 poles, coupling of eq. 3-38), RK4
+Err designed_step(Err x, double h)
+{
+    auto f = [](const Err &s) {
+        Err d;
+        d.e1 = s.de1;
+        d.de1 = -200 * s.de1 - 1e4 * s.e1;
+        d.e2 = s.de2;
+        d.de2 = -200 * s.de2 - 1e4 * s.e2;
+        d.e = s.de;
+        d.de = -60 * s.de - 900 * s.e + (800 * s.e1 + 1200 * s.e2) / 0.6;
+        return d;
+    };
+    auto add = [](Err a, Err b, double k) {
+        return Err{a.e + k * b.e, a.de + k * b.de, a.e1 + k * b.e1, a.de1 + k * b.de1, a.e2 + k * b.e2, a.de2 + k * b.de2};
+    };
+    Err k1 = f(x), k2 = f(add(x, k1, h / 2)), k3 = f(add(x, k2, h / 2)), k4 = f(add(x, k3, h));
+    Err r = add(x, k1, h / 6);
+    r = add(r, k2, h / 3);
+    r = add(r, k3, h / 3);
+    return add(r, k4, h / 6);
+}
+
+}  // namespace
+
+TEST(Law, gains_follow_eq_3_41)
+{
+    ctl_coop_config_t c = testbed_config();
+    EXPECT_NEAR(D(c.kpm), 0.6 * 900, 1e-3);
+    EXPECT_NEAR(D(c.kvm), 0.6 * 60, 1e-4);
+    EXPECT_NEAR(D(c.kp[0]), 4.7479 * 1e4 - 800, 0.05);
+    EXPECT_NEAR(D(c.kp[1]), 4.7479 * 1e4 - 1200, 0.05);
+    EXPECT_NEAR(D(c.kv[0]), 4.7479 * 200, 1e-3);
+}
+
+TEST(Law, allocation_never_changes_the_net_force_only_who_carries_it)
+{
+    ctl_coop_config_t c = testbed_config();
+    ctl_coop_in_t in{};
+    in.target.x = N(0.001);
+    in.target.a = N(1.0);
+    in.f_in.x = N(8);
+    in.x[0] = N(8.0 / 800);
+    in.x[1] = N(-8.0 / 1200);
+    ctl_coop_out_t o1, o2;
+    ctl_coop_step(&c, &in, &o1);
+    c.alpha_ff = N(0.8);
+    c.alpha_fb = N(0.1);
+    ctl_coop_step(&c, &in, &o2);
+    const double fmd = 0.6 * 1.0 + 540 * 0.001;
+    EXPECT_NEAR(D(o1.fd[0]) + D(o1.fd[1]), fmd, 1e-4);
+    EXPECT_NEAR(D(o2.fd[0]) + D(o2.fd[1]), fmd, 1e-4);
+    EXPECT_NEAR(D(o2.fd[0]), 0.8 * 0.6 + 0.1 * 0.54 + 8, 1e-4);
+}
+
+// Ideal plant: W x_i'' = u_i - F_i, M x_m'' = F_1 + F_2 (+ F_ext), F_i = k_i (x_i - x_m) + c_i (v_i - v_m).
+TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
+{
+    ctl_coop_config_t c = testbed_config();
+    const double W = 4.7479, M = 0.6, k[2] = {800, 1200}, cv[2] = {2, 2};
+    double xm = 0.001, vm = 0, am = 0, x[2] = {xm + 8.0 / 800, xm - 8.0 / 1200}, v[2] = {0, 0}, a[2] = {0, 0};
+    const double h = 2e-5;
+    Err des{};
+    double worst_arm = 0, worst_pay = 0, peak_arm = 0, peak_pay = 0;
+    for (int n = 0; n < 15000; ++n) {
+        ctl_coop_in_t in{};
+        in.f_in.x = N(8);
+        in.xm = N(xm);
+        in.vm = N(vm);
+        in.am = N(am);
+        for (int i = 0; i < 2; ++i) {
+            in.x[i] = N(x[i]);
+            in.v[i] = N(v[i]);
+            in.a[i] = N(a[i]);
+        }
+        ctl_coop_out_t o;
+        ctl_coop_step(&c, &in, &o);
+        if (n == 0) {
+            des = {D(o.em), D(o.dem), D(o.e[0]), D(o.de[0]), D(o.e[1]), D(o.de[1])};
+        } else if (n % 50 == 0) {
+            worst_arm = std::max({worst_arm, std::fabs(D(o.e[0]) - des.e1), std::fabs(D(o.e[1]) - des.e2)});
+            worst_pay = std::max(worst_pay, std::fabs(D(o.em) - des.e));
+        }
+        peak_arm = std::max({peak_arm, std::fabs(des.e1), std::fabs(des.e2)});
+        peak_pay = std::max(peak_pay, std::fabs(des.e));
+        double F[2];
+        for (int i = 0; i < 2; ++i) {
+            F[i] = k[i] * (x[i] - xm) + cv[i] * (v[i] - vm);
+        }
+        am = (F[0] + F[1]) / M;
+        for (int i = 0; i < 2; ++i) {
+            a[i] = (D(o.u[i]) - F[i]) / W;
+            v[i] += h * a[i];
+            x[i] += h * v[i];
+        }
+        vm += h * am;
+        xm += h * vm;
+        des = designed_step(des, h);
+    }
+    ASSERT_GT(peak_arm, 1e-4);
+    // the law leaves out c_i x'''_i / k_i (arm jerk): a few per cent at most
+    EXPECT_LT(worst_arm, 0.03 * peak_arm);
+    EXPECT_LT(worst_pay, 0.03 * peak_pay);
+}
+
+TEST(Observer, estimates_velocity_and_an_unknown_constant_force)
+{
+    ctl_obs_config_t cfg;
+    ctl_obs_configure(&cfg, N(250), N(0.001));
+    ctl_obs_state_t st;
+    ctl_obs_reset(&st, N(0));
+    // a body pushed by a known 1 m/s^2 and an unknown 0.5 m/s^2
+    double x = 0, vel = 0;
+    for (int n = 0; n < 400; ++n) {
+        ctl_obs_step(&cfg, &st, N(x), N(1.0));
+        x += vel * 0.001 + 0.5 * 1.5 * 1e-6;
+        vel += 1.5 * 0.001;
+    }
+    EXPECT_NEAR(D(st.w), 0.5, 1e-3);
+    EXPECT_NEAR(D(st.v), vel, 1e-4);
+    EXPECT_NEAR(D(st.x), x, 1e-7);
+}
+
+TEST(Grasp, refuses_move_that_would_drop_payload_naming_the_limit_and_margin)
+{
+    ctl_params_t p;
+    ctl_params_defaults(&p);
+    // leader/follower extreme of the allocation (3.4.2): arm 1 carries the whole net force
+    ASSERT_EQ(ctl_params_write(&p, (uint32_t)ctl_param_find("ctl.alloc"), 1, 0), CTL_PARAM_OK);
+    ctl_ctrl_config_t cfg;
+    ctl_ctrl_configure(&p, N(0.001), &cfg);
+    // 0.3 m in 0.5 s with 0.1 s blends: V = 0.75 m/s, peak |a| = V/T = 15 m/s^2.
+    // Decelerating, pad 1 pushes F_in - M a = F_in - 9 N: with F_in = 12 N it keeps 3 N;
+    // with F_in = 2 N it would pull 7 N, 8 N short of the 1 N margin, at t = 0.45 s.
+    ctl_traj_t tr;
+    ASSERT_TRUE(ctl_traj_plan_move(&tr, N(0), N(0.3), N(0.5), N(0.1)));
+    ctl_grasp_report_t rep;
+    EXPECT_TRUE(ctl_grasp_check(&cfg, &tr, N(12), N(0), &rep));
+    EXPECT_FALSE(ctl_grasp_check(&cfg, &tr, N(2), N(0), &rep));
+    EXPECT_EQ(rep.limit, CTL_LIMIT_PAD1_PUSH);
+    EXPECT_NEAR(D(rep.required) - D(rep.value), 1.0 - (2.0 - 0.6 * 15.0), 0.02);
+    EXPECT_NEAR(D(rep.at_time), 0.45, 0.002); /* the second blend's centre */
+}
+
+TEST(Grasp, refuses_a_squeeze_that_friction_cannot_hold_the_weight_with)
+{
+    ctl_params_t p;
+    ctl_params_defaults(&p);
+    ctl_ctrl_config_t cfg;
+    ctl_ctrl_configure(&p, N(0.001), &cfg);
+    ctl_traj_t tr;
+    ctl_traj_hold(&tr, N(0));
+    ctl_grasp_report_t rep;
+    // mu (N1 + N2) = 0.6 * 2 * 3.5 = 4.2 N < 1.2 * 0.5 * 9.81 = 5.886 N
+    EXPECT_FALSE(ctl_grasp_check(&cfg, &tr, N(3.5), N(0), &rep));
+    EXPECT_EQ(rep.limit, CTL_LIMIT_FRICTION);
+    EXPECT_NEAR(D(rep.required), 5.886, 1e-3);
+    EXPECT_NEAR(D(rep.value), 4.2, 1e-3);
+}

@@ -1,0 +1,1 @@
+"""Tandem host tools: log inspection, CAN, parameters."""
