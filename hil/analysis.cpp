@@ -87,6 +87,21 @@ std::vector<ErrorState> simulate_designed(const DesignedSystem &s, ErrorState x,
     return out;
 }
 
+std::vector<double> smooth(const std::vector<double> &v, int width)
+{
+    const int h = width / 2, n = (int)v.size();
+    std::vector<double> out(n);
+    for (int i = 0; i < n; ++i) {
+        int a = std::max(0, i - h), b = std::min(n - 1, i + h);
+        double s = 0;
+        for (int k = a; k <= b; ++k) {
+            s += v[k];
+        }
+        out[i] = s / (b - a + 1);
+    }
+    return out;
+}
+
 double max_abs(const std::vector<double> &v)
 {
     double m = 0;

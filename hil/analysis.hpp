@@ -28,6 +28,11 @@ struct ErrorState {
 //   e''   = -K_vmd e' - K_pmd e + sum_i k_i e_i / M          (payload, eq. 3-38 designed)
 std::vector<ErrorState> simulate_designed(const DesignedSystem &s, ErrorState x0, double dt, int n);
 
+// Centred moving average over `width` samples (odd), shorter at the ends:
+// settling times of noisy measured errors are read off this, and the designed
+// response they are held against goes through the same filter.
+std::vector<double> smooth(const std::vector<double> &v, int width);
+
 double max_abs(const std::vector<double> &v);
 double rms(const std::vector<double> &v);
 double mean_tail(const std::vector<double> &v, int n);

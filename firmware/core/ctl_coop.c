@@ -12,6 +12,16 @@ void ctl_coop_derive(ctl_coop_config_t *cfg)
         cfg->kv[i] = num_mul(cfg->W[i], cfg->kvd[i]);
         cfg->inv_k[i] = num_div(num_one(), cfg->k[i]);
         cfg->inv_W[i] = num_div(num_one(), cfg->W[i]);
+        /* constants of the hand-target derivatives (see ctl_coop_step) */
+        num_t ck = num_mul(cfg->c[i], cfg->inv_k[i]);
+        num_t ck2 = num_mul(ck, ck);
+        num_t kv2_kp = num_sub(num_mul(cfg->kvd[i], cfg->kvd[i]), cfg->kpd[i]);
+        cfg->ck[i] = ck;
+        cfg->g[i] = num_add(num_mul(ck, cfg->kvd[i]), num_mul(ck2, kv2_kp));
+        cfg->inv_1pg[i] = num_div(num_one(), num_add(num_one(), cfg->g[i]));
+        cfg->e_gain[i] = num_add(num_mul(ck, cfg->kpd[i]), num_mul3(ck2, cfg->kvd[i], cfg->kpd[i]));
+        cfg->e3_de[i] = kv2_kp;
+        cfg->e3_e[i] = num_mul(cfg->kvd[i], cfg->kpd[i]);
     }
     cfg->inv_M = num_div(num_one(), cfg->M);
     cfg->inv_vel_eps = num_div(num_one(), cfg->vel_eps);
@@ -60,22 +70,44 @@ void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_co
         num_t F2 = num_add(num_mac2(share_ff[i], ff2, share_fb[i], fb2), num_mul(sgn, in->f_in.a));
         out->fd[i] = F0;
         /* hand targets, eq. 3-27 with the viscous term of 3-28 (sign as in 3-32/3-35, erratum):
-         * x_id = x_m + (F_id - c_i (v_i - v_m)) / k_i, differentiated twice. The term
-         * c_i x'''_i / k_i of the second derivative (arm jerk, 2.5 ms x jerk by default)
-         * is left out: measuring jerk is noise. */
+         *   x_id = x_m + (F_id - c_i (v_i - v_m)) / k_i                          (a)
+         * and its derivatives, which hold the arm's own acceleration and jerk:
+         *   x'_id  = v_m + (F'_id  - c_i (a_i - a_m)) / k_i                        (b)
+         *   x''_id = a_m + (F''_id - c_i (j_i - j_m)) / k_i                        (c)
+         * Measuring a_i and j_i would be noise, and taking a_i from this step's
+         * own command rings at the Nyquist rate. They come instead from the
+         * designed arm error system (eq. 3-40), which the law itself enforces:
+         * with e = x_id - x_i, e2 = -K_vid e1 - K_pid e and
+         * e3 = (K_vid^2 - K_pid) e1 + K_vid K_pid e (e1, e2, e3: derivatives);
+         * a_i = x''_id - e2 and j_i = x'''_id - e3 with x'''_id ~ j_m (the
+         * deflection target changes slowly). (b) is then linear in x'_id:
+         *   x'_id (1 + g) = B + g v_i,  g = (c/k) K_vid + (c/k)^2 (K_vid^2 - K_pid),
+         *   B = v_m + F'/k - (c/k^2) F'' - ((c/k) K_pid + (c/k)^2 K_vid K_pid) e,
+         * and (c) becomes x''_id = a_m + (F'' + c e3) / k. */
+        const num_t ck = cfg->ck[i];
         num_t rel_v = num_sub(in->v[i], in->vm);
-        num_t rel_a = num_sub(in->a[i], in->am);
         out->xd[i] = num_add(in->xm, num_mul(num_sub(F0, num_mul(cfg->c[i], rel_v)), cfg->inv_k[i]));
-        out->vd[i] = num_add(in->vm, num_mul(num_sub(F1, num_mul(cfg->c[i], rel_a)), cfg->inv_k[i]));
-        out->ad[i] = num_add(in->am, num_mul(num_add(F2, num_mul(cfg->c[i], jm)), cfg->inv_k[i]));
-        out->e[i] = num_sub(out->xd[i], in->x[i]);
-        out->de[i] = num_sub(out->vd[i], in->v[i]);
+        num_t e_i = num_sub(out->xd[i], in->x[i]);
+        num_t B = num_add(in->vm, num_mul(num_sub(F1, num_mul(ck, F2)), cfg->inv_k[i]));
+        B = num_sub(B, num_mul(cfg->e_gain[i], e_i));
+        out->vd[i] = num_mul(num_add(B, num_mul(cfg->g[i], in->v[i])), cfg->inv_1pg[i]);
+        num_t de_i = num_sub(out->vd[i], in->v[i]);
+        num_t e3 = num_mac2(cfg->e3_de[i], de_i, cfg->e3_e[i], e_i);
+        out->ad[i] = num_add(in->am, num_mul(num_add(F2, num_mul(cfg->c[i], e3)), cfg->inv_k[i]));
+        out->e[i] = e_i;
+        out->de[i] = de_i;
         /* eq. 3-29 on a linear axis (J = 1, H = W, no Coriolis or gravity along the rail):
          * u_i = W_i x''_id + F_id + K_vi (x'_id - x'_i) + K_pi (x_id - x_i) + friction model */
         num_t u = num_add(num_mul(cfg->W[i], out->ad[i]), F0);
         u = num_add(u, num_mac2(cfg->kv[i], out->de[i], cfg->kp[i], out->e[i]));
         if (cfg->friction_comp) {
-            u = num_add(u, num_add(num_mul(cfg->b[i], in->v[i]), ctl_coulomb(cfg->fc[i], out->vd[i], cfg->inv_vel_eps)));
+            /* Coulomb friction opposes the velocity the arm will have: its
+             * present velocity plus one period of its designed acceleration
+             * a_i = x''_id - e2 (the target velocity can point the other way
+             * while the damper term moves the target) */
+            num_t e2 = num_neg(num_mac2(cfg->kvd[i], de_i, cfg->kpd[i], e_i));
+            num_t v_next = num_add(in->v[i], num_mul(cfg->dt, num_sub(out->ad[i], e2)));
+            u = num_add(u, num_add(num_mul(cfg->b[i], in->v[i]), ctl_coulomb(cfg->fc[i], v_next, cfg->inv_vel_eps)));
         }
         out->u[i] = u;
     }

@@ -18,6 +18,7 @@ typedef struct {
     num_t k[2], c[2];        /* tip springs [N/m], [N s/m] */
     num_t b[2], fc[2];       /* rail friction [N s/m], [N] */
     num_t vel_eps;           /* Coulomb compensation fades below this [m/s] */
+    num_t dt;                /* control period [s] */
     bool friction_comp;
     /* designed error systems (eq. 3-40) */
     num_t kpmd, kvmd, kpd[2], kvd[2];
@@ -25,6 +26,7 @@ typedef struct {
     num_t alpha_ff, alpha_fb;
     /* derived by ctl_coop_derive (eq. 3-41) */
     num_t kpm, kvm, kp[2], kv[2], inv_k[2], inv_W[2], inv_M, inv_vel_eps;
+    num_t ck[2], g[2], inv_1pg[2], e_gain[2], e3_de[2], e3_e[2]; /* hand-target derivative constants */
 } ctl_coop_config_t;
 
 typedef struct {

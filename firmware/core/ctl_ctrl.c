@@ -19,6 +19,7 @@ void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *
     c->fc[0] = P(p, P_MODEL_COULOMB1);
     c->fc[1] = P(p, P_MODEL_COULOMB2);
     c->vel_eps = P(p, P_CTL_VEL_EPS);
+    c->dt = period;
     c->friction_comp = P(p, P_CTL_FRICTION_COMP) > num_ratio(1, 2);
     c->kpmd = P(p, P_CTL_KPMD);
     c->kvmd = P(p, P_CTL_KVMD);
@@ -57,6 +58,7 @@ void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *
     cfg->move_duration = P(p, P_CTL_MOVE_DURATION);
     cfg->move_transition = P(p, P_CTL_MOVE_TRANSITION);
     cfg->sensor_timeout = (uint32_t)num_to_int(P(p, P_CTL_SENSOR_TIMEOUT));
+    cfg->dob = P(p, P_CTL_DOB) > num_ratio(1, 2);
 }
 
 void ctl_ctrl_init(ctl_ctrl_state_t *st)
@@ -366,6 +368,7 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
             u[i] = num_sub(u[i], F[i]);
         }
         if (st->contact[0] && st->contact[1]) {
+            st->ad_prev[0] = st->ad_prev[1] = num_zero();
             ctl_traj_hold(&st->traj, tel->xm);
             st->t_traj = num_zero();
             /* present internal force: F_in = (1 - a) F_1 - a F_2 */
@@ -391,9 +394,16 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
         for (int i = 0; i < 2; ++i) {
             ci.x[i] = tel->x[i];
             ci.v[i] = tel->v[i];
-            ci.a[i] = tel->a[i];
+            /* the arm's acceleration enters only through the viscous terms
+             * (Lambda_i / K_i); the arm tracks its target, so the last target
+             * acceleration stands for it. The model estimate (u - F)/W would
+             * feed this step's command back into itself and, through
+             * K_vi Lambda_i / (K_i W_i) ~ 0.5, ring at the Nyquist rate. */
+            ci.a[i] = st->ad_prev[i];
         }
         ctl_coop_step(cc, &ci, &tel->law);
+        st->ad_prev[0] = tel->law.ad[0];
+        st->ad_prev[1] = tel->law.ad[1];
         tel->target = ci.target;
         tel->f_in = ci.f_in;
         u[0] = tel->law.u[0];
@@ -410,6 +420,15 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
     }
     st->t_traj = num_add(st->t_traj, cfg->period);
     st->t_fin = num_add(st->t_fin, cfg->period);
+
+    /* disturbance-observer compensation: the arm observers' unknown
+     * acceleration w_i is what the model of eq. 3-29 misses (static friction
+     * above all); cancelling W_i w_i restores the designed arm dynamics. */
+    if (cfg->dob && enable) {
+        for (int i = 0; i < 2; ++i) {
+            u[i] = num_sub(u[i], num_mul(cc->W[i], st->obs_arm[i].w));
+        }
+    }
 
     /* servo: force -> current, clamped to the limit; what is applied feeds the
      * observers, so saturation winds nothing up */

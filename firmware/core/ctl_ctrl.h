@@ -54,6 +54,7 @@ typedef struct {
     num_t grasp_margin, friction_safety, m_payload, mu, gravity;
     num_t move_duration, move_transition;
     uint32_t sensor_timeout;
+    bool dob;                     /* disturbance-observer compensation of the arms */
 } ctl_ctrl_config_t;
 
 /* one cycle's inputs, as on the bus */
@@ -98,6 +99,7 @@ typedef struct {
     num_t approach_ref[2];
     bool contact[2];
     num_t u_prev[2];              /* force actually applied over the coming period */
+    num_t ad_prev[2];             /* last hand target accelerations */
     ctl_ctrl_tel_t tel;
 } ctl_ctrl_state_t;
 

@@ -24,6 +24,7 @@ ctl_coop_config_t testbed_config()
     c.k[1] = N(1200);
     c.c[0] = c.c[1] = N(2);
     c.vel_eps = N(0.002);
+    c.dt = N(0.001);
     c.friction_comp = false;
     c.kpmd = N(900);
     c.kvmd = N(60);
