@@ -21,7 +21,7 @@ add_custom_command(
   COMMENT "Generating LCM types (C++, Python)")
 add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 
-add_executable(tandem_hil hil_main.cpp plant.cpp params.cpp link.cpp analysis.cpp)
+add_executable(tandem_hil hil_main.cpp plant.cpp params.cpp link.cpp analysis.cpp replay.cpp)
 add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_proto ${CMAKE_DL_LIBS})

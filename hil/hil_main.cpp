@@ -26,6 +26,7 @@
 #include "link.hpp"
 #include "params.hpp"
 #include "plant.hpp"
+#include "replay.hpp"
 #include "tandem/can_frame_t.hpp"
 #include "tandem/ctl_state_t.hpp"
 #include "tandem/event_t.hpp"
@@ -872,6 +873,7 @@ void usage(FILE *o)
 {
     std::fprintf(o,
                  "usage: tandem_hil run SCENARIO.scn [options]\n"
+                 "       tandem_hil replay LOG.lcm [--numeric float|fixed] [--identical] [--tolerance-pct P]\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
                  "  --numeric float|fixed  controller build (default float)\n"
@@ -903,6 +905,40 @@ int main(int argc, char **argv)
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
         usage(stdout);
         return argc < 2 ? 2 : 0;
+    }
+    if (std::string(argv[1]) == "replay") {
+        ReplayOptions ro;
+        ro.firmware_dir = o.firmware_dir;
+        for (int i = 2; i < argc; ++i) {
+            std::string a = argv[i];
+            if (a == "--numeric" && i + 1 < argc) {
+                ro.numeric = argv[++i];
+            } else if (a == "--json" && i + 1 < argc) {
+                ro.json = argv[++i];
+            } else if (a == "--identical") {
+                ro.expect_identical = true;
+            } else if (a == "--tolerance-pct" && i + 1 < argc) {
+                ro.tolerance_pct = std::atof(argv[++i]);
+            } else if (a == "--firmware-dir" && i + 1 < argc) {
+                ro.firmware_dir = argv[++i];
+            } else if (ro.log.empty() && a[0] != '-') {
+                ro.log = a;
+            } else {
+                std::fprintf(stderr, "tandem_hil replay: unknown argument '%s'\n", a.c_str());
+                return 2;
+            }
+        }
+        if (ro.log.empty()) {
+            std::fprintf(stderr, "usage: tandem_hil replay LOG.lcm [--numeric float|fixed] [--identical] "
+                                 "[--tolerance-pct P] [--json FILE]\n");
+            return 2;
+        }
+        try {
+            return replay_main(ro);
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "tandem_hil replay: %s\n", e.what());
+            return 2;
+        }
     }
     if (std::string(argv[1]) != "run" || argc < 3) {
         usage(stderr);

@@ -34,6 +34,7 @@ public:
         auto create = (fw_create_fn)dlsym(dl_, FW_CREATE_SYMBOL);
         frame_ = (fw_frame_fn)dlsym(dl_, FW_FRAME_SYMBOL);
         destroy_ = (fw_destroy_fn)dlsym(dl_, FW_DESTROY_SYMBOL);
+        set_applied_ = (fw_set_applied_fn)dlsym(dl_, FW_SET_APPLIED_SYMBOL);
         if (!create || !frame_ || !destroy_) {
             throw std::runtime_error(path + " lacks the firmware entry points");
         }
@@ -53,6 +54,12 @@ public:
         }
     }
     void send(const hal_can_frame_t &f) override { frame_(fw_, &f); }
+    void set_applied(int32_t a, int32_t b) override
+    {
+        if (set_applied_) {
+            set_applied_(fw_, a, b);
+        }
+    }
     bool wait_boot(int) override
     {
         bool got = false;
@@ -85,6 +92,7 @@ private:
     void *fw_ = nullptr;
     fw_frame_fn frame_ = nullptr;
     fw_destroy_fn destroy_ = nullptr;
+    fw_set_applied_fn set_applied_ = nullptr;
     std::deque<hal_can_frame_t> out_;
     fw_trace_t trace_{};
 };

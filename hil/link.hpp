@@ -29,6 +29,8 @@ public:
     // The firmware process is known to be gone (never for inproc).
     virtual bool firmware_gone() { return false; }
     virtual void kill_firmware() {}
+    // Replay: tell an in-process controller which currents were applied.
+    virtual void set_applied(int32_t, int32_t) {}
     // Close the bus and reap the firmware; returns its exit status (0 for inproc).
     virtual int finish() { return 0; }
 };

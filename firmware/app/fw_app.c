@@ -45,6 +45,12 @@ void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p)
     }
 }
 
+void fw_app_set_applied(fw_app_t *app, int32_t ma1, int32_t ma2)
+{
+    app->st.u_prev[0] = num_mul(num_from_decimal(ma1, -3), app->cfg.force_per_amp);
+    app->st.u_prev[1] = num_mul(num_from_decimal(ma2, -3), app->cfg.force_per_amp);
+}
+
 /* num (N or m) as decimal micro-units for a reply */
 static int32_t micro(num_t v)
 {

@@ -32,6 +32,10 @@ typedef struct {
 /* Start with the parameters given (schema defaults where p is NULL). */
 void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p);
 
+/* Replay support: take the currents the drives actually applied (mA) as the
+ * command the observers integrate, instead of the node's own last output. */
+void fw_app_set_applied(fw_app_t *app, int32_t ma1, int32_t ma2);
+
 /* Handle one received frame; may send frames through the hooks. */
 void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f);
 

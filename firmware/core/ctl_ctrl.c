@@ -97,6 +97,7 @@ static void ramp_fin(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t f
         ctl_traj_hold(&st->fin, to);
     }
     st->t_fin = num_zero();
+    st->n_fin = 0;
 }
 
 static num_t fin_now(const ctl_ctrl_state_t *st)
@@ -217,6 +218,7 @@ bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, n
     }
     st->traj = plan;
     st->t_traj = num_zero();
+    st->n_traj = 0;
     if (!step) {
         enter(st, insert ? CTL_MODE_INSERT : CTL_MODE_MOVE);
     }
@@ -371,6 +373,7 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
             st->ad_prev[0] = st->ad_prev[1] = num_zero();
             ctl_traj_hold(&st->traj, tel->xm);
             st->t_traj = num_zero();
+            st->n_traj = 0;
             /* present internal force: F_in = (1 - a) F_1 - a F_2 */
             num_t a = cc->alpha_ff;
             num_t f0 = num_sub(num_mul(num_sub(num_one(), a), F[0]), num_mul(a, F[1]));
@@ -386,8 +389,12 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
     case CTL_MODE_RELEASE: {
         enable = true;
         ctl_coop_in_t ci;
-        ctl_traj_eval(&st->traj, num_add(st->t_traj, cfg->period), &ci.target);
-        ctl_traj_eval(&st->fin, num_add(st->t_fin, cfg->period), &ci.f_in);
+        /* sampled 1 us late: a piece boundary that falls on a sample instant
+         * (the snap steps there, by design) is then taken the same way by both
+         * numeric builds, whose clocks differ by rounding well below that */
+        const num_t late = num_add(cfg->period, num_ratio(1, 1000000));
+        ctl_traj_eval(&st->traj, num_add(st->t_traj, late), &ci.target);
+        ctl_traj_eval(&st->fin, num_add(st->t_fin, late), &ci.f_in);
         ci.xm = tel->xm;
         ci.vm = tel->vm;
         ci.am = tel->am;
@@ -418,8 +425,12 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
         break;
     }
     }
-    st->t_traj = num_add(st->t_traj, cfg->period);
-    st->t_fin = num_add(st->t_fin, cfg->period);
+    /* the clocks count cycles: a time summed period by period drifts by
+     * rounding (in float by tens of microseconds over a second) */
+    st->n_traj++;
+    st->n_fin++;
+    st->t_traj = num_mul(num_from_int((int32_t)st->n_traj), cfg->period);
+    st->t_fin = num_mul(num_from_int((int32_t)st->n_fin), cfg->period);
 
     /* disturbance-observer compensation: the arm observers' unknown
      * acceleration w_i is what the model of eq. 3-29 misses (static friction

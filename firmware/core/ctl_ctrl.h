@@ -92,7 +92,8 @@ typedef struct {
     int32_t pos_counts[2];        /* unwrapped encoder position */
     ctl_obs_state_t obs_m, obs_arm[2];
     num_t t_mode;                 /* time since the current mode began */
-    num_t t_traj;                 /* trajectory clock */
+    num_t t_traj;                 /* trajectory clock (n_traj periods) */
+    uint32_t n_traj, n_fin;
     ctl_traj_t traj;              /* payload target */
     num_t t_fin;
     ctl_traj_t fin;               /* internal force profile */

@@ -56,7 +56,15 @@ static void push_blend(ctl_traj_t *tr, num_t tc, num_t T, num_t dv, ctl_traj_sam
 bool ctl_traj_plan_move(ctl_traj_t *tr, num_t x0, num_t distance, num_t duration, num_t transition)
 {
     ctl_traj_hold(tr, x0);
-    if (!(transition > num_zero()) || num_mul(transition, num_from_int(2)) > duration) {
+    num_t half = num_mul(duration, num_ratio(1, 2));
+    if (transition > half) {
+        /* a transition of exactly half the duration may round a few LSB above it */
+        if (num_sub(transition, half) > num_mul(duration, num_ratio(1, 100000))) {
+            return false;
+        }
+        transition = half;
+    }
+    if (!(transition > num_zero())) {
         return false;
     }
     num_t T = num_mul(transition, num_ratio(1, 2));

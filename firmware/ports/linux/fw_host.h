@@ -20,6 +20,8 @@ typedef void *(*fw_create_fn)(const char *params_path, fw_send_cb send, fw_trace
                               size_t errlen);
 typedef void (*fw_frame_fn)(void *fw, const hal_can_frame_t *f);
 typedef void (*fw_destroy_fn)(void *fw);
+typedef void (*fw_set_applied_fn)(void *fw, int32_t ma1, int32_t ma2);
+#define FW_SET_APPLIED_SYMBOL "tandem_fw_set_applied"
 #define FW_CREATE_SYMBOL "tandem_fw_create"
 #define FW_FRAME_SYMBOL "tandem_fw_frame"
 #define FW_DESTROY_SYMBOL "tandem_fw_destroy"

@@ -30,3 +30,6 @@ EXPORT void *tandem_fw_create(const char *params_path, fw_send_cb send, fw_trace
 EXPORT void tandem_fw_frame(void *fw, const hal_can_frame_t *f) { fw_app_on_frame(fw, f); }
 
 EXPORT void tandem_fw_destroy(void *fw) { free(fw); }
+
+/* replay: the currents the recording says were applied */
+EXPORT void tandem_fw_set_applied(void *fw, int32_t ma1, int32_t ma2) { fw_app_set_applied(fw, ma1, ma2); }

@@ -1,0 +1,148 @@
+// tandem_hil replay: feed the frames a run sent to the controller (from its LCM
+// log) into a controller build in this process and compare the command frames
+// it answers with against the ones the log recorded.
+#include "replay.hpp"
+
+#include <lcm/eventlog.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <stdexcept>
+#include <vector>
+
+#include "link.hpp"
+#include "tandem/can_frame_t.hpp"
+#include "tandem/params_t.hpp"
+#include "tandem_proto.h"
+
+namespace tandem {
+
+namespace {
+struct Cycle {
+    std::vector<hal_can_frame_t> in;
+    bool have_cmd = false;
+    tandem_proto_drive_cmd_t cmd{};
+};
+}  // namespace
+
+int replay_main(const ReplayOptions &o)
+{
+    lcm_eventlog_t *log = lcm_eventlog_create(o.log.c_str(), "r");
+    if (!log) {
+        std::fprintf(stderr, "tandem_hil replay: cannot read '%s'\n", o.log.c_str());
+        return 2;
+    }
+    std::map<int64_t, Cycle> cycles;  // by utime of the cycle
+    std::string params_text;
+    double current_limit = 5.0;
+    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(log));) {
+        std::string ch(ev->channel, ev->channellen);
+        if (ch == "TANDEM_PARAMS") {
+            tandem::params_t p;
+            if (p.decode(ev->data, 0, ev->datalen) > 0) {
+                for (int i = 0; i < p.n; ++i) {
+                    const std::string &n = p.names[i];
+                    if (n.rfind("ctl.", 0) == 0 || n.rfind("model.", 0) == 0) {
+                        char b[64];
+                        std::snprintf(b, sizeof b, "%.17g", p.values[i]);
+                        params_text += n + " " + b + "\n";
+                    }
+                    if (n == "model.current_limit") {
+                        current_limit = p.values[i];
+                    }
+                }
+            }
+        } else if (ch == "TANDEM_CAN") {
+            tandem::can_frame_t f;
+            if (f.decode(ev->data, 0, ev->datalen) > 0) {
+                hal_can_frame_t h{};
+                h.id = (uint32_t)f.id;
+                h.dlc = (uint8_t)f.dlc;
+                std::memcpy(h.data, f.data, 8);
+                Cycle &c = cycles[f.utime];
+                if (f.dir == 0) {
+                    c.in.push_back(h);
+                } else if (h.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+                    c.have_cmd = tandem_proto_drive_cmd_unpack(&c.cmd, h.data, h.dlc) == 0;
+                }
+            }
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    if (params_text.empty() || cycles.empty()) {
+        std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS or TANDEM_CAN\n", o.log.c_str());
+        return 2;
+    }
+    char tmpl[] = "/tmp/tandem_replay_params_XXXXXX";
+    int fd = mkstemp(tmpl);
+    (void)!write(fd, params_text.data(), params_text.size());
+    close(fd);
+    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, tmpl};
+    std::unique_ptr<Link> link = open_link(lo);
+    std::remove(tmpl);
+    link->wait_boot(0);
+
+    long compared = 0, identical = 0, missing = 0;
+    double worst_a = 0;
+    long worst_cycle = -1;
+    long n = 0;
+    for (auto &kv : cycles) {
+        Cycle &c = kv.second;
+        for (auto &f : c.in) {
+            link->send(f);
+        }
+        std::vector<hal_can_frame_t> rx;
+        fw_trace_t tr;
+        bool got = link->wait_command(rx, tr, 0);
+        tandem_proto_drive_cmd_t mine{};
+        for (auto &f : rx) {
+            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+                tandem_proto_drive_cmd_unpack(&mine, f.data, f.dlc);
+            }
+        }
+        if (!o.expect_identical && c.have_cmd) {
+            // across builds: both integrate what was really applied, so a disturbance
+            // observer cannot wander off along its (open-loop) integrator
+            link->set_applied(c.cmd.enable1 ? c.cmd.current1 : 0, c.cmd.enable2 ? c.cmd.current2 : 0);
+        }
+        if (c.have_cmd && got) {
+            ++compared;
+            identical += std::memcmp(&mine, &c.cmd, sizeof mine) == 0 ? 1 : 0;
+            double d = std::max(std::fabs(mine.current1 - c.cmd.current1), std::fabs(mine.current2 - c.cmd.current2)) *
+                       1e-3;
+            if (getenv("TANDEM_REPLAY_DUMP") && d > 0.01) {
+                std::printf("cycle %ld diff %.3f A (%d/%d vs %d/%d)\n", n, d, mine.current1, mine.current2, c.cmd.current1,
+                            c.cmd.current2);
+            }
+            if (d > worst_a) {
+                worst_a = d;
+                worst_cycle = n;
+            }
+        } else if (c.have_cmd != got) {
+            ++missing;
+        }
+        ++n;
+    }
+    const double pct = 100.0 * worst_a / current_limit;
+    std::printf("replay of %s into the %s build: %ld cycles compared, %ld identical, %ld unmatched\n", o.log.c_str(),
+                o.numeric.c_str(), compared, identical, missing);
+    std::printf("  worst current difference %.4f A (%.3f %% of the %.1f A full scale) at cycle %ld\n", worst_a, pct,
+                current_limit, worst_cycle);
+    if (!o.json.empty()) {
+        std::ofstream(o.json) << "{\"cycles\": " << compared << ", \"identical\": " << identical
+                              << ", \"unmatched\": " << missing << ", \"max_current_diff_a\": " << worst_a
+                              << ", \"max_current_diff_pct_fs\": " << pct << "}\n";
+    }
+    if (o.expect_identical) {
+        return (identical == compared && missing == 0) ? 0 : 1;
+    }
+    return (missing == 0 && pct <= o.tolerance_pct) ? 0 : 1;
+}
+
+}  // namespace tandem

@@ -1,0 +1,19 @@
+// replay.hpp - replay a run's controller inputs into a controller build.
+#pragma once
+
+#include <string>
+
+namespace tandem {
+
+struct ReplayOptions {
+    std::string log, numeric = "float", firmware_dir, json;
+    bool expect_identical = false;
+    double tolerance_pct = 0.5;  // of the current limit (full scale)
+};
+
+// Returns 0 when the replayed commands match (bit for bit with
+// expect_identical, else within tolerance_pct of full scale), 1 otherwise,
+// 2 for an unreadable log.
+int replay_main(const ReplayOptions &o);
+
+}  // namespace tandem
