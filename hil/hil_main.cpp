@@ -208,6 +208,16 @@ public:
         sens_alive_ = (sens_alive_ + 1) & 0xF;
         int n = tandem_proto_sensors_pack(buf, &s, sizeof buf);
         out.push_back(frame(TANDEM_PROTO_SENSORS_FRAME_ID, buf, n));
+        if (cycle % 100 == 50) {  // heartbeats at 10 Hz: state 1 = enabled, fault 1 = command timeout
+            for (int i = 0; i < 2; ++i) {
+                struct tandem_proto_hb_drive1_t hb {(uint8_t)(enabled_[i] ? 1 : 0), (uint8_t)(timed_out_[i] ? 1 : 0)};
+                n = tandem_proto_hb_drive1_pack(buf, &hb, sizeof buf);
+                out.push_back(frame(i == 0 ? TANDEM_PROTO_HB_DRIVE1_FRAME_ID : TANDEM_PROTO_HB_DRIVE2_FRAME_ID, buf, n));
+            }
+            struct tandem_proto_hb_sensors_t hs {1, 0};
+            n = tandem_proto_hb_sensors_pack(buf, &hs, sizeof buf);
+            out.push_back(frame(TANDEM_PROTO_HB_SENSORS_FRAME_ID, buf, n));
+        }
         return out;
     }
 
@@ -529,7 +539,8 @@ int Runner::run()
             cf.utime = utime_;
             cf.id = (int32_t)f.id;
             cf.dlc = (int8_t)f.dlc;
-            std::memcpy(cf.data, f.data, 8);
+            std::memset(cf.data, 0, 8);
+            std::memcpy(cf.data, f.data, f.dlc);
             cf.dir = 0;
             log_.write("TANDEM_CAN", utime_, cf);
         }
@@ -541,7 +552,8 @@ int Runner::run()
             cf.utime = utime_;
             cf.id = (int32_t)f.id;
             cf.dlc = (int8_t)f.dlc;
-            std::memcpy(cf.data, f.data, 8);
+            std::memset(cf.data, 0, 8);
+            std::memcpy(cf.data, f.data, f.dlc);
             cf.dir = 1;
             log_.write("TANDEM_CAN", utime_, cf);
             if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {

@@ -14,3 +14,9 @@ gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
 # helper for the Python tests: packs signal values with the generated C code
 add_executable(proto_pack unit/proto_pack.c)
 target_link_libraries(proto_pack PRIVATE tandem_proto)
+
+# benchmarks (run by ./tandem bench, never as tests)
+foreach(numeric float fixed)
+  add_executable(bench_step_${numeric} bench/bench_step.c)
+  target_link_libraries(bench_step_${numeric} PRIVATE tandem_core_${numeric})
+endforeach()

@@ -72,6 +72,7 @@ int socketcand_parse_frame(const char *el, size_t len, hal_can_frame_t *f)
     if (dl % 2 || dl > 16) {
         return 0;
     }
+    memset(f, 0, sizeof *f);
     f->id = (uint32_t)v;
     f->dlc = (uint8_t)(dl / 2);
     for (size_t i = 0; i < dl / 2; ++i) {
@@ -109,6 +110,7 @@ int socketcand_parse_send(const char *el, size_t len, hal_can_frame_t *f)
         return 0;
     }
     p = end;
+    memset(f, 0, sizeof *f);
     f->id = (uint32_t)id;
     f->dlc = (uint8_t)dlc;
     for (unsigned i = 0; i < dlc; ++i) {

@@ -259,6 +259,7 @@ int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms)
         if (read(b->fd, &cf, sizeof cf) != (ssize_t)sizeof cf) {
             return -1;
         }
+        memset(f, 0, sizeof *f);
         f->id = cf.can_id & CAN_SFF_MASK;
         f->dlc = cf.can_dlc > 8 ? 8 : cf.can_dlc;
         memcpy(f->data, cf.data, f->dlc);

@@ -1,0 +1,49 @@
+/* bench_step: cost of one controller step (ctl_ctrl_step, the whole 1 kHz
+ * tick: observers, law, servo) in this numeric build. A grasped payload is
+ * driven through a move with synthetic sensor readings.
+ *   bench_step N   runs N steps and prints ns per step (wall clock) */
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "ctl_ctrl.h"
+
+int main(int argc, char **argv)
+{
+    long n = argc > 1 ? atol(argv[1]) : 200000;
+    static ctl_params_t p;
+    static ctl_ctrl_config_t cfg;
+    static ctl_ctrl_state_t st;
+    ctl_params_defaults(&p);
+    ctl_ctrl_configure(&p, num_ratio(1, 1000), &cfg);
+    ctl_ctrl_init(&st);
+    ctl_inputs_t in = {.complete = true, .sens_status = 1, .defl_um = {10000, -6667}, .enc = {4096, -2731}};
+    ctl_outputs_t out;
+    /* grasp: contact on both sides at once, then hold */
+    ctl_ctrl_step(&cfg, &st, &in, &out);
+    ctl_ctrl_request_mode(&cfg, &st, CTL_MODE_GRASP);
+    for (int i = 0; i < 400; ++i) {
+        ctl_ctrl_step(&cfg, &st, &in, &out);
+    }
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    int32_t acc = 0;
+    for (long k = 0; k < n; ++k) {
+        if (k % 3000 == 0) {
+            ctl_grasp_report_t rep;
+            bool wrong;
+            st.mode = CTL_MODE_HOLD;
+            ctl_ctrl_request_move(&cfg, &st, num_ratio((k / 3000) % 2 ? -1 : 1, 10), false, false, &rep, &wrong);
+        }
+        /* sensor readings wander a little, as noise would */
+        in.defl_um[0] = 10000 + (int32_t)(k % 7) - 3;
+        in.xm_um = (int32_t)(k % 5) - 2;
+        in.enc[0] = 4096 + (int32_t)(k % 3);
+        ctl_ctrl_step(&cfg, &st, &in, &out);
+        acc += out.current_ma[0];
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    double ns = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / (double)n;
+    printf("%s %ld steps %.1f ns/step (checksum %d)\n", CTL_FIXED ? "fixed" : "float", n, ns, (int)(acc & 0xFF));
+    return 0;
+}
