@@ -5,6 +5,13 @@ set(CORE_SRC
   core/ctl_traj.c core/ctl_params.c core/ctl_observer.c core/ctl_coop.c core/ctl_ctrl.c)
 set(CORE_WARN -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow -Wno-sign-conversion)
 
+# host reference build in double precision (the planar reproduction uses its trajectory)
+add_library(tandem_core_double STATIC core/ctl_traj.c)
+add_dependencies(tandem_core_double tandem_params_gen)
+target_include_directories(tandem_core_double PUBLIC core ${TANDEM_GEN})
+target_compile_definitions(tandem_core_double PUBLIC CTL_FIXED=0 CTL_DOUBLE=1)
+target_compile_options(tandem_core_double PRIVATE ${CORE_WARN})
+
 foreach(numeric float fixed)
   add_library(tandem_core_${numeric} STATIC ${CORE_SRC})
   add_dependencies(tandem_core_${numeric} tandem_params_gen)
@@ -47,3 +54,10 @@ target_link_libraries(tandem_host PUBLIC Threads::Threads)
 
 add_executable(tandem_hub ports/linux/hub_main.c)
 target_link_libraries(tandem_hub PRIVATE tandem_host)
+
+# the n-arm library of chapters 2-3 (C++17, Eigen)
+find_package(Eigen3 REQUIRED NO_MODULE)
+add_library(tandem_narm STATIC narm/narm.cpp narm/planar.cpp)
+target_include_directories(tandem_narm PUBLIC narm)
+target_link_libraries(tandem_narm PUBLIC Eigen3::Eigen)
+target_compile_options(tandem_narm PRIVATE -Wall -Wextra -Werror)

@@ -26,3 +26,8 @@ add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_proto ${CMAKE_DL_LIBS})
 target_compile_options(tandem_hil PRIVATE -Wall -Wextra)
+
+# the thesis's planar two-arm simulation (3.7)
+add_executable(tandem_planar planar_main.cpp)
+target_link_libraries(tandem_planar PRIVATE tandem_narm tandem_core_double)
+target_compile_options(tandem_planar PRIVATE -Wall -Wextra)

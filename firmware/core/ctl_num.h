@@ -2,6 +2,8 @@
  *
  * CTL_FIXED=0: num_t is IEEE single precision (float). Compiled with
  *   -Wdouble-promotion -Werror, so no double arithmetic sneaks in.
+ * CTL_DOUBLE=1 (host only): num_t is double, a reference for the other two
+ *   and the numeric type of host-side users of the core (the planar simulation).
  * CTL_FIXED=1: num_t is Q31.32 in an int64_t ("q32"): 31 integer bits,
  *   32 fraction bits, range +-2.1e9, resolution 2.3e-10. Every operation below
  *   saturates at the range ends instead of wrapping. A product takes four
@@ -185,9 +187,13 @@ static inline int32_t num_to_int(num_t v)
     return (int32_t)r;
 }
 
-#else /* float build */
+#else /* float build (and, for host reference use, CTL_DOUBLE) */
 
+#if CTL_DOUBLE
+typedef double num_t;
+#else
 typedef float num_t;
+#endif
 
 static inline num_t num_add(num_t a, num_t b) { return a + b; }
 static inline num_t num_sub(num_t a, num_t b) { return a - b; }
@@ -201,10 +207,10 @@ static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
 {
     num_t v = (num_t)mantissa;
     for (int i = 0; i < exp10; ++i) {
-        v *= 10.0f;
+        v *= (num_t)10;
     }
     for (int i = 0; i < -exp10; ++i) {
-        v /= 10.0f;
+        v /= (num_t)10;
     }
     return v;
 }
@@ -212,20 +218,20 @@ static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
 static inline int64_t num_to_nano(num_t v)
 {
     /* split to keep float's 24-bit mantissa from dropping the small part */
-    float ip = (float)(int64_t)v;
-    float fp = v - ip;
-    return (int64_t)ip * 1000000000ll + (int64_t)(fp * 1.0e9f);
+    num_t ip = (num_t)(int64_t)v;
+    num_t fp = v - ip;
+    return (int64_t)ip * 1000000000ll + (int64_t)(fp * (num_t)1.0e9);
 }
 
 static inline int32_t num_to_int(num_t v)
 {
-    if (v >= 2147483647.0f) {
+    if (v >= (num_t)2147483647.0) {
         return INT32_MAX;
     }
-    if (v <= -2147483648.0f) {
+    if (v <= (num_t)-2147483648.0) {
         return INT32_MIN;
     }
-    return (int32_t)(v >= 0.0f ? v + 0.5f : v - 0.5f);
+    return (int32_t)(v >= (num_t)0 ? v + (num_t)0.5 : v - (num_t)0.5);
 }
 #endif
 
