@@ -61,3 +61,7 @@ add_library(tandem_narm STATIC narm/narm.cpp narm/planar.cpp)
 target_include_directories(tandem_narm PUBLIC narm)
 target_link_libraries(tandem_narm PUBLIC Eigen3::Eigen)
 target_compile_options(tandem_narm PRIVATE -Wall -Wextra -Werror)
+
+find_package(nlohmann_json REQUIRED)
+add_executable(tandem_kin narm/kin_main.cpp)
+target_link_libraries(tandem_kin PRIVATE tandem_narm nlohmann_json::nlohmann_json)

@@ -23,16 +23,17 @@ BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
 
 
 def step_ns(numeric, n=200000):
-    out = subprocess.run([str(BUILD / "tests" / f"bench_step_{numeric}"), str(n)], capture_output=True, text=True,
-                         check=True).stdout
+    exe = "bench_narm" if numeric == "narm" else f"bench_step_{numeric}"
+    out = subprocess.run([str(BUILD / "tests" / exe), str(n)], capture_output=True, text=True, check=True).stdout
     return float(re.search(r"([\d.]+) ns/step", out).group(1))
 
 
 def callgrind_instr(numeric, n):
+    exe = "bench_narm" if numeric == "narm" else f"bench_step_{numeric}"
     with tempfile.TemporaryDirectory() as d:
         outf = Path(d) / "cg.out"
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={outf}",
-                        str(BUILD / "tests" / f"bench_step_{numeric}"), str(n)],
+                        str(BUILD / "tests" / exe), str(n)],
                        capture_output=True, text=True, check=True)
         for line in outf.read_text().splitlines():
             if line.startswith("summary:") or line.startswith("totals:"):
@@ -56,7 +57,7 @@ def main():
     a = ap.parse_args()
 
     print(f"controller step, float vs fixed ({a.repeats} interleaved repeats of 200000 steps)...", flush=True)
-    ns = {"float": [], "fixed": []}
+    ns = {"float": [], "fixed": [], "narm": []}
     for _ in range(a.repeats):
         for k in ns:
             ns[k].append(step_ns(k))
@@ -64,7 +65,7 @@ def main():
 
     print("callgrind instructions per step (difference of 12000 and 2000 steps)...", flush=True)
     instr = {}
-    for k in ("float", "fixed"):
+    for k in ("float", "fixed", "narm"):
         instr[k] = (callgrind_instr(k, 12000) - callgrind_instr(k, 2000)) / 10000
 
     print(f"lock-step HIL, inproc vs hub ({a.repeats} interleaved runs of 'transport')...", flush=True)
@@ -85,6 +86,10 @@ def main():
         f"{med['fixed'] / med['float']:.2f} |",
         f"| controller step, callgrind instructions | {instr['float']:.0f} | {instr['fixed']:.0f} | "
         f"{instr['fixed'] / instr['float']:.2f} |",
+        "",
+        "| n-arm library (chapter 3, double) | ns per step | callgrind instructions per step |",
+        "|---|---|---|",
+        f"| elastic law, 6-D task space, 2 arms (`TaskSpaceLaw<6, 2>::step`) | {med['narm']:.0f} | {instr['narm']:.0f} |",
         "",
         "| lock-step HIL (`transport`, 2622 cycles) | inproc | hub (separate firmware process) | hub / inproc |",
         "|---|---|---|---|",

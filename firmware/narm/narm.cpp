@@ -196,6 +196,34 @@ std::pair<VecX, VecX> example2_deflections(const MatX &K1, const MatX &K2, const
     return {s.solve(mg + K2 * df), s.solve(mg - K1 * df)};
 }
 
+Eigen::Isometry3d SpatialArm::fk(const VecX &q) const
+{
+    Eigen::Isometry3d T = base;
+    for (size_t k = 0; k < dh.size(); ++k) {
+        const DH &p = dh[k];
+        T = T * Eigen::AngleAxisd(q((int)k) + p.offset, Eigen::Vector3d::UnitZ()) *
+            Eigen::Translation3d(p.a, 0, p.d) * Eigen::AngleAxisd(p.alpha, Eigen::Vector3d::UnitX());
+    }
+    return T * tool;
+}
+
+MatX SpatialArm::jacobian(const VecX &q) const
+{
+    const int n = (int)dh.size();
+    MatX J(6, n);
+    const Eigen::Vector3d tip = fk(q).translation();
+    Eigen::Isometry3d T = base;
+    for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d z = T.linear().col(2), o = T.translation();
+        J.block<3, 1>(0, k) = z.cross(tip - o);
+        J.block<3, 1>(3, k) = z;
+        const DH &p = dh[k];
+        T = T * Eigen::AngleAxisd(q(k) + p.offset, Eigen::Vector3d::UnitZ()) * Eigen::Translation3d(p.a, 0, p.d) *
+            Eigen::AngleAxisd(p.alpha, Eigen::Vector3d::UnitX());
+    }
+    return J;
+}
+
 IkResult ik_pseudo_inverse(const IkProblem &p, const VecX &x_d, VecX theta, double k, int max_iter, double tol)
 {
     IkResult r;

@@ -144,6 +144,51 @@ struct ElasticLaw {
     }
 };
 
+// One step of the elastic law for N arms actuated in task space (J = I, as
+// the linear testbed or a linearised arm), tips without viscosity, frames
+// fixed (A constant): from the states, the payload target and the measured
+// payload acceleration, the command u_i of eq. 3-29. Allocation: equal shares.
+template <int D, int N>
+struct TaskSpaceLaw {
+    using Law = ElasticLaw<D, N>;
+    typename Law::Gains g;
+    Mat<D> M, Mi;
+    std::array<Mat<D>, N> W, AKA, C;  // AKA = A K A^T, C = A K^-1 A^T
+    void configure(const typename Law::Design &d, const Mat<D> &M_, const std::array<Mat<D>, N> &W_,
+                   const std::array<Mat<D>, N> &K, const std::array<Mat<D>, N> &A, bool printed_gains = false)
+    {
+        M = M_;
+        Mi = M.inverse();
+        W = W_;
+        g = printed_gains ? Law::gains_as_printed(d, M, W, K, A) : Law::gains(d, M, W, K, A);
+        for (int i = 0; i < N; ++i) {
+            AKA[i] = A[i] * K[i] * A[i].transpose();
+            C[i] = A[i] * K[i].inverse() * A[i].transpose();
+        }
+    }
+    // states: payload xm, vm; hands x[i], v[i]; target held at xmd (rates zero)
+    void step(const Vec<D> &xmd, const Vec<D> &xm, const Vec<D> &vm, const std::array<Vec<D>, N> &x,
+              const std::array<Vec<D>, N> &v, std::array<Vec<D>, N> &u) const
+    {
+        Vec<D> Fs = Vec<D>::Zero(), dFs = Vec<D>::Zero();
+        for (int i = 0; i < N; ++i) {
+            Fs += AKA[i] * (x[i] - xm);
+            dFs += AKA[i] * (v[i] - vm);
+        }
+        const Vec<D> am = Mi * Fs, jm = Mi * dFs;  // measured motion (no external force here)
+        const Vec<D> e = xmd - xm, de = -vm, dde = -am, ddde = -jm;
+        const Vec<D> F0 = g.kpm * e + g.kvm * de;    /* eq. 3-30 (target at rest) */
+        const Vec<D> F1 = g.kpm * de + g.kvm * dde;
+        const Vec<D> F2 = g.kpm * dde + g.kvm * ddde;
+        for (int i = 0; i < N; ++i) {
+            const Vec<D> xd = xm + C[i] * F0 / N;   /* eq. 3-27 */
+            const Vec<D> vd = vm + C[i] * F1 / N;
+            const Vec<D> ad = am + C[i] * F2 / N;
+            u[i] = W[i] * ad + F0 / N + g.kv[i] * (vd - v[i]) + g.kp[i] * (xd - x[i]); /* eq. 3-29 */
+        }
+    }
+};
+
 // ---------------------------------------------------------------- chapter 2
 
 // eq. 2-2: stiffness K_h given in the hand frame seen from the object frame.
@@ -215,6 +260,19 @@ VecX example1_deflection2(const MatX &K1, const MatX &K2, const VecX &df1, const
 // mismatch); with the balance: df1 = (K1+K2)^-1 (m g' + K2 df) (printed with
 // -K2 df: erratum), df2 = (K1+K2)^-1 (m g' - K1 df).
 std::pair<VecX, VecX> example2_deflections(const MatX &K1, const MatX &K2, const VecX &df, const VecX &mg);
+
+// A serial arm in space from Denavit-Hartenberg parameters (standard
+// convention: Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha)).
+struct DH {
+    double a, alpha, d, offset;
+};
+struct SpatialArm {
+    std::vector<DH> dh;
+    Eigen::Isometry3d base = Eigen::Isometry3d::Identity(), tool = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d fk(const VecX &q) const;
+    // geometric Jacobian of the tool point: [v; w] in the base's reference frame (6 x n)
+    MatX jacobian(const VecX &q) const;
+};
 
 // ------------------------------------------------------------------- 2.4 IK
 
