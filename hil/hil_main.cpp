@@ -453,15 +453,18 @@ void Runner::schedule_action(int cycle)
 int Runner::run()
 {
     // the firmware's parameters: the run's ctl.* and model.* values
-    char tmpl[] = "/tmp/tandem_fw_params_XXXXXX";
-    int fd = mkstemp(tmpl);
+    const char *tmpdir = getenv("TMPDIR");
+    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/tandem_fw_params_XXXXXX";
+    std::vector<char> tmpl(tpath.begin(), tpath.end());
+    tmpl.push_back(0);
+    int fd = mkstemp(tmpl.data());
     if (fd < 0) {
         throw std::runtime_error("cannot create a temporary parameter file");
     }
     std::string fw_text = p_.firmware_file_text();
     (void)!write(fd, fw_text.data(), fw_text.size());
     close(fd);
-    std::string params_path = tmpl;
+    std::string params_path = tmpl.data();
 
     Plant plant(p_);
     Nodes nodes(p_, plant);

@@ -79,13 +79,16 @@ int replay_main(const ReplayOptions &o)
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS or TANDEM_CAN\n", o.log.c_str());
         return 2;
     }
-    char tmpl[] = "/tmp/tandem_replay_params_XXXXXX";
-    int fd = mkstemp(tmpl);
+    const char *tmpdir = getenv("TMPDIR");
+    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/tandem_replay_params_XXXXXX";
+    std::vector<char> tmpl(tpath.begin(), tpath.end());
+    tmpl.push_back(0);
+    int fd = mkstemp(tmpl.data());
     (void)!write(fd, params_text.data(), params_text.size());
     close(fd);
-    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, tmpl};
+    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, tmpl.data()};
     std::unique_ptr<Link> link = open_link(lo);
-    std::remove(tmpl);
+    std::remove(tmpl.data());
     link->wait_boot(0);
 
     long compared = 0, identical = 0, missing = 0;

@@ -1,0 +1,254 @@
+#!/usr/bin/env python3
+"""SocketCAN where the kernel has none: vcan in a throwaway qemu guest.
+
+  vcan_vm.py up [IF]                 create and bring up a vcan interface here
+  vcan_vm.py run [--timeout S] [--work DIR] -- COMMAND...
+                                     run COMMAND inside a qemu guest booted from
+                                     Debian's kernel with this machine's root
+                                     shared read-only (9p), DIR (default: the
+                                     current folder) shared back writable at the
+                                     same path, and vcan0 up; prints COMMAND's
+                                     output and returns its exit code
+
+The kernel package comes from Debian's archive (apt-get download) and is kept
+in build/vm. The guest runs an initramfs of busybox and the kernel's own
+modules (virtio, 9p, can, can-raw, can-dev, vcan, in the order modprobe
+resolves), mounts the host root, and chroots into it.
+"""
+import argparse
+import os
+import shlex
+import shutil
+import stat
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
+CACHE = BUILD / "vm"
+MODULES = ["virtio_pci", "virtio_net", "netfs", "fscache", "9pnet", "9pnet_virtio", "9p", "can", "can_raw",
+           "can_dev", "vcan"]
+
+
+def say(msg):
+    print(f"vcan-vm: {msg}", file=sys.stderr, flush=True)
+
+
+class VmError(Exception):
+    pass
+
+
+def need_tools():
+    missing = [t for t in ("qemu-system-x86_64", "depmod", "modprobe") if not shutil.which(t)]
+    if not Path("/bin/busybox").exists() or "statically" not in subprocess.run(
+            ["file", "/bin/busybox"], capture_output=True, text=True).stdout if shutil.which("file") else False:
+        pass
+    if missing:
+        raise VmError(f"missing {' '.join(missing)}: install qemu-system-x86, kmod and busybox-static "
+                      "(./tandem installs them)")
+
+
+def kernel():
+    """Debian's kernel and modules, unpacked in build/vm: (vmlinuz, module root, version)."""
+    CACHE.mkdir(parents=True, exist_ok=True)
+    for d in sorted(CACHE.glob("kernel-*")):
+        vm = list((d / "boot").glob("vmlinuz-*"))
+        if vm:
+            return vm[0], d, vm[0].name[len("vmlinuz-"):]
+    deps = subprocess.run(["apt-cache", "depends", "linux-image-amd64"], capture_output=True, text=True).stdout
+    pkg = next((l.split()[-1] for l in deps.splitlines() if "Depends:" in l and "linux-image-" in l), None)
+    if not pkg:
+        raise VmError("cannot find Debian's kernel package (apt-cache depends linux-image-amd64); "
+                      "run apt-get update")
+    say(f"fetching {pkg} from Debian's archive (once; kept in {CACHE})")
+    with tempfile.TemporaryDirectory() as t:
+        subprocess.run(["apt-get", "download", pkg], cwd=t, check=True, capture_output=True)
+        deb = next(Path(t).glob("*.deb"))
+        dest = CACHE / f"kernel-{pkg}"
+        subprocess.run(["dpkg-deb", "-x", str(deb), str(dest)], check=True)
+    vm = next((dest / "boot").glob("vmlinuz-*"))
+    ver = vm.name[len("vmlinuz-"):]
+    subprocess.run(["depmod", "-b", str(dest), ver], check=True)
+    return vm, dest, ver
+
+
+def module_order(root, ver):
+    order = []
+    for m in MODULES:
+        p = subprocess.run(["modprobe", "-d", str(root), "-S", ver, "--show-depends", m], capture_output=True,
+                           text=True)
+        for line in p.stdout.splitlines():
+            parts = line.split()
+            if parts and parts[0] == "insmod" and parts[1] not in order:
+                order.append(parts[1])
+    if not any(o.endswith("/vcan.ko") or "/vcan.ko" in o for o in order):
+        raise VmError("the kernel package has no vcan module")
+    return order
+
+
+def cpio_newc(files):
+    """A newc cpio archive of (name, mode, data-or-None-for-dir, link-target) entries."""
+    out = bytearray()
+    ino = 1
+
+    def entry(name, mode, data=b""):
+        nonlocal ino
+        nb = name.encode() + b"\0"
+        hdr = "070701" + "".join(f"{x:08x}" for x in (ino, mode, 0, 0, 1, 0, len(data), 0, 0, 0, 0, len(nb), 0))
+        ino += 1
+        out.extend(hdr.encode() + nb)
+        out.extend(b"\0" * ((4 - (110 + len(nb)) % 4) % 4))
+        out.extend(data)
+        out.extend(b"\0" * ((4 - len(data) % 4) % 4))
+
+    for name, mode, data in files:
+        entry(name, mode, data)
+    entry("TRAILER!!!", 0)
+    return bytes(out)
+
+
+INIT = r"""#!/bin/busybox sh
+/bin/busybox mount -t proc proc /proc
+/bin/busybox mount -t sysfs sys /sys
+/bin/busybox mount -t devtmpfs dev /dev
+for m in $(/bin/busybox cat /modules.order); do
+  /bin/busybox insmod /m/$m 2>/dev/null || echo "vcan-vm guest: insmod $m failed"
+done
+/bin/busybox mount -t 9p -o trans=virtio,version=9p2000.L,ro,msize=262144 hostroot /host || echo "vcan-vm guest: no host root"
+WORK=$(/bin/busybox cat /workpath)
+/bin/busybox mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 work "/host$WORK"
+/bin/busybox mount -t proc proc /host/proc
+/bin/busybox mount -t sysfs sys /host/sys
+/bin/busybox mount -t devtmpfs dev /host/dev
+/bin/busybox mount -t tmpfs run /host/run
+/bin/busybox mkdir -p /host/dev/shm /host/dev/pts
+/bin/busybox mount -t tmpfs shm /host/dev/shm
+/bin/busybox chroot /host /bin/sh "$WORK/.vcan-vm/job.sh"
+/bin/busybox sync
+/bin/busybox poweroff -f
+"""
+
+
+def initramfs(path, root, ver, work):
+    order = module_order(root, ver)
+    files = [(d, stat.S_IFDIR | 0o755, b"") for d in ("bin", "dev", "proc", "sys", "host", "m", "tmp")]
+    files.append(("bin/busybox", stat.S_IFREG | 0o755, Path("/bin/busybox").read_bytes()))
+    names = []
+    for p in order:
+        n = Path(p).name
+        files.append((f"m/{n}", stat.S_IFREG | 0o644, Path(p).read_bytes()))
+        names.append(n)
+    files.append(("modules.order", stat.S_IFREG | 0o644, "\n".join(names).encode() + b"\n"))
+    files.append(("workpath", stat.S_IFREG | 0o644, str(work).encode()))
+    files.append(("init", stat.S_IFREG | 0o755, INIT.encode()))
+    Path(path).write_bytes(cpio_newc(files))
+
+
+def run(cmd, work, timeout, quiet=False):
+    need_tools()
+    work = Path(work).resolve()
+    vmlinuz, root, ver = kernel()
+    job_dir = work / ".vcan-vm"
+    if job_dir.exists():
+        shutil.rmtree(job_dir)
+    job_dir.mkdir()
+    env = " ".join(f"{k}={shlex.quote(v)}" for k, v in os.environ.items()
+                   if k in ("PATH", "HOME", "LANG", "TANDEM_BUILD", "TANDEM_VENV", "CI"))
+    (job_dir / "job.sh").write_text(
+        "#!/bin/sh\n"
+        f"export {env}\n" if env else "#!/bin/sh\n")
+    with open(job_dir / "job.sh", "a") as f:
+        # the host's /tmp stays visible (read-only, like the rest of the host root):
+        # temporary files go to the writable share
+        f.write(f"J={shlex.quote(str(job_dir))}\n"
+                "export TMPDIR=\"$J/tmp\"; mkdir -p \"$TMPDIR\"\n"
+                "ip link add dev vcan0 type vcan && ip link set up vcan0 || echo 'vcan-vm guest: no vcan0' >&2\n"
+                f"cd {shlex.quote(os.getcwd())} || exit 97\n"
+                f"{' '.join(shlex.quote(c) for c in cmd)} > \"$J/stdout\" 2> \"$J/stderr\"\n"
+                "echo $? > \"$J/rc\"\n")
+    initrd = job_dir / "initramfs.cpio"
+    initramfs(initrd, root, ver, work)
+    console = job_dir / "console.log"
+    qemu = ["qemu-system-x86_64", "-machine", "q35", "-accel", "tcg,thread=multi", "-cpu", "max", "-smp", "2",
+            "-m", "2048", "-nographic", "-no-reboot", "-monitor", "none", "-serial", f"file:{console}",
+            "-kernel", str(vmlinuz), "-initrd", str(initrd),
+            "-append", "console=ttyS0 quiet loglevel=3 panic=-1 rdinit=/init",
+            "-fsdev", "local,id=r,path=/,security_model=none,readonly=on",
+            "-device", "virtio-9p-pci,fsdev=r,mount_tag=hostroot",
+            "-fsdev", f"local,id=w,path={work},security_model=none",
+            "-device", "virtio-9p-pci,fsdev=w,mount_tag=work",
+            "-nic", "none"]
+    t0 = time.monotonic()
+    if not quiet:
+        say(f"booting Debian kernel {ver} under qemu (TCG) to run: {' '.join(cmd)}")
+    try:
+        subprocess.run(qemu, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                       timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        raise VmError(f"the guest did not finish within {timeout} s (console: {console})")
+    rc_file = job_dir / "rc"
+    if not rc_file.exists():
+        tail = console.read_text(errors="replace")[-2000:] if console.exists() else ""
+        raise VmError(f"the guest stopped without running the command (console {console}):\n{tail}")
+    sys.stdout.write((job_dir / "stdout").read_text(errors="replace"))
+    sys.stderr.write((job_dir / "stderr").read_text(errors="replace"))
+    if not quiet:
+        say(f"guest finished in {time.monotonic() - t0:.1f} s")
+    return int(rc_file.read_text().strip() or 1)
+
+
+def up(ifname):
+    """Create and bring up a vcan interface on this machine, or say exactly why not."""
+    have = subprocess.run(["ip", "link", "show", ifname], capture_output=True, text=True)
+    if have.returncode == 0:
+        subprocess.run(["ip", "link", "set", "up", ifname], check=False)
+        print(f"{ifname} is up")
+        return 0
+    if os.geteuid() != 0:
+        print(f"vcan up: creating {ifname} needs root (CAP_NET_ADMIN): sudo ./tandem vcan up {ifname}",
+              file=sys.stderr)
+        return 1
+    r = subprocess.run(["ip", "link", "add", "dev", ifname, "type", "vcan"], capture_output=True, text=True)
+    if r.returncode != 0:
+        mp = subprocess.run(["modprobe", "vcan"], capture_output=True, text=True) if shutil.which("modprobe") else None
+        if mp is not None and mp.returncode == 0:
+            r = subprocess.run(["ip", "link", "add", "dev", ifname, "type", "vcan"], capture_output=True, text=True)
+        if r.returncode != 0:
+            why = (mp.stderr.strip() if mp is not None and mp.returncode != 0 else r.stderr.strip()) or "unknown"
+            print(f"vcan up: this kernel ({os.uname().release}) lacks vcan: {why}\n"
+                  f"  run the command inside a throwaway VM instead: ./tandem vcan-vm -- COMMAND ...",
+                  file=sys.stderr)
+            return 1
+    subprocess.run(["ip", "link", "set", "up", ifname], check=True)
+    print(f"{ifname} is up")
+    return 0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="what", required=True)
+    u = sub.add_parser("up", help="create and bring up a vcan interface here")
+    u.add_argument("ifname", nargs="?", default="vcan0")
+    r = sub.add_parser("run", help="run a command inside the VM with vcan0 up")
+    r.add_argument("--timeout", type=float, default=900, help="seconds before the guest is killed (default 900)")
+    r.add_argument("--work", default=".", help="folder shared back writable (default: the current one)")
+    r.add_argument("--quiet", action="store_true")
+    r.add_argument("cmd", nargs=argparse.REMAINDER)
+    a = ap.parse_args()
+    if a.what == "up":
+        return up(a.ifname)
+    cmd = a.cmd[1:] if a.cmd[:1] == ["--"] else a.cmd
+    if not cmd:
+        ap.error("no command given (vcan_vm.py run -- COMMAND ...)")
+    try:
+        return run(cmd, a.work, a.timeout, a.quiet)
+    except VmError as e:
+        say(str(e))
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())
