@@ -889,6 +889,7 @@ void usage(FILE *o)
     std::fprintf(o,
                  "usage: tandem_hil run SCENARIO.scn [options]\n"
                  "       tandem_hil replay LOG.lcm [--numeric float|fixed] [--identical] [--tolerance-pct P]\n"
+                 "                         [--candump CAPTURE.log]  (replay a capture; parameters from LOG)\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
                  "  --numeric float|fixed  controller build (default float)\n"
@@ -932,6 +933,8 @@ int main(int argc, char **argv)
                 ro.json = argv[++i];
             } else if (a == "--identical") {
                 ro.expect_identical = true;
+            } else if (a == "--candump" && i + 1 < argc) {
+                ro.candump = argv[++i];
             } else if (a == "--tolerance-pct" && i + 1 < argc) {
                 ro.tolerance_pct = std::atof(argv[++i]);
             } else if (a == "--firmware-dir" && i + 1 < argc) {

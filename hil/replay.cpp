@@ -30,6 +30,89 @@ struct Cycle {
 };
 }  // namespace
 
+// A candump -l capture: "(sec.usec) IFACE ID#HEX". Frames the plant side sends
+// go into the controller in capture order; at each DRIVE_CMD in the capture the
+// controller's own latest command is compared with it.
+static int replay_candump(const ReplayOptions &o, const std::string &params_text, double current_limit)
+{
+    std::ifstream f(o.candump);
+    if (!f) {
+        std::fprintf(stderr, "tandem_hil replay: cannot read '%s'\n", o.candump.c_str());
+        return 2;
+    }
+    if (params_text.empty()) {
+        std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS for the controller\n", o.log.c_str());
+        return 2;
+    }
+    const char *tmpdir = getenv("TMPDIR");
+    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/tandem_replay_params_XXXXXX";
+    std::vector<char> tmpl(tpath.begin(), tpath.end());
+    tmpl.push_back(0);
+    int fd = mkstemp(tmpl.data());
+    (void)!write(fd, params_text.data(), params_text.size());
+    close(fd);
+    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, tmpl.data()};
+    std::unique_ptr<Link> link = open_link(lo);
+    std::remove(tmpl.data());
+    link->wait_boot(0);
+    auto plant_side = [](uint32_t id) {
+        return id == TANDEM_PROTO_SYNC_FRAME_ID || id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ||
+               id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID || id == TANDEM_PROTO_SENSORS_FRAME_ID ||
+               id == TANDEM_PROTO_HOST_CMD_FRAME_ID || id == TANDEM_PROTO_HB_DRIVE1_FRAME_ID ||
+               id == TANDEM_PROTO_HB_DRIVE2_FRAME_ID || id == TANDEM_PROTO_HB_SENSORS_FRAME_ID;
+    };
+    std::vector<hal_can_frame_t> mine;
+    long compared = 0, identical = 0, malformed = 0;
+    std::string line;
+    while (std::getline(f, line)) {
+        char iface[32], body[64];
+        double ts;
+        if (std::sscanf(line.c_str(), "(%lf) %31s %63s", &ts, iface, body) != 3) {
+            ++malformed;
+            continue;
+        }
+        const char *hash = std::strchr(body, '#');
+        if (!hash) {
+            ++malformed;
+            continue;
+        }
+        hal_can_frame_t fr{};
+        fr.id = (uint32_t)std::strtoul(std::string(body, (size_t)(hash - body)).c_str(), nullptr, 16);
+        const char *hex = hash + 1;
+        size_t n = std::strlen(hex) / 2;
+        fr.dlc = (uint8_t)std::min<size_t>(n, 8);
+        for (size_t k = 0; k < fr.dlc; ++k) {
+            fr.data[k] = (uint8_t)std::strtoul(std::string(hex + 2 * k, 2).c_str(), nullptr, 16);
+        }
+        if (plant_side(fr.id)) {
+            link->send(fr);
+            std::vector<hal_can_frame_t> rx;
+            fw_trace_t tr;
+            link->wait_command(rx, tr, 0);
+            for (auto &r : rx) {
+                if (r.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+                    mine.push_back(r);
+                }
+            }
+        } else if (fr.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+            if (mine.empty()) {
+                continue;
+            }
+            hal_can_frame_t m = mine.front();
+            mine.erase(mine.begin());
+            ++compared;
+            identical += (m.dlc == fr.dlc && std::memcmp(m.data, fr.data, fr.dlc) == 0) ? 1 : 0;
+        }
+    }
+    std::printf("replay of capture %s into the %s build: %ld command frames compared, %ld identical "
+                "(%ld unreadable lines)\n", o.candump.c_str(), o.numeric.c_str(), compared, identical, malformed);
+    (void)current_limit;
+    if (!o.json.empty()) {
+        std::ofstream(o.json) << "{\"cycles\": " << compared << ", \"identical\": " << identical << "}\n";
+    }
+    return compared > 0 && identical == compared ? 0 : 1;
+}
+
 int replay_main(const ReplayOptions &o)
 {
     lcm_eventlog_t *log = lcm_eventlog_create(o.log.c_str(), "r");
@@ -75,6 +158,9 @@ int replay_main(const ReplayOptions &o)
         lcm_eventlog_free_event(ev);
     }
     lcm_eventlog_destroy(log);
+    if (!o.candump.empty()) {
+        return replay_candump(o, params_text, current_limit);
+    }
     if (params_text.empty() || cycles.empty()) {
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS or TANDEM_CAN\n", o.log.c_str());
         return 2;

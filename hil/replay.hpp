@@ -7,6 +7,7 @@ namespace tandem {
 
 struct ReplayOptions {
     std::string log, numeric = "float", firmware_dir, json;
+    std::string candump;  // a candump -l capture to replay instead of the log's frames (params still from log)
     bool expect_identical = false;
     double tolerance_pct = 0.5;  // of the current limit (full scale)
 };

@@ -1,0 +1,120 @@
+"""Tier 3: the SocketCAN path. Natively where the kernel has vcan, otherwise
+inside a throwaway qemu guest (./tandem vcan-vm), as one boot for all checks."""
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import can
+import cantools
+import pytest
+
+from conftest import BUILD, HIL, ROOT, run_hil
+
+DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
+VM = ROOT / "tools" / "vcan_vm.py"
+SEED = 5
+SCENARIOS = ["transport", "step-force", "drop"]
+
+
+def kernel_has_vcan():
+    try:
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        s.close()
+    except (AttributeError, OSError):
+        return False
+    return subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode == 0
+
+
+def test_vcan_up_here_says_the_kernel_lacks_vcan_and_points_to_the_vm():
+    if kernel_has_vcan():
+        pytest.skip("this kernel has vcan: the VM path is not needed here")
+    p = subprocess.run([sys.executable, str(VM), "up", "vcan0"], capture_output=True, text=True, timeout=60)
+    assert p.returncode != 0
+    assert "lacks vcan" in p.stderr and "vcan-vm" in p.stderr
+
+
+@pytest.fixture(scope="module")
+def guest_runs():
+    """Run the scenarios over socketcan:vcan0 once (in the VM unless the kernel has vcan)."""
+    out = BUILD / "vmtest"
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    script = ROOT / "tests" / "vm" / "guest_suite.sh"
+    t0 = time.monotonic()
+    if kernel_has_vcan():
+        p = subprocess.run(["sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=900)
+        where = "native"
+    else:
+        if not shutil.which("qemu-system-x86_64"):
+            pytest.fail("qemu-system-x86_64 is missing: ./tandem installs qemu-system-x86")
+        p = subprocess.run([sys.executable, str(VM), "run", "--work", str(out), "--timeout", "600", "--",
+                            "sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=700,
+                           cwd=str(ROOT))
+        where = "vm"
+    took = time.monotonic() - t0
+    print(f"\nSocketCAN runs ({where}) took {took:.1f} s")
+    (out / "timing.txt").write_text(f"{where} {took:.1f}\n")
+    assert p.returncode == 0, p.stdout + p.stderr
+    return out, where
+
+
+def test_inside_the_guest_vcan_up_succeeds(guest_runs):
+    out, where = guest_runs
+    assert (out / "vcan_up.rc").read_text().strip() == "0", (out / "vcan_up.txt").read_text()
+    assert "vcan0 is up" in (out / "vcan_up.txt").read_text()
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_scenarios_over_vcan_match_the_hub_figures_and_logs(guest_runs, tmp_path, scenario):
+    out, _ = guest_runs
+    assert (out / f"{scenario}.rc").read_text().strip() == "0", (out / f"{scenario}.out").read_text()
+    vm = json.loads((out / f"{scenario}.json").read_text())
+    assert vm["bus"] == "socketcan:vcan0" and vm["passed"]
+    hub = run_hil(tmp_path, scenario, "--bus", "hub", "--seed", str(SEED), name=scenario)
+    assert hub.rc == 0
+    for k, v in hub.figures.items():
+        if isinstance(v, float) and v != 0:
+            assert vm["figures"][k] == pytest.approx(v, rel=0.01), k
+    # lock-step: the same seed gives the same log, whatever the transport
+    assert (out / f"{scenario}.lcm").read_bytes() == hub.log.read_bytes()
+
+
+def test_a_candump_capture_decodes_to_the_signals_the_lcm_log_holds(guest_runs):
+    out, _ = guest_runs
+    db = cantools.database.load_file(str(DBC))
+    cap = [m for m in can.LogReader(str(out / "transport.candump.log"))]
+    from tandem_tools import lcmlog
+    msgs, _ = lcmlog.read(out / "transport.lcm")
+    logged = {d: [(f.id, bytes(f.data[:f.dlc])) for f in msgs["TANDEM_CAN"] if f.dir == d] for d in (0, 1)}
+    captured = [(m.arbitration_id, bytes(m.data)) for m in cap]
+    # on the bus the controller's frames interleave with the plant's within a cycle;
+    # each side's frames are all there, in the order the HIL logged them
+    controller_ids = {0x200, 0x300, 0x580, 0x701}
+    plant = [c for c in captured if c[0] not in controller_ids]
+    ctrl = [c for c in captured if c[0] in controller_ids]
+    start = plant.index(logged[0][0])
+    assert plant[start:start + len(logged[0])] == logged[0]
+    cstart = ctrl.index(logged[1][0])
+    assert ctrl[cstart:cstart + len(logged[1])] == logged[1]
+    # and decoded with the DBC, the captured commands are the currents the controller
+    # logged on TANDEM_CTL for the same cycles (u_i = current_i * k_t / r)
+    force_per_amp = 0.05 / (0.01 / (2 * 3.141592653589793))
+    cmds = [db.decode_message(fid, data) for fid, data in ctrl[cstart:] if fid == 0x200]
+    states = msgs["TANDEM_CTL"]
+    assert len(cmds) >= len(states)
+    for c, s in zip(cmds, states):
+        assert c["current1"] == pytest.approx(s.u1 / force_per_amp, abs=6e-4)
+        assert c["current2"] == pytest.approx(s.u2 / force_per_amp, abs=6e-4)
+
+
+def test_replaying_the_capture_into_the_firmware_reproduces_its_commands_bit_for_bit(guest_runs):
+    out, _ = guest_runs
+    p = subprocess.run([str(HIL), "replay", str(out / "transport.lcm"), "--candump",
+                        str(out / "transport.candump.log"), "--numeric", "float"], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert " 0 command frames" not in p.stdout

@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Tandem on the CAN bus, with the DBC (firmware/proto/tandem.dbc).
+
+  can_tool.py decode FILE [--csv]          decode a capture (candump -l .log, python-can .log/.asc/.blf)
+  can_tool.py monitor --bus URL [--seconds S]  decoded live signals (hub:HOST:PORT or socketcan:IF)
+  can_tool.py replay CAPTURE --params-log RUN.lcm [--numeric float|fixed]
+                                           feed a capture's plant-side frames to the controller
+                                           and compare its command frames with the capture's
+"""
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import cantools
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
+DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
+
+
+def open_bus(url):
+    if url.startswith("hub:"):
+        host, port = url[4:].rsplit(":", 1)
+        return can.Bus(interface="socketcand", host=host, port=int(port), channel="can0")
+    if url.startswith("socketcan:"):
+        return can.Bus(interface="socketcan", channel=url.split(":", 1)[1])
+    raise SystemExit(f"can: unknown bus '{url}' (hub:HOST:PORT or socketcan:IF)")
+
+
+def decoded(db, msg):
+    try:
+        m = db.get_message_by_frame_id(msg.arbitration_id)
+    except KeyError:
+        return None, None
+    try:
+        return m.name, m.decode(msg.data, decode_choices=False)
+    except Exception:  # wrong length etc.: shown raw
+        return m.name, None
+
+
+def cmd_decode(a):
+    db = cantools.database.load_file(str(DBC))
+    if not Path(a.file).exists():
+        raise SystemExit(f"can decode: no file '{a.file}'")
+    n = 0
+    for msg in can.LogReader(a.file):
+        name, sig = decoded(db, msg)
+        n += 1
+        if a.csv:
+            if sig:
+                print(",".join([f"{msg.timestamp:.6f}", name] + [f"{k}={v}" for k, v in sig.items()]))
+        else:
+            body = " ".join(f"{k}={v:g}" for k, v in sig.items()) if sig else msg.data.hex()
+            print(f"{msg.timestamp:17.6f} {msg.arbitration_id:03X} {name or '?':<11} {body}")
+    print(f"# {n} frames", file=sys.stderr)
+
+
+def cmd_monitor(a):
+    db = cantools.database.load_file(str(DBC))
+    bus = open_bus(a.bus)
+    latest, counts = {}, {}
+    t_end = time.monotonic() + a.seconds if a.seconds else None
+    last = 0
+    try:
+        while t_end is None or time.monotonic() < t_end:
+            msg = bus.recv(timeout=0.1)
+            if msg is not None:
+                name, sig = decoded(db, msg)
+                if name:
+                    latest[name] = sig
+                    counts[name] = counts.get(name, 0) + 1
+            if time.monotonic() - last > 1.0:
+                last = time.monotonic()
+                for name in sorted(latest):
+                    sig = latest[name] or {}
+                    print(f"{name:<11} {counts[name]:>7}  " + " ".join(f"{k}={v:g}" for k, v in sig.items()))
+                print("--", flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bus.shutdown()
+
+
+def cmd_replay(a):
+    cmd = [str(BUILD / "hil" / "tandem_hil"), "replay", a.params_log, "--candump", a.capture, "--numeric", a.numeric]
+    return subprocess.call(cmd)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="what", required=True)
+    d = sub.add_parser("decode")
+    d.add_argument("file")
+    d.add_argument("--csv", action="store_true")
+    m = sub.add_parser("monitor")
+    m.add_argument("--bus", required=True)
+    m.add_argument("--seconds", type=float, default=0)
+    r = sub.add_parser("replay")
+    r.add_argument("capture")
+    r.add_argument("--params-log", required=True)
+    r.add_argument("--numeric", default="float")
+    a = ap.parse_args()
+    return {"decode": cmd_decode, "monitor": cmd_monitor, "replay": cmd_replay}[a.what](a) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
