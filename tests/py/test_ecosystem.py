@@ -1,0 +1,57 @@
+"""python-can's own command-line tools on Tandem's hub (the same tools work on
+vcan0; the VM test covers candump there)."""
+import re
+import subprocess
+import sys
+import time
+
+import can
+
+from conftest import BUILD, ROOT, run_hil
+
+HUB = BUILD / "firmware" / "tandem_hub"
+
+
+def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path):
+    hub = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(re.search(r":(\d+)$", hub.stdout.readline().strip()).group(1))
+        logfile = tmp_path / "run.log"
+        logger = subprocess.Popen([sys.executable, "-m", "can.logger", "-i", "socketcand", "-c", "can0",
+                                   "--bus-kwargs", "host=127.0.0.1", f"port={port}", "-f", str(logfile)],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(1.5)  # let it connect
+        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}")
+        time.sleep(1.0)
+        logger.terminate()
+        logger.wait(timeout=10)
+        assert r.rc == 0, r.out
+        frames = list(can.LogReader(str(logfile)))
+        ids = {m.arbitration_id for m in frames}
+        assert {0x080, 0x181, 0x182, 0x190, 0x200, 0x701} <= ids
+        assert sum(1 for m in frames if m.arbitration_id == 0x080) >= 0.9 * r.report["cycles"]
+        # ./tandem can decode reads python-can's log with the DBC
+        p = subprocess.run([sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode", str(logfile)],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert "DRIVE_CMD" in p.stdout and "current1=" in p.stdout and "SENSORS" in p.stdout
+    finally:
+        hub.terminate()
+        hub.wait(timeout=10)
+
+
+def test_can_monitor_shows_decoded_live_signals(tmp_path):
+    hub = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(re.search(r":(\d+)$", hub.stdout.readline().strip()).group(1))
+        mon = subprocess.Popen([sys.executable, str(ROOT / "tools" / "can_tool.py"), "monitor", "--bus",
+                                f"hub:127.0.0.1:{port}", "--seconds", "6"], stdout=subprocess.PIPE, text=True)
+        time.sleep(1.0)
+        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}", "--realtime")
+        out, _ = mon.communicate(timeout=30)
+        assert r.rc == 0
+        assert re.search(r"DRIVE_CMD\s+\d+\s+current1=", out), out[-2000:]
+        assert "HB_CTRL" in out
+    finally:
+        hub.terminate()
+        hub.wait(timeout=10)
