@@ -333,6 +333,7 @@ private:
     void host_cmd(int op, int index, const std::string &value_text);
     void param_write(const std::string &name, const std::string &value_text);
     void event(const std::string &kind, const std::string &text);
+    void log_frame(const hal_can_frame_t &f, int dir);
     void schedule_action(int cycle);
     void analyse(Json &figs, bool &passed, std::vector<std::string> &lines);
     void check(bool ok, const std::string &what, std::vector<std::string> &lines, bool &passed)
@@ -363,6 +364,18 @@ private:
     bool stand_removed_ = false;
     bool killed_ = false;
 };
+
+void Runner::log_frame(const hal_can_frame_t &f, int dir)
+{
+    tandem::can_frame_t cf;
+    cf.utime = utime_;
+    cf.id = (int32_t)f.id;
+    cf.dlc = (int8_t)f.dlc;
+    std::memset(cf.data, 0, 8);
+    std::memcpy(cf.data, f.data, f.dlc);
+    cf.dir = (int8_t)dir;  // 0 sent by the HIL, 1 from the controller
+    log_.write("TANDEM_CAN", utime_, cf);
+}
 
 void Runner::event(const std::string &kind, const std::string &text)
 {
@@ -453,18 +466,7 @@ void Runner::schedule_action(int cycle)
 int Runner::run()
 {
     // the firmware's parameters: the run's ctl.* and model.* values
-    const char *tmpdir = getenv("TMPDIR");
-    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/tandem_fw_params_XXXXXX";
-    std::vector<char> tmpl(tpath.begin(), tpath.end());
-    tmpl.push_back(0);
-    int fd = mkstemp(tmpl.data());
-    if (fd < 0) {
-        throw std::runtime_error("cannot create a temporary parameter file");
-    }
-    std::string fw_text = p_.firmware_file_text();
-    (void)!write(fd, fw_text.data(), fw_text.size());
-    close(fd);
-    std::string params_path = tmpl.data();
+    const std::string params_path = write_temp_file("tandem_fw_params", p_.firmware_file_text());
 
     Plant plant(p_);
     Nodes nodes(p_, plant);
@@ -538,27 +540,13 @@ int Runner::run()
         }
         for (auto &f : tx) {
             link_->send(f);
-            tandem::can_frame_t cf;
-            cf.utime = utime_;
-            cf.id = (int32_t)f.id;
-            cf.dlc = (int8_t)f.dlc;
-            std::memset(cf.data, 0, 8);
-            std::memcpy(cf.data, f.data, f.dlc);
-            cf.dir = 0;
-            log_.write("TANDEM_CAN", utime_, cf);
+            log_frame(f, 0);
         }
         std::vector<hal_can_frame_t> rx;
         fw_trace_t tr{};
         bool got = link_->firmware_gone() ? false : link_->wait_command(rx, tr, o_.cycle_timeout_ms);
         for (auto &f : rx) {
-            tandem::can_frame_t cf;
-            cf.utime = utime_;
-            cf.id = (int32_t)f.id;
-            cf.dlc = (int8_t)f.dlc;
-            std::memset(cf.data, 0, 8);
-            std::memcpy(cf.data, f.data, f.dlc);
-            cf.dir = 1;
-            log_.write("TANDEM_CAN", utime_, cf);
+            log_frame(f, 1);
             if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                 struct tandem_proto_drive_cmd_t c;
                 if (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0) {

@@ -276,6 +276,21 @@ private:
 
 }  // namespace
 
+std::string write_temp_file(const std::string &prefix, const std::string &text)
+{
+    const char *tmpdir = getenv("TMPDIR");
+    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/" + prefix + "_XXXXXX";
+    std::vector<char> tmpl(tpath.begin(), tpath.end());
+    tmpl.push_back(0);
+    int fd = mkstemp(tmpl.data());
+    if (fd < 0) {
+        throw std::runtime_error("cannot create a temporary file in " + tpath.substr(0, tpath.rfind('/')));
+    }
+    (void)!write(fd, text.data(), text.size());
+    close(fd);
+    return tmpl.data();
+}
+
 std::unique_ptr<Link> open_link(const LinkOptions &o)
 {
     if (o.bus == "inproc") {

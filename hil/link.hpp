@@ -45,4 +45,7 @@ struct LinkOptions {
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.
 std::unique_ptr<Link> open_link(const LinkOptions &o);
 
+// Write text to a new file in $TMPDIR (or /tmp) named PREFIX_XXXXXX; returns its path.
+std::string write_temp_file(const std::string &prefix, const std::string &text);
+
 }  // namespace tandem

@@ -30,10 +30,21 @@ struct Cycle {
 };
 }  // namespace
 
+// the controller build under test, in this process, with the recorded parameters
+static std::unique_ptr<Link> replay_controller(const ReplayOptions &o, const std::string &params_text)
+{
+    const std::string path = write_temp_file("tandem_replay_params", params_text);
+    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, path};
+    std::unique_ptr<Link> link = open_link(lo);
+    std::remove(path.c_str());
+    link->wait_boot(0);
+    return link;
+}
+
 // A candump -l capture: "(sec.usec) IFACE ID#HEX". Frames the plant side sends
 // go into the controller in capture order; at each DRIVE_CMD in the capture the
 // controller's own latest command is compared with it.
-static int replay_candump(const ReplayOptions &o, const std::string &params_text, double current_limit)
+static int replay_candump(const ReplayOptions &o, const std::string &params_text)
 {
     std::ifstream f(o.candump);
     if (!f) {
@@ -44,24 +55,14 @@ static int replay_candump(const ReplayOptions &o, const std::string &params_text
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS for the controller\n", o.log.c_str());
         return 2;
     }
-    const char *tmpdir = getenv("TMPDIR");
-    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/tandem_replay_params_XXXXXX";
-    std::vector<char> tmpl(tpath.begin(), tpath.end());
-    tmpl.push_back(0);
-    int fd = mkstemp(tmpl.data());
-    (void)!write(fd, params_text.data(), params_text.size());
-    close(fd);
-    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, tmpl.data()};
-    std::unique_ptr<Link> link = open_link(lo);
-    std::remove(tmpl.data());
-    link->wait_boot(0);
+    std::unique_ptr<Link> link = replay_controller(o, params_text);
     auto plant_side = [](uint32_t id) {
         return id == TANDEM_PROTO_SYNC_FRAME_ID || id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ||
                id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID || id == TANDEM_PROTO_SENSORS_FRAME_ID ||
                id == TANDEM_PROTO_HOST_CMD_FRAME_ID || id == TANDEM_PROTO_HB_DRIVE1_FRAME_ID ||
                id == TANDEM_PROTO_HB_DRIVE2_FRAME_ID || id == TANDEM_PROTO_HB_SENSORS_FRAME_ID;
     };
-    std::vector<hal_can_frame_t> mine;
+    std::vector<hal_can_frame_t> mine, theirs;
     long compared = 0, identical = 0, malformed = 0;
     std::string line;
     while (std::getline(f, line)) {
@@ -95,18 +96,21 @@ static int replay_candump(const ReplayOptions &o, const std::string &params_text
                 }
             }
         } else if (fr.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
-            if (mine.empty()) {
-                continue;
-            }
-            hal_can_frame_t m = mine.front();
+            theirs.push_back(fr);
+        }
+        // a listener on a multi-CPU bus may see a command before the last input that
+        // caused it: pair the two sequences in order, whenever both have one
+        while (!mine.empty() && !theirs.empty()) {
+            const hal_can_frame_t m = mine.front(), t = theirs.front();
             mine.erase(mine.begin());
+            theirs.erase(theirs.begin());
             ++compared;
-            identical += (m.dlc == fr.dlc && std::memcmp(m.data, fr.data, fr.dlc) == 0) ? 1 : 0;
+            const bool same = m.dlc == t.dlc && std::memcmp(m.data, t.data, t.dlc) == 0;
+            identical += same ? 1 : 0;
         }
     }
     std::printf("replay of capture %s into the %s build: %ld command frames compared, %ld identical "
                 "(%ld unreadable lines)\n", o.candump.c_str(), o.numeric.c_str(), compared, identical, malformed);
-    (void)current_limit;
     if (!o.json.empty()) {
         std::ofstream(o.json) << "{\"cycles\": " << compared << ", \"identical\": " << identical << "}\n";
     }
@@ -159,23 +163,13 @@ int replay_main(const ReplayOptions &o)
     }
     lcm_eventlog_destroy(log);
     if (!o.candump.empty()) {
-        return replay_candump(o, params_text, current_limit);
+        return replay_candump(o, params_text);
     }
     if (params_text.empty() || cycles.empty()) {
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS or TANDEM_CAN\n", o.log.c_str());
         return 2;
     }
-    const char *tmpdir = getenv("TMPDIR");
-    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/tandem_replay_params_XXXXXX";
-    std::vector<char> tmpl(tpath.begin(), tpath.end());
-    tmpl.push_back(0);
-    int fd = mkstemp(tmpl.data());
-    (void)!write(fd, params_text.data(), params_text.size());
-    close(fd);
-    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, tmpl.data()};
-    std::unique_ptr<Link> link = open_link(lo);
-    std::remove(tmpl.data());
-    link->wait_boot(0);
+    std::unique_ptr<Link> link = replay_controller(o, params_text);
 
     long compared = 0, identical = 0, missing = 0;
     double worst_a = 0;

@@ -118,3 +118,21 @@ def test_replaying_the_capture_into_the_firmware_reproduces_its_commands_bit_for
                        timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert " 0 command frames" not in p.stdout
+
+
+def test_python_can_logger_records_from_vcan0(guest_runs):
+    out, _ = guest_runs
+    frames = list(can.LogReader(str(out / "pycan.log")))
+    ids = {m.arbitration_id for m in frames}
+    assert {0x080, 0x181, 0x182, 0x190, 0x200} <= ids
+    grasp = json.loads((out / "grasp.json").read_text())
+    assert sum(1 for m in frames if m.arbitration_id == 0x080) >= 0.9 * grasp["cycles"]
+
+
+def test_canplayer_replay_into_a_firmware_process_gives_the_same_commands(guest_runs):
+    out, _ = guest_runs
+    assert (out / "canplayer.rc").read_text().strip() == "0"
+    orig = [bytes(m.data) for m in can.LogReader(str(out / "transport.candump.log")) if m.arbitration_id == 0x200]
+    again = [bytes(m.data) for m in can.LogReader(str(out / "replay.cmds.log")) if m.arbitration_id == 0x200]
+    assert len(orig) > 2000
+    assert again == orig

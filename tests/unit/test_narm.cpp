@@ -467,3 +467,30 @@ TEST(Chapter3, newton_euler_force_and_pseudo_inverse_allocation)
     VecX f0 = allocate_pinv(J, Fo, VecX::Zero(12));
     EXPECT_LT((f0.head(6) - f0.tail(6)).norm(), 1e-12);  // minimum norm: half each
 }
+
+TEST(Chapter3, split_allocation_keeps_the_sum_and_gives_each_arm_its_component)
+{
+    // 3.4.2, example 1: a big robot carries all feedforward and gravity, the
+    // small one only the feedback outside the gravity direction (eq. 3-13)
+    Vec<3> ff(0.5, -1.0, 9.81), fb(0.2, 0.1, -0.3);
+    Mat<3> Pg = Vec<3>(0, 0, 1).asDiagonal(), I = Mat<3>::Identity();
+    std::vector<Mat<3>> Sff = {I, Mat<3>::Zero()}, Sfb = {Pg, I - Pg};
+    std::vector<Vec<3>> fin = {Vec<3>(1, 0, 0), Vec<3>(-1, 0, 0)};
+    auto f = allocate_split<3>(ff, fb, Sff, Sfb, fin);
+    EXPECT_LT((f[0] + f[1] - ff - fb).norm(), 1e-12);
+    EXPECT_NEAR(f[1](2), 0, 1e-12);                  // nothing along gravity for the small robot
+    EXPECT_NEAR(f[1](0), fb(0) - 1.0, 1e-12);        // its feedback share plus its internal force
+}
+
+TEST(Chapter3, rigid_arm_gains_of_3_24_give_the_designed_error_dynamics)
+{
+    // 3.5: (M + sum W_i) e'' + K_vm e' + K_pm e = 0 with K_pm = W K_pmd, K_vm = W K_vmd
+    // gives e'' + K_vmd e' + K_pmd e = 0. (Eq. 3-23 prints "e'' - K_vmd e' + ...":
+    // a sign slip; 3-24 and the text need the plus.)
+    Mat<3> M = random_spd<3>(0.5, 2), kpmd = Vec<3>(400, 900, 100).asDiagonal(), kvmd = Vec<3>(40, 60, 20).asDiagonal();
+    std::vector<Mat<3>> Wa = {random_spd<3>(1, 3), random_spd<3>(1, 3)};
+    auto g = rigid_gains<3>(M, Wa, kpmd, kvmd);
+    Mat<3> W = M + Wa[0] + Wa[1];
+    EXPECT_LT((W.inverse() * g.kpm - kpmd).norm(), 1e-9);
+    EXPECT_LT((W.inverse() * g.kvm - kvmd).norm(), 1e-9);
+}

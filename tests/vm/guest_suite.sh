@@ -22,3 +22,24 @@ for s in step-force drop; do
      --log "$OUT/$s.lcm" --report "$OUT/$s.json" > "$OUT/$s.out" 2>&1
   echo $? > "$OUT/$s.rc"
 done
+# python-can's logger on vcan0 while a run goes on
+"$PY" -m can.logger -i socketcan -c vcan0 -f "$OUT/pycan.log" > /dev/null 2>&1 &
+LG=$!
+sleep 2
+"$HIL" run "$ROOT/hil/scenarios/grasp.scn" --bus socketcan:vcan0 --seed "$SEED" --quiet \
+   --report "$OUT/grasp.json" > "$OUT/grasp.out" 2>&1
+sleep 1
+kill -INT $LG; sleep 1
+# canplayer feeds the transport capture's plant-side frames to a fresh firmware
+# process on vcan0; candump records the commands it answers with
+PYTHONPATH="$ROOT/tools" "$PY" -m tandem_tools.fwparams "$OUT/transport.lcm" > "$OUT/fw.params"
+"$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" &
+FW=$!
+candump -L vcan0,200:7FF > "$OUT/replay.cmds.log" &
+CD=$!
+sleep 1
+grep -v -E ' (200|300|580|701)#' "$OUT/transport.candump.log" > "$OUT/plant_only.log"
+canplayer -I "$OUT/plant_only.log" vcan0=vcan0
+echo $? > "$OUT/canplayer.rc"
+sleep 1
+kill $CD $FW
