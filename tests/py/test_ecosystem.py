@@ -55,3 +55,36 @@ def test_can_monitor_shows_decoded_live_signals(tmp_path):
     finally:
         hub.terminate()
         hub.wait(timeout=10)
+
+
+def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path):
+    """The curses tools run in tmux panes (a terminal, as a person would use them)."""
+    import shutil
+    if not shutil.which("tmux"):
+        import pytest
+        pytest.fail("tmux is missing (./tandem installs it)")
+    hub = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
+    sock = str(tmp_path / "tmux.sock")
+    try:
+        port = int(re.search(r":(\d+)$", hub.stdout.readline().strip()).group(1))
+        kw = ["--bus-kwargs", "host=127.0.0.1", f"port={port}"]
+        dbc = str(ROOT / "firmware" / "proto" / "tandem.dbc")
+        mon = " ".join([sys.executable, "-m", "cantools", "monitor", dbc, "-i", "socketcand", "-c", "can0", *kw])
+        view = " ".join([sys.executable, "-m", "can.viewer", "-i", "socketcand", "-c", "can0", *kw])
+        for name, cmd in (("mon", mon), ("view", view)):
+            subprocess.run(["tmux", "-S", sock, "new-session", "-d", "-s", name, "-x", "200", "-y", "60",
+                            f"{cmd} 2>/dev/null; sleep 60"], check=True)
+        time.sleep(2.0)
+        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}", "--realtime")
+        time.sleep(1.0)
+        screens = {n: subprocess.run(["tmux", "-S", sock, "capture-pane", "-p", "-t", n], capture_output=True,
+                                     text=True).stdout for n in ("mon", "view")}
+        assert r.rc == 0
+        assert "DRIVE_CMD(" in screens["mon"] and "current1:" in screens["mon"], screens["mon"]
+        # every frame on the bus decoded with the DBC, none discarded
+        assert re.search(r"Received: \d{4,}, Discarded: 0, Errors: 0", screens["mon"]), screens["mon"]
+        assert "0x200" in screens["view"] and "0x190" in screens["view"], screens["view"]
+    finally:
+        subprocess.run(["tmux", "-S", sock, "kill-server"], capture_output=True)
+        hub.terminate()
+        hub.wait(timeout=10)
