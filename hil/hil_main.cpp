@@ -790,6 +790,8 @@ void Runner::analyse(Json &figs, bool &passed, std::vector<std::string> &lines)
         } else {
             // while the move's blends run, their jerk keeps the arm errors at a few um:
             // more than 2 % of the initial error, so the arm figure is reported, not judged
+            std::snprintf(b1, sizeof b1, "arms settle in %.1f ms, designed %.1f ms (reported, not judged)", as * 1e3,
+                          as_exp * 1e3);
             lines.push_back(std::string("  info  ") + b1);
         }
     }
