@@ -42,10 +42,9 @@ class VmError(Exception):
 
 
 def need_tools():
-    missing = [t for t in ("qemu-system-x86_64", "depmod", "modprobe") if not shutil.which(t)]
-    if not Path("/bin/busybox").exists() or "statically" not in subprocess.run(
-            ["file", "/bin/busybox"], capture_output=True, text=True).stdout if shutil.which("file") else False:
-        pass
+    missing = [t for t in ("qemu-system-x86_64", "depmod", "modprobe", "apt-get", "dpkg-deb") if not shutil.which(t)]
+    if not Path("/bin/busybox").exists():
+        missing.append("/bin/busybox")
     if missing:
         raise VmError(f"missing {' '.join(missing)}: install qemu-system-x86, kmod and busybox-static "
                       "(./tandem installs them)")
