@@ -1,4 +1,5 @@
-/* ctl_num.h - the one numeric type of the control core, built two ways.
+/* ctl_num.h - the one numeric type of the control core: float or fixed point
+ * on the target, and a double reference on the host.
  *
  * CTL_FIXED=0: num_t is IEEE single precision (float). Compiled with
  *   -Wdouble-promotion -Werror, so no double arithmetic sneaks in.
@@ -8,9 +9,11 @@
  *   32 fraction bits, range +-2.1e9, resolution 2.3e-10. Every operation below
  *   saturates at the range ends instead of wrapping. A product takes four
  *   32x32->64 partial products (no __int128, so it builds for any 32-bit MCU);
- *   the accumulator is that 128-bit sum, rounded to nearest once. Division is
- *   a shift-subtract loop and is used only when a configuration is built,
- *   never in the 1 kHz step.
+ *   the accumulator is that 128-bit sum, rounded to nearest once. num_div is
+ *   a shift-subtract loop used only when a configuration is built. In the
+ *   1 kHz step the only divisions are the three int64 ones of num_from_decimal
+ *   that turn sensor micrometres into metres exactly (a libgcc helper on a
+ *   32-bit MCU; multiplying by a rounded 1e-6 would be 1.2 um off at 0.15 m).
  *
  * The core code is written once against these helpers; tests hold the fixed
  * build against the float build.
