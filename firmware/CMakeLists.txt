@@ -46,7 +46,8 @@ endforeach()
 
 # host-side transports and helpers (Linux)
 add_library(tandem_host STATIC
-  ports/linux/tandem_bus.c ports/linux/socketcand_text.c ports/linux/tandem_hub.c ports/linux/decimal.c)
+  ports/linux/tandem_bus.c ports/linux/socketcand_text.c ports/linux/tandem_hub.c ports/linux/decimal.c
+  ports/linux/time_linux.c)
 target_include_directories(tandem_host PUBLIC ports/linux hal app)
 target_compile_options(tandem_host PRIVATE -Wall -Wextra -Werror)
 find_package(Threads REQUIRED)

@@ -300,6 +300,12 @@ public:
     }
     Json &boolean(const std::string &k, bool v) { return raw(k, v ? "true" : "false"); }
     Json &obj(const std::string &k, const Json &o) { return raw(k, o.text()); }
+    Json &pair(const std::string &k, double a, double b)
+    {
+        char t[96];
+        std::snprintf(t, sizeof t, "[%.9g, %.9g]", a, b);
+        return raw(k, t);
+    }
     std::string text() const { return "{" + body_ + "}"; }
 
 private:
@@ -832,6 +838,8 @@ void Runner::analyse(Json &figs, bool &passed, std::vector<std::string> &lines)
         const double d1_exp = f1 / p_.get("model.k1"), d2_exp = f2 / p_.get("model.k2");
         figs.num("steady_deviation_m", dev)
             .num("expected_deviation_m", dev_exp)
+            .pair("spring_deflection_m", mean_tail(d1, 500), mean_tail(d2, 500))
+            .pair("expected_spring_deflection_m", d1_exp, d2_exp)
             .num("spring_deflection1_m", mean_tail(d1, 500))
             .num("spring_deflection2_m", mean_tail(d2, 500))
             .num("expected_spring_deflection1_m", d1_exp)

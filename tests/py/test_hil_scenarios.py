@@ -54,8 +54,9 @@ def test_step_force_gives_the_set_compliance_without_being_told(hil, pset, numer
     assert f["steady_deviation_m"] == pytest.approx(F / (M * p["kpmd"]), rel=0.03)
     # the arms then carry -F by the feedback share on top of the squeeze
     a = p["alpha"]
-    assert f["spring_deflection1_m"] == pytest.approx((p["f_in"] - a * F) / p["k1"], rel=0.03)
-    assert f["spring_deflection2_m"] == pytest.approx(-(p["f_in"] + (1 - a) * F) / p["k2"], rel=0.03)
+    d1, d2 = f["spring_deflection_m"]
+    assert d1 == pytest.approx((p["f_in"] - a * F) / p["k1"], rel=0.03)
+    assert d2 == pytest.approx(-(p["f_in"] + (1 - a) * F) / p["k2"], rel=0.03)
     assert r.rc == 0, r.out
 
 

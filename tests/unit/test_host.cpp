@@ -158,3 +158,11 @@ TEST(FwApp, out_of_range_parameter_write_gets_an_error_reply)
     EXPECT_EQ(r.seq, 3);
     EXPECT_NEAR((double)app.params.v[ctl_param_find("ctl.kpmd")], 900.0, 1e-9); /* unchanged */
 }
+
+TEST(LinuxPort, monotonic_time_advances)
+{
+    uint32_t a = hal_time_us();
+    usleep(2000);
+    uint32_t b = hal_time_us();
+    EXPECT_GE((uint32_t)(b - a), 1500u); /* wrapping difference, as the contract allows */
+}
