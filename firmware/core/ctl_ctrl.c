@@ -335,10 +335,6 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
                         : num_zero();
     }
     tel->am = grasped ? num_add(num_mul(num_add(Fp[0], Fp[1]), cc->inv_M), tel->wm) : num_zero();
-    for (int i = 0; i < 2; ++i) {
-        num_t fr = num_add(num_mul(cc->b[i], tel->v[i]), ctl_coulomb(cc->fc[i], tel->v[i], cc->inv_vel_eps));
-        tel->a[i] = num_add(num_mul(num_sub(num_sub(st->u_prev[i], Fp[i]), fr), cc->inv_W[i]), st->obs_arm[i].w);
-    }
 
     num_t u[2] = {num_zero(), num_zero()};
     bool enable = false;

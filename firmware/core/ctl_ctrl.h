@@ -77,7 +77,7 @@ typedef struct {
 typedef struct {
     ctl_traj_sample_t target, f_in;
     num_t xm, vm, am, wm;         /* payload estimate (predicted to the next sample) */
-    num_t x[2], v[2], a[2];       /* hand estimates */
+    num_t x[2], v[2];             /* hand estimates */
     ctl_coop_out_t law;
     num_t u_applied[2];
 } ctl_ctrl_tel_t;
