@@ -131,6 +131,22 @@ int dof_by_count(int m, int me, int n, int ne, int p_e)
     return 6 * (joints - 1) - 5 * joints - p_e; /* eq. 2-11 */
 }
 
+// Greedily the first columns of A that stay linearly independent, at most `limit`.
+static std::vector<int> independent_columns(const MatX &A, int limit, double tol)
+{
+    std::vector<int> pick;
+    MatX cols(A.rows(), 0);
+    for (int j = 0; j < A.cols() && (int)pick.size() < limit; ++j) {
+        MatX t(A.rows(), cols.cols() + 1);
+        t << cols, A.col(j);
+        if (rank(t, tol) == t.cols()) {
+            cols = t;
+            pick.push_back(j);
+        }
+    }
+    return pick;
+}
+
 ClosedChain analyse_chain(const MatX &J1, const MatX &J2, const Split &s1, const Split &s2, const MatX &K1,
                           const MatX &K2)
 {
@@ -160,15 +176,7 @@ ClosedChain analyse_chain(const MatX &J1, const MatX &J2, const Split &s1, const
     c.Jo.block(0, c.m, d, c.me) = s1.Vf;
     c.mobility = rank(c.Jo * c.Pnw, 1e-8); /* eq. 2-23 */
     // eq. 2-20: pick joints greedily whose rows of Pnw are independent
-    MatX rows(0, N);
-    for (int j = 0; j < N && (int)c.representative.size() < c.dof; ++j) {
-        MatX trial(rows.rows() + 1, N);
-        trial << rows, c.Pnw.row(j);
-        if (rank(trial, 1e-8) == trial.rows()) {
-            rows = trial;
-            c.representative.push_back(j);
-        }
-    }
+    c.representative = independent_columns(c.Pnw.transpose(), c.dof, 1e-8);
     return c;
 }
 
@@ -196,13 +204,18 @@ std::pair<VecX, VecX> example2_deflections(const MatX &K1, const MatX &K2, const
     return {s.solve(mg + K2 * df), s.solve(mg - K1 * df)};
 }
 
+// one link's transform: Rot_z(q + offset) Trans_z(d) Trans_x(a) Rot_x(alpha)
+static Eigen::Isometry3d dh_link(const DH &p, double q)
+{
+    Eigen::Isometry3d T(Eigen::AngleAxisd(q + p.offset, Eigen::Vector3d::UnitZ()));
+    return T * Eigen::Translation3d(p.a, 0, p.d) * Eigen::AngleAxisd(p.alpha, Eigen::Vector3d::UnitX());
+}
+
 Eigen::Isometry3d SpatialArm::fk(const VecX &q) const
 {
     Eigen::Isometry3d T = base;
     for (size_t k = 0; k < dh.size(); ++k) {
-        const DH &p = dh[k];
-        T = T * Eigen::AngleAxisd(q((int)k) + p.offset, Eigen::Vector3d::UnitZ()) *
-            Eigen::Translation3d(p.a, 0, p.d) * Eigen::AngleAxisd(p.alpha, Eigen::Vector3d::UnitX());
+        T = T * dh_link(dh[k], q((int)k));
     }
     return T * tool;
 }
@@ -217,9 +230,7 @@ MatX SpatialArm::jacobian(const VecX &q) const
         const Eigen::Vector3d z = T.linear().col(2), o = T.translation();
         J.block<3, 1>(0, k) = z.cross(tip - o);
         J.block<3, 1>(3, k) = z;
-        const DH &p = dh[k];
-        T = T * Eigen::AngleAxisd(q(k) + p.offset, Eigen::Vector3d::UnitZ()) * Eigen::Translation3d(p.a, 0, p.d) *
-            Eigen::AngleAxisd(p.alpha, Eigen::Vector3d::UnitX());
+        T = T * dh_link(dh[k], q(k));
     }
     return J;
 }
@@ -246,27 +257,11 @@ IkResult ik_pseudo_inverse(const IkProblem &p, const VecX &x_d, VecX theta, doub
     return r;
 }
 
-// the m joints whose columns of J are independent (rows of J^T), greedily
-static std::vector<int> independent_joints(const MatX &J)
-{
-    std::vector<int> pick;
-    MatX cols(J.rows(), 0);
-    for (int j = 0; j < J.cols() && (int)pick.size() < J.rows(); ++j) {
-        MatX t(J.rows(), cols.cols() + 1);
-        t << cols, J.col(j);
-        if (rank(t) == t.cols()) {
-            cols = t;
-            pick.push_back(j);
-        }
-    }
-    return pick;
-}
-
 VecX chang_optimality(const IkProblem &p, const VecX &theta)
 {
     MatX J = p.jacobian(theta);
     VecX h = p.gradient(theta);
-    std::vector<int> mi = independent_joints(J);
+    std::vector<int> mi = independent_columns(J, (int)J.rows(), 1e-9); /* m independent rows of J^T */
     std::vector<int> rest;
     for (int j = 0; j < theta.size(); ++j) {
         if (std::find(mi.begin(), mi.end(), j) == mi.end()) {
