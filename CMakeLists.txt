@@ -44,7 +44,9 @@ add_custom_command(
 add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c)
 target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN})
 
+add_subdirectory(host)
 add_subdirectory(firmware)
+add_subdirectory(theory)
 add_subdirectory(hil)
 
 include(CTest)

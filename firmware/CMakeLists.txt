@@ -35,34 +35,19 @@ foreach(numeric float fixed)
   # Linux host executable
   add_executable(tandem_fw_${numeric} ports/linux/fw_main.c ports/linux/fw_params_file.c)
   target_compile_definitions(tandem_fw_${numeric} PRIVATE FW_NUMERIC_NAME="${numeric}")
-  target_link_libraries(tandem_fw_${numeric} PRIVATE tandem_app_${numeric} tandem_host)
+  target_link_libraries(tandem_fw_${numeric} PRIVATE tandem_app_${numeric} tandem_port_linux tandem_host)
 
   # in-process module for the HIL (--bus inproc)
   add_library(tandem_fwmod_${numeric} MODULE ports/linux/fw_inproc.c ports/linux/fw_params_file.c)
   set_target_properties(tandem_fwmod_${numeric} PROPERTIES PREFIX "" OUTPUT_NAME tandem_fw_${numeric}
                         C_VISIBILITY_PRESET hidden)
-  target_link_libraries(tandem_fwmod_${numeric} PRIVATE tandem_app_${numeric} tandem_host -Wl,-Bsymbolic)
+  target_link_libraries(tandem_fwmod_${numeric} PRIVATE tandem_app_${numeric} tandem_port_linux tandem_host
+                        -Wl,-Bsymbolic)
 endforeach()
 
-# host-side transports and helpers (Linux)
-add_library(tandem_host STATIC
-  ports/linux/tandem_bus.c ports/linux/socketcand_text.c ports/linux/tandem_hub.c ports/linux/decimal.c
-  ports/linux/time_linux.c)
-target_include_directories(tandem_host PUBLIC ports/linux hal app)
-target_compile_options(tandem_host PRIVATE -Wall -Wextra -Werror)
-find_package(Threads REQUIRED)
-target_link_libraries(tandem_host PUBLIC Threads::Threads)
-
-add_executable(tandem_hub ports/linux/hub_main.c)
-target_link_libraries(tandem_hub PRIVATE tandem_host)
-
-# the n-arm library of chapters 2-3 (C++17, Eigen)
-find_package(Eigen3 REQUIRED NO_MODULE)
-add_library(tandem_narm STATIC narm/narm.cpp narm/planar.cpp)
-target_include_directories(tandem_narm PUBLIC narm)
-target_link_libraries(tandem_narm PUBLIC Eigen3::Eigen)
-target_compile_options(tandem_narm PRIVATE -Wall -Wextra -Werror)
-
-find_package(nlohmann_json REQUIRED)
-add_executable(tandem_kin narm/kin_main.cpp)
-target_link_libraries(tandem_kin PRIVATE tandem_narm nlohmann_json::nlohmann_json)
+# the Linux port's numeric-free pieces (the parameter file loader is built per
+# numeric build with each executable: the table it fills holds num_t)
+add_library(tandem_port_linux STATIC ports/linux/time_linux.c)
+target_include_directories(tandem_port_linux PUBLIC ports/linux hal app)
+target_link_libraries(tandem_port_linux PUBLIC tandem_host)
+target_compile_options(tandem_port_linux PRIVATE -Wall -Wextra -Werror)

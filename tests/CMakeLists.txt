@@ -8,7 +8,7 @@ foreach(numeric float fixed)
 endforeach()
 
 add_executable(test_host unit/test_host.cpp)
-target_link_libraries(test_host PRIVATE tandem_host tandem_app_float GTest::gtest_main)
+target_link_libraries(test_host PRIVATE tandem_host tandem_port_linux tandem_app_float GTest::gtest_main)
 gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
 
 # helper for the Python tests: packs signal values with the generated C code

@@ -9,7 +9,7 @@ import can
 
 from conftest import BUILD, ROOT, run_hil
 
-HUB = BUILD / "firmware" / "tandem_hub"
+HUB = BUILD / "host" / "tandem_hub"
 
 
 def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path):

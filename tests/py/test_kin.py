@@ -7,7 +7,7 @@ import pytest
 
 from conftest import BUILD, ROOT
 
-KIN = BUILD / "firmware" / "tandem_kin"
+KIN = BUILD / "theory" / "tandem_kin"
 EX = ROOT / "examples" / "kin"
 
 

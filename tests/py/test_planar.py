@@ -9,7 +9,7 @@ import pytest
 
 from conftest import BUILD
 
-PLANAR = BUILD / "hil" / "tandem_planar"
+PLANAR = BUILD / "theory" / "tandem_planar"
 DIRS = ["x", "y", "phi"]
 M = np.diag([1.0, 1.0, 1.3e-3])
 K = np.diag([1.0e3, 2.0e3, 2.0])

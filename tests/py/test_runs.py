@@ -13,7 +13,7 @@ import pytest
 from conftest import BUILD, HIL, ROOT, SCENARIOS, run_hil
 
 DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
-HUB = BUILD / "firmware" / "tandem_hub"
+HUB = BUILD / "host" / "tandem_hub"
 
 
 def test_lock_step_with_the_same_seed_gives_byte_identical_logs(tmp_path):
