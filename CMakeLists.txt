@@ -41,7 +41,13 @@ add_custom_command(
           --database-name tandem_proto -o ${TANDEM_GEN} ${DBC}
   DEPENDS ${DBC}
   COMMENT "Generating CAN pack/unpack from tandem.dbc")
-add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c)
+# ... and the scalings and value names cantools' C leaves out (one copy: the DBC)
+add_custom_command(
+  OUTPUT ${TANDEM_GEN}/tandem_proto_meta.h
+  COMMAND ${TANDEM_PYTHON} ${CMAKE_SOURCE_DIR}/firmware/proto/gen_proto_meta.py ${DBC} ${TANDEM_GEN}
+  DEPENDS ${DBC} ${CMAKE_SOURCE_DIR}/firmware/proto/gen_proto_meta.py
+  COMMENT "Generating CAN scalings and value names from tandem.dbc")
+add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c ${TANDEM_GEN}/tandem_proto_meta.h)
 target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN})
 
 add_subdirectory(host)

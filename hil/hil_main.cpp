@@ -189,7 +189,9 @@ public:
             last_counts_[i] = counts;
             d.velocity = (int16_t)std::clamp(std::lround(vel / 1e-4), -32768L, 32767L);
             d.current = (int16_t)std::clamp(std::lround(t.current[i] / 0.004), -2048L, 2047L);
-            d.status = (uint8_t)((enabled_[i] ? 1 : 0) | (timed_out_[i] ? 2 : 0) | (limited_[i] ? 4 : 0));
+            d.enabled = enabled_[i];
+            d.timeout = timed_out_[i];
+            d.limited = limited_[i];
             d.alive = alive_[i];
             alive_[i] = (alive_[i] + 1) & 0xF;
             int n = tandem_proto_drive1_fb_pack(buf, &d, sizeof buf);
@@ -203,7 +205,9 @@ public:
         s.defl1 = (int16_t)std::clamp(std::lround(d1 / 1e-6), -32768L, 32767L);
         s.defl2 = (int16_t)std::clamp(std::lround(d2 / 1e-6), -32768L, 32767L);
         s.payload_pos = (int32_t)std::clamp(std::lround(xm / 1e-6), -524288L, 524287L);
-        s.status = (uint8_t)((t.present ? 1 : 0) | 2 | 4);
+        s.payload_present = t.present;
+        s.defl_ok = 1;
+        s.pos_ok = 1;
         s.alive = sens_alive_;
         sens_alive_ = (sens_alive_ + 1) & 0xF;
         int n = tandem_proto_sensors_pack(buf, &s, sizeof buf);
@@ -564,9 +568,9 @@ int Runner::run()
                     static const char *limits[] = {"none", "pad 1 push", "pad 2 push", "friction", "plan"};
                     std::string what = "host command " + std::to_string(r.opcode) + " refused, status " +
                                        std::to_string(r.status);
-                    if (r.status == 4) {
-                        what += ": " + std::string(limits[r.index < 5 ? r.index : 0]) + " limit short by " +
-                                dec(r.mantissa * std::pow(10.0, r.exp10)) + (r.index == 4 ? " s" : " N");
+                    if (r.status >= 16) {
+                        what += ": " + std::string(limits[r.status - 15 < 5 ? r.status - 15 : 0]) + " limit short by " +
+                                dec(r.mantissa * std::pow(10.0, r.exp10)) + (r.status == 19 ? " s" : " N");
                     }
                     refusals_.push_back(what);
                     event("refused", what);

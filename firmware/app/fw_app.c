@@ -3,13 +3,65 @@
 #include <stddef.h>
 
 #include "tandem_proto.h"
+#include "tandem_proto_meta.h"
 
 #define HAVE_ALL 0x7u
-#define NODE_CTRL_HB_EVERY 100u  /* 10 Hz at 1 kHz */
-#define TELEMETRY_EVERY 10u      /* 100 Hz */
+/* the cyclic rates are the DBC's (GenMsgCycleTime), in control periods */
+#define PERIOD_MS TANDEM_PROTO_SYNC_CYCLE_TIME_MS
+#define NODE_CTRL_HB_EVERY (TANDEM_PROTO_HB_CTRL_CYCLE_TIME_MS / PERIOD_MS)
+#define TELEMETRY_EVERY (TANDEM_PROTO_TELEMETRY_CYCLE_TIME_MS / PERIOD_MS)
 
-enum { OP_PARAM_WRITE = 1, OP_PARAM_READ = 2, OP_MODE = 3, OP_MOVE = 4, OP_INSERT = 5, OP_STEP = 6 };
-enum { ST_OK = 0, ST_UNKNOWN_PARAM = 1, ST_OUT_OF_RANGE = 2, ST_WRONG_STATE = 3, ST_REFUSED = 4, ST_UNKNOWN_OP = 5 };
+/* the host command protocol, by the DBC's value tables */
+enum {
+    OP_PARAM_WRITE = TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE,
+    OP_PARAM_READ = TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE,
+    OP_MODE = TANDEM_PROTO_HOST_CMD_OPCODE_MODE_CHOICE,
+    OP_MOVE = TANDEM_PROTO_HOST_CMD_OPCODE_MOVE_CHOICE,
+    OP_INSERT = TANDEM_PROTO_HOST_CMD_OPCODE_INSERT_CHOICE,
+    OP_STEP = TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE,
+};
+enum {
+    ST_OK = TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE,
+    ST_UNKNOWN_PARAM = TANDEM_PROTO_HOST_REPLY_STATUS_UNKNOWN_PARAM_CHOICE,
+    ST_OUT_OF_RANGE = TANDEM_PROTO_HOST_REPLY_STATUS_OUT_OF_RANGE_CHOICE,
+    ST_WRONG_STATE = TANDEM_PROTO_HOST_REPLY_STATUS_WRONG_STATE_CHOICE,
+    ST_UNKNOWN_OP = TANDEM_PROTO_HOST_REPLY_STATUS_UNKNOWN_OPCODE_CHOICE,
+};
+
+/* the core's modes and faults are the DBC's states and fault codes */
+_Static_assert(CTL_MODE_IDLE == TANDEM_PROTO_HB_CTRL_STATE_IDLE_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_APPROACH == TANDEM_PROTO_HB_CTRL_STATE_APPROACH_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_GRASP == TANDEM_PROTO_HB_CTRL_STATE_GRASP_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_HOLD == TANDEM_PROTO_HB_CTRL_STATE_HOLD_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_MOVE == TANDEM_PROTO_HB_CTRL_STATE_MOVE_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_INSERT == TANDEM_PROTO_HB_CTRL_STATE_INSERT_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_RELEASE == TANDEM_PROTO_HB_CTRL_STATE_RELEASE_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_FAULT == TANDEM_PROTO_HB_CTRL_STATE_FAULT_CHOICE, "DBC state table");
+_Static_assert(CTL_FAULT_NONE == TANDEM_PROTO_HB_CTRL_FAULT_NONE_CHOICE, "DBC fault table");
+_Static_assert(CTL_FAULT_PAYLOAD_LOST == TANDEM_PROTO_HB_CTRL_FAULT_PAYLOAD_LOST_CHOICE, "DBC fault table");
+_Static_assert(CTL_FAULT_DEFLECTION == TANDEM_PROTO_HB_CTRL_FAULT_DEFLECTION_LIMIT_CHOICE, "DBC fault table");
+_Static_assert(CTL_FAULT_INPUT_TIMEOUT == TANDEM_PROTO_HB_CTRL_FAULT_INPUT_TIMEOUT_CHOICE, "DBC fault table");
+_Static_assert(CTL_FAULT_DRIVE == TANDEM_PROTO_HB_CTRL_FAULT_DRIVE_CHOICE, "DBC fault table");
+
+/* the reply status that names the limit a refused move would break */
+static uint8_t refusal_status(ctl_limit_t limit)
+{
+    switch (limit) {
+    case CTL_LIMIT_PAD1_PUSH:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE;
+    case CTL_LIMIT_PAD2_PUSH:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD2_PUSH_CHOICE;
+    case CTL_LIMIT_FRICTION:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_FRICTION_CHOICE;
+    case CTL_LIMIT_PLAN:
+    case CTL_LIMIT_NONE:
+        break;
+    }
+    return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE;
+}
+
+/* a wire integer clamped to a signed 16-bit signal */
+static int16_t sat16(int32_t v) { return (int16_t)(v > INT16_MAX ? INT16_MAX : (v < INT16_MIN ? INT16_MIN : v)); }
 
 static void send(fw_app_t *app, uint32_t id, const uint8_t *data, int len)
 {
@@ -22,7 +74,20 @@ static void send(fw_app_t *app, uint32_t id, const uint8_t *data, int len)
 
 static void reconfigure(fw_app_t *app)
 {
-    ctl_ctrl_configure(&app->params, num_ratio(1, 1000), &app->cfg);
+    ctl_ctrl_configure(&app->params, num_ratio(PERIOD_MS, 1000), &app->cfg);
+}
+
+/* the heartbeat: the controller's state and fault code, as last reported */
+static void heartbeat(fw_app_t *app)
+{
+    struct tandem_proto_hb_ctrl_t hb = {.state = (uint8_t)app->st.mode, .fault = (uint8_t)app->st.fault};
+    uint8_t buf[8];
+    int n = tandem_proto_hb_ctrl_pack(buf, &hb, sizeof buf);
+    if (n > 0) {
+        send(app, TANDEM_PROTO_HB_CTRL_FRAME_ID, buf, n);
+    }
+    app->hb_mode = app->st.mode;
+    app->hb_fault = app->st.fault;
 }
 
 void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p)
@@ -37,18 +102,13 @@ void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p)
     reconfigure(app);
     ctl_ctrl_init(&app->st);
     /* boot-up heartbeat (as CANopen's boot-up message): the node is on the bus */
-    struct tandem_proto_hb_ctrl_t hb = {.state = (uint8_t)CTL_MODE_IDLE, .fault = 0};
-    uint8_t buf[8];
-    int n = tandem_proto_hb_ctrl_pack(buf, &hb, sizeof buf);
-    if (n > 0) {
-        send(app, TANDEM_PROTO_HB_CTRL_FRAME_ID, buf, n);
-    }
+    heartbeat(app);
 }
 
 void fw_app_set_applied(fw_app_t *app, int32_t ma1, int32_t ma2)
 {
-    app->st.u_prev[0] = num_mul(num_from_decimal(ma1, -3), app->cfg.force_per_amp);
-    app->st.u_prev[1] = num_mul(num_from_decimal(ma2, -3), app->cfg.force_per_amp);
+    app->st.u_prev[0] = num_mul(num_from_decimal(ma1, TANDEM_PROTO_DRIVE_CMD_CURRENT1_EXP10), app->cfg.force_per_amp);
+    app->st.u_prev[1] = num_mul(num_from_decimal(ma2, TANDEM_PROTO_DRIVE_CMD_CURRENT2_EXP10), app->cfg.force_per_amp);
 }
 
 /* num (N or m) as decimal micro-units for a reply */
@@ -108,7 +168,7 @@ static void on_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, (uint8_t)app->st.mode, c->mantissa, c->exp10);
         } else {
             /* refused: which limit, and by how much (micro-newtons, or seconds for a bad plan) */
-            reply(app, c->opcode, c->seq, ST_REFUSED, (uint8_t)rep.limit, micro(num_sub(rep.required, rep.value)), -6);
+            reply(app, c->opcode, c->seq, refusal_status(rep.limit), 0, micro(num_sub(rep.required, rep.value)), -6);
         }
         break;
     }
@@ -171,19 +231,17 @@ static void run_step(fw_app_t *app, bool complete)
     app->steps++;
     uint8_t buf[8];
     int n;
-    if (app->steps % NODE_CTRL_HB_EVERY == 0) {
-        struct tandem_proto_hb_ctrl_t hb = {.state = (uint8_t)app->st.mode, .fault = (uint8_t)app->st.fault};
-        n = tandem_proto_hb_ctrl_pack(buf, &hb, sizeof buf);
-        if (n > 0) {
-            send(app, TANDEM_PROTO_HB_CTRL_FRAME_ID, buf, n);
-        }
+    /* periodic, and at once on a change of state or fault: the host (and the
+     * HIL) follow the controller's mode from the heartbeat */
+    if (app->steps % NODE_CTRL_HB_EVERY == 0 || app->st.mode != app->hb_mode || app->st.fault != app->hb_fault) {
+        heartbeat(app);
     }
     if (app->steps % TELEMETRY_EVERY == 0) {
         const ctl_ctrl_tel_t *t = &app->st.tel;
         struct tandem_proto_telemetry_t tm = {
-            .payload_err = (int16_t)num_to_int(num_mul(t->law.em, num_from_int(1000000))),
-            .f1 = (int16_t)num_to_int(num_mul(t->law.fd[0], num_from_int(1000))),
-            .f2 = (int16_t)num_to_int(num_mul(t->law.fd[1], num_from_int(1000))),
+            .payload_err = sat16(num_to_decimal(t->law.em, TANDEM_PROTO_TELEMETRY_PAYLOAD_ERR_EXP10)),
+            .f1 = sat16(num_to_decimal(t->law.fd[0], TANDEM_PROTO_TELEMETRY_F1_EXP10)),
+            .f2 = sat16(num_to_decimal(t->law.fd[1], TANDEM_PROTO_TELEMETRY_F2_EXP10)),
             .mode = (uint8_t)app->st.mode,
             .fault = (uint8_t)app->st.fault,
             .alive = app->alive,
@@ -195,8 +253,8 @@ static void run_step(fw_app_t *app, bool complete)
     }
     emit_trace(app, &out);
     struct tandem_proto_drive_cmd_t cmd = {
-        .current1 = (int16_t)out.current_ma[0],
-        .current2 = (int16_t)out.current_ma[1],
+        .current1 = sat16(num_to_decimal(out.current[0], TANDEM_PROTO_DRIVE_CMD_CURRENT1_EXP10)),
+        .current2 = sat16(num_to_decimal(out.current[1], TANDEM_PROTO_DRIVE_CMD_CURRENT2_EXP10)),
         .enable1 = out.enable[0],
         .enable2 = out.enable[1],
         .mode = 0,
@@ -243,7 +301,8 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         }
         int i = f->id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ? 0 : 1;
         app->in.enc[i] = d.enc_counts;
-        app->in.drive_status[i] = d.status;
+        app->in.drive_timeout[i] = d.timeout != 0;
+        app->in.drive_fault[i] = d.fault != 0;
         app->have |= (uint8_t)(1u << i);
         break;
     }
@@ -252,10 +311,10 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         if (!dlc_ok(app, f, TANDEM_PROTO_SENSORS_LENGTH) || tandem_proto_sensors_unpack(&s, f->data, f->dlc) != 0) {
             return;
         }
-        app->in.defl_um[0] = s.defl1;
-        app->in.defl_um[1] = s.defl2;
-        app->in.xm_um = s.payload_pos;
-        app->in.sens_status = s.status;
+        app->in.defl[0] = num_from_decimal(s.defl1, TANDEM_PROTO_SENSORS_DEFL1_EXP10);
+        app->in.defl[1] = num_from_decimal(s.defl2, TANDEM_PROTO_SENSORS_DEFL2_EXP10);
+        app->in.xm = num_from_decimal(s.payload_pos, TANDEM_PROTO_SENSORS_PAYLOAD_POS_EXP10);
+        app->in.payload_present = s.payload_present != 0;
         app->have |= 4u;
         break;
     }

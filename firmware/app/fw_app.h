@@ -25,6 +25,8 @@ typedef struct {
     bool synced;             /* at least one SYNC seen */
     uint8_t sync;
     uint8_t alive;
+    ctl_mode_t hb_mode;      /* state and fault the last heartbeat reported */
+    ctl_fault_t hb_fault;
     uint32_t unknown_ids, bad_dlcs;
     uint32_t steps;
 } fw_app_t;

@@ -1,5 +1,18 @@
 #include "ctl_coop.h"
 
+void ctl_alloc_shares(num_t alloc, num_t alloc_fb, num_t k1, num_t k2, num_t *alpha_ff, num_t *alpha_fb)
+{
+    /* allocation (3.4): a number alpha, or -1 for stiffness-proportional shares
+     * (each spring then deflects by the same amount for the net force) */
+    num_t a = alloc;
+    if (a < num_zero()) {
+        a = num_div(k1, num_add(k1, k2));
+    }
+    *alpha_ff = a;
+    /* eq. 3-12/3-13: the feedback part may be split otherwise; -2 = the same */
+    *alpha_fb = alloc_fb < num_ratio(-3, 2) ? a : alloc_fb;
+}
+
 void ctl_coop_derive(ctl_coop_config_t *cfg)
 {
     /* eq. 3-41: K_pm = M K_pmd, K_vm = M K_vmd, K_pi = W_i K_pid - K_i, K_vi = W_i K_vid.

@@ -45,6 +45,11 @@ typedef struct {
     num_t em, dem;              /* payload error x_md - x_m */
 } ctl_coop_out_t;
 
+/* Allocation shares of arm 1 (3.4) from the parameters ctl.alloc and
+ * ctl.alloc_fb: alloc < 0 means stiffness-proportional, k1 / (k1 + k2);
+ * alloc_fb < -1.5 means the feedback part is shared as the feedforward. */
+void ctl_alloc_shares(num_t alloc, num_t alloc_fb, num_t k1, num_t k2, num_t *alpha_ff, num_t *alpha_fb);
+
 /* Derive the feedback gains from the designed poles and the model (eq. 3-41). */
 void ctl_coop_derive(ctl_coop_config_t *cfg);
 

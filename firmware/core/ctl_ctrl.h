@@ -1,7 +1,8 @@
 /* ctl_ctrl.h - the controller of the two-axis testbed: one pure step over both
  * axes per period. It owns the supervisor (modes), the observers, the
  * trajectory, the grasp check and the servo; the cooperative law itself is
- * ctl_coop. Inputs and outputs are the scaled integers of the CAN protocol. */
+ * ctl_coop. Inputs and outputs are SI values (encoder counts aside); the
+ * host's requests (modes, moves, parameter changes) are ctl_plan.c. */
 #ifndef CTL_CTRL_H
 #define CTL_CTRL_H
 
@@ -38,12 +39,6 @@ typedef enum {
     CTL_LIMIT_PLAN = 4,           /* transition longer than half the duration */
 } ctl_limit_t;
 
-/* sensor status bits (DBC SENSORS.status) and drive status bits (DRIVEx_FB.status) */
-#define CTL_SENS_PAYLOAD_PRESENT 0x1u
-#define CTL_DRIVE_ENABLED 0x1u
-#define CTL_DRIVE_TIMEOUT 0x2u
-#define CTL_DRIVE_FAULT 0x8u
-
 typedef struct {
     ctl_coop_config_t coop;
     ctl_obs_config_t obs_m, obs_arm;
@@ -57,20 +52,22 @@ typedef struct {
     bool dob;                     /* disturbance-observer compensation of the arms */
 } ctl_ctrl_config_t;
 
-/* one cycle's inputs, as on the bus */
+/* one cycle's inputs, in SI units: the app unpacks the frames and converts
+ * the wire's scaled integers (the DBC's scalings stay at that boundary) */
 typedef struct {
     int32_t enc[2];               /* 24-bit encoder counts (wrapping) */
-    uint8_t drive_status[2];
-    int32_t defl_um[2];           /* x_i - x_m in micrometres */
-    int32_t xm_um;                /* payload position in micrometres */
-    uint8_t sens_status;
+    bool drive_timeout[2];        /* the drive disabled itself (command timeout) */
+    bool drive_fault[2];          /* the drive reports a fault */
+    num_t defl[2];                /* tip deflections x_i - x_m [m] */
+    num_t xm;                     /* payload position [m] */
+    bool payload_present;         /* the payload sensor sees the payload */
     bool complete;                /* all three frames arrived this cycle */
 } ctl_inputs_t;
 
 typedef struct {
-    int32_t current_ma[2];
+    num_t current[2];             /* current set-points [A], within the limit (0 when disabled) */
     bool enable[2];
-    bool saturated[2];
+    bool saturated[2];            /* the law asked for more than the limit */
 } ctl_outputs_t;
 
 /* everything telemetry reports, refreshed every step */

@@ -250,6 +250,18 @@ static inline num_t num_mul3(num_t a, num_t b, num_t c) { return num_mul(num_mul
 /* a*b + c*d */
 static inline num_t num_mac2(num_t a, num_t b, num_t c, num_t d) { return num_add(num_mul(a, b), num_mul(c, d)); }
 
+/* v as a wire integer in units of 10^exp10 (-9 <= exp10 <= 0, the form the
+ * DBC's power-of-ten scalings give): round(v * 10^-exp10), saturating at the
+ * int32 rails. The inverse is num_from_decimal. */
+static inline int32_t num_to_decimal(num_t v, int8_t exp10)
+{
+    int32_t scale = 1;
+    for (int i = 0; i < -exp10 && i < 9; ++i) {
+        scale *= 10;
+    }
+    return num_to_int(num_mul(v, num_from_int(scale)));
+}
+
 /* e^{-x} for 0 <= x <= 4 by 16-term series with range halving; configuration
  * time only (observer poles). */
 static inline num_t num_exp_neg(num_t x)

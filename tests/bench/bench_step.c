@@ -17,7 +17,9 @@ int main(int argc, char **argv)
     ctl_params_defaults(&p);
     ctl_ctrl_configure(&p, num_ratio(1, 1000), &cfg);
     ctl_ctrl_init(&st);
-    ctl_inputs_t in = {.complete = true, .sens_status = 1, .defl_um = {10000, -6667}, .enc = {4096, -2731}};
+    ctl_inputs_t in = {.complete = true, .payload_present = true, .enc = {4096, -2731}};
+    in.defl[0] = num_from_decimal(10000, -6);
+    in.defl[1] = num_from_decimal(-6667, -6);
     ctl_outputs_t out;
     /* grasp: contact on both sides at once, then hold */
     ctl_ctrl_step(&cfg, &st, &in, &out);
@@ -36,11 +38,11 @@ int main(int argc, char **argv)
             ctl_ctrl_request_move(&cfg, &st, num_ratio((k / 3000) % 2 ? -1 : 1, 10), false, false, &rep, &wrong);
         }
         /* sensor readings wander a little, as noise would */
-        in.defl_um[0] = 10000 + (int32_t)(k % 7) - 3;
-        in.xm_um = (int32_t)(k % 5) - 2;
+        in.defl[0] = num_from_decimal(10000 + (int32_t)(k % 7) - 3, -6);
+        in.xm = num_from_decimal((int32_t)(k % 5) - 2, -6);
         in.enc[0] = 4096 + (int32_t)(k % 3);
         ctl_ctrl_step(&cfg, &st, &in, &out);
-        acc += out.current_ma[0];
+        acc += num_to_decimal(out.current[0], -3);
     }
     clock_gettime(CLOCK_MONOTONIC, &t1);
     double ns = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / (double)n;

@@ -75,7 +75,7 @@ def test_a_python_can_socketcand_client_sees_the_cyclic_frames(tmp_path, hub):
     for fid in (0x080, 0x181, 0x182, 0x190, 0x200):
         # a listener that falls behind may lose frames at the hub, never stall the run
         assert seen.get(fid, 0) >= 0.9 * cycles, (hex(fid), seen.get(fid), cycles)
-    assert set(decoded[0x190]) == {"defl1", "defl2", "payload_pos", "status", "alive"}
+    assert set(decoded[0x190]) == {"defl1", "defl2", "payload_pos", "payload_present", "defl_ok", "pos_ok", "alive"}
 
 
 def test_socketcan_run_uses_the_kernel_bus_or_says_why_not(tmp_path):

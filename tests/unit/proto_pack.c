@@ -24,13 +24,17 @@ int main(int argc, char **argv)
         return 2;
     }
     const char *m = argv[1];
-    if (!strcmp(m, "DRIVE1_FB") && argc == 7) {
-        struct tandem_proto_drive1_fb_t s = {(int32_t)a(argv, 2), (int16_t)a(argv, 3), (int16_t)a(argv, 4),
-                                             (uint8_t)a(argv, 5), (uint8_t)a(argv, 6)};
+    if (!strcmp(m, "DRIVE1_FB") && argc == 10) {
+        struct tandem_proto_drive1_fb_t s = {.enc_counts = (int32_t)a(argv, 2), .velocity = (int16_t)a(argv, 3),
+                                             .current = (int16_t)a(argv, 4), .enabled = (uint8_t)a(argv, 5),
+                                             .timeout = (uint8_t)a(argv, 6), .limited = (uint8_t)a(argv, 7),
+                                             .fault = (uint8_t)a(argv, 8), .alive = (uint8_t)a(argv, 9)};
         n = tandem_proto_drive1_fb_pack(b, &s, sizeof b);
-    } else if (!strcmp(m, "SENSORS") && argc == 7) {
-        struct tandem_proto_sensors_t s = {(int16_t)a(argv, 2), (int16_t)a(argv, 3), (int32_t)a(argv, 4),
-                                           (uint8_t)a(argv, 5), (uint8_t)a(argv, 6)};
+    } else if (!strcmp(m, "SENSORS") && argc == 9) {
+        struct tandem_proto_sensors_t s = {.defl1 = (int16_t)a(argv, 2), .defl2 = (int16_t)a(argv, 3),
+                                           .payload_pos = (int32_t)a(argv, 4), .payload_present = (uint8_t)a(argv, 5),
+                                           .defl_ok = (uint8_t)a(argv, 6), .pos_ok = (uint8_t)a(argv, 7),
+                                           .alive = (uint8_t)a(argv, 8)};
         n = tandem_proto_sensors_pack(b, &s, sizeof b);
     } else if (!strcmp(m, "DRIVE_CMD") && argc == 8) {
         struct tandem_proto_drive_cmd_t s = {(int16_t)a(argv, 2), (int16_t)a(argv, 3), (uint8_t)a(argv, 4),
