@@ -2,6 +2,7 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 find_package(lcm REQUIRED)
+find_package(nlohmann_json REQUIRED)
 find_program(LCM_GEN lcm-gen REQUIRED HINTS ${TANDEM_VENV}/bin)
 
 file(GLOB LCM_TYPES ${CMAKE_SOURCE_DIR}/lcmtypes/*.lcm)
@@ -21,9 +22,12 @@ add_custom_command(
   COMMENT "Generating LCM types (C++, Python)")
 add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 
-add_executable(tandem_hil hil_main.cpp plant.cpp params.cpp link.cpp analysis.cpp replay.cpp)
+# scenario kinds: one file each, beside their .scn files
+file(GLOB HIL_KINDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.cpp)
+add_executable(tandem_hil main.cpp runner.cpp scenario.cpp judge.cpp report.cpp target.cpp nodes.cpp
+               telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp ${HIL_KINDS})
 add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_port_linux tandem_proto ${CMAKE_DL_LIBS})
-target_compile_options(tandem_hil PRIVATE -Wall -Wextra)
-
+target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_cli tandem_port_linux tandem_proto
+                      tandem_core_double tandem_narm nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+target_compile_options(tandem_hil PRIVATE -Wall -Wextra -Werror)

@@ -39,7 +39,8 @@ public:
             throw std::runtime_error(path + " lacks the firmware entry points");
         }
         char err[512] = "";
-        fw_ = create(o.params_path.c_str(), &InprocLink::on_send, &InprocLink::on_trace, this, err, sizeof err);
+        fw_ = create(o.params_path.c_str(), &InprocLink::on_send, o.trace ? &InprocLink::on_trace : nullptr, this, err,
+                     sizeof err);
         if (!fw_) {
             throw std::runtime_error(std::string("firmware refused its parameters: ") + err);
         }
@@ -69,25 +70,31 @@ public:
         }
         return got;
     }
-    bool wait_command(std::vector<hal_can_frame_t> &rx, fw_trace_t &trace, int) override
+    bool wait_command(ControllerOutput &out, int) override
     {
-        bool got = false;
         while (!out_.empty()) {
-            rx.push_back(out_.front());
+            out.frames.push_back(out_.front());
             if (out_.front().id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
-                got = true;
+                out.command = true;
             }
             out_.pop_front();
         }
-        if (got) {
-            trace = trace_;
+        if (out.command && have_trace_) {
+            out.trace = trace_;
+            out.have_trace = true;
+            have_trace_ = false;
         }
-        return got;
+        return out.command;
     }
 
 private:
     static void on_send(void *ctx, const hal_can_frame_t *f) { static_cast<InprocLink *>(ctx)->out_.push_back(*f); }
-    static void on_trace(void *ctx, const fw_trace_t *t) { static_cast<InprocLink *>(ctx)->trace_ = *t; }
+    static void on_trace(void *ctx, const fw_trace_t *t)
+    {
+        auto *self = static_cast<InprocLink *>(ctx);
+        self->trace_ = *t;
+        self->have_trace_ = true;
+    }
     void *dl_ = nullptr;
     void *fw_ = nullptr;
     fw_frame_fn frame_ = nullptr;
@@ -95,6 +102,7 @@ private:
     fw_set_applied_fn set_applied_ = nullptr;
     std::deque<hal_can_frame_t> out_;
     fw_trace_t trace_{};
+    bool have_trace_ = false;
 };
 
 // The firmware as its own process on a real transport.
@@ -117,14 +125,17 @@ public:
             stop_hub();
             throw std::runtime_error(err);
         }
-        int fds[2];
-        if (pipe(fds) != 0) {
-            throw std::runtime_error("pipe failed");
-        }
-        trace_fd_ = fds[0];
         std::string exe = o.firmware_dir + "/tandem_fw_" + o.numeric;
-        std::string tfd = std::to_string(fds[1]);
-        std::vector<std::string> args = {exe, "--bus", url, "--params", o.params_path, "--trace-fd", tfd};
+        std::vector<std::string> args = {exe, "--bus", url, "--params", o.params_path};
+        int fds[2] = {-1, -1};
+        if (o.trace) {
+            if (pipe(fds) != 0) {
+                throw std::runtime_error("pipe failed");
+            }
+            trace_fd_ = fds[0];
+            args.push_back("--trace-fd");
+            args.push_back(std::to_string(fds[1]));
+        }
         std::vector<char *> argv;
         for (auto &a : args) {
             argv.push_back(a.data());
@@ -132,13 +143,17 @@ public:
         argv.push_back(nullptr);
         posix_spawn_file_actions_t fa;
         posix_spawn_file_actions_init(&fa);
-        posix_spawn_file_actions_addclose(&fa, fds[0]);
-        if (posix_spawn(&pid_, exe.c_str(), &fa, nullptr, argv.data(), environ) != 0) {
+        if (fds[0] >= 0) {
+            posix_spawn_file_actions_addclose(&fa, fds[0]);
+        }
+        const int rc = posix_spawn(&pid_, exe.c_str(), &fa, nullptr, argv.data(), environ);
+        posix_spawn_file_actions_destroy(&fa);
+        if (fds[1] >= 0) {
             close(fds[1]);
+        }
+        if (rc != 0) {
             throw std::runtime_error("cannot start " + exe);
         }
-        posix_spawn_file_actions_destroy(&fa);
-        close(fds[1]);
     }
     ~ProcessLink() override { finish(); }
 
@@ -188,7 +203,7 @@ public:
         return false;
     }
 
-    bool wait_command(std::vector<hal_can_frame_t> &rx, fw_trace_t &trace, int timeout_ms) override
+    bool wait_command(ControllerOutput &out, int timeout_ms) override
     {
         using clk = std::chrono::steady_clock;
         auto deadline = clk::now() + std::chrono::milliseconds(timeout_ms);
@@ -208,10 +223,12 @@ public:
                 }
                 continue;
             }
-            rx.push_back(f);
+            out.frames.push_back(f);
             if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+                out.command = true;
                 // the trace of this step was written before the command was sent
-                return read_trace(trace, std::max(left, 200));
+                out.have_trace = trace_fd_ >= 0 && read_trace(out.trace, std::max(left, 200));
+                return true;
             }
         }
     }

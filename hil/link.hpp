@@ -1,6 +1,7 @@
 // link.hpp - how the HIL reaches the controller: a separate firmware process
-// on a bus (hub or SocketCAN), with its per-cycle trace on a pipe, or the
-// firmware module loaded into this process (--bus inproc).
+// on a bus (hub or SocketCAN), or the firmware module loaded into this process
+// (--bus inproc). Optionally the host build's per-cycle debug trace comes
+// along (a pipe, or a callback): it is logged, and no verdict reads it.
 #pragma once
 
 #include <memory>
@@ -17,13 +18,21 @@ extern "C" {
 
 namespace tandem {
 
+// What the controller sent in one cycle.
+struct ControllerOutput {
+    std::vector<hal_can_frame_t> frames;
+    bool command = false;     // its DRIVE_CMD came
+    bool have_trace = false;  // the debug trace of the step came with it
+    fw_trace_t trace{};
+};
+
 class Link {
 public:
     virtual ~Link() = default;
     virtual void send(const hal_can_frame_t &f) = 0;
     // Collect frames from the controller until its DRIVE_CMD arrives or the
-    // wall-clock timeout passes; returns true with the command's trace when it came.
-    virtual bool wait_command(std::vector<hal_can_frame_t> &rx, fw_trace_t &trace, int timeout_ms) = 0;
+    // wall-clock timeout passes; returns whether the command came.
+    virtual bool wait_command(ControllerOutput &out, int timeout_ms) = 0;
     // Wait until the controller has announced itself (boot-up heartbeat).
     virtual bool wait_boot(int timeout_ms) = 0;
     // The firmware process is known to be gone (never for inproc).
@@ -40,6 +49,7 @@ struct LinkOptions {
     std::string numeric;        // float | fixed
     std::string firmware_dir;   // where tandem_fw_<numeric>[.so] live
     std::string params_path;    // the firmware's parameter file
+    bool trace = false;         // ask the host build for its debug trace
 };
 
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.

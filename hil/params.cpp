@@ -88,8 +88,8 @@ void Params::resolve_model()
             txt_[m] = fmt(value);
         }
     };
-    const double r = get("plant.lead") / (2.0 * M_PI);
-    const double W = get("plant.carriage_mass") + get("plant.rotor_inertia") / (r * r);
+    const double r = screw_radius(*this);
+    const double W = effective_axis_mass(*this);
     follow("model.M", get("plant.payload_mass") + 2.0 * get("plant.pad_mass"));
     follow("model.m_payload", get("plant.payload_mass"));
     follow("model.W1", W);
@@ -107,6 +107,14 @@ void Params::resolve_model()
     follow("model.mu", get("plant.mu"));
     follow("model.gravity", get("plant.gravity"));
     follow("model.enc_m_per_count", get("plant.lead") / get("plant.enc_cpr"));
+}
+
+double screw_radius(const Params &p) { return p.get("plant.lead") / (2.0 * M_PI); }
+
+double effective_axis_mass(const Params &p)
+{
+    const double r = screw_radius(p);
+    return p.get("plant.carriage_mass") + p.get("plant.rotor_inertia") / (r * r);
 }
 
 std::string Params::firmware_file_text() const

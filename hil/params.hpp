@@ -37,4 +37,9 @@ private:
     std::vector<std::string> order_;
 };
 
+// Quantities of the testbed derived from plant.*: one definition for the
+// plant model and for the model.* values the controller is given.
+double screw_radius(const Params &p);         // r = lead / (2 pi)
+double effective_axis_mass(const Params &p);  // W = m_c + J_m / r^2 (the rotor seen at the carriage)
+
 }  // namespace tandem

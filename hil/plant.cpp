@@ -15,8 +15,8 @@ Plant::Plant(const Params &p)
         dInitODE2(0);
         inited = true;
     }
-    const double r = p.get("plant.lead") / (2.0 * M_PI);
-    const double W = p.get("plant.carriage_mass") + p.get("plant.rotor_inertia") / (r * r);
+    const double r = screw_radius(p);
+    const double W = effective_axis_mass(p);
     kt_over_r_ = p.get("plant.kt") / r;
     i_limit_ = p.get("plant.current_limit");
     tau_i_ = 1.0 / (2.0 * M_PI * p.get("plant.current_bw"));

@@ -87,10 +87,9 @@ static int replay_candump(const ReplayOptions &o, const std::string &params_text
         }
         if (plant_side(fr.id)) {
             link->send(fr);
-            std::vector<hal_can_frame_t> rx;
-            fw_trace_t tr;
-            link->wait_command(rx, tr, 0);
-            for (auto &r : rx) {
+            ControllerOutput rx;
+            link->wait_command(rx, 0);
+            for (auto &r : rx.frames) {
                 if (r.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                     mine.push_back(r);
                 }
@@ -180,11 +179,10 @@ int replay_main(const ReplayOptions &o)
         for (auto &f : c.in) {
             link->send(f);
         }
-        std::vector<hal_can_frame_t> rx;
-        fw_trace_t tr;
-        bool got = link->wait_command(rx, tr, 0);
+        ControllerOutput rx;
+        bool got = link->wait_command(rx, 0);
         tandem_proto_drive_cmd_t mine{};
-        for (auto &f : rx) {
+        for (auto &f : rx.frames) {
             if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                 tandem_proto_drive_cmd_unpack(&mine, f.data, f.dlc);
             }

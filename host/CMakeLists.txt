@@ -9,3 +9,8 @@ target_link_libraries(tandem_host PUBLIC Threads::Threads)
 
 add_executable(tandem_hub hub_main.c)
 target_link_libraries(tandem_hub PRIVATE tandem_host)
+
+# command-line parsing shared by the host programs (C++)
+add_library(tandem_cli STATIC cli.cpp)
+target_include_directories(tandem_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(tandem_cli PRIVATE -Wall -Wextra -Werror)

@@ -3,7 +3,7 @@
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json REQUIRED)
 
-add_library(tandem_narm STATIC narm.cpp planar.cpp)
+add_library(tandem_narm STATIC narm.cpp planar.cpp response.cpp)
 target_include_directories(tandem_narm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_narm PUBLIC Eigen3::Eigen)
 target_compile_options(tandem_narm PRIVATE -Wall -Wextra -Werror)

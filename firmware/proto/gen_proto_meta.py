@@ -3,7 +3,8 @@
 out and the firmware, the HIL and the host tools would otherwise retype.
 
   - each signal's scaling: TANDEM_PROTO_<MSG>_<SIG>_SCALE and _OFFSET (double
-    literals, for host code), and _EXP10 where the scale is an exact power of
+    literals, for host code), _RAW_MIN and _RAW_MAX (the raw integer range its
+    bits hold), and _EXP10 where the scale is an exact power of
     ten with no offset (integer, for the fixed-point firmware: value =
     raw * 10^EXP10);
   - each value table (VAL_) as a name lookup,
@@ -49,6 +50,10 @@ def main(dbc_path, out_dir):
             base = f"TANDEM_PROTO_{cid(m.name)}_{cid(s.name)}"
             lines.append(f"#define {base}_SCALE ({float(s.scale)!r})")
             lines.append(f"#define {base}_OFFSET ({float(s.offset)!r})")
+            lo = -(1 << (s.length - 1)) if s.is_signed else 0
+            hi = (1 << (s.length - 1)) - 1 if s.is_signed else (1 << s.length) - 1
+            lines.append(f"#define {base}_RAW_MIN ({lo}L)")
+            lines.append(f"#define {base}_RAW_MAX ({hi}L)")
             e = exp10_of(s.scale)
             if e is not None and s.offset == 0:
                 lines.append(f"#define {base}_EXP10 ({e})")

@@ -72,8 +72,9 @@ def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path):
         mon = " ".join([sys.executable, "-m", "cantools", "monitor", dbc, "-i", "socketcand", "-c", "can0", *kw])
         view = " ".join([sys.executable, "-m", "can.viewer", "-i", "socketcand", "-c", "can0", *kw])
         for name, cmd in (("mon", mon), ("view", view)):
-            subprocess.run(["tmux", "-S", sock, "new-session", "-d", "-s", name, "-x", "200", "-y", "60",
-                            f"{cmd} 2>/dev/null; sleep 60"], check=True)
+            # a tall terminal: cantools monitor lists every signal of every message
+            subprocess.run(["tmux", "-S", sock, "new-session", "-d", "-s", name, "-x", "200", "-y", "100",
+                            f"stty rows 100 cols 200; {cmd} 2>/dev/null; sleep 60"], check=True)
         time.sleep(2.0)
         r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}", "--realtime")
         time.sleep(1.0)

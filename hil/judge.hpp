@@ -1,0 +1,50 @@
+// judge.hpp - figures computed from the outside: the plant's truth, the target
+// the HIL commanded, and the parameters (the designed responses of the
+// theory). Shared by the scenario kinds.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "record.hpp"
+#include "report.hpp"
+#include "scenario.hpp"
+
+namespace tandem {
+
+// arm 1's share of the net force: feedforward and feedback (3.4, eq. 3-12/3-13)
+struct Shares {
+    double ff, fb;
+};
+Shares allocation(const Params &p);
+
+// The internal (squeeze) force the springs hold at sample s:
+// F_in = (1 - a) F_1 - a F_2, with a arm 1's share.
+double internal_force(const Params &p, const Sample &s);
+
+// The payload error e = x_md - x_m at sample k (commanded target, truth).
+double payload_error(const Record &r, int k);
+
+// The arm errors e_i = x_id - x_i at sample k, with the hand targets the law
+// sets from the payload's true state (eq. 3-27 with the viscous term of 3-28,
+// erratum sign): x_id = x_m + (F_id - c_i (v_i - v_m)) / k_i, F_id the
+// allocated share of the net force of eq. 3-30 on the true payload error plus
+// the internal force.
+std::array<double, 2> arm_errors(const Record &r, int k);
+
+double max_abs(const std::vector<double> &v);
+double rms(const std::vector<double> &v);
+double mean_tail(const std::vector<double> &v, int n);
+
+// The payload (and arm) errors over n samples from the action on settle as the
+// designed error system (eq. 3-39/3-40) does from the same initial errors.
+// Tolerances: settle_rel, settle_filter_samples. The arms are judged where
+// judge_arms, else reported.
+void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool judge_arms);
+
+// The payload tracks the commanded target from sample `from` to half a second
+// after the move (max_tracking_error_m), the squeeze stays within
+// internal_force_rel of ctl.f_in from the action on.
+void judge_tracking(const Record &r, const Checks &c, Report &rep, int from, const char *note);
+
+}  // namespace tandem

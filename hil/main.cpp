@@ -1,0 +1,189 @@
+// tandem_hil - the ODE testbed as the plant-side CAN nodes (two drives, the
+// tip/payload sensor node, the SYNC master) and the scenario host, running the
+// controller in lock-step (or paced in real time) and judging the run from the
+// outside: the plant's truth, the bus traffic and the parameters.
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include "cli.hpp"
+#include "replay.hpp"
+#include "runner.hpp"
+#include "scenario.hpp"
+
+using namespace tandem;
+
+namespace {
+
+void usage(FILE *o)
+{
+    std::fprintf(o,
+                 "usage: tandem_hil run SCENARIO.scn [options]\n"
+                 "       tandem_hil replay LOG.lcm [--numeric float|fixed] [--identical] [--tolerance-pct P]\n"
+                 "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
+                 "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
+                 "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
+                 "  --numeric float|fixed  controller build (default float)\n"
+                 "  --bus inproc|hub|hub:HOST:PORT|socketcan:IF   (default hub: a loopback hub this run starts)\n"
+                 "  --log FILE.lcm         write the run's LCM log (simulated time stamps)\n"
+                 "  --report FILE.json     write the figures as JSON\n"
+                 "  --seed N               sensor noise seed (same as --set plant.seed=N)\n"
+                 "  --realtime             pace cycles by the wall clock instead of lock-step\n"
+                 "  --trace | --no-trace   log the host build's debug trace as TANDEM_CTL (default: with --log);\n"
+                 "                         no verdict reads it\n"
+                 "  --firmware-dir DIR     where tandem_fw_<numeric> lives (default: beside this program)\n"
+                 "  --cycle-timeout-ms N   how long a cycle waits for the controller's command (default 1000)\n"
+                 "  --quiet                no event lines\n"
+                 "  Exit: 0 passed, 1 figures out of tolerance or an action refused, 2 bad input,\n"
+                 "        3 the run broke (missed cycles, no grasp).\n");
+}
+
+std::string firmware_dir_default(const char *argv0)
+{
+    char self[4096];
+    const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+    const std::string exe = n > 0 ? std::string(self, n) : std::string(argv0);
+    return exe.substr(0, exe.find_last_of('/')) + "/../firmware";
+}
+
+std::string numeric_option(cli::Args &a, const std::string &opt)
+{
+    const std::string v = a.value(opt);
+    if (v != "float" && v != "fixed") {
+        throw cli::UsageError{opt + " is float or fixed, got '" + v + "'"};
+    }
+    return v;
+}
+
+int replay(int argc, char **argv, const std::string &fw_dir)
+{
+    ReplayOptions ro;
+    ro.firmware_dir = fw_dir;
+    cli::Args a(argc, argv, 2);
+    while (!a.done()) {
+        const std::string o = a.next();
+        if (o == "--numeric") {
+            ro.numeric = numeric_option(a, o);
+        } else if (o == "--json") {
+            ro.json = a.value(o);
+        } else if (o == "--identical") {
+            ro.expect_identical = true;
+        } else if (o == "--candump") {
+            ro.candump = a.value(o);
+        } else if (o == "--tolerance-pct") {
+            ro.tolerance_pct = a.number(o, 0, 100);
+        } else if (o == "--firmware-dir") {
+            ro.firmware_dir = a.value(o);
+        } else if (ro.log.empty() && !o.empty() && o[0] != '-') {
+            ro.log = o;
+        } else {
+            throw cli::UsageError{"replay: unknown argument '" + o + "'"};
+        }
+    }
+    if (ro.log.empty()) {
+        throw cli::UsageError{"replay needs a log: tandem_hil replay LOG.lcm [options]"};
+    }
+    return replay_main(ro);
+}
+
+int run(int argc, char **argv, const std::string &fw_dir)
+{
+    RunOptions o;
+    o.firmware_dir = fw_dir;
+    o.scenario_path = argv[2];
+    std::vector<std::pair<std::string, std::string>> sets;
+    cli::Args a(argc, argv, 3);
+    while (!a.done()) {
+        const std::string opt = a.next();
+        if (opt == "--set") {
+            const std::string kv = a.value(opt);
+            const auto eq = kv.find('=');
+            if (eq == std::string::npos) {
+                throw BadInput{kv, "--set wants KEY=VALUE, got '" + kv + "'"};
+            }
+            sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+        } else if (opt == "--numeric") {
+            o.numeric = numeric_option(a, opt);
+        } else if (opt == "--bus") {
+            o.bus = a.value(opt);
+        } else if (opt == "--log") {
+            o.log = a.value(opt);
+        } else if (opt == "--report") {
+            o.report = a.value(opt);
+        } else if (opt == "--seed") {
+            sets.emplace_back("plant.seed", std::to_string(a.integer(opt, 0, 2147483647)));
+        } else if (opt == "--realtime") {
+            o.realtime = true;
+        } else if (opt == "--trace") {
+            o.trace = 1;
+        } else if (opt == "--no-trace") {
+            o.trace = 0;
+        } else if (opt == "--quiet") {
+            o.quiet = true;
+        } else if (opt == "--firmware-dir") {
+            o.firmware_dir = a.value(opt);
+        } else if (opt == "--cycle-timeout-ms") {
+            o.cycle_timeout_ms = (int)a.integer(opt, 1, 600000);
+        } else {
+            throw BadInput{opt, "unknown option '" + opt + "'"};
+        }
+    }
+    Params params;
+    Scenario sc = load_scenario(o.scenario_path, params);
+    for (auto &kv : sets) {
+        try {
+            params.set(kv.first, kv.second);
+        } catch (const ParamError &e) {
+            throw BadInput{e.key, "--set: " + e.message};
+        }
+    }
+    // the move the scenario asks for is the controller's move
+    params.set_number("ctl.move_duration", params.get("scenario.duration"));
+    params.set_number("ctl.move_transition", params.get("scenario.transition"));
+    if (params.get("scenario.transition") * 2 > params.get("scenario.duration")) {
+        throw BadInput{"scenario.transition", "scenario.transition must be at most half of scenario.duration"};
+    }
+    params.resolve_model();
+    Runner r(o, params, sc);
+    return r.run();
+}
+
+}  // namespace
+
+int main(int argc, char **argv)
+{
+    signal(SIGPIPE, SIG_IGN);
+    if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const std::string cmd = argv[1];
+    const std::string fw_dir = firmware_dir_default(argv[0]);
+    try {
+        if (cmd == "replay") {
+            try {
+                return replay(argc, argv, fw_dir);
+            } catch (const std::runtime_error &e) {  // an unreadable log or capture
+                std::fprintf(stderr, "tandem_hil replay: %s\n", e.what());
+                return 2;
+            }
+        }
+        if (cmd == "run" && argc >= 3) {
+            return run(argc, argv, fw_dir);
+        }
+        usage(stderr);
+        return 2;
+    } catch (const cli::UsageError &e) {
+        std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
+        return 2;
+    } catch (const BadInput &e) {
+        std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
+        return 2;
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "tandem_hil: %s\n", e.what());
+        return 3;
+    }
+}

@@ -1,0 +1,32 @@
+// report.hpp - a run's verdict: figures (JSON), the check lines a person
+// reads, pass or fail.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace tandem {
+
+class Report {
+public:
+    // A judged figure: ok or not, with the line that says so.
+    void check(bool ok, const std::string &line);
+    // A figure reported and not judged.
+    void info(const std::string &line);
+    nlohmann::json &figures() { return figures_; }
+    const nlohmann::json &figures() const { return figures_; }
+    bool passed() const { return passed_; }
+    const std::vector<std::string> &lines() const { return lines_; }
+
+private:
+    nlohmann::json figures_ = nlohmann::json::object();
+    std::vector<std::string> lines_;
+    bool passed_ = true;
+};
+
+// printf into a std::string
+std::string strf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+}  // namespace tandem

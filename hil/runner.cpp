@@ -1,0 +1,344 @@
+#include "runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <thread>
+
+#include "timing.hpp"
+
+extern "C" {
+#include "decimal.h"
+#include "tandem_params_all.h"
+#include "tandem_proto.h"
+#include "tandem_proto_meta.h"
+}
+
+namespace tandem {
+
+namespace {
+const char *name_or(const char *n, const char *fallback) { return n ? n : fallback; }
+std::string dec(double v) { return strf("%.9g", v); }
+}  // namespace
+
+Runner::Runner(const RunOptions &o, Params &p, const Scenario &sc)
+    : o_(o), p_(p), sc_(sc), log_(o.log), plant_(p), nodes_(p, plant_), rec_(p)
+{
+}
+
+void Runner::event(const std::string &kind, const std::string &text)
+{
+    log_.event(utime_, kind, text);
+    if (!o_.quiet) {
+        std::printf("  t=%7.3f s  %-8s %s\n", utime_ * 1e-6, kind.c_str(), text.c_str());
+    }
+}
+
+void Runner::host_cmd(int opcode, int index, double value)
+{
+    int32_t m = 0;
+    int8_t e = 0;
+    if (!decimal_parse(dec(value).c_str(), &m, &e)) {
+        throw std::runtime_error("not a number for a host command: " + dec(value));
+    }
+    struct tandem_proto_host_cmd_t c {};
+    c.opcode = (uint8_t)opcode;
+    c.seq = (uint8_t)(seq_++ & 0xF);
+    c.index = (uint8_t)index;
+    c.exp10 = e;
+    c.mantissa = m;
+    pending_[c.seq] = {opcode, cycle_, value};
+    uint8_t buf[8];
+    const int n = tandem_proto_host_cmd_pack(buf, &c, sizeof buf);
+    outbox_.push_back(make_frame(TANDEM_PROTO_HOST_CMD_FRAME_ID, buf, n));
+}
+
+void Runner::move(double distance, bool insert)
+{
+    host_cmd(insert ? TANDEM_PROTO_HOST_CMD_OPCODE_INSERT_CHOICE : TANDEM_PROTO_HOST_CMD_OPCODE_MOVE_CHOICE, 0,
+             distance);
+}
+
+void Runner::step(double distance) { host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE, 0, distance); }
+
+void Runner::param_write(const std::string &name, double value)
+{
+    for (const auto &pi : tandem_params_all) {
+        if (name == pi.name && pi.fw_index >= 0) {
+            host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, pi.fw_index, value);
+            return;
+        }
+    }
+    throw std::runtime_error("not a firmware parameter: " + name);
+}
+
+void Runner::external_force(double newtons) { plant_.set_external_force(newtons); }
+
+// what the controller sent: its command goes to the drives, its replies and
+// heartbeat tell the HIL what it did
+void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
+{
+    if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+        struct tandem_proto_drive_cmd_t c;
+        if (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0) {
+            nodes_.command(c);
+        }
+    } else if (f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
+        struct tandem_proto_host_reply_t r;
+        if (tandem_proto_host_reply_unpack(&r, f.data, f.dlc) != 0 || !pending_.count(r.seq)) {
+            return;
+        }
+        const Pending cmd = pending_[r.seq];
+        pending_.erase(r.seq);
+        const char *op = name_or(tandem_proto_host_reply_opcode_name(r.opcode), "?");
+        if (r.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
+            std::string what = std::string("refused: host command ") + op + " " + dec(cmd.value) + ": " +
+                               name_or(tandem_proto_host_reply_status_name(r.status), "unknown status");
+            if (r.status >= TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE) {
+                what += ", short by " + dec(r.mantissa * std::pow(10.0, r.exp10)) +
+                        (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE ? " s" : " N");
+            }
+            rec_.refusals.push_back(what);
+            event("refused", what);
+            return;
+        }
+        // accepted: the commanded target follows (the move starts in the cycle it was sent)
+        if (cmd.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_MOVE_CHOICE ||
+            cmd.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_INSERT_CHOICE) {
+            rec_.target.move(cmd.cycle, cmd.value, p_.get("ctl.move_duration"), p_.get("ctl.move_transition"));
+        } else if (cmd.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE) {
+            rec_.target.step(cmd.cycle, cmd.value);
+        }
+    } else if (f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
+        struct tandem_proto_hb_ctrl_t hb;
+        if (tandem_proto_hb_ctrl_unpack(&hb, f.data, f.dlc) != 0 || (hb.state == mode_ && hb.fault == fault_)) {
+            return;
+        }
+        mode_ = hb.state;
+        fault_ = hb.fault;
+        std::string text = std::string("controller mode ") + name_or(tandem_proto_hb_ctrl_state_name(mode_), "?");
+        if (mode_ == TANDEM_PROTO_HB_CTRL_STATE_FAULT_CHOICE) {
+            text += std::string(" (") + name_or(tandem_proto_hb_ctrl_fault_name(fault_), "?") + ")";
+            if (rec_.fault_cycle < 0) {
+                rec_.fault_cycle = cycle;
+            }
+        }
+        event("mode", text);
+        if (mode_ == TANDEM_PROTO_HB_CTRL_STATE_HOLD_CHOICE && rec_.hold_cycle < 0) {
+            rec_.hold_cycle = cycle;
+        }
+    }
+}
+
+bool Runner::host_phase(int cycle)
+{
+    if (o_.realtime) {
+        std::this_thread::sleep_until(wall0_ + std::chrono::microseconds(utime_));
+    }
+    const double kill_at = p_.get("scenario.kill_at");
+    if (kill_at >= 0 && !killed_ && cycle * kPeriod >= kill_at) {
+        link_->kill_firmware();
+        killed_ = true;
+        event("fault", "firmware process killed (scenario.kill_at)");
+    }
+    if (cycle == 10) {
+        host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_MODE_CHOICE, 0, TANDEM_PROTO_HB_CTRL_STATE_GRASP_CHOICE);
+        event("scenario", "grasp requested");
+    }
+    const int hold = rec_.hold_cycle;
+    if (hold >= 0 && !stand_removed_ && cycle >= hold + 200) {
+        plant_.remove_stand();
+        stand_removed_ = true;
+        event("scenario", "stand removed: friction alone holds the payload");
+    }
+    if (hold >= 0 && rec_.action_cycle < 0 && cycle >= hold + 500) {
+        // the reference every commanded move starts from: where the payload rests
+        auto xs = rec_.slice(cycle - 100, cycle, [](const Sample &s, int) { return s.truth.x_m; });
+        double sum = 0;
+        for (double x : xs) {
+            sum += x;
+        }
+        rec_.rest_x = sum / xs.size();
+        rec_.target.rest(rec_.rest_x);
+        rec_.action_cycle = cycle;
+        end_cycle_ = cycle + (int)std::lround(sc_.kind->act(*this, p_, rec_.rest_x) / kPeriod);
+    }
+    if (hold < 0 && cycle > 4000) {
+        event("fault", "the grasp did not reach HOLD within 4 s");
+        gave_up_ = true;
+        return false;
+    }
+    return !(end_cycle_ >= 0 && cycle >= end_cycle_);
+}
+
+void Runner::bus_out(int cycle)
+{
+    std::vector<hal_can_frame_t> tx;
+    tx.swap(outbox_);
+    uint8_t buf[8];
+    struct tandem_proto_sync_t s {(uint8_t)(cycle & 0xFF)};
+    tx.push_back(make_frame(TANDEM_PROTO_SYNC_FRAME_ID, buf, tandem_proto_sync_pack(buf, &s, sizeof buf)));
+    for (auto &f : nodes_.sample(cycle)) {
+        tx.push_back(f);
+    }
+    for (auto &f : tx) {
+        link_->send(f);
+        log_.frame(utime_, f, 0);
+    }
+}
+
+ControllerOutput Runner::bus_in(int cycle)
+{
+    ControllerOutput out;
+    if (!link_->firmware_gone()) {
+        link_->wait_command(out, o_.cycle_timeout_ms);
+    }
+    for (auto &f : out.frames) {
+        log_.frame(utime_, f, 1);
+        on_controller_frame(cycle, f);
+    }
+    if (!out.command && ++missed_ == 1) {
+        event("fault", "no command from the controller in cycle " + std::to_string(cycle));
+    }
+    return out;
+}
+
+void Runner::physics(int cycle)
+{
+    // the plant over [t_n, t_n+1] with the command that arrived last cycle, then the new one
+    plant_.step(kPeriod);
+    if (nodes_.boundary() && timeout_cycle_ < 0) {
+        timeout_cycle_ = cycle;
+        event("fault", "drives heard no command for " + dec(p_.get("plant.cmd_timeout")) +
+                           " cycles and disabled themselves");
+    }
+}
+
+void Runner::record(int cycle, const ControllerOutput &out)
+{
+    const Truth t = plant_.truth();
+    Sample s{(cycle + 1) * kPeriod, t, out.command, mode_, fault_, {nodes_.enabled(0), nodes_.enabled(1)}};
+    rec_.samples.push_back(s);
+    if (t.dropped && rec_.drop_cycle < 0) {
+        rec_.drop_cycle = cycle;
+        event("plant", "payload dropped");
+    }
+    const int64_t ut = utime_ + kPeriodUs;
+    if (out.have_trace) {
+        log_.trace(ut, out.trace);
+    }
+    log_.truth(ut, cycle, t, nodes_.enabled(0), nodes_.enabled(1));
+}
+
+int Runner::run()
+{
+    // the firmware's parameters: the run's ctl.* and model.* values
+    const std::string params_path = write_temp_file("tandem_fw_params", p_.firmware_file_text());
+    LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params_path, o_.trace == 1 || (o_.trace < 0 && !o_.log.empty())};
+    try {
+        link_ = open_link(lo);
+    } catch (...) {
+        std::remove(params_path.c_str());
+        throw;
+    }
+    const bool booted = link_->wait_boot(10000);
+    std::remove(params_path.c_str());
+    if (!booted) {
+        throw std::runtime_error("the controller did not come up on bus '" + o_.bus + "' within 10 s");
+    }
+    log_.params(p_);
+    event("scenario", sc_.name + " (" + sc_.kind->name() + "): " + sc_.description);
+    wall0_ = std::chrono::steady_clock::now();
+    for (cycle_ = 0;; ++cycle_) {
+        utime_ = cycle_ * kPeriodUs;
+        if (!host_phase(cycle_)) {
+            break;
+        }
+        bus_out(cycle_);
+        const ControllerOutput out = bus_in(cycle_);
+        physics(cycle_);
+        record(cycle_, out);
+        if (timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
+            break;  // the drives are off; nothing more to learn
+        }
+    }
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
+    return report(wall_s, link_->finish());
+}
+
+int Runner::report(double wall_s, int fw_status)
+{
+    Report rep;
+    if (!gave_up_ && rec_.action_cycle >= 0 && rec_.refusals.empty()) {
+        sc_.kind->judge(rec_, Checks(sc_.checks), rep);
+    }
+    for (const auto &r : rec_.refusals) {
+        rep.check(false, r);
+    }
+    if (missed_ > 0) {
+        rep.check(false, "the controller missed " + std::to_string(missed_) + " cycles" +
+                             (timeout_cycle_ >= 0 ? "; the drives timed out at cycle " + std::to_string(timeout_cycle_) +
+                                                        " (" + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout)"
+                                                  : ""));
+    }
+    double min_pad = 1e9;
+    const int from = std::max(rec_.hold_cycle, 0);
+    const int to = rec_.drop_cycle >= 0 ? std::max(from, rec_.drop_cycle - 200) : rec_.size();
+    for (int i = from; i < to && i < rec_.size(); ++i) {
+        min_pad = std::min({min_pad, rec_.samples[i].truth.n[0], rec_.samples[i].truth.n[1]});
+    }
+    if (min_pad > 1e8) {
+        min_pad = 0;
+    }
+    const bool dropped = rec_.drop_cycle >= 0;
+    if (!sc_.kind->loses_grasp()) {
+        if (dropped) {
+            rep.check(false, "the payload was dropped");
+        }
+        if (rec_.fault_cycle >= 0) {
+            rep.check(false, "the controller went to FAULT");
+        }
+    }
+    const bool passed = rep.passed() && !gave_up_;
+    nlohmann::json j;
+    j["scenario"] = sc_.name;
+    j["kind"] = sc_.kind->name();
+    j["passed"] = passed;
+    j["numeric"] = o_.numeric;
+    j["bus"] = o_.bus;
+    j["sim_s"] = rec_.size() * kPeriod;
+    j["wall_s"] = wall_s;
+    j["cycles"] = rec_.size();
+    j["missed_cycles"] = missed_;
+    j["payload_dropped"] = dropped;
+    j["min_pad_force_n"] = min_pad;
+    j["drive_timeout_cycle"] = timeout_cycle_;
+    j["firmware_exit"] = fw_status;
+    j["final_mode"] = name_or(tandem_proto_hb_ctrl_state_name(mode_), "none");
+    j["refusals"] = rec_.refusals;
+    j["figures"] = rep.figures();
+    if (!o_.report.empty()) {
+        std::ofstream f(o_.report);
+        f << j.dump(1) << "\n";
+        if (!f) {
+            std::fprintf(stderr, "tandem_hil: cannot write the report '%s'\n", o_.report.c_str());
+            return 3;
+        }
+    }
+    std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : "FAILED", o_.numeric.c_str(),
+                o_.bus.c_str());
+    std::printf("  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
+                rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
+    for (const auto &l : rep.lines()) {
+        std::printf("%s\n", l.c_str());
+    }
+    if (gave_up_ || missed_ > 0) {
+        return 3;
+    }
+    return passed ? 0 : 1;
+}
+
+}  // namespace tandem

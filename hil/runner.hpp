@@ -1,0 +1,79 @@
+// runner.hpp - one HIL run: the controller on its bus, the ODE testbed as the
+// plant-side nodes, and the scenario host, in lock-step (or paced by the wall
+// clock). Each cycle goes through the same phases:
+//   host      the scenario host's requests: grasp, stand removal, the action
+//   bus out   host frames, SYNC, the plant nodes' feedback
+//   bus in    the controller's frames of this cycle (command, replies, heartbeat)
+//   physics   the plant over one period, the drives take the new command
+//   record    the cycle's sample and log entries
+// then the scenario kind judges the record.
+#pragma once
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "link.hpp"
+#include "nodes.hpp"
+#include "params.hpp"
+#include "plant.hpp"
+#include "record.hpp"
+#include "scenario.hpp"
+#include "telemetry.hpp"
+
+namespace tandem {
+
+struct RunOptions {
+    std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir;
+    bool realtime = false, quiet = false;
+    int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only
+    int cycle_timeout_ms = 1000;
+};
+
+class Runner : public Host {
+public:
+    Runner(const RunOptions &o, Params &p, const Scenario &sc);
+    // The run's exit status: 0 passed, 1 a figure out of tolerance, 3 the run broke.
+    int run();
+
+    void move(double distance, bool insert) override;
+    void step(double distance) override;
+    void param_write(const std::string &name, double value) override;
+    void external_force(double newtons) override;
+    void event(const std::string &kind, const std::string &text) override;
+
+private:
+    struct Pending {
+        int opcode, cycle;
+        double value;
+    };
+    bool host_phase(int cycle);
+    void bus_out(int cycle);
+    ControllerOutput bus_in(int cycle);
+    void physics(int cycle);
+    void record(int cycle, const ControllerOutput &out);
+    void on_controller_frame(int cycle, const hal_can_frame_t &f);
+    void host_cmd(int opcode, int index, double value);
+    int report(double wall_s, int fw_status);
+
+    const RunOptions &o_;
+    Params &p_;
+    const Scenario &sc_;
+    RunLog log_;
+    Plant plant_;
+    PlantNodes nodes_;
+    std::unique_ptr<Link> link_;
+    Record rec_;
+    std::vector<hal_can_frame_t> outbox_;
+    std::map<int, Pending> pending_;  // host commands by sequence number
+    int seq_ = 0, cycle_ = 0;
+    int64_t utime_ = 0;
+    int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1;
+    int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
+    bool stand_removed_ = false, killed_ = false, gave_up_ = false;
+    std::chrono::steady_clock::time_point wall0_;
+};
+
+}  // namespace tandem

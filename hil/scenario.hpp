@@ -1,0 +1,81 @@
+// scenario.hpp - scenario files and scenario kinds. A .scn file names a kind,
+// overrides parameters and gives the kind's tolerances (check.*: every one
+// the kind judges with, no others). A kind is one file in hil/scenarios/ that
+// says what it does once the grasp has settled and how the run is judged.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "params.hpp"
+#include "record.hpp"
+#include "report.hpp"
+
+namespace tandem {
+
+// Bad input (a scenario file, an option): exit status 2, the message names the key.
+struct BadInput {
+    std::string key, message;
+};
+
+// What a kind may do when it acts: commands over the bus as the host node,
+// and the plant-side events the controller is not told of.
+class Host {
+public:
+    virtual ~Host() = default;
+    // HOST_CMD MOVE / INSERT by distance (over ctl.move_duration and ctl.move_transition).
+    virtual void move(double distance, bool insert) = 0;
+    // HOST_CMD STEP: the target steps by distance.
+    virtual void step(double distance) = 0;
+    // HOST_CMD PARAM_WRITE of a ctl.* or model.* parameter.
+    virtual void param_write(const std::string &name, double value) = 0;
+    // A constant external force on the payload along the rail, from now on.
+    virtual void external_force(double newtons) = 0;
+    // A line in the log and (unless quiet) on the console.
+    virtual void event(const std::string &kind, const std::string &text) = 0;
+};
+
+// The tolerances of one scenario file.
+class Checks {
+public:
+    explicit Checks(std::map<std::string, double> v) : v_(std::move(v)) {}
+    double operator[](const std::string &key) const { return v_.at(key); }
+
+private:
+    std::map<std::string, double> v_;
+};
+
+class Kind {
+public:
+    virtual ~Kind() = default;
+    virtual std::string name() const = 0;
+    // the check.* keys (without "check.") this kind judges with
+    virtual std::vector<std::string> check_keys() const = 0;
+    // The action, once the payload has rested on friction alone at rest_x;
+    // returns how long the scenario runs from then on (s).
+    virtual double act(Host &host, const Params &p, double rest_x) const = 0;
+    // The figures and checks of a finished run.
+    virtual void judge(const Record &r, const Checks &c, Report &rep) const = 0;
+    // This kind loses the grasp on purpose (the generic "never dropped" and
+    // "never FAULT" checks do not apply to it).
+    virtual bool loses_grasp() const { return false; }
+};
+
+// Every kind, by name.
+const Kind *find_kind(const std::string &name);
+std::vector<std::string> kind_names();
+
+struct Scenario {
+    std::string name, description;
+    const Kind *kind = nullptr;
+    std::map<std::string, double> checks;
+};
+
+// Read a scenario file: "key = value" lines; keys are kind, description, any
+// parameter of the schema (set into params), or check.* tolerances. Throws
+// BadInput with file:line for an unknown, repeated or malformed key, a
+// missing or non-finite tolerance, or no kind.
+Scenario load_scenario(const std::string &path, Params &params);
+
+}  // namespace tandem

@@ -1,0 +1,44 @@
+// disturbed-transport (thesis Sim III on the testbed): the vibration
+// disturbance and the transport move at once. Judged: the payload settles as
+// the designed error system (the arms reported), then tracks; the squeeze.
+#include <cmath>
+
+#include "judge.hpp"
+#include "timing.hpp"
+
+namespace tandem {
+namespace {
+
+class DisturbedTransport : public Kind {
+public:
+    std::string name() const override { return "disturbed-transport"; }
+    std::vector<std::string> check_keys() const override
+    {
+        return {"settle_rel", "settle_filter_samples", "settle_window_s", "tracking_from_s", "max_tracking_error_m",
+                "internal_force_rel"};
+    }
+    double act(Host &host, const Params &p, double) const override
+    {
+        host.step(-p.get("scenario.disturbance"));
+        host.move(p.get("scenario.distance"), false);
+        host.event("scenario", strf("move %g m in %g s, transitions %g s", p.get("scenario.distance"),
+                                    p.get("scenario.duration"), p.get("scenario.transition")));
+        return p.get("scenario.duration") + 0.6;
+    }
+    void judge(const Record &r, const Checks &c, Report &rep) const override
+    {
+        judge_settling(r, c, rep, (int)std::lround(c["settle_window_s"] / kPeriod), false);
+        const int from = r.action_cycle + 1 + (int)std::lround(c["tracking_from_s"] / kPeriod);
+        judge_tracking(r, c, rep, from, " after the disturbance settles");
+    }
+};
+
+}  // namespace
+
+const Kind &disturbed_transport_kind()
+{
+    static const DisturbedTransport k;
+    return k;
+}
+
+}  // namespace tandem

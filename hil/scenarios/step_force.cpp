@@ -1,0 +1,61 @@
+// step-force (thesis Sim IV on the testbed): a constant force scenario.force
+// on the payload from the action on, held scenario.hold; the controller is
+// not told. Judged: the payload's steady displacement is the set compliance
+// F / (M K_pmd); the springs then carry -F by the feedback share on top of the
+// squeeze.
+#include <cmath>
+
+#include "judge.hpp"
+
+namespace tandem {
+namespace {
+
+class StepForce : public Kind {
+public:
+    std::string name() const override { return "step-force"; }
+    std::vector<std::string> check_keys() const override { return {"deviation_rel", "deflection_rel"}; }
+    double act(Host &host, const Params &p, double) const override
+    {
+        host.external_force(p.get("scenario.force"));
+        host.event("scenario",
+                   strf("external force %g N on the payload (the controller is not told)", p.get("scenario.force")));
+        return p.get("scenario.hold");
+    }
+    void judge(const Record &r, const Checks &c, Report &rep) const override
+    {
+        const Params &p = r.p;
+        const int b = r.size();
+        const double F = p.get("scenario.force"), M = p.get("model.M"), f_in = p.get("ctl.f_in");
+        auto dx = r.slice(b - 500, b, [&](const Sample &, int k) { return -payload_error(r, k); });
+        auto d1 = r.slice(b - 500, b, [](const Sample &s, int) { return s.truth.defl[0]; });
+        auto d2 = r.slice(b - 500, b, [](const Sample &s, int) { return s.truth.defl[1]; });
+        const double dev = mean_tail(dx, 500), dev_exp = F / (M * p.get("ctl.kpmd"));
+        // at rest the arms carry F_md = -F between them by the feedback share
+        const double a_fb = allocation(p).fb;
+        const double f1 = a_fb * (-F) + f_in, f2 = (1 - a_fb) * (-F) - f_in;
+        const double d1_exp = f1 / p.get("model.k1"), d2_exp = f2 / p.get("model.k2");
+        const double m1 = mean_tail(d1, 500), m2 = mean_tail(d2, 500);
+        auto &fg = rep.figures();
+        fg["steady_deviation_m"] = dev;
+        fg["expected_deviation_m"] = dev_exp;
+        fg["spring_deflection_m"] = {m1, m2};
+        fg["expected_spring_deflection_m"] = {d1_exp, d2_exp};
+        const double tol = c["deviation_rel"], tol_d = c["deflection_rel"];
+        rep.check(std::fabs(dev - dev_exp) <= tol * std::fabs(dev_exp),
+                  strf("steady deviation %.4f mm, F/(M K_pmd) = %.4f mm (within %.0f %%)", dev * 1e3, dev_exp * 1e3,
+                       tol * 100));
+        rep.check(std::fabs(m1 - d1_exp) <= tol_d * std::fabs(d1_exp) && std::fabs(m2 - d2_exp) <= tol_d * std::fabs(d2_exp),
+                  strf("spring deflections %.4f / %.4f mm, expected %.4f / %.4f mm (within %.0f %%)", m1 * 1e3,
+                       m2 * 1e3, d1_exp * 1e3, d2_exp * 1e3, tol_d * 100));
+    }
+};
+
+}  // namespace
+
+const Kind &step_force_kind()
+{
+    static const StepForce k;
+    return k;
+}
+
+}  // namespace tandem

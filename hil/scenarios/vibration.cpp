@@ -1,0 +1,35 @@
+// vibration (thesis Sim I on the testbed): the target steps by
+// -scenario.disturbance, which leaves the payload that far from it with the
+// arms at rest. Judged: payload and arm errors settle as the designed error
+// system (eq. 3-39/3-40) does from the same initial errors.
+#include "judge.hpp"
+
+namespace tandem {
+namespace {
+
+class Vibration : public Kind {
+public:
+    std::string name() const override { return "vibration"; }
+    std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples"}; }
+    double act(Host &host, const Params &p, double) const override
+    {
+        const double d = p.get("scenario.disturbance");
+        host.step(-d);
+        host.event("scenario", strf("payload disturbed %g mm from its target", d * 1e3));
+        return 1.0;
+    }
+    void judge(const Record &r, const Checks &c, Report &rep) const override
+    {
+        judge_settling(r, c, rep, r.size() - (r.action_cycle + 1), true);
+    }
+};
+
+}  // namespace
+
+const Kind &vibration_kind()
+{
+    static const Vibration k;
+    return k;
+}
+
+}  // namespace tandem

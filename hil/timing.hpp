@@ -1,0 +1,15 @@
+// timing.hpp - the control period, from the DBC (SYNC's cycle time).
+#pragma once
+
+#include <cstdint>
+
+extern "C" {
+#include "tandem_proto.h"
+}
+
+namespace tandem {
+
+constexpr double kPeriod = TANDEM_PROTO_SYNC_CYCLE_TIME_MS / 1000.0;        // s
+constexpr int64_t kPeriodUs = TANDEM_PROTO_SYNC_CYCLE_TIME_MS * INT64_C(1000);  // us
+
+}  // namespace tandem

@@ -1,0 +1,141 @@
+#include "response.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tandem::theory {
+
+namespace {
+
+struct Deriv {
+    const ErrorSystem &s;
+    Eigen::MatrixXd Minv;
+    std::vector<Eigen::MatrixXd> AKA;  // A K_i A^T at the present sample
+
+    ErrorState operator()(const ErrorState &x) const
+    {
+        ErrorState d = x;
+        Eigen::VectorXd coupling = Eigen::VectorXd::Zero(x.e.size());
+        for (size_t i = 0; i < x.ei.size(); ++i) {
+            d.ei[i] = x.dei[i];
+            d.dei[i] = -s.kvd[i] * x.dei[i] - s.kpd[i] * x.ei[i]; /* eq. 3-40, arms */
+            coupling += AKA[i] * x.ei[i];
+        }
+        d.e = x.de;
+        d.de = -s.kvmd * x.de - s.kpmd * x.e + Minv * coupling; /* eq. 3-39 with 3-40 */
+        return d;
+    }
+};
+
+ErrorState axpy(const ErrorState &x, const ErrorState &d, double h)
+{
+    ErrorState y = x;
+    y.e += h * d.e;
+    y.de += h * d.de;
+    for (size_t i = 0; i < x.ei.size(); ++i) {
+        y.ei[i] += h * d.ei[i];
+        y.dei[i] += h * d.dei[i];
+    }
+    return y;
+}
+
+}  // namespace
+
+std::vector<ErrorState> simulate(const ErrorSystem &s, ErrorState x, double dt, int n,
+                                 const std::function<Eigen::MatrixXd(int)> &rotation, int substeps)
+{
+    std::vector<ErrorState> out;
+    out.reserve(std::max(n, 0));
+    Deriv f{s, s.M.inverse(), {}};
+    const double h = dt / substeps;
+    for (int k = 0; k < n; ++k) {
+        out.push_back(x);
+        f.AKA.clear();
+        for (const auto &K : s.K) {
+            if (rotation) {
+                const Eigen::MatrixXd A = rotation(k);
+                f.AKA.push_back(A * K * A.transpose());
+            } else {
+                f.AKA.push_back(K);
+            }
+        }
+        for (int j = 0; j < substeps; ++j) {
+            const ErrorState k1 = f(x);
+            const ErrorState k2 = f(axpy(x, k1, h / 2));
+            const ErrorState k3 = f(axpy(x, k2, h / 2));
+            const ErrorState k4 = f(axpy(x, k3, h));
+            x = axpy(x, k1, h / 6);
+            x = axpy(x, k2, h / 3);
+            x = axpy(x, k3, h / 3);
+            x = axpy(x, k4, h / 6);
+        }
+    }
+    return out;
+}
+
+ErrorSystem linear_axis(double M, double kpmd, double kvmd, const std::vector<double> &kpd,
+                        const std::vector<double> &kvd, const std::vector<double> &k)
+{
+    auto s11 = [](double v) { return Eigen::MatrixXd::Constant(1, 1, v); };
+    ErrorSystem s;
+    s.M = s11(M);
+    s.kpmd = s11(kpmd);
+    s.kvmd = s11(kvmd);
+    for (size_t i = 0; i < k.size(); ++i) {
+        s.kpd.push_back(s11(kpd[i]));
+        s.kvd.push_back(s11(kvd[i]));
+        s.K.push_back(s11(k[i]));
+    }
+    return s;
+}
+
+double settling_time(const std::vector<double> &r, double dt, double band, int tail)
+{
+    if (r.empty()) {
+        return 0;
+    }
+    const int m = std::max(1, std::min<int>(tail, (int)r.size()));
+    double fin = 0;
+    for (int i = (int)r.size() - m; i < (int)r.size(); ++i) {
+        fin += r[i];
+    }
+    fin /= m;
+    double peak = 0;
+    for (double x : r) {
+        peak = std::max(peak, std::fabs(x - fin));
+    }
+    const double lim = band * peak;
+    for (int i = (int)r.size() - 1; i >= 0; --i) {
+        if (std::fabs(r[i] - fin) > lim) {
+            return (i + 1) * dt;
+        }
+    }
+    return 0;
+}
+
+std::vector<double> smooth(const std::vector<double> &v, int width)
+{
+    const int h = width / 2, n = (int)v.size();
+    std::vector<double> out(n);
+    for (int i = 0; i < n; ++i) {
+        const int a = std::max(0, i - h), b = std::min(n - 1, i + h);
+        double s = 0;
+        for (int k = a; k <= b; ++k) {
+            s += v[k];
+        }
+        out[i] = s / (b - a + 1);
+    }
+    return out;
+}
+
+std::vector<double> component(const std::vector<ErrorState> &r, int which, int k)
+{
+    std::vector<double> out;
+    out.reserve(r.size());
+    for (const auto &x : r) {
+        out.push_back(which < 0 ? x.e(k) : x.ei[which](k));
+    }
+    return out;
+}
+
+}  // namespace tandem::theory
