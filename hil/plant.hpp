@@ -1,4 +1,4 @@
-// plant.hpp - the two-axis spring testbed (design section 3) on ODE.
+// plant.hpp - the two-axis spring testbed (docs/testbed.md) on ODE.
 //
 // x along the rail (right positive), z up, gravity -z. Each axis is a carriage
 // (mass m_c + J_m/r^2, the screw's reflected rotor inertia) on a slider to the

@@ -19,6 +19,7 @@
 #include "tandem/can_frame_t.hpp"
 #include "tandem/params_t.hpp"
 #include "tandem_proto.h"
+#include "tandem_proto_meta.h"
 
 namespace tandem {
 
@@ -195,8 +196,8 @@ int replay_main(const ReplayOptions &o)
         if (c.have_cmd && got) {
             ++compared;
             identical += std::memcmp(&mine, &c.cmd, sizeof mine) == 0 ? 1 : 0;
-            double d = std::max(std::fabs(mine.current1 - c.cmd.current1), std::fabs(mine.current2 - c.cmd.current2)) *
-                       1e-3;
+            double d = std::max(std::fabs(mine.current1 - c.cmd.current1) * TANDEM_PROTO_DRIVE_CMD_CURRENT1_SCALE,
+                                std::fabs(mine.current2 - c.cmd.current2) * TANDEM_PROTO_DRIVE_CMD_CURRENT2_SCALE);
             if (getenv("TANDEM_REPLAY_DUMP") && d > 0.01) {
                 std::printf("cycle %ld diff %.3f A (%d/%d vs %d/%d)\n", n, d, mine.current1, mine.current2, c.cmd.current1,
                             c.cmd.current2);

@@ -33,7 +33,7 @@ void Runner::event(const std::string &kind, const std::string &text)
 {
     log_.event(utime_, kind, text);
     if (!o_.quiet) {
-        std::printf("  t=%7.3f s  %-8s %s\n", utime_ * 1e-6, kind.c_str(), text.c_str());
+        std::printf("  t=%7.3f s  %-8s %s\n", cycle_ * kPeriod, kind.c_str(), text.c_str());
     }
 }
 

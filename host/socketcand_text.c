@@ -24,10 +24,20 @@ int socketcand_format_frame(char *out, size_t n, const hal_can_frame_t *f, long 
     return k;
 }
 
+static int blank(char c) { return c == ' ' || c == '\n' || c == '\r'; }
+
+const char *socketcand_skip_blank(const char *s)
+{
+    while (blank(*s)) {
+        ++s;
+    }
+    return s;
+}
+
 /* copy the element without the angle brackets into a NUL-terminated buffer */
 static int strip(const char *el, size_t len, char *buf, size_t n)
 {
-    while (len && (*el == ' ' || *el == '\n' || *el == '\r')) {
+    while (len && blank(*el)) {
         ++el;
         --len;
     }
@@ -91,10 +101,7 @@ int socketcand_parse_send(const char *el, size_t len, hal_can_frame_t *f)
     if (!strip(el, len, buf, sizeof buf)) {
         return 0;
     }
-    char *p = buf;
-    while (*p == ' ') {
-        ++p;
-    }
+    char *p = (char *)socketcand_skip_blank(buf);
     if (strncmp(p, "send ", 5) != 0) {
         return 0;
     }
@@ -121,8 +128,5 @@ int socketcand_parse_send(const char *el, size_t len, hal_can_frame_t *f)
         f->data[i] = (uint8_t)b;
         p = end;
     }
-    while (*p == ' ') {
-        ++p;
-    }
-    return *p == 0;
+    return *socketcand_skip_blank(p) == 0;
 }

@@ -13,6 +13,10 @@
 extern "C" {
 #endif
 
+/* The element text from its first non-blank character on (blanks: space, CR,
+ * LF, the separators socketcand peers put between elements). */
+const char *socketcand_skip_blank(const char *s);
+
 /* "< send 181 8 1 2 ... >" into out; returns its length. */
 int socketcand_format_send(char *out, size_t n, const hal_can_frame_t *f);
 /* "< frame 181 12.000345 0102... >" into out; returns its length. */

@@ -112,12 +112,7 @@ static int expect(tandem_bus_t *b, const char *want)
     memcpy(el, b->buf, (size_t)m);
     el[m] = 0;
     consume(b, n);
-    /* skip leading whitespace */
-    char *s = el;
-    while (*s == ' ' || *s == '\n' || *s == '\r') {
-        ++s;
-    }
-    return strcmp(s, want) == 0 ? 0 : -1;
+    return strcmp(socketcand_skip_blank(el), want) == 0 ? 0 : -1;
 }
 
 static tandem_bus_t *open_hub(const char *hostport, char *err, size_t errlen)

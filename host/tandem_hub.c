@@ -80,10 +80,7 @@ static void serve(tandem_hub_t *h, int i)
         el[m] = 0;
         memmove(c->buf, c->buf + n, c->len - n);
         c->len -= n;
-        char *s = el;
-        while (*s == ' ' || *s == '\n' || *s == '\r') {
-            ++s;
-        }
+        const char *s = socketcand_skip_blank(el);
         hal_can_frame_t f;
         if (c->state == 2 && socketcand_parse_send(s, strlen(s), &f)) {
             broadcast(h, i, &f);

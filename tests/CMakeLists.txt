@@ -3,7 +3,7 @@ find_package(GTest REQUIRED)
 
 foreach(numeric float fixed)
   add_executable(test_core_${numeric} unit/test_traj.cpp unit/test_law.cpp unit/test_params.cpp unit/test_num.cpp)
-  target_link_libraries(test_core_${numeric} PRIVATE tandem_core_${numeric} GTest::gtest_main)
+  target_link_libraries(test_core_${numeric} PRIVATE tandem_core_${numeric} tandem_narm GTest::gtest_main)
   gtest_discover_tests(test_core_${numeric} TEST_PREFIX "${numeric}." DISCOVERY_TIMEOUT 30)
 endforeach()
 
@@ -21,7 +21,7 @@ foreach(numeric float fixed)
   target_link_libraries(bench_step_${numeric} PRIVATE tandem_core_${numeric})
 endforeach()
 
-add_executable(test_narm unit/test_narm.cpp)
+add_executable(test_narm unit/test_narm.cpp unit/test_narm_ch2.cpp)
 target_link_libraries(test_narm PRIVATE tandem_narm GTest::gtest_main)
 gtest_discover_tests(test_narm TEST_PREFIX "narm." DISCOVERY_TIMEOUT 30)
 add_executable(bench_narm bench/bench_narm.cpp)

@@ -9,10 +9,10 @@ target_link_libraries(tandem_narm PUBLIC Eigen3::Eigen)
 target_compile_options(tandem_narm PRIVATE -Wall -Wextra -Werror)
 
 add_executable(tandem_kin kin_main.cpp)
-target_link_libraries(tandem_kin PRIVATE tandem_narm nlohmann_json::nlohmann_json)
+target_link_libraries(tandem_kin PRIVATE tandem_narm tandem_cli nlohmann_json::nlohmann_json)
 
 # the thesis's planar two-arm simulation (3.7); its targets come from the
 # control core's trajectory (eq. 3-42), built in double precision
-add_executable(tandem_planar planar_main.cpp)
-target_link_libraries(tandem_planar PRIVATE tandem_narm tandem_core_double)
-target_compile_options(tandem_planar PRIVATE -Wall -Wextra)
+add_executable(tandem_planar planar_main.cpp planar_sim.cpp)
+target_link_libraries(tandem_planar PRIVATE tandem_narm tandem_core_double tandem_cli nlohmann_json::nlohmann_json)
+target_compile_options(tandem_planar PRIVATE -Wall -Wextra -Werror)

@@ -16,6 +16,8 @@
 //               "stiffness": [[...], ...] } , {...} ] }   stiffness in the object frame
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -158,7 +160,20 @@ int main(int argc, char **argv)
         return argc >= 2 && std::string(argv[1]) == "--help" ? 0 : 2;
     }
     const std::string path = argv[2];
-    const bool as_json = argc > 3 && std::string(argv[3]) == "--json";
+    bool as_json = false;
+    try {
+        tandem::cli::Args a(argc, argv, 3);
+        while (!a.done()) {
+            const std::string o = a.next();
+            if (o != "--json") {
+                throw tandem::cli::UsageError{"unknown argument '" + o + "'"};
+            }
+            as_json = true;
+        }
+    } catch (const tandem::cli::UsageError &e) {
+        std::fprintf(stderr, "tandem_kin: %s\n", e.message.c_str());
+        return 2;
+    }
     json in;
     try {
         std::ifstream f(path);

@@ -3,7 +3,7 @@
 // task space. Eigen, double precision; fixed-size where the size is known, and
 // the control step (ElasticLaw::step) allocates nothing.
 //
-// Thesis errata carried here (design section 11 and found while deriving):
+// Thesis errata carried here (docs/errata.md; some found while deriving):
 //  - eq. 3-41 prints K_pi = W_i K_pid - A_i^-1 K_i A_i; 3-33 needs A_i K_i A_i^-1.
 //  - eq. 3-28: its left side should read x_id and its viscous sign follows 3-32.
 //  - the E_i block of 3-39 should carry K_vi (as 3-33), not A K_vi A^-1.

@@ -1,5 +1,5 @@
 /* ctl_coop.h - the cooperative law for two 1-DOF arms with elastic tips
- * (thesis 3.6 specialised to one axis; design section 4).
+ * (thesis 3.6 specialised to one axis; docs/control-law.md).
  *
  * Axis x along the rail; arm 1 on the left pushes the payload with
  * F_1 = k_1 (x_1 - x_m) + c_1 (v_1 - v_m) > 0, arm 2 on the right with F_2 < 0.

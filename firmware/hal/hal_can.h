@@ -1,4 +1,7 @@
-/* hal_can.h - the CAN seam: one classic frame type and four calls a port provides. */
+/* hal_can.h - the classic CAN frame every layer passes around, and the port's
+ * clock. How frames reach the controller node is fw_app.h's seam: the port
+ * calls fw_app_on_frame for each received frame and sends what the node hands
+ * to its send hook. */
 #ifndef HAL_CAN_H
 #define HAL_CAN_H
 
@@ -11,12 +14,6 @@ typedef struct {
     uint8_t data[8];
 } hal_can_frame_t;
 
-/* Open the port's CAN controller at 1 Mbit/s; false if it cannot. */
-bool hal_can_open(void);
-/* Queue one frame for transmission; false if the queue is full. */
-bool hal_can_send(const hal_can_frame_t *f);
-/* Take one received frame if there is one (never blocks). */
-bool hal_can_recv(hal_can_frame_t *f);
 /* Microseconds since boot (wraps). */
 uint32_t hal_time_us(void);
 

@@ -1,6 +1,7 @@
 """Shared helpers: run the HIL and read its report and log."""
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -34,6 +35,17 @@ def run_hil(tmp_path, scenario, *args, name="run", timeout=300):
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     rep = json.loads(report.read_text()) if report.exists() else None
     return Run(proc, rep, log)
+
+
+@pytest.fixture
+def hub():
+    """A standalone hub process on a free loopback port; yields the port."""
+    p = subprocess.Popen([str(BUILD / "host" / "tandem_hub"), "--port", "0"], stdout=subprocess.PIPE, text=True)
+    line = p.stdout.readline()
+    port = int(re.search(r":(\d+)$", line.strip()).group(1))
+    yield port
+    p.terminate()
+    p.wait(timeout=10)
 
 
 @pytest.fixture

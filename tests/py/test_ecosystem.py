@@ -1,73 +1,66 @@
-"""python-can's own command-line tools on Tandem's hub (the same tools work on
-vcan0; the VM test covers candump there)."""
+"""python-can's and cantools' own tools on Tandem's hub, with the firmware and
+the HIL as separate processes on it (the same tools work on vcan0; the VM
+suite covers candump there)."""
 import re
 import subprocess
 import sys
 import time
 
 import can
+import cantools
 
-from conftest import BUILD, ROOT, run_hil
+from conftest import ROOT, run_hil
 
-HUB = BUILD / "host" / "tandem_hub"
-
-
-def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path):
-    hub = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
-    try:
-        port = int(re.search(r":(\d+)$", hub.stdout.readline().strip()).group(1))
-        logfile = tmp_path / "run.log"
-        logger = subprocess.Popen([sys.executable, "-m", "can.logger", "-i", "socketcand", "-c", "can0",
-                                   "--bus-kwargs", "host=127.0.0.1", f"port={port}", "-f", str(logfile)],
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(1.5)  # let it connect
-        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}")
-        time.sleep(1.0)
-        logger.terminate()
-        logger.wait(timeout=10)
-        assert r.rc == 0, r.out
-        frames = list(can.LogReader(str(logfile)))
-        ids = {m.arbitration_id for m in frames}
-        assert {0x080, 0x181, 0x182, 0x190, 0x200, 0x701} <= ids
-        assert sum(1 for m in frames if m.arbitration_id == 0x080) >= 0.9 * r.report["cycles"]
-        # ./tandem can decode reads python-can's log with the DBC
-        p = subprocess.run([sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode", str(logfile)],
-                           capture_output=True, text=True, timeout=120)
-        assert p.returncode == 0, p.stderr
-        assert "DRIVE_CMD" in p.stdout and "current1=" in p.stdout and "SENSORS" in p.stdout
-    finally:
-        hub.terminate()
-        hub.wait(timeout=10)
+DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
 
 
-def test_can_monitor_shows_decoded_live_signals(tmp_path):
-    hub = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
-    try:
-        port = int(re.search(r":(\d+)$", hub.stdout.readline().strip()).group(1))
-        mon = subprocess.Popen([sys.executable, str(ROOT / "tools" / "can_tool.py"), "monitor", "--bus",
-                                f"hub:127.0.0.1:{port}", "--seconds", "6"], stdout=subprocess.PIPE, text=True)
-        time.sleep(1.0)
-        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}", "--realtime")
-        out, _ = mon.communicate(timeout=30)
-        assert r.rc == 0
-        assert re.search(r"DRIVE_CMD\s+\d+\s+current1=", out), out[-2000:]
-        assert "HB_CTRL" in out
-    finally:
-        hub.terminate()
-        hub.wait(timeout=10)
+def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path, hub):
+    logfile = tmp_path / "run.log"
+    logger = subprocess.Popen([sys.executable, "-m", "can.logger", "-i", "socketcand", "-c", "can0",
+                               "--bus-kwargs", "host=127.0.0.1", f"port={hub}", "-f", str(logfile)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)  # let it connect
+    r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}")
+    time.sleep(1.0)
+    logger.terminate()
+    logger.wait(timeout=10)
+    assert r.rc == 0, r.out
+    frames = list(can.LogReader(str(logfile)))
+    ids = {m.arbitration_id for m in frames}
+    assert {0x080, 0x181, 0x182, 0x190, 0x200, 0x701} <= ids
+    for fid in (0x080, 0x181, 0x182, 0x190, 0x200):
+        # a listener that falls behind may lose frames at the hub, never stall the run
+        assert sum(1 for m in frames if m.arbitration_id == fid) >= 0.9 * r.report["cycles"], hex(fid)
+    sensors = next(m for m in frames if m.arbitration_id == 0x190)
+    assert set(cantools.database.load_file(str(DBC)).decode_message(0x190, sensors.data)) == {
+        "defl1", "defl2", "payload_pos", "payload_present", "defl_ok", "pos_ok", "alive"}
+    # ./tandem can decode reads python-can's log with the DBC
+    p = subprocess.run([sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode", str(logfile)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "DRIVE_CMD" in p.stdout and "current1=" in p.stdout and "SENSORS" in p.stdout
 
 
-def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path):
+def test_can_monitor_shows_decoded_live_signals(tmp_path, hub):
+    mon = subprocess.Popen([sys.executable, str(ROOT / "tools" / "can_tool.py"), "monitor", "--bus",
+                            f"hub:127.0.0.1:{hub}", "--seconds", "6"], stdout=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")
+    out, _ = mon.communicate(timeout=30)
+    assert r.rc == 0
+    assert re.search(r"DRIVE_CMD\s+\d+\s+current1=", out), out[-2000:]
+    assert "HB_CTRL" in out
+
+
+def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path, hub):
     """The curses tools run in tmux panes (a terminal, as a person would use them)."""
     import shutil
     if not shutil.which("tmux"):
         import pytest
         pytest.fail("tmux is missing (./tandem installs it)")
-    hub = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
     sock = str(tmp_path / "tmux.sock")
     try:
-        port = int(re.search(r":(\d+)$", hub.stdout.readline().strip()).group(1))
-        kw = ["--bus-kwargs", "host=127.0.0.1", f"port={port}"]
+        kw = ["--bus-kwargs", "host=127.0.0.1", f"port={hub}"]
         dbc = str(ROOT / "firmware" / "proto" / "tandem.dbc")
         mon = " ".join([sys.executable, "-m", "cantools", "monitor", dbc, "-i", "socketcand", "-c", "can0", *kw])
         view = " ".join([sys.executable, "-m", "can.viewer", "-i", "socketcand", "-c", "can0", *kw])
@@ -76,7 +69,7 @@ def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path):
             subprocess.run(["tmux", "-S", sock, "new-session", "-d", "-s", name, "-x", "200", "-y", "100",
                             f"stty rows 100 cols 200; {cmd} 2>/dev/null; sleep 60"], check=True)
         time.sleep(2.0)
-        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{port}", "--realtime")
+        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")
         time.sleep(1.0)
         screens = {n: subprocess.run(["tmux", "-S", sock, "capture-pane", "-p", "-t", n], capture_output=True,
                                      text=True).stdout for n in ("mon", "view")}
@@ -87,5 +80,3 @@ def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path):
         assert "0x200" in screens["view"] and "0x190" in screens["view"], screens["view"]
     finally:
         subprocess.run(["tmux", "-S", sock, "kill-server"], capture_output=True)
-        hub.terminate()
-        hub.wait(timeout=10)

@@ -1,19 +1,19 @@
 """Tier 2 (seconds): every scenario on the default testbed and on two other
-parameter sets, in both numeric builds, held against figures computed here
-from the theory (design section 4), not from the run."""
+parameter sets, in both numeric builds. Each judged figure is held against its
+expected value computed here (theory.py: numpy/scipy from the parameters and
+the plant's truth in the run's log), with the tolerance of the scenario's .scn
+file; the HIL's own measurement is recomputed here from the truth too."""
+import numpy as np
 import pytest
 
-M = 0.6          # payload + both pads: the mass the law calls M
-K1, K2 = 800.0, 1200.0
-F_IN = 8.0
+import theory
+from theory import PERIOD, RunLog, scenario_checks
 
-# the two other parameter sets the issue asks for
+# the two other parameter sets besides the defaults
 ASYM = ["--set", "plant.k1=500", "--set", "plant.k2=2000", "--set", "ctl.alloc=stiffness"]
 POLES = ["--set", "ctl.kpmd=400", "--set", "ctl.kvmd=40", "--set", "ctl.kp1d=22500", "--set", "ctl.kv1d=300",
          "--set", "ctl.kp2d=22500", "--set", "ctl.kv2d=300", "--set", "ctl.f_in=12"]
-SETS = {"default": ([], dict(k1=K1, k2=K2, alpha=0.5, kpmd=900.0, f_in=F_IN)),
-        "asym-stiffness": (ASYM, dict(k1=500.0, k2=2000.0, alpha=500 / 2500, kpmd=900.0, f_in=F_IN)),
-        "poles-squeeze": (POLES, dict(k1=K1, k2=K2, alpha=0.5, kpmd=400.0, f_in=12.0))}
+SETS = {"default": [], "asym-stiffness": ASYM, "poles-squeeze": POLES}
 NUMERIC = ["float", "fixed"]
 
 
@@ -21,55 +21,116 @@ def assert_clean(r):
     assert r.report is not None, r.out
     assert r.report["missed_cycles"] == 0, r.out
     assert r.report["cycles"] > 1000
+    assert not r.report["refusals"], r.report["refusals"]
+
+
+def payload_target(log, first):
+    """The commanded target from sample `first` on: the rest position plus
+    every STEP and MOVE the HIL sent (eq. 3-42 moves), with its rate and
+    acceleration (the moves' own, by central differences of the formulas)."""
+    p = log.p
+    n = len(log.truth["x_m"])
+    k = np.arange(n)
+    x, v, a = np.full(n, log.rest_position(first)), np.zeros(n), np.zeros(n)
+    h = 1e-5
+    for cycle, op, d in log.commands:
+        value = d["mantissa"] * 10.0 ** d["exp10"]
+        if op == "STEP":
+            x[k >= cycle] += value
+        elif op in ("MOVE", "INSERT"):
+            t = (k + 1 - cycle) * PERIOD
+            m = lambda tt: theory.move(tt, value, p["ctl.move_duration"], p["ctl.move_transition"])
+            x += m(t)
+            v += (m(t + h) - m(t - h)) / (2 * h)
+            a += (m(t + h) - 2 * m(t) + m(t - h)) / (h * h)
+    return x, v, a
+
+
+def settling_figures(log, first, n, width):
+    """Measured (truth) and designed settling of the payload and the arms over
+    n samples from `first`."""
+    p = log.p
+    x_md, v_md, a_md = (v[first:first + n] for v in payload_target(log, first - 1))
+    tr = {key: v[first:first + n] for key, v in log.truth.items()}
+    em = x_md - tr["x_m"]
+    e1, e2 = theory.arm_errors(p, tr, x_md, v_md, a_md, p["ctl.f_in"])
+    d = lambda e: (-3 * e[0] + 4 * e[1] - e[2]) / (2 * PERIOD)  # one-sided: the errors jump at the action
+    x0 = [em[0], v_md[0] - tr["v_m"][0], e1[0], d(e1), e2[0], d(e2)]
+    des = theory.designed_linear(x0, n, p["model.M"], p["ctl.kpmd"], p["ctl.kvmd"], (p["ctl.kp1d"], p["ctl.kp2d"]),
+                                 (p["ctl.kv1d"], p["ctl.kv2d"]), (p["model.k1"], p["model.k2"]))
+    st = lambda v: theory.settling_time(theory.smooth(v, width), tail=50)
+    return dict(payload=st(em), arms=max(st(e1), st(e2)), exp_payload=st(des[:, 0]),
+                exp_arms=max(st(des[:, 2]), st(des[:, 4])), e0=em[0])
 
 
 @pytest.mark.parametrize("numeric", NUMERIC)
 @pytest.mark.parametrize("pset", list(SETS))
 def test_vibration_settles_as_the_designed_error_system(hil, pset, numeric):
-    args, _ = SETS[pset]
     # The arms' initial errors scale with the disturbance (alpha K_pm d / k_i) and
     # shrink with softer payload poles or stiffer springs; their 2 % band must stand
     # above the ~1 um sensor noise, so the other sets disturb by 3 mm, not 1 mm.
     d = 1e-3 if pset == "default" else 3e-3
-    r = hil("vibration", "--numeric", numeric, *args, "--set", f"scenario.disturbance={d}")
+    r = hil("vibration", "--numeric", numeric, *SETS[pset], "--set", f"scenario.disturbance={d}")
     assert_clean(r)
+    c = scenario_checks("vibration")
+    log = RunLog(r.log)
+    first = log.command_cycle("STEP") + 1
+    s = settling_figures(log, first, len(log.truth["x_m"]) - first, int(c["settle_filter_samples"]))
     f = r.figures
-    assert abs(f["initial_payload_error_m"]) == pytest.approx(d, rel=0.02)
-    for meas, exp in (("payload_settle_s", "expected_payload_settle_s"), ("arm_settle_s", "expected_arm_settle_s")):
-        assert f[meas] == pytest.approx(f[exp], rel=0.15), (meas, f)
+    assert s["e0"] == pytest.approx(-d, rel=0.02)
+    # the HIL's figures are the ones computed here from its truth
+    for mine, its in (("payload", "payload_settle_s"), ("arms", "arm_settle_s"),
+                      ("exp_payload", "expected_payload_settle_s"), ("exp_arms", "expected_arm_settle_s")):
+        assert f[its] == pytest.approx(s[mine], abs=1.5e-3), (its, s)
+    # and they settle as the designed system does
+    assert s["payload"] == pytest.approx(s["exp_payload"], rel=c["settle_rel"])
+    assert s["arms"] == pytest.approx(s["exp_arms"], rel=c["settle_rel"])
     # the arms are set faster than the payload (thesis: the arm errors die first)
-    assert f["arm_settle_s"] < 0.5 * f["payload_settle_s"]
+    assert s["arms"] < 0.5 * s["payload"]
     assert r.rc == 0, r.out
 
 
 @pytest.mark.parametrize("numeric", NUMERIC)
 @pytest.mark.parametrize("pset", list(SETS))
 def test_step_force_gives_the_set_compliance_without_being_told(hil, pset, numeric):
-    args, p = SETS[pset]
-    F = 2.0
-    r = hil("step-force", "--numeric", numeric, *args)
+    r = hil("step-force", "--numeric", numeric, *SETS[pset])
     assert_clean(r)
-    f = r.figures
-    # the steady deviation is F / (M K_pmd); the controller never hears of F
-    assert f["steady_deviation_m"] == pytest.approx(F / (M * p["kpmd"]), rel=0.03)
+    c = scenario_checks("step-force")
+    log = RunLog(r.log)
+    p = log.p
+    F = p["scenario.force"]
+    first = log.event_cycle("external force")
+    # the payload's steady displacement is F / (M K_pmd); the controller never hears of F
+    moved = log.truth["x_m"][-500:].mean() - log.rest_position(first)
+    assert moved == pytest.approx(F / (p["model.M"] * p["ctl.kpmd"]), rel=c["deviation_rel"])
+    assert r.figures["steady_deviation_m"] == pytest.approx(moved, abs=0.5e-6)
     # the arms then carry -F by the feedback share on top of the squeeze
-    a = p["alpha"]
-    d1, d2 = f["spring_deflection_m"]
-    assert d1 == pytest.approx((p["f_in"] - a * F) / p["k1"], rel=0.03)
-    assert d2 == pytest.approx(-(p["f_in"] + (1 - a) * F) / p["k2"], rel=0.03)
+    _, a_fb = theory.shares(p)
+    d1, d2 = log.truth["defl1"][-500:].mean(), log.truth["defl2"][-500:].mean()
+    assert d1 == pytest.approx((p["ctl.f_in"] - a_fb * F) / p["model.k1"], rel=c["deflection_rel"])
+    assert d2 == pytest.approx(-(p["ctl.f_in"] + (1 - a_fb) * F) / p["model.k2"], rel=c["deflection_rel"])
+    assert r.figures["spring_deflection_m"] == pytest.approx([d1, d2], rel=1e-9)
     assert r.rc == 0, r.out
 
 
 @pytest.mark.parametrize("numeric", NUMERIC)
 @pytest.mark.parametrize("pset", list(SETS))
-def test_transport_tracks_within_0_2_mm_with_steady_squeeze(hil, pset, numeric):
-    args, p = SETS[pset]
-    r = hil("transport", "--numeric", numeric, *args)
+def test_transport_tracks_the_commanded_move_with_a_steady_squeeze(hil, pset, numeric):
+    r = hil("transport", "--numeric", numeric, *SETS[pset])
     assert_clean(r)
-    f = r.figures
-    assert f["max_tracking_error_m"] <= 0.2e-3
-    assert f["internal_force_max_dev_n"] <= 0.10 * p["f_in"]
-    assert f["final_position_m"] == pytest.approx(0.1, abs=0.2e-3)
+    c = scenario_checks("transport")
+    log = RunLog(r.log)
+    p = log.p
+    first = log.command_cycle("MOVE")
+    x_md, _, _ = payload_target(log, first)
+    end = first + 1 + round(p["scenario.duration"] / PERIOD) + 500
+    err = log.truth["x_m"][first + 1:end] - x_md[first + 1:end]
+    assert np.abs(err).max() <= c["max_tracking_error_m"]
+    assert r.figures["max_tracking_error_m"] == pytest.approx(np.abs(err).max(), abs=0.2e-6)
+    f_in = theory.internal_force(p, log.truth["f1"][first + 1:end], log.truth["f2"][first + 1:end])
+    assert np.abs(f_in - p["ctl.f_in"]).max() <= c["internal_force_rel"] * p["ctl.f_in"]
+    # and it did move: the payload ends the scenario's distance from where it rested
+    assert log.truth["x_m"][-1] - log.rest_position(first) == pytest.approx(p["scenario.distance"], abs=20e-6)
     assert not r.report["payload_dropped"]
     assert r.rc == 0, r.out
 
@@ -78,9 +139,16 @@ def test_transport_tracks_within_0_2_mm_with_steady_squeeze(hil, pset, numeric):
 def test_disturbed_transport_settles_then_tracks(hil, numeric):
     r = hil("disturbed-transport", "--numeric", numeric)
     assert_clean(r)
-    f = r.figures
-    assert f["payload_settle_s"] == pytest.approx(f["expected_payload_settle_s"], rel=0.15)
-    assert f["max_tracking_error_m"] <= 0.2e-3
+    c = scenario_checks("disturbed-transport")
+    log = RunLog(r.log)
+    first = log.command_cycle("MOVE") + 1
+    s = settling_figures(log, first, round(c["settle_window_s"] / PERIOD), int(c["settle_filter_samples"]))
+    assert s["payload"] == pytest.approx(s["exp_payload"], rel=c["settle_rel"])
+    assert r.figures["payload_settle_s"] == pytest.approx(s["payload"], abs=1.5e-3)
+    x_md, _, _ = payload_target(log, first - 1)
+    a = first + round(c["tracking_from_s"] / PERIOD)
+    end = first + round(log.p["scenario.duration"] / PERIOD) + 500
+    assert np.abs(log.truth["x_m"][a:end] - x_md[a:end]).max() <= c["max_tracking_error_m"]
     assert r.rc == 0, r.out
 
 
@@ -88,13 +156,20 @@ def test_disturbed_transport_settles_then_tracks(hil, numeric):
 def test_insert_presses_with_the_force_of_the_set_compliance(hil, numeric):
     r = hil("insert", "--numeric", numeric)
     assert_clean(r)
-    f = r.figures
-    kpm, kw = M * 900.0, 1e5
-    contact = 0.15 - 0.02
-    assert f["contact_m"] == pytest.approx(contact)
-    expected = kpm * (f["target_m"] - contact) / (1 + kpm / kw)
-    assert expected == pytest.approx(2.0, rel=0.01)  # the scenario aims at 2 N
-    assert f["contact_force_n"] == pytest.approx(expected, rel=0.10)
+    c = scenario_checks("insert")
+    log = RunLog(r.log)
+    p = log.p
+    # the target lies beyond the wall by F (1 / (M K_pmd) + 1 / k_wall): the set
+    # compliance in series with the wall then presses with F at rest
+    contact = p["plant.wall_x"] - p["plant.payload_width"] / 2
+    kpm, kw, F = p["model.M"] * p["ctl.kpmd"], p["plant.wall_k"], p["scenario.force"]
+    first = log.command_cycle("INSERT")
+    target = log.rest_position(first) + next(d["mantissa"] * 10.0 ** d["exp10"] for _, op, d in log.commands
+                                              if op == "INSERT")
+    assert target == pytest.approx(contact + F * (1 / kpm + 1 / kw), abs=1e-9)
+    pressed = -log.truth["f_wall"][-500:].mean()
+    assert pressed == pytest.approx(F, rel=c["contact_force_rel"])
+    assert r.figures["contact_force_n"] == pytest.approx(pressed, rel=1e-9)
     assert r.rc == 0, r.out
 
 
@@ -102,22 +177,32 @@ def test_insert_presses_with_the_force_of_the_set_compliance(hil, numeric):
 def test_grasp_closes_ramps_and_holds_the_squeeze(hil, numeric):
     r = hil("grasp", "--numeric", numeric)
     assert_clean(r)
-    f = r.figures
-    assert f["internal_force_n"] == pytest.approx(F_IN, rel=0.02)
-    assert abs(f["payload_creep_m"]) < 1e-4
-    # friction must carry the weight: the squeeze is above M_payload g / (2 mu)
-    assert r.report["min_pad_force_n"] > 0.5 * 9.81 / (2 * 0.6)
+    c = scenario_checks("grasp")
+    log = RunLog(r.log)
+    p = log.p
+    first = log.event_cycle("hold the grasp") + 1
+    f_in = theory.internal_force(p, log.truth["f1"][first:], log.truth["f2"][first:])
+    assert np.abs(f_in - p["ctl.f_in"]).max() <= c["internal_force_rel"] * p["ctl.f_in"]
+    assert abs(log.truth["z_m"][-1] - log.truth["z_m"][first]) <= c["creep_m"]
+    # friction must carry the weight: each pad pushes above m g / (2 mu)
+    n = np.minimum(log.truth["n1"][first:], log.truth["n2"][first:])
+    assert n.min() > p["plant.payload_mass"] * p["plant.gravity"] / (2 * p["plant.mu"])
     assert r.rc == 0, r.out
 
 
 @pytest.mark.parametrize("numeric", NUMERIC)
-def test_drop_is_detected_and_reported(hil, numeric):
+def test_drop_is_detected_and_reported_on_the_bus(hil, numeric):
     r = hil("drop", "--numeric", numeric)
     assert_clean(r)
-    assert r.report["payload_dropped"]
-    assert r.figures["drop_detected"]
+    log = RunLog(r.log)
+    dropped = np.nonzero(log.truth["dropped"])[0]
+    assert len(dropped), "the payload never fell"
+    # the controller's heartbeat says FAULT with the fault code PAYLOAD_LOST, after the truth lost it
+    faults = [(cy, hb) for cy, hb in log.controller_frames("HB_CTRL") if str(hb["state"]) == "FAULT"]
+    assert faults and str(faults[0][1]["fault"]) == "PAYLOAD_LOST"
+    assert faults[0][0] >= log.command_cycle("PARAM_WRITE")
     assert r.report["final_mode"] == "FAULT"
-    assert "lost grasp" in r.out or "payload lost" in r.out
+    assert r.figures["drop_detected"]
     assert r.rc == 0, r.out
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import BUILD
+from theory import designed_planar, settling_time as settle
 
 PLANAR = BUILD / "theory" / "tandem_planar"
 DIRS = ["x", "y", "phi"]
@@ -26,48 +27,13 @@ def csv(tmp_path, name):
     return np.genfromtxt(tmp_path / f"{name}.csv", delimiter=",", names=True)
 
 
-def settle(v, dt=1e-3):
-    fin = v[-1]
-    dev = np.abs(v - fin)
-    over = np.nonzero(dev > 0.02 * dev.max())[0]
-    return (over[-1] + 1) * dt if len(over) else 0.0
-
-
-def A(phi):
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
-def designed(d, n, kpmd, kvmd, kpd=1e4, kvd=200.0):
-    """e'' = -Kvmd e' - Kpmd e + M^-1 sum A K A^T e_i ; e_i'' = -Kvd e_i' - Kpd e_i (3-39/3-40),
-    from the run's errors and rates at t = 0, A along the recorded object angle."""
-    g = lambda k: np.array([d[f"{k}{c}"][0] for c in DIRS])
-    e, de = g("e"), g("de")
-    ei, dei = [g("e1"), g("e2")], [g("de1"), g("de2")]
-    out = np.zeros((n, 3, 3))
-    h, sub = 1e-5, 100
-    Mi = np.linalg.inv(M)
-    for k in range(n):
-        out[k] = [e, ei[0], ei[1]]
-        Ak = A(d["phim"][k])
-        AKA = Ak @ K @ Ak.T
-        for _ in range(sub):
-            coupling = AKA @ (ei[0] + ei[1])
-            for i in range(2):
-                dei[i] = dei[i] + h * (-kvd * dei[i] - kpd * ei[i])
-                ei[i] = ei[i] + h * dei[i]
-            de = de + h * (-kvmd @ de - kpmd @ e + Mi @ coupling)
-            e = e + h * de
-    return out
-
-
 @pytest.mark.parametrize("sim", ["sim1", "sim3"])
 def test_sim1_errors_follow_the_designed_poles_per_direction(tmp_path, sim):
     p, rep = run(tmp_path, sim)
     assert p.returncode == 0, p.stdout + p.stderr
     d = csv(tmp_path, sim)
     n = 400
-    des = designed(d, n, np.diag([4.0e3, 2.0e3, 1.0e3]), np.diag([1.3e2, 90.0, 65.0]))
+    des = designed_planar(d, n, M, K, np.diag([4.0e3, 2.0e3, 1.0e3]), np.diag([1.3e2, 90.0, 65.0]))
     for k, c in enumerate(DIRS):
         obj = settle(d[f"e{c}"][:n])
         arm = max(settle(d[f"e1{c}"][:n]), settle(d[f"e2{c}"][:n]))

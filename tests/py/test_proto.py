@@ -1,5 +1,5 @@
 """The DBC is the one definition of the bus: the generated C and cantools agree
-byte for byte, and the cyclic traffic fits the bus budget (design section 5)."""
+byte for byte, and the cyclic traffic fits the bus budget (docs/protocol.md)."""
 import random
 import subprocess
 

@@ -6,14 +6,9 @@ import subprocess
 import threading
 import time
 
-import can
-import cantools
 import pytest
 
-from conftest import BUILD, HIL, ROOT, SCENARIOS, run_hil
-
-DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
-HUB = BUILD / "host" / "tandem_hub"
+from conftest import HIL, SCENARIOS, run_hil
 
 
 def test_lock_step_with_the_same_seed_gives_byte_identical_logs(tmp_path):
@@ -35,65 +30,25 @@ def test_hub_and_inproc_runs_agree(tmp_path):
     assert a.figures == b.figures
 
 
-@pytest.fixture
-def hub():
-    p = subprocess.Popen([str(HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
-    line = p.stdout.readline()
-    port = int(re.search(r":(\d+)$", line.strip()).group(1))
-    yield port
-    p.terminate()
-    p.wait(timeout=10)
-
-
-def test_a_python_can_socketcand_client_sees_the_cyclic_frames(tmp_path, hub):
-    """Firmware and HIL as separate processes on a standalone hub; python-can's
-    own socketcand interface listens in and cantools decodes with the DBC."""
-    db = cantools.database.load_file(str(DBC))
-    seen = {}
-    decoded = {}
-    stop = threading.Event()
-    bus = can.Bus(interface="socketcand", host="127.0.0.1", port=hub, channel="can0")
-
-    def listen():
-        while not stop.is_set():
-            m = bus.recv(timeout=0.2)
-            if m is None:
-                continue
-            seen[m.arbitration_id] = seen.get(m.arbitration_id, 0) + 1
-            if m.arbitration_id == 0x190 and 0x190 not in decoded:
-                decoded[0x190] = db.decode_message(m.arbitration_id, m.data)
-
-    t = threading.Thread(target=listen, daemon=True)
-    t.start()
-    r = run_hil(tmp_path, "transport", "--bus", f"hub:127.0.0.1:{hub}")
-    time.sleep(0.5)
-    stop.set()
-    t.join(timeout=5)
-    bus.shutdown()
-    assert r.rc == 0, r.out
-    cycles = r.report["cycles"]
-    for fid in (0x080, 0x181, 0x182, 0x190, 0x200):
-        # a listener that falls behind may lose frames at the hub, never stall the run
-        assert seen.get(fid, 0) >= 0.9 * cycles, (hex(fid), seen.get(fid), cycles)
-    assert set(decoded[0x190]) == {"defl1", "defl2", "payload_pos", "payload_present", "defl_ok", "pos_ok", "alive"}
-
-
 def test_socketcan_run_uses_the_kernel_bus_or_says_why_not(tmp_path):
-    has_af_can = hasattr(socket, "AF_CAN")
+    """Where this kernel has no AF_CAN (or no vcan0) the run stops at once with
+    a message saying so and what to do; the SocketCAN path itself runs in the
+    vcan VM suite (test_vcan.py)."""
     try:
-        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) if has_af_can else None
-    except OSError as e:
-        s = None
-        reason = f"this kernel has no AF_CAN ({e})"
-    else:
-        reason = "socket module lacks AF_CAN"
-    if s is None:
-        r = run_hil(tmp_path, "grasp", "--bus", "socketcan:vcan0")
-        assert r.rc == 3 and "SocketCAN" in r.out, r.out  # a clear error, no hang
-        pytest.skip(f"SocketCAN backend not exercised: {reason} (the VM path is issue 4)")
-    s.close()
-    r = run_hil(tmp_path, "transport", "--bus", "socketcan:vcan0")
-    assert r.rc == 0, r.out
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        s.close()
+        have = subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode == 0
+    except (AttributeError, OSError):
+        have = False
+    if have:
+        r = run_hil(tmp_path, "transport", "--bus", "socketcan:vcan0")
+        assert r.rc == 0, r.out
+        return
+    t0 = time.monotonic()
+    r = run_hil(tmp_path, "grasp", "--bus", "socketcan:vcan0")
+    assert time.monotonic() - t0 < 30  # a clear error, no hang
+    assert r.rc == 3 and "SocketCAN" in r.out or "no CAN interface" in r.out, r.out
+    assert "vcan" in r.out
 
 
 @pytest.mark.parametrize("text,key", [
@@ -155,3 +110,48 @@ def test_realtime_mode_paces_by_the_wall_clock(tmp_path):
     assert r.rc == 0, r.out
     assert r.report["wall_s"] >= 0.95 * r.report["sim_s"]
     assert wall >= r.report["sim_s"]
+
+
+SCENARIO_NAMES = sorted(p.stem for p in SCENARIOS.glob("*.scn"))
+
+
+@pytest.mark.parametrize("scenario", SCENARIO_NAMES)
+def test_verdicts_and_figures_do_not_depend_on_the_debug_trace(tmp_path, scenario):
+    """The HIL judges from the truth and the bus: with the host build's debug
+    trace off the run gives the same verdict and the same figures to the bit."""
+    on = run_hil(tmp_path, scenario, "--bus", "inproc", "--trace", name="on")
+    off = run_hil(tmp_path, scenario, "--bus", "inproc", "--no-trace", name="off")
+    assert on.rc == off.rc == 0, on.out + off.out
+    assert on.report["passed"] and off.report["passed"]
+    assert on.report["figures"] == off.report["figures"]
+    from tandem_tools import lcmlog
+    assert "TANDEM_CTL" in lcmlog.read(on.log)[0] and "TANDEM_CTL" not in lcmlog.read(off.log)[0]
+
+
+@pytest.mark.parametrize("extra,key", [
+    ("check.max_tracking_eror_m = 1\n", "check.max_tracking_eror_m"),   # a typo is not silently ignored
+    ("check.internal_force_rel = inf\n", "check.internal_force_rel"),   # nor a tolerance that always passes
+    ("kind = grasp\n", "kind"),                                        # nor a second kind
+])
+def test_a_scenario_file_with_a_bad_tolerance_or_key_exits_2_naming_it(tmp_path, extra, key):
+    text = (SCENARIOS / "transport.scn").read_text()
+    if key == "check.internal_force_rel":
+        text = "\n".join(l for l in text.splitlines() if not l.startswith("check.internal_force_rel"))
+    sc = tmp_path / "bad.scn"
+    sc.write_text(text + "\n" + extra)
+    p = subprocess.run([str(HIL), "run", str(sc), "--bus", "inproc"], capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert key in p.stderr and "bad.scn:" in p.stderr
+
+
+def test_a_scenario_file_lacking_a_tolerance_its_kind_judges_with_exits_2():
+    sc = SCENARIOS / "transport.scn"
+    text = "\n".join(l for l in sc.read_text().splitlines() if not l.startswith("check.max_tracking_error_m"))
+    import tempfile
+    with tempfile.NamedTemporaryFile("w", suffix=".scn", delete=False) as f:
+        f.write(text)
+    try:
+        p = subprocess.run([str(HIL), "run", f.name, "--bus", "inproc"], capture_output=True, text=True, timeout=30)
+    finally:
+        os.unlink(f.name)
+    assert p.returncode == 2 and "needs 'check.max_tracking_error_m" in p.stderr, p.stderr

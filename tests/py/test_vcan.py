@@ -37,8 +37,15 @@ def test_vcan_up_here_says_the_kernel_lacks_vcan_and_points_to_the_vm():
     assert "lacks vcan" in p.stderr and "vcan-vm" in p.stderr
 
 
+def progress(request, text):
+    """A line on the terminal now (pytest captures the test's own output)."""
+    tr = request.config.pluginmanager.get_plugin("terminalreporter")
+    if tr is not None:
+        tr.write_line(f"tandem: {text}")
+
+
 @pytest.fixture(scope="module")
-def guest_runs():
+def guest_runs(request):
     """Run the scenarios over socketcan:vcan0 once (in the VM unless the kernel has vcan)."""
     out = BUILD / "vmtest"
     shutil.rmtree(out, ignore_errors=True)
@@ -49,6 +56,7 @@ def guest_runs():
         p = subprocess.run(["sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=900)
         where = "native"
     else:
+        progress(request, "booting the vcan VM (Debian's kernel under qemu, TCG) for the SocketCAN runs, about 2 min")
         if not shutil.which("qemu-system-x86_64"):
             pytest.fail("qemu-system-x86_64 is missing: ./tandem installs qemu-system-x86")
         p = subprocess.run([sys.executable, str(VM), "run", "--work", str(out), "--timeout", "600", "--",
@@ -56,7 +64,7 @@ def guest_runs():
                            cwd=str(ROOT))
         where = "vm"
     took = time.monotonic() - t0
-    print(f"\nSocketCAN runs ({where}) took {took:.1f} s")
+    progress(request, f"SocketCAN runs ({where}) took {took:.1f} s")
     (out / "timing.txt").write_text(f"{where} {took:.1f}\n")
     assert p.returncode == 0, p.stdout + p.stderr
     return out, where

@@ -93,8 +93,15 @@ TEST(Bus, socketcan_is_used_where_the_kernel_has_it_and_explained_where_not)
     char err[256] = "";
     tandem_bus_t *b = tandem_bus_open("socketcan:vcan0", err, sizeof err);
     if (!b) {
-        // this machine's kernel has no AF_CAN (or no vcan0): the error must say which
-        GTEST_SKIP() << "SocketCAN not available here: " << err;
+        // no AF_CAN in this kernel, or no vcan0: the message says which and what to do
+        // (the real SocketCAN path runs in the vcan VM suite, tests/py/test_vcan.py)
+        const std::string e = err;
+        const bool no_af_can = e.find("this kernel has no SocketCAN") != std::string::npos &&
+                               e.find("vcan-vm") != std::string::npos;
+        const bool no_if = e.find("no CAN interface 'vcan0'") != std::string::npos &&
+                           e.find("vcan up") != std::string::npos;
+        EXPECT_TRUE(no_af_can || no_if) << e;
+        return;
     }
     hal_can_frame_t f{0x123, 2, {1, 2}};
     EXPECT_EQ(tandem_bus_send(b, &f), 0);

@@ -3,10 +3,13 @@
 // the error system of eq. 3-39 with the designed poles of eq. 3-40.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "num_ref.hpp"
+#include "response.hpp"
 extern "C" {
 #include "ctl_coop.h"
 #include "ctl_ctrl.h"
@@ -33,33 +36,6 @@ ctl_coop_config_t testbed_config()
     c.alpha_ff = c.alpha_fb = N(0.5);
     ctl_coop_derive(&c);
     return c;
-}
-
-struct Err {
-    double e, de, e1, de1, e2, de2;
-};
-
-// the designed error system (eq. 3-40 poles, coupling of eq. 3-38), RK4
-Err designed_step(Err x, double h)
-{
-    auto f = [](const Err &s) {
-        Err d;
-        d.e1 = s.de1;
-        d.de1 = -200 * s.de1 - 1e4 * s.e1;
-        d.e2 = s.de2;
-        d.de2 = -200 * s.de2 - 1e4 * s.e2;
-        d.e = s.de;
-        d.de = -60 * s.de - 900 * s.e + (800 * s.e1 + 1200 * s.e2) / 0.6;
-        return d;
-    };
-    auto add = [](Err a, Err b, double k) {
-        return Err{a.e + k * b.e, a.de + k * b.de, a.e1 + k * b.e1, a.de1 + k * b.de1, a.e2 + k * b.e2, a.de2 + k * b.de2};
-    };
-    Err k1 = f(x), k2 = f(add(x, k1, h / 2)), k3 = f(add(x, k2, h / 2)), k4 = f(add(x, k3, h));
-    Err r = add(x, k1, h / 6);
-    r = add(r, k2, h / 3);
-    r = add(r, k3, h / 3);
-    return add(r, k4, h / 6);
 }
 
 }  // namespace
@@ -101,8 +77,9 @@ TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
     const double W = 4.7479, M = 0.6, k[2] = {800, 1200}, cv[2] = {2, 2};
     double xm = 0.001, vm = 0, am = 0, x[2] = {xm + 8.0 / 800, xm - 8.0 / 1200}, v[2] = {0, 0}, a[2] = {0, 0};
     const double h = 2e-5;
-    Err des{};
-    double worst_arm = 0, worst_pay = 0, peak_arm = 0, peak_pay = 0;
+    const int per_ms = 50;
+    std::vector<double> em, e1, e2;  // the law's errors every millisecond
+    tandem::theory::ErrorState x0;
     for (int n = 0; n < 15000; ++n) {
         ctl_coop_in_t in{};
         in.f_in.x = N(8);
@@ -117,13 +94,14 @@ TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
         ctl_coop_out_t o;
         ctl_coop_step(&c, &in, &o);
         if (n == 0) {
-            des = {D(o.em), D(o.dem), D(o.e[0]), D(o.de[0]), D(o.e[1]), D(o.de[1])};
-        } else if (n % 50 == 0) {
-            worst_arm = std::max({worst_arm, std::fabs(D(o.e[0]) - des.e1), std::fabs(D(o.e[1]) - des.e2)});
-            worst_pay = std::max(worst_pay, std::fabs(D(o.em) - des.e));
+            auto one = [](double val) { return Eigen::VectorXd::Constant(1, val); };
+            x0 = {one(D(o.em)), one(D(o.dem)), {one(D(o.e[0])), one(D(o.e[1]))}, {one(D(o.de[0])), one(D(o.de[1]))}};
         }
-        peak_arm = std::max({peak_arm, std::fabs(des.e1), std::fabs(des.e2)});
-        peak_pay = std::max(peak_pay, std::fabs(des.e));
+        if (n % per_ms == 0) {
+            em.push_back(D(o.em));
+            e1.push_back(D(o.e[0]));
+            e2.push_back(D(o.e[1]));
+        }
         double F[2];
         for (int i = 0; i < 2; ++i) {
             F[i] = k[i] * (x[i] - xm) + cv[i] * (v[i] - vm);
@@ -136,7 +114,18 @@ TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
         }
         vm += h * am;
         xm += h * vm;
-        des = designed_step(des, h);
+    }
+    // the designed error system of eq. 3-39/3-40 from the same initial errors
+    const auto sys = tandem::theory::linear_axis(0.6, 900, 60, {1e4, 1e4}, {200, 200}, {800, 1200});
+    const auto des = tandem::theory::simulate(sys, x0, per_ms * h, (int)em.size(), {}, per_ms);
+    const auto des_m = tandem::theory::component(des, -1, 0), des_1 = tandem::theory::component(des, 0, 0),
+               des_2 = tandem::theory::component(des, 1, 0);
+    double worst_arm = 0, worst_pay = 0, peak_arm = 0, peak_pay = 0;
+    for (size_t n = 1; n < em.size(); ++n) {
+        worst_arm = std::max({worst_arm, std::fabs(e1[n] - des_1[n]), std::fabs(e2[n] - des_2[n])});
+        worst_pay = std::max(worst_pay, std::fabs(em[n] - des_m[n]));
+        peak_arm = std::max({peak_arm, std::fabs(des_1[n]), std::fabs(des_2[n])});
+        peak_pay = std::max(peak_pay, std::fabs(des_m[n]));
     }
     ASSERT_GT(peak_arm, 1e-4);
     // the law leaves out c_i x'''_i / k_i (arm jerk): a few per cent at most

@@ -39,18 +39,23 @@ TEST(Traj, blend_matches_thesis_formulas_with_corrected_alpha)
     }
 }
 
-TEST(Traj, printed_alpha_sign_would_not_reach_the_new_velocity)
+TEST(Traj, follows_the_corrected_alpha_not_the_printed_one)
 {
-    // erratum of eq. 3-42: with alpha = 4 (V1 - V2)/T^3 the end velocity of the
-    // blend, V1 + alpha T^3 / 4, is 2 V1 - V2, not V2
-    const double V1 = 0.0, V2 = 0.125, T = 0.1;
-    const double printed = 4 * (V1 - V2) / (T * T * T);
-    EXPECT_NEAR(V1 + printed * T * T * T / 4, -V2, 1e-12);
+    // erratum of eq. 3-42: the printed alpha = 4 (V1 - V2) / T^3 makes the
+    // thesis's own position formulas end the blend at 2 V1 - V2; the planned
+    // blend must follow the formulas with alpha = 4 (V2 - V1) / T^3 and reach V2
+    const double V1 = 0.0, V2 = 0.1 / 0.8, T = 0.1, h = 1e-6;
+    const double printed = 4 * (V1 - V2) / (T * T * T), corrected = -printed;
+    auto thesis_v = [&](double t, double alpha) { return (thesis_x(t + h, T, V1, alpha) - thesis_x(t - h, T, V1, alpha)) / (2 * h); };
     ctl_traj_t tr;
     ASSERT_TRUE(ctl_traj_plan_move(&tr, N(0), N(0.1), N(1.0), N(0.2)));
     ctl_traj_sample_t s;
-    ctl_traj_eval(&tr, N(0.2), &s);
-    EXPECT_NEAR(D(s.v), V2, CTL_FIXED ? 1e-7 : 1e-6);
+    ctl_traj_eval(&tr, N(2 * T - 1e-4), &s); /* just before the blend's end (t = T from its centre) */
+    EXPECT_NEAR(D(s.v), thesis_v(T - 1e-4, corrected), 1e-5);
+    EXPECT_NEAR(D(s.v), V2, 1e-4);
+    // the printed sign's formulas end elsewhere: 2 V1 - V2, far from what the code plans
+    EXPECT_NEAR(thesis_v(T - 1e-4, printed), 2 * V1 - V2, 1e-4);
+    EXPECT_GT(std::fabs(D(s.v) - thesis_v(T - 1e-4, printed)), 0.2);
 }
 
 TEST(Traj, move_is_rest_to_rest_with_the_planned_distance_and_peak_acceleration)
