@@ -39,9 +39,8 @@ def test_vcan_up_here_says_the_kernel_lacks_vcan_and_points_to_the_vm():
 
 def progress(request, text):
     """A line on the terminal now (pytest captures the test's own output)."""
-    tr = request.config.pluginmanager.get_plugin("terminalreporter")
-    if tr is not None:
-        tr.write_line(f"tandem: {text}")
+    with request.config.pluginmanager.getplugin("capturemanager").global_and_fixture_disabled():
+        print(f"\ntandem: {text}", file=sys.stderr, flush=True)
 
 
 @pytest.fixture(scope="module")
