@@ -112,23 +112,81 @@ void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool j
     const auto des = theory::simulate(sys, x0, kPeriod, n);
     // settling times read off a centred average (the sensor noise the
     // controller acts on moves the arms by about a micrometre); the designed
-    // responses pass through the same filter
+    // responses pass through the same filter. The band is 2 % of the peak, or
+    // noise_band_factor times the noise floor of the filtered error, whichever
+    // is wider; the designed response is held to the same band. The noise
+    // floor is what the controller sees: its sensors' readings on the bus at
+    // rest over the 200 samples before the action (the deflections for the
+    // arms, the payload position for the payload), through the same filter,
+    // less their straight-line trend (a slow drift left from the grasp is not
+    // noise).
     const int w = (int)c["settle_filter_samples"];
-    auto settle = [&](const std::vector<double> &v) { return theory::settling_time(theory::smooth(v, w), kPeriod, 0.02, 50); };
-    const double ps = settle(em), ps_exp = settle(theory::component(des, -1, 0));
-    const double as = std::max(settle(ea[0]), settle(ea[1]));
-    const double as_exp = std::max(settle(theory::component(des, 0, 0)), settle(theory::component(des, 1, 0)));
+    const double k_noise = c["noise_band_factor"];
+    auto noise = [&](const std::vector<double> &rest) {
+        const auto v = theory::smooth(rest, w);
+        const double n = (double)v.size(), tm = (n - 1) / 2;
+        double mean = 0, slope = 0, den = 0;
+        for (size_t k = 0; k < v.size(); ++k) {
+            mean += v[k] / n;
+        }
+        for (size_t k = 0; k < v.size(); ++k) {
+            slope += (k - tm) * (v[k] - mean);
+            den += (k - tm) * (k - tm);
+        }
+        slope /= std::max(den, 1.0);
+        std::vector<double> res;
+        for (size_t k = 0; k < v.size(); ++k) {
+            res.push_back(v[k] - mean - slope * (k - tm));
+        }
+        return rms(res);
+    };
+    const int rest_from = r.action_cycle - 200;
+    const auto rest_payload = r.slice(rest_from, r.action_cycle, [](const Sample &s, int) { return s.sensed_xm; });
+    std::vector<double> rest_arm[2];
+    for (int i = 0; i < 2; ++i) {
+        rest_arm[i] = r.slice(rest_from, r.action_cycle, [i](const Sample &s, int) { return s.sensed_defl[i]; });
+    }
+    struct Settled {
+        double t, t_exp, band;
+        bool by_noise;
+    };
+    auto settle = [&](const std::vector<double> &meas, const std::vector<double> &des, double floor) {
+        const auto ms = theory::smooth(meas, w), ds = theory::smooth(des, w);
+        const double rel = 0.02 * theory::peak_deviation(ms, 50), by_noise = k_noise * floor;
+        const double band = std::max(rel, by_noise);
+        return Settled{theory::settling_time_within(ms, kPeriod, band, 50),
+                       theory::settling_time_within(ds, kPeriod, band, 50), band, by_noise > rel};
+    };
+    const Settled pay = settle(em, theory::component(des, -1, 0), noise(rest_payload));
+    Settled arm{0, 0, 0, false};
+    for (int i = 0; i < 2; ++i) {
+        const Settled s = settle(ea[i], theory::component(des, i, 0), noise(rest_arm[i]));
+        if (s.t >= arm.t) {
+            arm = s;
+        }
+    }
+    const double ps = pay.t, ps_exp = pay.t_exp, as = arm.t, as_exp = arm.t_exp;
     const double tol = c["settle_rel"];
+    auto band_text = [&](const Settled &s) {
+        return s.by_noise ? strf("band %.1f um: %.0fx the noise floor", s.band * 1e6, k_noise)
+                          : strf("band %.1f um: 2 %% of the peak", s.band * 1e6);
+    };
     rep.figures()["settle_filter_ms"] = w * kPeriod * 1e3;
     rep.figures()["payload_settle_s"] = ps;
     rep.figures()["expected_payload_settle_s"] = ps_exp;
     rep.figures()["arm_settle_s"] = as;
     rep.figures()["expected_arm_settle_s"] = as_exp;
+    rep.figures()["payload_settle_band_m"] = pay.band;
+    rep.figures()["payload_settle_band_by_noise"] = pay.by_noise;
+    rep.figures()["arm_settle_band_m"] = arm.band;
+    rep.figures()["arm_settle_band_by_noise"] = arm.by_noise;
     rep.figures()["initial_payload_error_m"] = em[0];
     rep.figures()["initial_arm_error_m"] = std::max(std::fabs(ea[0][0]), std::fabs(ea[1][0]));
     rep.check(std::fabs(ps - ps_exp) <= tol * ps_exp,
-              strf("payload settles in %.1f ms, designed %.1f ms (within %.0f %%)", ps * 1e3, ps_exp * 1e3, tol * 100));
-    const std::string arms = strf("arms settle in %.1f ms, designed %.1f ms", as * 1e3, as_exp * 1e3);
+              strf("payload settles in %.1f ms, designed %.1f ms (within %.0f %%; %s)", ps * 1e3, ps_exp * 1e3,
+                   tol * 100, band_text(pay).c_str()));
+    const std::string arms =
+        strf("arms settle in %.1f ms, designed %.1f ms (%s)", as * 1e3, as_exp * 1e3, band_text(arm).c_str());
     if (judge_arms) {
         rep.check(std::fabs(as - as_exp) <= tol * as_exp, arms + strf(" (within %.0f %%)", tol * 100));
     } else {

@@ -21,6 +21,13 @@ namespace tandem {
 
 namespace {
 
+// a DRIVE_CMD answers the cycle whose SYNC counter's low 4 bits it carries
+bool answers(const hal_can_frame_t &f, int alive)
+{
+    struct tandem_proto_drive_cmd_t c;
+    return alive < 0 || (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0 && c.alive == alive);
+}
+
 // The firmware in this process: frames in by call, out by callback.
 class InprocLink : public Link {
 public:
@@ -70,12 +77,16 @@ public:
         }
         return got;
     }
-    bool wait_command(ControllerOutput &out, int) override
+    bool wait_command(ControllerOutput &out, int, int alive) override
     {
         while (!out_.empty()) {
             out.frames.push_back(out_.front());
             if (out_.front().id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
-                out.command = true;
+                if (answers(out_.front(), alive)) {
+                    out.command = true;
+                } else {
+                    ++out.stale;
+                }
             }
             out_.pop_front();
         }
@@ -203,7 +214,7 @@ public:
         return false;
     }
 
-    bool wait_command(ControllerOutput &out, int timeout_ms) override
+    bool wait_command(ControllerOutput &out, int timeout_ms, int alive) override
     {
         using clk = std::chrono::steady_clock;
         auto deadline = clk::now() + std::chrono::milliseconds(timeout_ms);
@@ -224,7 +235,13 @@ public:
                 continue;
             }
             out.frames.push_back(f);
-            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID && !answers(f, alive)) {
+                ++out.stale;  // a late step's command: its trace record goes too
+                fw_trace_t discard;
+                if (trace_fd_ >= 0) {
+                    read_trace(discard, std::max(left, 200));
+                }
+            } else if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                 out.command = true;
                 // the trace of this step was written before the command was sent
                 out.have_trace = trace_fd_ >= 0 && read_trace(out.trace, std::max(left, 200));
@@ -240,9 +257,10 @@ public:
             bus_ = nullptr;
         }
         if (pid_ > 0) {
-            // the firmware exits when its bus closes; give it a moment, then insist
-            for (int i = 0; i < 200 && !firmware_gone(); ++i) {
-                usleep(5000);
+            // the run is over: ask the firmware to stop (it exits 0 on SIGTERM), then insist
+            ::kill(pid_, SIGTERM);
+            for (int i = 0; i < 400 && !firmware_gone(); ++i) {
+                usleep(500);
             }
             if (pid_ > 0) {
                 ::kill(pid_, SIGKILL);

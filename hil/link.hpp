@@ -21,7 +21,8 @@ namespace tandem {
 // What the controller sent in one cycle.
 struct ControllerOutput {
     std::vector<hal_can_frame_t> frames;
-    bool command = false;     // its DRIVE_CMD came
+    bool command = false;     // its DRIVE_CMD for this cycle came
+    int stale = 0;            // DRIVE_CMDs that answered an earlier cycle
     bool have_trace = false;  // the debug trace of the step came with it
     fw_trace_t trace{};
 };
@@ -30,9 +31,10 @@ class Link {
 public:
     virtual ~Link() = default;
     virtual void send(const hal_can_frame_t &f) = 0;
-    // Collect frames from the controller until its DRIVE_CMD arrives or the
+    // Collect frames from the controller until its DRIVE_CMD for this cycle
+    // (alive == the cycle's SYNC counter & 0xF; -1: any) arrives or the
     // wall-clock timeout passes; returns whether the command came.
-    virtual bool wait_command(ControllerOutput &out, int timeout_ms) = 0;
+    virtual bool wait_command(ControllerOutput &out, int timeout_ms, int alive = -1) = 0;
     // Wait until the controller has announced itself (boot-up heartbeat).
     virtual bool wait_boot(int timeout_ms) = 0;
     // The firmware process is known to be gone (never for inproc).

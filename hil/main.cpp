@@ -6,10 +6,13 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 
 #include "cli.hpp"
+#include "derive.hpp"
 #include "replay.hpp"
 #include "runner.hpp"
 #include "scenario.hpp"
@@ -37,8 +40,10 @@ void usage(FILE *o)
                  "  --firmware-dir DIR     where tandem_fw_<numeric> lives (default: beside this program)\n"
                  "  --cycle-timeout-ms N   how long a cycle waits for the controller's command (default 1000)\n"
                  "  --quiet                no event lines\n"
-                 "  Exit: 0 passed, 1 figures out of tolerance or an action refused, 2 bad input,\n"
-                 "        3 the run broke (missed cycles, no grasp).\n");
+                 "  Scenario quantities left at 0 (scenario.force, .distance, .disturbance, .mu_drop,\n"
+                 "  fault.push_force) are derived from the testbed's parameters; the report lists them.\n"
+                 "  Exit: 0 passed, 1 figures out of tolerance, 2 bad input, 3 the run broke (missed\n"
+                 "        cycles, no grasp), 4 refused up front by the controller (the limit named).\n");
 }
 
 std::string firmware_dir_default(const char *argv0)
@@ -147,7 +152,22 @@ int run(int argc, char **argv, const std::string &fw_dir)
         throw BadInput{"scenario.transition", "scenario.transition must be at most half of scenario.duration"};
     }
     params.resolve_model();
+    const Derived derived = derive_scenario(params, sc.kind->name());
+    if (!derived.refusal.empty()) {
+        // the scenario itself cannot be judged on this testbed: refused before anything runs
+        std::printf("%s: REFUSED  (the scenario, on this testbed)\n  %s\n", sc.name.c_str(), derived.refusal.c_str());
+        if (!o.report.empty()) {
+            std::ofstream(o.report) << nlohmann::json{{"scenario", sc.name}, {"kind", sc.kind->name()},
+                                                      {"passed", false}, {"refused", true},
+                                                      {"refusals", {"refused: " + derived.refusal}},
+                                                      {"derived", derived.lines}}
+                                           .dump(1)
+                                    << "\n";
+        }
+        return 4;
+    }
     Runner r(o, params, sc);
+    r.derived = derived.lines;
     return r.run();
 }
 

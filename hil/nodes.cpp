@@ -77,6 +77,9 @@ std::vector<hal_can_frame_t> PlantNodes::sample(int cycle)
     const double d1 = quant(t.defl[0] + scale_ * defl_noise_ * noise_.normal(), defl_res_);
     const double d2 = quant(t.defl[1] + scale_ * defl_noise_ * noise_.normal(), defl_res_);
     const double xm = quant(t.x_m + scale_ * pos_noise_ * noise_.normal(), pos_res_);
+    sensed_[0] = d1;
+    sensed_[1] = d2;
+    sensed_[2] = xm;
     s.defl1 = (int16_t)TO_RAW(d1, TANDEM_PROTO_SENSORS_DEFL1);
     s.defl2 = (int16_t)TO_RAW(d2, TANDEM_PROTO_SENSORS_DEFL2);
     s.payload_pos = (int32_t)TO_RAW(xm, TANDEM_PROTO_SENSORS_PAYLOAD_POS);

@@ -49,6 +49,9 @@ public:
     int boundary();
 
     bool enabled(int i) const { return enabled_[i]; }
+    // What the sensor node last put on the bus (m): both deflections, the payload position.
+    double sensed_defl(int i) const { return sensed_[i]; }
+    double sensed_xm() const { return sensed_[2]; }
 
 private:
     Plant &plant_;
@@ -61,6 +64,7 @@ private:
     struct tandem_proto_drive_cmd_t pending_ {};
     bool have_pending_ = false;
     int silent_ = 0;
+    double sensed_[3] = {0, 0, 0};
 };
 
 }  // namespace tandem

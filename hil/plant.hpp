@@ -43,6 +43,8 @@ public:
     void step(double period);
     void remove_stand();
     void set_external_force(double f) { f_ext_ = f; }
+    // The pads' friction coefficient from now on (contamination).
+    void set_pad_friction(double mu) { mu_ = mu; }
     Truth truth() const;
     double time() const { return t_; }
 

@@ -19,6 +19,7 @@ struct Sample {
     bool command;          // the controller's DRIVE_CMD arrived this cycle
     int mode, fault;       // the controller's state and fault code, by its heartbeat
     bool drive_enabled[2];
+    double sensed_defl[2], sensed_xm;  // the sensor readings the HIL put on the bus this cycle (m)
 };
 
 struct Record {

@@ -25,7 +25,7 @@ std::string dec(double v) { return strf("%.9g", v); }
 }  // namespace
 
 Runner::Runner(const RunOptions &o, Params &p, const Scenario &sc)
-    : o_(o), p_(p), sc_(sc), log_(o.log), plant_(p), nodes_(p, plant_), rec_(p)
+    : o_(o), p_(p), sc_(sc), log_(o.log), plant_(p), nodes_(p, plant_), faults_(p), rec_(p)
 {
 }
 
@@ -50,7 +50,7 @@ void Runner::host_cmd(int opcode, int index, double value)
     c.index = (uint8_t)index;
     c.exp10 = e;
     c.mantissa = m;
-    pending_[c.seq] = {opcode, cycle_, value};
+    pending_[c.seq] = {opcode, cycle_, value, ""};
     uint8_t buf[8];
     const int n = tandem_proto_host_cmd_pack(buf, &c, sizeof buf);
     outbox_.push_back(make_frame(TANDEM_PROTO_HOST_CMD_FRAME_ID, buf, n));
@@ -77,6 +77,8 @@ void Runner::param_write(const std::string &name, double value)
 
 void Runner::external_force(double newtons) { plant_.set_external_force(newtons); }
 
+void Runner::pad_friction(double mu) { plant_.set_pad_friction(mu); }
+
 // what the controller sent: its command goes to the drives, its replies and
 // heartbeat tell the HIL what it did
 void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
@@ -91,26 +93,44 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
         if (tandem_proto_host_reply_unpack(&r, f.data, f.dlc) != 0 || !pending_.count(r.seq)) {
             return;
         }
-        const Pending cmd = pending_[r.seq];
-        pending_.erase(r.seq);
+        Pending &cmd = pending_[r.seq];
         const char *op = name_or(tandem_proto_host_reply_opcode_name(r.opcode), "?");
-        if (r.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
-            std::string what = std::string("refused: host command ") + op + " " + dec(cmd.value) + ": " +
-                               name_or(tandem_proto_host_reply_status_name(r.status), "unknown status");
-            if (r.status >= TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE) {
-                what += ", short by " + dec(r.mantissa * std::pow(10.0, r.exp10)) +
-                        (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE ? " s" : " N");
-            }
+        const double value = r.mantissa * std::pow(10.0, r.exp10);
+        if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSAL_AT_CHOICE) {
+            // the second reply of a refusal: when along the plan the limit would break
+            const std::string what = cmd.refusal + strf(", at %.3f s into the plan", value);
+            pending_.erase(r.seq);
             rec_.refusals.push_back(what);
             event("refused", what);
+            if (refused_cycle_ < 0) {
+                refused_cycle_ = cycle;
+            }
             return;
         }
+        if (r.status >= TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE) {
+            const char *why = name_or(tandem_proto_host_reply_status_name(r.status), "REFUSED");
+            cmd.refusal = std::string("refused: ") + op + " " + dec(cmd.value) + ": " + why + ", short by " +
+                          dec(value) + (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE ? " s" : "");
+            return;  // the time follows
+        }
+        if (r.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
+            // not refused by the pre-flight but failed: the run fails
+            const std::string what = std::string("host command ") + op + " " + dec(cmd.value) + " failed: " +
+                                     name_or(tandem_proto_host_reply_status_name(r.status), "unknown status");
+            pending_.erase(r.seq);
+            command_errors_.push_back(what);
+            event("error", what);
+            return;
+        }
+        const Pending accepted = cmd;
+        pending_.erase(r.seq);
         // accepted: the commanded target follows (the move starts in the cycle it was sent)
-        if (cmd.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_MOVE_CHOICE ||
-            cmd.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_INSERT_CHOICE) {
-            rec_.target.move(cmd.cycle, cmd.value, p_.get("ctl.move_duration"), p_.get("ctl.move_transition"));
-        } else if (cmd.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE) {
-            rec_.target.step(cmd.cycle, cmd.value);
+        if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_MOVE_CHOICE ||
+            accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_INSERT_CHOICE) {
+            rec_.target.move(accepted.cycle, accepted.value, p_.get("ctl.move_duration"),
+                             p_.get("ctl.move_transition"));
+        } else if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE) {
+            rec_.target.step(accepted.cycle, accepted.value);
         }
     } else if (f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
         struct tandem_proto_hb_ctrl_t hb;
@@ -120,7 +140,7 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
         mode_ = hb.state;
         fault_ = hb.fault;
         std::string text = std::string("controller mode ") + name_or(tandem_proto_hb_ctrl_state_name(mode_), "?");
-        if (mode_ == TANDEM_PROTO_HB_CTRL_STATE_FAULT_CHOICE) {
+        if (fault_ != TANDEM_PROTO_HB_CTRL_FAULT_NONE_CHOICE) {
             text += std::string(" (") + name_or(tandem_proto_hb_ctrl_fault_name(fault_), "?") + ")";
             if (rec_.fault_cycle < 0) {
                 rec_.fault_cycle = cycle;
@@ -144,9 +164,13 @@ bool Runner::host_phase(int cycle)
         killed_ = true;
         event("fault", "firmware process killed (scenario.kill_at)");
     }
+    faults_.tick(cycle, plant_, [this](const std::string &t) { event("fault", t); });
     if (cycle == 10) {
         host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_MODE_CHOICE, 0, TANDEM_PROTO_HB_CTRL_STATE_GRASP_CHOICE);
         event("scenario", "grasp requested");
+    }
+    if (refused_cycle_ >= 0 && cycle >= refused_cycle_ + 50) {
+        return false;  // refused up front: nothing more will happen
     }
     const int hold = rec_.hold_cycle;
     if (hold >= 0 && !stand_removed_ && cycle >= hold + 200) {
@@ -166,7 +190,7 @@ bool Runner::host_phase(int cycle)
         rec_.action_cycle = cycle;
         end_cycle_ = cycle + (int)std::lround(sc_.kind->act(*this, p_, rec_.rest_x) / kPeriod);
     }
-    if (hold < 0 && cycle > 4000) {
+    if (hold < 0 && cycle > 4000 && refused_cycle_ < 0) {
         event("fault", "the grasp did not reach HOLD within 4 s");
         gave_up_ = true;
         return false;
@@ -181,8 +205,13 @@ void Runner::bus_out(int cycle)
     uint8_t buf[8];
     struct tandem_proto_sync_t s {(uint8_t)(cycle & 0xFF)};
     tx.push_back(make_frame(TANDEM_PROTO_SYNC_FRAME_ID, buf, tandem_proto_sync_pack(buf, &s, sizeof buf)));
-    for (auto &f : nodes_.sample(cycle)) {
-        tx.push_back(f);
+    std::vector<hal_can_frame_t> fb = nodes_.sample(cycle);
+    const bool withheld = faults_.filter(cycle, fb);
+    tx.insert(tx.end(), fb.begin(), fb.end());
+    if (withheld) {
+        // the lock-step master's deadline: the controller steps with what it has
+        struct tandem_proto_sync_end_t e {(uint8_t)(cycle & 0xFF)};
+        tx.push_back(make_frame(TANDEM_PROTO_SYNC_END_FRAME_ID, buf, tandem_proto_sync_end_pack(buf, &e, sizeof buf)));
     }
     for (auto &f : tx) {
         link_->send(f);
@@ -194,8 +223,9 @@ ControllerOutput Runner::bus_in(int cycle)
 {
     ControllerOutput out;
     if (!link_->firmware_gone()) {
-        link_->wait_command(out, o_.cycle_timeout_ms);
+        link_->wait_command(out, o_.cycle_timeout_ms, cycle & 0xF);
     }
+    stale_ += out.stale;
     for (auto &f : out.frames) {
         log_.frame(utime_, f, 1);
         on_controller_frame(cycle, f);
@@ -220,7 +250,8 @@ void Runner::physics(int cycle)
 void Runner::record(int cycle, const ControllerOutput &out)
 {
     const Truth t = plant_.truth();
-    Sample s{(cycle + 1) * kPeriod, t, out.command, mode_, fault_, {nodes_.enabled(0), nodes_.enabled(1)}};
+    Sample s{(cycle + 1) * kPeriod, t, out.command, mode_, fault_, {nodes_.enabled(0), nodes_.enabled(1)},
+             {nodes_.sensed_defl(0), nodes_.sensed_defl(1)}, nodes_.sensed_xm()};
     rec_.samples.push_back(s);
     if (t.dropped && rec_.drop_cycle < 0) {
         rec_.drop_cycle = cycle;
@@ -251,6 +282,9 @@ int Runner::run()
     }
     log_.params(p_);
     event("scenario", sc_.name + " (" + sc_.kind->name() + "): " + sc_.description);
+    for (const auto &d : derived) {
+        event("derived", d);
+    }
     wall0_ = std::chrono::steady_clock::now();
     for (cycle_ = 0;; ++cycle_) {
         utime_ = cycle_ * kPeriodUs;
@@ -272,11 +306,15 @@ int Runner::run()
 int Runner::report(double wall_s, int fw_status)
 {
     Report rep;
-    if (!gave_up_ && rec_.action_cycle >= 0 && rec_.refusals.empty()) {
+    const bool refused = refused_cycle_ >= 0;
+    if (!gave_up_ && rec_.action_cycle >= 0 && !refused) {
         sc_.kind->judge(rec_, Checks(sc_.checks), rep);
     }
     for (const auto &r : rec_.refusals) {
         rep.check(false, r);
+    }
+    for (const auto &e : command_errors_) {
+        rep.check(false, e);
     }
     if (missed_ > 0) {
         rep.check(false, "the controller missed " + std::to_string(missed_) + " cycles" +
@@ -294,6 +332,9 @@ int Runner::report(double wall_s, int fw_status)
         min_pad = 0;
     }
     const bool dropped = rec_.drop_cycle >= 0;
+    if (stale_ > 0) {
+        rep.info(std::to_string(stale_) + " commands came a cycle late and were discarded");
+    }
     if (!sc_.kind->loses_grasp()) {
         if (dropped) {
             rep.check(false, "the payload was dropped");
@@ -302,7 +343,7 @@ int Runner::report(double wall_s, int fw_status)
             rep.check(false, "the controller went to FAULT");
         }
     }
-    const bool passed = rep.passed() && !gave_up_;
+    const bool passed = rep.passed() && !gave_up_ && !refused;
     nlohmann::json j;
     j["scenario"] = sc_.name;
     j["kind"] = sc_.kind->name();
@@ -318,7 +359,10 @@ int Runner::report(double wall_s, int fw_status)
     j["drive_timeout_cycle"] = timeout_cycle_;
     j["firmware_exit"] = fw_status;
     j["final_mode"] = name_or(tandem_proto_hb_ctrl_state_name(mode_), "none");
+    j["refused"] = refused;
     j["refusals"] = rec_.refusals;
+    j["stale_commands"] = stale_;
+    j["derived"] = derived;
     j["figures"] = rep.figures();
     if (!o_.report.empty()) {
         std::ofstream f(o_.report);
@@ -328,8 +372,8 @@ int Runner::report(double wall_s, int fw_status)
             return 3;
         }
     }
-    std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : "FAILED", o_.numeric.c_str(),
-                o_.bus.c_str());
+    std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : refused ? "REFUSED" : "FAILED",
+                o_.numeric.c_str(), o_.bus.c_str());
     std::printf("  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
                 rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
     for (const auto &l : rep.lines()) {
@@ -337,6 +381,9 @@ int Runner::report(double wall_s, int fw_status)
     }
     if (gave_up_ || missed_ > 0) {
         return 3;
+    }
+    if (refused) {
+        return 4;
     }
     return passed ? 0 : 1;
 }

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "faults.hpp"
 #include "link.hpp"
 #include "nodes.hpp"
 #include "params.hpp"
@@ -35,19 +36,24 @@ struct RunOptions {
 class Runner : public Host {
 public:
     Runner(const RunOptions &o, Params &p, const Scenario &sc);
-    // The run's exit status: 0 passed, 1 a figure out of tolerance, 3 the run broke.
+    // The run's exit status: 0 passed, 1 a figure out of tolerance, 3 the run
+    // broke, 4 the controller refused the scenario's grasp or action up front.
     int run();
+    // Lines saying which scenario quantities were derived, logged as events at the start.
+    std::vector<std::string> derived;
 
     void move(double distance, bool insert) override;
     void step(double distance) override;
     void param_write(const std::string &name, double value) override;
     void external_force(double newtons) override;
+    void pad_friction(double mu) override;
     void event(const std::string &kind, const std::string &text) override;
 
 private:
     struct Pending {
         int opcode, cycle;
         double value;
+        std::string refusal;  // the first reply said why it was refused; the second says when
     };
     bool host_phase(int cycle);
     void bus_out(int cycle);
@@ -64,13 +70,15 @@ private:
     RunLog log_;
     Plant plant_;
     PlantNodes nodes_;
+    Faults faults_;
     std::unique_ptr<Link> link_;
     Record rec_;
     std::vector<hal_can_frame_t> outbox_;
     std::map<int, Pending> pending_;  // host commands by sequence number
+    std::vector<std::string> command_errors_;
     int seq_ = 0, cycle_ = 0;
     int64_t utime_ = 0;
-    int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1;
+    int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1, stale_ = 0, refused_cycle_ = -1;
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
     bool stand_removed_ = false, killed_ = false, gave_up_ = false;
     std::chrono::steady_clock::time_point wall0_;

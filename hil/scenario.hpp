@@ -32,6 +32,8 @@ public:
     virtual void param_write(const std::string &name, double value) = 0;
     // A constant external force on the payload along the rail, from now on.
     virtual void external_force(double newtons) = 0;
+    // The pads' friction coefficient from now on (the controller is not told).
+    virtual void pad_friction(double mu) = 0;
     // A line in the log and (unless quiet) on the console.
     virtual void event(const std::string &kind, const std::string &text) = 0;
 };

@@ -82,10 +82,8 @@ static int read_element(tandem_bus_t *b, int timeout_ms)
             return 0;
         }
         if (r < 0) {
-            if (errno == EINTR) {
-                continue;
-            }
-            return -1;
+            /* a signal: return as a timeout, so that the caller sees its flags */
+            return errno == EINTR ? 0 : -1;
         }
         ssize_t n = recv(b->fd, b->buf + b->len, sizeof b->buf - 1 - b->len, 0);
         if (n <= 0) {

@@ -21,7 +21,8 @@ typedef struct tandem_bus tandem_bus_t;
 tandem_bus_t *tandem_bus_open(const char *url, char *err, size_t errlen);
 /* Send one frame; 0 on success, -1 when the bus is gone. */
 int tandem_bus_send(tandem_bus_t *b, const hal_can_frame_t *f);
-/* Wait up to timeout_ms (-1 forever) for a frame: 1 got one, 0 timed out, -1 bus gone. */
+/* Wait up to timeout_ms (-1 forever) for a frame: 1 got one, 0 timed out (or a
+ * signal arrived), -1 bus gone. */
 int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms);
 /* Close and free. */
 void tandem_bus_close(tandem_bus_t *b);

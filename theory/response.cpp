@@ -89,28 +89,46 @@ ErrorSystem linear_axis(double M, double kpmd, double kvmd, const std::vector<do
     return s;
 }
 
-double settling_time(const std::vector<double> &r, double dt, double band, int tail)
+static double final_value(const std::vector<double> &r, int tail)
 {
-    if (r.empty()) {
-        return 0;
-    }
     const int m = std::max(1, std::min<int>(tail, (int)r.size()));
     double fin = 0;
     for (int i = (int)r.size() - m; i < (int)r.size(); ++i) {
         fin += r[i];
     }
-    fin /= m;
+    return fin / m;
+}
+
+double peak_deviation(const std::vector<double> &r, int tail)
+{
+    if (r.empty()) {
+        return 0;
+    }
+    const double fin = final_value(r, tail);
     double peak = 0;
     for (double x : r) {
         peak = std::max(peak, std::fabs(x - fin));
     }
-    const double lim = band * peak;
+    return peak;
+}
+
+double settling_time_within(const std::vector<double> &r, double dt, double band_abs, int tail)
+{
+    if (r.empty()) {
+        return 0;
+    }
+    const double fin = final_value(r, tail);
     for (int i = (int)r.size() - 1; i >= 0; --i) {
-        if (std::fabs(r[i] - fin) > lim) {
+        if (std::fabs(r[i] - fin) > band_abs) {
             return (i + 1) * dt;
         }
     }
     return 0;
+}
+
+double settling_time(const std::vector<double> &r, double dt, double band, int tail)
+{
+    return settling_time_within(r, dt, band * peak_deviation(r, tail), tail);
 }
 
 std::vector<double> smooth(const std::vector<double> &v, int width)

@@ -42,6 +42,13 @@ ErrorSystem linear_axis(double M, double kpmd, double kvmd, const std::vector<do
 // the last `tail` samples.
 double settling_time(const std::vector<double> &r, double dt, double band = 0.02, int tail = 1);
 
+// The same with an absolute band: |r - r_final| <= band_abs from then on
+// (a band no narrower than what noise allows, say).
+double settling_time_within(const std::vector<double> &r, double dt, double band_abs, int tail = 1);
+
+// max |r - r_final|, r_final the mean of the last `tail` samples
+double peak_deviation(const std::vector<double> &r, int tail = 1);
+
 // Centred moving average over `width` samples (odd), shorter at the ends:
 // settling times of noisy measured errors are read off this, and the designed
 // response they are held against goes through the same filter.

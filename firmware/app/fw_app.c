@@ -37,13 +37,14 @@ _Static_assert(CTL_MODE_MOVE == TANDEM_PROTO_HB_CTRL_STATE_MOVE_CHOICE, "DBC sta
 _Static_assert(CTL_MODE_INSERT == TANDEM_PROTO_HB_CTRL_STATE_INSERT_CHOICE, "DBC state table");
 _Static_assert(CTL_MODE_RELEASE == TANDEM_PROTO_HB_CTRL_STATE_RELEASE_CHOICE, "DBC state table");
 _Static_assert(CTL_MODE_FAULT == TANDEM_PROTO_HB_CTRL_STATE_FAULT_CHOICE, "DBC state table");
+_Static_assert(CTL_MODE_SAFE_HOLD == TANDEM_PROTO_HB_CTRL_STATE_SAFE_HOLD_CHOICE, "DBC state table");
 _Static_assert(CTL_FAULT_NONE == TANDEM_PROTO_HB_CTRL_FAULT_NONE_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_PAYLOAD_LOST == TANDEM_PROTO_HB_CTRL_FAULT_PAYLOAD_LOST_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_DEFLECTION == TANDEM_PROTO_HB_CTRL_FAULT_DEFLECTION_LIMIT_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_INPUT_TIMEOUT == TANDEM_PROTO_HB_CTRL_FAULT_INPUT_TIMEOUT_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_DRIVE == TANDEM_PROTO_HB_CTRL_FAULT_DRIVE_CHOICE, "DBC fault table");
 
-/* the reply status that names the limit a refused move would break */
+/* the reply status that names the limit a refused command would break */
 static uint8_t refusal_status(ctl_limit_t limit)
 {
     switch (limit) {
@@ -53,6 +54,18 @@ static uint8_t refusal_status(ctl_limit_t limit)
         return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD2_PUSH_CHOICE;
     case CTL_LIMIT_FRICTION:
         return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_FRICTION_CHOICE;
+    case CTL_LIMIT_DEFLECTION1:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_DEFLECTION1_CHOICE;
+    case CTL_LIMIT_DEFLECTION2:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_DEFLECTION2_CHOICE;
+    case CTL_LIMIT_CURRENT1:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_CURRENT1_CHOICE;
+    case CTL_LIMIT_CURRENT2:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_CURRENT2_CHOICE;
+    case CTL_LIMIT_TRAVEL:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_TRAVEL_CHOICE;
+    case CTL_LIMIT_GAINS:
+        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_GAINS_CHOICE;
     case CTL_LIMIT_PLAN:
     case CTL_LIMIT_NONE:
         break;
@@ -129,11 +142,25 @@ static void reply(fw_app_t *app, uint8_t op, uint8_t seq, uint8_t status, uint8_
     }
 }
 
+/* a refusal: the limit and the shortfall, then when along the plan it would break */
+static void refuse(fw_app_t *app, const struct tandem_proto_host_cmd_t *c, const ctl_grasp_report_t *rep)
+{
+    num_t short_by = num_abs(num_sub(rep->required, rep->value));
+    reply(app, c->opcode, c->seq, refusal_status(rep->limit), 0, micro(short_by), -6);
+    reply(app, c->opcode, c->seq, TANDEM_PROTO_HOST_REPLY_STATUS_REFUSAL_AT_CHOICE, 0, micro(rep->at_time), -6);
+}
+
 static void on_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
 {
     num_t value = num_from_decimal(c->mantissa, c->exp10);
+    ctl_grasp_report_t rep;
+    bool wrong = false;
     switch (c->opcode) {
     case OP_PARAM_WRITE: {
+        if (c->index < CTL_PARAM_COUNT && !ctl_ctrl_param_allowed(&app->cfg, &app->st, c->index, value, &rep)) {
+            refuse(app, c, &rep);
+            break;
+        }
         ctl_param_status_t s = ctl_params_write(&app->params, c->index, c->mantissa, c->exp10);
         if (s == CTL_PARAM_OK) {
             reconfigure(app);
@@ -151,24 +178,25 @@ static void on_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
         }
         break;
     case OP_MODE: {
-        bool ok = c->mantissa >= 0 && c->mantissa <= CTL_MODE_FAULT && c->exp10 == 0 &&
-                  ctl_ctrl_request_mode(&app->cfg, &app->st, (ctl_mode_t)c->mantissa);
-        reply(app, c->opcode, c->seq, ok ? ST_OK : ST_WRONG_STATE, (uint8_t)app->st.mode, c->mantissa, c->exp10);
+        bool known = c->mantissa >= 0 && c->mantissa <= CTL_MODE_SAFE_HOLD && c->exp10 == 0;
+        bool ok = known && ctl_ctrl_request_mode(&app->cfg, &app->st, (ctl_mode_t)c->mantissa, &rep, &wrong);
+        if (ok || !known || wrong) {
+            reply(app, c->opcode, c->seq, ok ? ST_OK : ST_WRONG_STATE, (uint8_t)app->st.mode, c->mantissa, c->exp10);
+        } else {
+            refuse(app, c, &rep);
+        }
         break;
     }
     case OP_MOVE:
     case OP_INSERT:
     case OP_STEP: {
-        ctl_grasp_report_t rep;
-        bool wrong = false;
         bool ok = ctl_ctrl_request_move(&app->cfg, &app->st, value, c->opcode == OP_INSERT, c->opcode == OP_STEP, &rep, &wrong);
         if (ok) {
             reply(app, c->opcode, c->seq, ST_OK, 0, c->mantissa, c->exp10);
         } else if (wrong) {
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, (uint8_t)app->st.mode, c->mantissa, c->exp10);
         } else {
-            /* refused: which limit, and by how much (micro-newtons, or seconds for a bad plan) */
-            reply(app, c->opcode, c->seq, refusal_status(rep.limit), 0, micro(num_sub(rep.required, rep.value)), -6);
+            refuse(app, c, &rep);
         }
         break;
     }
@@ -222,9 +250,12 @@ static void emit_trace(fw_app_t *app, const ctl_outputs_t *out)
     app->hooks.trace(app->hooks.ctx, &tr);
 }
 
-static void run_step(fw_app_t *app, bool complete)
+static void run_step(fw_app_t *app)
 {
-    app->in.complete = complete;
+    for (int i = 0; i < 2; ++i) {
+        app->in.fresh_drive[i] = (app->have & (1u << i)) != 0;
+    }
+    app->in.fresh_sensors = (app->have & 4u) != 0;
     ctl_outputs_t out;
     ctl_ctrl_step(&app->cfg, &app->st, &app->in, &out);
     app->stepped = true;
@@ -244,7 +275,7 @@ static void run_step(fw_app_t *app, bool complete)
             .f2 = sat16(num_to_decimal(t->law.fd[1], TANDEM_PROTO_TELEMETRY_F2_EXP10)),
             .mode = (uint8_t)app->st.mode,
             .fault = (uint8_t)app->st.fault,
-            .alive = app->alive,
+            .alive = (uint8_t)((app->steps / TELEMETRY_EVERY) & 0xFu),
         };
         n = tandem_proto_telemetry_pack(buf, &tm, sizeof buf);
         if (n > 0) {
@@ -258,9 +289,9 @@ static void run_step(fw_app_t *app, bool complete)
         .enable1 = out.enable[0],
         .enable2 = out.enable[1],
         .mode = 0,
-        .alive = app->alive,
+        /* the cycle the command answers: the drives and the HIL match it to their SYNC */
+        .alive = (uint8_t)(app->sync & 0xFu),
     };
-    app->alive = (uint8_t)((app->alive + 1u) & 0xFu);
     n = tandem_proto_drive_cmd_pack(buf, &cmd, sizeof buf);
     if (n > 0) {
         send(app, TANDEM_PROTO_DRIVE_CMD_FRAME_ID, buf, n);
@@ -285,12 +316,20 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
             return;
         }
         if (app->synced && !app->stepped) {
-            run_step(app, false); /* last cycle's inputs never completed */
+            run_step(app); /* last cycle's inputs never completed, and no deadline came */
         }
         app->synced = true;
         app->sync = s.counter;
         app->have = 0;
         app->stepped = false;
+        return;
+    }
+    case TANDEM_PROTO_SYNC_END_FRAME_ID: {
+        struct tandem_proto_sync_end_t e;
+        if (dlc_ok(app, f, TANDEM_PROTO_SYNC_END_LENGTH) && tandem_proto_sync_end_unpack(&e, f->data, f->dlc) == 0 &&
+            e.counter == app->sync) {
+            fw_app_tick(app); /* the lock-step master's deadline for this cycle */
+        }
         return;
     }
     case TANDEM_PROTO_DRIVE1_FB_FRAME_ID:
@@ -339,6 +378,13 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         return;
     }
     if (app->synced && !app->stepped && app->have == HAVE_ALL) {
-        run_step(app, true);
+        run_step(app);
+    }
+}
+
+void fw_app_tick(fw_app_t *app)
+{
+    if (app->synced && !app->stepped) {
+        run_step(app);
     }
 }

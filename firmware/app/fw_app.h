@@ -24,7 +24,6 @@ typedef struct {
     bool stepped;            /* this cycle's step has run */
     bool synced;             /* at least one SYNC seen */
     uint8_t sync;
-    uint8_t alive;
     ctl_mode_t hb_mode;      /* state and fault the last heartbeat reported */
     ctl_fault_t hb_fault;
     uint32_t unknown_ids, bad_dlcs;
@@ -38,7 +37,12 @@ void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p);
  * command the observers integrate, instead of the node's own last output. */
 void fw_app_set_applied(fw_app_t *app, int32_t ma1, int32_t ma2);
 
-/* Handle one received frame; may send frames through the hooks. */
+/* Handle one received frame; may send frames through the hooks. The cycle's
+ * step runs once its input set (both drives, the sensors) is complete. */
 void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f);
+
+/* The cycle's deadline (the port's timer, or the lock-step master's
+ * SYNC_END): a cycle whose step has not run steps now with what came. */
+void fw_app_tick(fw_app_t *app);
 
 #endif

@@ -68,6 +68,12 @@ void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_co
     num_t fb0 = num_mac2(cfg->kpm, e, cfg->kvm, de);
     num_t fb1 = num_mac2(cfg->kpm, de, cfg->kvm, dde);
     num_t fb2 = num_mac2(cfg->kpm, dde, cfg->kvm, ddde);
+    if (in->fb_limit > num_zero() && num_abs(fb0) > in->fb_limit) {
+        /* pressing against something: the push is capped, and while it is the
+         * feedback force does not change */
+        fb0 = num_clamp(fb0, num_neg(in->fb_limit), in->fb_limit);
+        fb1 = fb2 = num_zero();
+    }
     out->fmd = num_add(ff0, fb0);
     out->em = e;
     out->dem = de;

@@ -34,6 +34,7 @@ typedef struct {
     ctl_traj_sample_t f_in;     /* internal force and derivatives */
     num_t xm, vm, am;           /* payload estimate */
     num_t x[2], v[2], a[2];     /* hand estimates */
+    num_t fb_limit;             /* > 0: the feedback part of F_md is clamped to +-fb_limit (a press limit) */
 } ctl_coop_in_t;
 
 typedef struct {

@@ -4,57 +4,6 @@
 
 #include "ctl_ctrl_priv.h"
 
-static num_t P(const ctl_params_t *p, ctl_param_id_t id) { return p->v[id]; }
-
-void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *cfg)
-{
-    ctl_coop_config_t *c = &cfg->coop;
-    c->M = P(p, P_MODEL_M);
-    c->W[0] = P(p, P_MODEL_W1);
-    c->W[1] = P(p, P_MODEL_W2);
-    c->k[0] = P(p, P_MODEL_K1);
-    c->k[1] = P(p, P_MODEL_K2);
-    c->c[0] = P(p, P_MODEL_C1);
-    c->c[1] = P(p, P_MODEL_C2);
-    c->b[0] = P(p, P_MODEL_VISCOUS1);
-    c->b[1] = P(p, P_MODEL_VISCOUS2);
-    c->fc[0] = P(p, P_MODEL_COULOMB1);
-    c->fc[1] = P(p, P_MODEL_COULOMB2);
-    c->vel_eps = P(p, P_CTL_VEL_EPS);
-    c->dt = period;
-    c->friction_comp = P(p, P_CTL_FRICTION_COMP) > num_ratio(1, 2);
-    c->kpmd = P(p, P_CTL_KPMD);
-    c->kvmd = P(p, P_CTL_KVMD);
-    c->kpd[0] = P(p, P_CTL_KP1D);
-    c->kvd[0] = P(p, P_CTL_KV1D);
-    c->kpd[1] = P(p, P_CTL_KP2D);
-    c->kvd[1] = P(p, P_CTL_KV2D);
-    ctl_alloc_shares(P(p, P_CTL_ALLOC), P(p, P_CTL_ALLOC_FB), c->k[0], c->k[1], &c->alpha_ff, &c->alpha_fb);
-    ctl_coop_derive(c);
-
-    ctl_obs_configure(&cfg->obs_m, P(p, P_CTL_OBS_POLE), period);
-    ctl_obs_configure(&cfg->obs_arm, P(p, P_CTL_ARM_OBS_POLE), period);
-    cfg->period = period;
-    cfg->m_per_count = P(p, P_MODEL_ENC_M_PER_COUNT);
-    cfg->force_per_amp = P(p, P_MODEL_FORCE_PER_AMP);
-    cfg->inv_force_per_amp = num_div(num_one(), cfg->force_per_amp);
-    cfg->current_limit = P(p, P_MODEL_CURRENT_LIMIT);
-    cfg->f_in = P(p, P_CTL_F_IN);
-    cfg->squeeze_ramp = P(p, P_CTL_SQUEEZE_RAMP);
-    cfg->approach_speed = P(p, P_CTL_APPROACH_SPEED);
-    cfg->contact_defl = P(p, P_CTL_CONTACT_DEFL);
-    cfg->fault_defl = P(p, P_CTL_FAULT_DEFL);
-    cfg->grasp_margin = P(p, P_CTL_GRASP_MARGIN);
-    cfg->friction_safety = P(p, P_CTL_FRICTION_SAFETY);
-    cfg->m_payload = P(p, P_MODEL_M_PAYLOAD);
-    cfg->mu = P(p, P_MODEL_MU);
-    cfg->gravity = P(p, P_MODEL_GRAVITY);
-    cfg->move_duration = P(p, P_CTL_MOVE_DURATION);
-    cfg->move_transition = P(p, P_CTL_MOVE_TRANSITION);
-    cfg->sensor_timeout = (uint32_t)num_to_int(P(p, P_CTL_SENSOR_TIMEOUT));
-    cfg->dob = P(p, P_CTL_DOB) > num_ratio(1, 2);
-}
-
 void ctl_ctrl_init(ctl_ctrl_state_t *st)
 {
     *st = (ctl_ctrl_state_t){0};
@@ -81,14 +30,17 @@ static int32_t enc_delta(int32_t now, int32_t last)
 /* stage 1: input freshness, encoder unwrapping, measurements */
 static void sense(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in, ctl_meas_t *m)
 {
-    if (!in->complete) {
+    const bool complete = in->fresh_drive[0] && in->fresh_drive[1] && in->fresh_sensors;
+    if (!complete) {
         st->missing_inputs++;
         if (st->missing_inputs >= cfg->sensor_timeout && st->mode != CTL_MODE_IDLE) {
             ctl_ctrl_fault(st, CTL_FAULT_INPUT_TIMEOUT);
         }
     } else {
         st->missing_inputs = 0;
-        for (int i = 0; i < 2; ++i) {
+    }
+    for (int i = 0; i < 2; ++i) {
+        if (in->fresh_drive[i]) {
             if (!st->have_enc) {
                 st->pos_counts[i] = enc_delta(in->enc[i], 0);
             } else {
@@ -96,6 +48,8 @@ static void sense(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_
             }
             st->enc_last[i] = in->enc[i];
         }
+    }
+    if (in->fresh_drive[0] && in->fresh_drive[1]) {
         st->have_enc = true;
     }
     for (int i = 0; i < 2; ++i) {
@@ -116,20 +70,22 @@ static void restart_estimates(ctl_ctrl_state_t *st, const ctl_meas_t *m)
     }
 }
 
-/* stage 3: supervision of the grasp and the drives */
+/* stage 3: supervision of the grasp and the drives (on the inputs that came) */
 static void supervise(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in,
                       const ctl_meas_t *m)
 {
-    if (ctl_ctrl_holding(st->mode) && in->complete) {
+    if (ctl_ctrl_holding(st->mode) && in->fresh_sensors) {
         if (!in->payload_present) {
             ctl_ctrl_fault(st, CTL_FAULT_PAYLOAD_LOST);
         } else if (num_abs(m->d[0]) > cfg->fault_defl || num_abs(m->d[1]) > cfg->fault_defl) {
             ctl_ctrl_fault(st, CTL_FAULT_DEFLECTION);
         }
     }
-    if (st->mode != CTL_MODE_IDLE && st->mode != CTL_MODE_FAULT && in->complete &&
-        (in->drive_timeout[0] || in->drive_timeout[1] || in->drive_fault[0] || in->drive_fault[1])) {
-        ctl_ctrl_fault(st, CTL_FAULT_DRIVE);
+    for (int i = 0; i < 2; ++i) {
+        if (st->mode != CTL_MODE_IDLE && st->mode != CTL_MODE_FAULT && st->mode != CTL_MODE_SAFE_HOLD &&
+            in->fresh_drive[i] && (in->drive_timeout[i] || in->drive_fault[i])) {
+            ctl_ctrl_fault(st, CTL_FAULT_DRIVE);
+        }
     }
 }
 
@@ -139,27 +95,37 @@ static bool touching(const ctl_ctrl_config_t *cfg, int i, num_t d)
 }
 
 /* stage 4: spring forces and the three observers; afterwards st->tel holds
- * the estimates at the next sample, when this step's command takes effect */
+ * the estimates at the next sample, when this step's command takes effect.
+ * An input that did not come is ridden through: its observer predicts
+ * without a measurement, the spring forces stay as last measured. */
 static void estimate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in, ctl_meas_t *m)
 {
     const ctl_coop_config_t *cc = &cfg->coop;
     const bool grasped = ctl_ctrl_holding(st->mode);
     /* measured spring forces on the payload (from the deflection sensors) */
     for (int i = 0; i < 2; ++i) {
-        num_t rel_v = num_sub(st->obs_arm[i].v, st->obs_m.v);
-        m->F[i] = num_mac2(cc->k[i], m->d[i], cc->c[i], rel_v);
-        if (!grasped && !touching(cfg, i, m->d[i])) {
-            m->F[i] = num_zero();
+        if (in->fresh_sensors) {
+            num_t rel_v = num_sub(st->obs_arm[i].v, st->obs_m.v);
+            m->F[i] = num_mac2(cc->k[i], m->d[i], cc->c[i], rel_v);
+            if (!grasped && !touching(cfg, i, m->d[i])) {
+                m->F[i] = num_zero();
+            }
+            st->F_last[i] = m->F[i];
+        } else {
+            m->F[i] = st->F_last[i];
         }
     }
     /* observers: the payload measured directly and through each arm (x_i - delta_i) */
-    if (in->complete) {
-        num_t y_m = m->xm;
+    const bool all = in->fresh_drive[0] && in->fresh_drive[1] && in->fresh_sensors;
+    {
+        num_t y_m = all || in->fresh_sensors ? m->xm : st->obs_m.x;
         num_t a_m = num_zero();
         if (grasped) {
-            num_t via1 = num_sub(m->x[0], m->d[0]), via2 = num_sub(m->x[1], m->d[1]);
-            /* weights ~ inverse variances: encoder+deflection ~4.6 um^2 each, position 27 um^2 */
-            y_m = num_add(num_mul(num_ratio(1, 10), m->xm), num_mul(num_ratio(9, 20), num_add(via1, via2)));
+            if (all) {
+                num_t via1 = num_sub(m->x[0], m->d[0]), via2 = num_sub(m->x[1], m->d[1]);
+                /* weights ~ inverse variances: encoder+deflection ~4.6 um^2 each, position 27 um^2 */
+                y_m = num_add(num_mul(num_ratio(1, 10), m->xm), num_mul(num_ratio(9, 20), num_add(via1, via2)));
+            }
             a_m = num_mul(num_add(m->F[0], m->F[1]), cc->inv_M);
         }
         ctl_obs_step(&cfg->obs_m, &st->obs_m, y_m, a_m);
@@ -167,7 +133,7 @@ static void estimate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const c
             num_t fr = num_add(num_mul(cc->b[i], st->obs_arm[i].v),
                                ctl_coulomb(cc->fc[i], st->obs_arm[i].v, cc->inv_vel_eps));
             num_t acc = num_mul(num_sub(num_sub(st->u_prev[i], m->F[i]), fr), cc->inv_W[i]);
-            ctl_obs_step(&cfg->obs_arm, &st->obs_arm[i], m->x[i], acc);
+            ctl_obs_step(&cfg->obs_arm, &st->obs_arm[i], in->fresh_drive[i] ? m->x[i] : st->obs_arm[i].x, acc);
         }
     }
     ctl_ctrl_tel_t *tel = &st->tel;
@@ -237,6 +203,7 @@ static void cooperate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t 
     ci.xm = tel->xm;
     ci.vm = tel->vm;
     ci.am = tel->am;
+    ci.fb_limit = st->mode == CTL_MODE_INSERT ? cfg->press_limit : num_zero();
     for (int i = 0; i < 2; ++i) {
         ci.x[i] = tel->x[i];
         ci.v[i] = tel->v[i];
@@ -263,6 +230,38 @@ static void cooperate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t 
     }
 }
 
+/* SAFE_HOLD: each axis holds where it was when the fault came, under the
+ * arm-local PD with the designed arm poles, against the spring force it
+ * measures (or last measured): the payload stays squeezed where it is. On
+ * RELEASE each axis backs off at the approach speed to the goal
+ * ctl_ctrl_request_mode set (its spring's deflection and a contact distance
+ * more), then the controller is IDLE. */
+static void safe_hold(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_meas_t *m, num_t u[2])
+{
+    const ctl_coop_config_t *cc = &cfg->coop;
+    const ctl_ctrl_tel_t *tel = &st->tel;
+    bool backed_off = true;
+    for (int i = 0; i < 2; ++i) {
+        num_t vref = num_zero();
+        if (st->releasing) {
+            const num_t out = i == 0 ? num_neg(num_one()) : num_one();
+            const num_t left = num_mul(out, num_sub(st->approach_ref[i], st->x_hold[i]));
+            if (left > num_zero()) {
+                vref = num_mul(out, cfg->approach_speed);
+                st->x_hold[i] = num_add(st->x_hold[i], num_mul(out, num_min(left, num_mul(cfg->approach_speed, cfg->period))));
+                backed_off = false;
+            }
+        }
+        const num_t e = num_sub(st->x_hold[i], tel->x[i]);
+        u[i] = num_add(num_mul(cc->W[i], num_mac2(cc->kpd[i], e, cc->kvd[i], num_sub(vref, tel->v[i]))), m->F[i]);
+    }
+    if (st->releasing && backed_off) {
+        st->releasing = false;
+        st->fault = CTL_FAULT_NONE;
+        ctl_ctrl_enter(st, CTL_MODE_IDLE);
+    }
+}
+
 /* stage 5: the mode's command (force on each carriage [N]); false when the
  * drives are to be off */
 static bool act(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_meas_t *m, num_t u[2])
@@ -273,6 +272,9 @@ static bool act(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_me
     case CTL_MODE_IDLE:
     case CTL_MODE_FAULT:
         return false;
+    case CTL_MODE_SAFE_HOLD:
+        safe_hold(cfg, st, m, u);
+        return st->mode == CTL_MODE_SAFE_HOLD;
     case CTL_MODE_APPROACH:
         approach(cfg, st, m, u);
         return true;

@@ -19,7 +19,8 @@ typedef enum {
     CTL_MODE_MOVE = 4,
     CTL_MODE_INSERT = 5,
     CTL_MODE_RELEASE = 6,
-    CTL_MODE_FAULT = 7,
+    CTL_MODE_FAULT = 7,           /* a fault with no payload held: drives off */
+    CTL_MODE_SAFE_HOLD = 8,       /* a fault while holding: both axes hold where they are, squeeze kept */
 } ctl_mode_t;
 
 typedef enum {
@@ -30,24 +31,34 @@ typedef enum {
     CTL_FAULT_DRIVE = 4,          /* a drive reports a fault or a command timeout */
 } ctl_fault_t;
 
-/* which grasp limit a refused move would break */
+/* which limit a refused command would break (the pre-flight check) */
 typedef enum {
     CTL_LIMIT_NONE = 0,
-    CTL_LIMIT_PAD1_PUSH = 1,      /* pad 1 would push less than ctl.grasp_margin */
-    CTL_LIMIT_PAD2_PUSH = 2,      /* pad 2 would push less than ctl.grasp_margin */
-    CTL_LIMIT_FRICTION = 3,       /* mu (N1 + N2) below ctl.friction_safety * m g */
-    CTL_LIMIT_PLAN = 4,           /* transition longer than half the duration */
+    CTL_LIMIT_PAD1_PUSH = 1,      /* pad 1 would push less than ctl.grasp_margin (N) */
+    CTL_LIMIT_PAD2_PUSH = 2,      /* pad 2 would push less than ctl.grasp_margin (N) */
+    CTL_LIMIT_FRICTION = 3,       /* mu (N1 + N2) below ctl.friction_safety * m g (N) */
+    CTL_LIMIT_PLAN = 4,           /* transition longer than half the duration (s) */
+    CTL_LIMIT_DEFLECTION1 = 5,    /* spring 1 beyond min(fault_defl, travel) - margin (m) */
+    CTL_LIMIT_DEFLECTION2 = 6,    /* spring 2 likewise (m) */
+    CTL_LIMIT_CURRENT1 = 7,       /* axis 1 would need more than the headroom of its current limit (A) */
+    CTL_LIMIT_CURRENT2 = 8,       /* axis 2 likewise (A) */
+    CTL_LIMIT_TRAVEL = 9,         /* the payload target would leave [travel_min, travel_max] (m) */
+    CTL_LIMIT_GAINS = 10,         /* the designed poles cannot be had at this period (a factor) */
 } ctl_limit_t;
 
 typedef struct {
     ctl_coop_config_t coop;
     ctl_obs_config_t obs_m, obs_arm;
+    num_t obs_m_pole, obs_arm_pole; /* rad/s */
     num_t period;                 /* s */
     num_t m_per_count;            /* encoder scale */
     num_t force_per_amp, inv_force_per_amp, current_limit;
     num_t f_in, squeeze_ramp, approach_speed, contact_defl, fault_defl;
     num_t grasp_margin, friction_safety, m_payload, mu, gravity;
     num_t move_duration, move_transition;
+    num_t defl_limit;             /* min(fault_defl, spring_travel) - defl_margin: a plan stays inside */
+    num_t current_plan;           /* current_headroom * current_limit: a plan stays inside */
+    num_t travel_min, travel_max, press_limit;
     uint32_t sensor_timeout;
     bool dob;                     /* disturbance-observer compensation of the arms */
 } ctl_ctrl_config_t;
@@ -61,7 +72,8 @@ typedef struct {
     num_t defl[2];                /* tip deflections x_i - x_m [m] */
     num_t xm;                     /* payload position [m] */
     bool payload_present;         /* the payload sensor sees the payload */
-    bool complete;                /* all three frames arrived this cycle */
+    bool fresh_drive[2];          /* drive i's feedback arrived this cycle */
+    bool fresh_sensors;           /* the sensor frame arrived this cycle */
 } ctl_inputs_t;
 
 typedef struct {
@@ -98,6 +110,9 @@ typedef struct {
     bool contact[2];
     num_t u_prev[2];              /* force actually applied over the coming period */
     num_t ad_prev[2];             /* last hand target accelerations */
+    num_t F_last[2];              /* last spring forces measured (rides through a lost sensor frame) */
+    num_t x_hold[2];              /* SAFE_HOLD: where each axis holds */
+    bool releasing;               /* SAFE_HOLD: RELEASE requested, the squeeze ramps out */
     ctl_ctrl_tel_t tel;
 } ctl_ctrl_state_t;
 
@@ -117,9 +132,31 @@ void ctl_ctrl_init(ctl_ctrl_state_t *st);
 /* One period: inputs sampled at t_n, outputs to be applied from t_n + period. */
 void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in, ctl_outputs_t *out);
 
-/* Host mode request: GRASP (from IDLE), RELEASE, IDLE (also clears FAULT).
- * Returns false when the current mode does not allow it. */
-bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_mode_t mode);
+/* Host mode request: GRASP (from IDLE, after the pre-flight of the squeeze
+ * and the gains), RELEASE (from GRASP, HOLD, INSERT, SAFE_HOLD), IDLE (also
+ * clears FAULT; never from SAFE_HOLD, which would drop the payload). Returns
+ * false when the mode does not allow it (wrong_state) or the pre-flight
+ * refuses it (rep names the limit). */
+bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_mode_t mode,
+                           ctl_grasp_report_t *rep, bool *wrong_state);
+
+/* Pre-flight of holding the payload with squeeze f_in at rest: pad pushes,
+ * friction, spring deflections, currents. */
+bool ctl_check_squeeze(const ctl_ctrl_config_t *cfg, num_t f_in, ctl_grasp_report_t *rep);
+
+/* Pre-flight of the configuration: the designed poles against the period
+ * and the observers (arms faster than the payload, observers faster than
+ * what they observe, the fastest pole well inside the sampling rate). */
+bool ctl_check_gains(const ctl_ctrl_config_t *cfg, ctl_grasp_report_t *rep);
+
+/* The slowest and fastest pole magnitudes (rad/s) of s^2 + kv s + kp (kv, kp > 0). */
+void ctl_poles(num_t kp, num_t kv, num_t *slow, num_t *fast);
+
+/* Whether a write of parameter index to the value v (already converted) may
+ * happen in the present mode; a squeeze change while holding must pass
+ * ctl_check_squeeze. */
+bool ctl_ctrl_param_allowed(const ctl_ctrl_config_t *cfg, const ctl_ctrl_state_t *st, uint32_t index, num_t v,
+                            ctl_grasp_report_t *rep);
 
 /* Start a move (or an insertion) of the payload target by distance over
  * ctl.move_duration. The grasp check runs first along the whole move; a move
@@ -128,11 +165,14 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
 bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t distance, bool insert,
                            bool step, ctl_grasp_report_t *rep, bool *wrong_state);
 
-/* Check a planned move against the grasp limits with internal force f_in and
- * allocation alpha: each pad pushes by at least the margin and friction holds
- * the weight, sampled every 2 ms and at the peaks of acceleration. */
+/* Check a planned move, every period along it, with internal force f_in and
+ * a worst-case feedback force extra_feedback on top (feedback_steps: it comes
+ * at once, as a step of the target makes it, and jumps the hand targets): each pad pushes by at
+ * least the margin, friction holds the weight, each spring stays inside its
+ * deflection limit, each axis inside its current headroom, the target inside
+ * the travel. The worst shortfall names the limit, with its time. */
 bool ctl_grasp_check(const ctl_ctrl_config_t *cfg, const ctl_traj_t *traj, num_t f_in, num_t extra_feedback,
-                     ctl_grasp_report_t *rep);
+                     bool feedback_steps, ctl_grasp_report_t *rep);
 
 /* React to a parameter write: a new ctl.f_in ramps there jerk-continuously. */
 void ctl_ctrl_param_changed(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, uint32_t index);

@@ -262,6 +262,24 @@ static inline int32_t num_to_decimal(num_t v, int8_t exp10)
     return num_to_int(num_mul(v, num_from_int(scale)));
 }
 
+/* sqrt(v) (0 for v <= 0) by Newton's method from above, to the last bit
+ * the iteration can resolve; configuration time only (up to 60 steps). */
+static inline num_t num_sqrt(num_t v)
+{
+    if (!(v > num_zero())) {
+        return num_zero();
+    }
+    num_t r = num_max(v, num_one());
+    for (int k = 0; k < 60; ++k) {
+        num_t next = num_mul(num_add(r, num_div(v, r)), num_ratio(1, 2));
+        if (!(next < r)) {
+            break;
+        }
+        r = next;
+    }
+    return r;
+}
+
 /* e^{-x} for 0 <= x <= 4 by 16-term series with range halving; configuration
  * time only (observer poles). */
 static inline num_t num_exp_neg(num_t x)

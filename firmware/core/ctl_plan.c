@@ -14,8 +14,17 @@ void ctl_ctrl_enter(ctl_ctrl_state_t *st, ctl_mode_t m)
 
 void ctl_ctrl_fault(ctl_ctrl_state_t *st, ctl_fault_t f)
 {
-    if (st->mode != CTL_MODE_FAULT) {
-        st->fault = f;
+    if (st->mode == CTL_MODE_FAULT || st->mode == CTL_MODE_SAFE_HOLD) {
+        return;
+    }
+    st->fault = f;
+    if (ctl_ctrl_holding(st->mode)) {
+        /* a held payload is never let go by a fault: both axes hold where they are */
+        st->x_hold[0] = st->obs_arm[0].x;
+        st->x_hold[1] = st->obs_arm[1].x;
+        st->releasing = false;
+        ctl_ctrl_enter(st, CTL_MODE_SAFE_HOLD);
+    } else {
         ctl_ctrl_enter(st, CTL_MODE_FAULT);
     }
 }
@@ -50,11 +59,18 @@ static num_t target_now(const ctl_ctrl_state_t *st)
     return s.x;
 }
 
-bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_mode_t mode)
+bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_mode_t mode,
+                           ctl_grasp_report_t *rep, bool *wrong_state)
 {
+    *wrong_state = false;
+    rep->limit = CTL_LIMIT_NONE;
     switch (mode) {
     case CTL_MODE_GRASP:
         if (st->mode != CTL_MODE_IDLE) {
+            *wrong_state = true;
+            return false;
+        }
+        if (!ctl_check_gains(cfg, rep) || !ctl_check_squeeze(cfg, cfg->f_in, rep)) {
             return false;
         }
         ctl_ctrl_enter(st, CTL_MODE_APPROACH);
@@ -63,68 +79,37 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
         st->approach_ref[1] = st->obs_arm[1].x;
         return true;
     case CTL_MODE_RELEASE:
+        if (st->mode == CTL_MODE_SAFE_HOLD) {
+            /* the host has the payload supported: back off by each spring's deflection */
+            for (int i = 0; i < 2; ++i) {
+                const num_t out = i == 0 ? num_neg(num_one()) : num_one();
+                const num_t back = num_add(num_abs(num_mul(st->F_last[i], cfg->coop.inv_k[i])),
+                                           num_mul(num_from_int(2), cfg->contact_defl));
+                st->approach_ref[i] = num_add(st->x_hold[i], num_mul(out, back));
+            }
+            st->releasing = true;
+            return true;
+        }
         if (!(st->mode == CTL_MODE_HOLD || st->mode == CTL_MODE_INSERT || st->mode == CTL_MODE_GRASP)) {
+            *wrong_state = true;
             return false;
         }
         ctl_ctrl_ramp_fin(cfg, st, fin_now(st), num_zero());
         ctl_ctrl_enter(st, CTL_MODE_RELEASE);
         return true;
     case CTL_MODE_IDLE:
+        if (st->mode == CTL_MODE_SAFE_HOLD || ctl_ctrl_holding(st->mode)) {
+            /* the drives would let go of the payload: RELEASE first */
+            *wrong_state = true;
+            return false;
+        }
         st->fault = CTL_FAULT_NONE;
         ctl_ctrl_enter(st, CTL_MODE_IDLE);
         return true;
     default:
+        *wrong_state = true;
         return false;
     }
-}
-
-/* worst-case normal forces of both pads for net payload force f_net and
- * feedback allowance fb (N), internal force f_in */
-static void pad_forces(const ctl_ctrl_config_t *cfg, num_t f_net, num_t fb, num_t f_in, num_t *n1, num_t *n2)
-{
-    num_t a = cfg->coop.alpha_ff, afb = cfg->coop.alpha_fb;
-    /* F_1 = a F + F_in pushes right (N1 = F_1); F_2 = (1-a) F - F_in (N2 = -F_2) */
-    *n1 = num_sub(num_add(num_mul(a, f_net), f_in), num_mul(num_abs(afb), fb));
-    *n2 = num_sub(num_sub(f_in, num_mul(num_sub(num_one(), a), f_net)),
-                  num_mul(num_abs(num_sub(num_one(), afb)), fb));
-}
-
-bool ctl_grasp_check(const ctl_ctrl_config_t *cfg, const ctl_traj_t *traj, num_t f_in, num_t extra_feedback,
-                     ctl_grasp_report_t *rep)
-{
-    num_t weight = num_mul3(cfg->friction_safety, cfg->m_payload, cfg->gravity);
-    num_t t = num_zero();
-    num_t worst = num_zero();
-    rep->limit = CTL_LIMIT_NONE;
-    rep->value = rep->required = rep->at_time = num_zero();
-    for (;;) {
-        ctl_traj_sample_t s;
-        ctl_traj_eval(traj, t, &s);
-        num_t n1, n2;
-        pad_forces(cfg, num_mul(cfg->coop.M, s.a), extra_feedback, f_in, &n1, &n2);
-        num_t hold = num_mul(cfg->mu, num_add(num_max(n1, num_zero()), num_max(n2, num_zero())));
-        /* shortfalls (N); the largest one names the limit */
-        num_t s1 = num_sub(cfg->grasp_margin, n1);
-        num_t s2 = num_sub(cfg->grasp_margin, n2);
-        num_t s3 = num_sub(weight, hold);
-        if (s1 > num_zero() && s1 > worst) {
-            worst = s1;
-            *rep = (ctl_grasp_report_t){CTL_LIMIT_PAD1_PUSH, n1, cfg->grasp_margin, t};
-        }
-        if (s2 > num_zero() && s2 > worst) {
-            worst = s2;
-            *rep = (ctl_grasp_report_t){CTL_LIMIT_PAD2_PUSH, n2, cfg->grasp_margin, t};
-        }
-        if (s3 > num_zero() && s3 > worst) {
-            worst = s3;
-            *rep = (ctl_grasp_report_t){CTL_LIMIT_FRICTION, hold, weight, t};
-        }
-        if (!(t < traj->t_end)) {
-            break;
-        }
-        t = num_add(t, cfg->period);
-    }
-    return rep->limit == CTL_LIMIT_NONE;
 }
 
 bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t distance, bool insert,
@@ -148,8 +133,12 @@ bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, n
         rep->required = num_mul(cfg->move_duration, num_ratio(1, 2));
         return false;
     }
+    if (insert) {
+        /* pressing: the feedback force can grow up to the press limit anywhere along the way */
+        extra = cfg->press_limit;
+    }
     num_t f_in = num_min(fin_now(st), st->fin.x_end);
-    if (!ctl_grasp_check(cfg, &plan, f_in, extra, rep)) {
+    if (!ctl_grasp_check(cfg, &plan, f_in, extra, step, rep)) {
         return false;
     }
     st->traj = plan;
@@ -157,6 +146,16 @@ bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, n
     st->n_traj = 0;
     if (!step) {
         ctl_ctrl_enter(st, insert ? CTL_MODE_INSERT : CTL_MODE_MOVE);
+    }
+    return true;
+}
+
+bool ctl_ctrl_param_allowed(const ctl_ctrl_config_t *cfg, const ctl_ctrl_state_t *st, uint32_t index, num_t v,
+                            ctl_grasp_report_t *rep)
+{
+    rep->limit = CTL_LIMIT_NONE;
+    if (index == P_CTL_F_IN && (ctl_ctrl_holding(st->mode) || st->mode == CTL_MODE_SAFE_HOLD)) {
+        return ctl_check_squeeze(cfg, v, rep);
     }
     return true;
 }

@@ -14,7 +14,7 @@ public:
     std::string name() const override { return "disturbed-transport"; }
     std::vector<std::string> check_keys() const override
     {
-        return {"settle_rel", "settle_filter_samples", "settle_window_s", "tracking_from_s", "max_tracking_error_m",
+        return {"settle_rel", "settle_filter_samples", "noise_band_factor", "settle_window_s", "tracking_from_s", "max_tracking_error_m",
                 "internal_force_rel"};
     }
     double act(Host &host, const Params &p, double) const override

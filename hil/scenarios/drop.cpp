@@ -1,6 +1,8 @@
-// drop: the squeeze lowered to scenario.f_drop, below the friction limit, on
-// purpose. Judged: the payload really slips and falls (truth), and the
-// controller's heartbeat reports FAULT with the fault code PAYLOAD_LOST.
+// drop: the pads' friction falls to scenario.mu_drop (contamination the
+// controller is not told of), below what the squeeze needs to carry the
+// weight. Judged: the payload really slips and falls (truth), and the
+// controller's heartbeat reports the fault PAYLOAD_LOST; holding when it came,
+// the controller keeps both axes where they are (SAFE_HOLD).
 #include "judge.hpp"
 #include "timing.hpp"
 
@@ -18,8 +20,9 @@ public:
     bool loses_grasp() const override { return true; }
     double act(Host &host, const Params &p, double) const override
     {
-        host.param_write("ctl.f_in", p.get("scenario.f_drop"));
-        host.event("scenario", strf("squeeze lowered to %g N, below the friction limit", p.get("scenario.f_drop")));
+        host.pad_friction(p.get("scenario.mu_drop"));
+        host.event("scenario", strf("the pads' friction falls to mu = %.3g: the squeeze no longer carries the weight",
+                                    p.get("scenario.mu_drop")));
         return 1.5;
     }
     void judge(const Record &r, const Checks &, Report &rep) const override
@@ -28,9 +31,9 @@ public:
         rep.figures()["drop_detected"] = detected;
         rep.figures()["detection_delay_s"] =
             detected && r.drop_cycle >= 0 ? (r.fault_cycle - r.drop_cycle) * kPeriod : NAN;
-        rep.check(r.drop_cycle >= 0, "the payload slipped and fell (squeeze below the friction limit)");
+        rep.check(r.drop_cycle >= 0, "the payload slipped and fell (friction below what the squeeze needs)");
         rep.check(detected && r.samples.back().fault == TANDEM_PROTO_HB_CTRL_FAULT_PAYLOAD_LOST_CHOICE,
-                  "the controller detected the lost grasp and went to FAULT (PAYLOAD_LOST)");
+                  "the controller detected the lost grasp (fault PAYLOAD_LOST)");
     }
 };
 

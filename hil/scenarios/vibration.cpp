@@ -10,7 +10,7 @@ namespace {
 class Vibration : public Kind {
 public:
     std::string name() const override { return "vibration"; }
-    std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples"}; }
+    std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples", "noise_band_factor"}; }
     double act(Host &host, const Params &p, double) const override
     {
         const double d = p.get("scenario.disturbance");

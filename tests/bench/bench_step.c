@@ -17,13 +17,15 @@ int main(int argc, char **argv)
     ctl_params_defaults(&p);
     ctl_ctrl_configure(&p, num_ratio(1, 1000), &cfg);
     ctl_ctrl_init(&st);
-    ctl_inputs_t in = {.complete = true, .payload_present = true, .enc = {4096, -2731}};
+    ctl_inputs_t in = {.fresh_drive = {true, true}, .fresh_sensors = true, .payload_present = true, .enc = {4096, -2731}};
     in.defl[0] = num_from_decimal(10000, -6);
     in.defl[1] = num_from_decimal(-6667, -6);
     ctl_outputs_t out;
     /* grasp: contact on both sides at once, then hold */
     ctl_ctrl_step(&cfg, &st, &in, &out);
-    ctl_ctrl_request_mode(&cfg, &st, CTL_MODE_GRASP);
+    ctl_grasp_report_t rep;
+    bool wrong;
+    ctl_ctrl_request_mode(&cfg, &st, CTL_MODE_GRASP, &rep, &wrong);
     for (int i = 0; i < 400; ++i) {
         ctl_ctrl_step(&cfg, &st, &in, &out);
     }
@@ -32,8 +34,6 @@ int main(int argc, char **argv)
     int32_t acc = 0;
     for (long k = 0; k < n; ++k) {
         if (k % 3000 == 0) {
-            ctl_grasp_report_t rep;
-            bool wrong;
             st.mode = CTL_MODE_HOLD;
             ctl_ctrl_request_move(&cfg, &st, num_ratio((k / 3000) % 2 ? -1 : 1, 10), false, false, &rep, &wrong);
         }

@@ -191,17 +191,26 @@ def test_grasp_closes_ramps_and_holds_the_squeeze(hil, numeric):
 
 
 @pytest.mark.parametrize("numeric", NUMERIC)
-def test_drop_is_detected_and_reported_on_the_bus(hil, numeric):
+def test_drop_is_detected_and_the_axes_keep_where_they_were(hil, numeric):
     r = hil("drop", "--numeric", numeric)
     assert_clean(r)
     log = RunLog(r.log)
+    p = log.p
+    # the pads' friction falls below what the squeeze needs: mu 2 F_in < m g
+    assert p["scenario.mu_drop"] * 2 * p["ctl.f_in"] < p["plant.payload_mass"] * p["plant.gravity"]
     dropped = np.nonzero(log.truth["dropped"])[0]
     assert len(dropped), "the payload never fell"
-    # the controller's heartbeat says FAULT with the fault code PAYLOAD_LOST, after the truth lost it
-    faults = [(cy, hb) for cy, hb in log.controller_frames("HB_CTRL") if str(hb["state"]) == "FAULT"]
-    assert faults and str(faults[0][1]["fault"]) == "PAYLOAD_LOST"
-    assert faults[0][0] >= log.command_cycle("PARAM_WRITE")
-    assert r.report["final_mode"] == "FAULT"
+    # the controller's heartbeat reports the fault PAYLOAD_LOST after the friction fell; it was
+    # holding, so it holds both axes where they were (SAFE_HOLD) instead of switching them off
+    faults = [(cy, hb) for cy, hb in log.controller_frames("HB_CTRL") if str(hb["fault"]) != "NONE"]
+    assert faults and str(faults[0][1]["fault"]) == "PAYLOAD_LOST" and str(faults[0][1]["state"]) == "SAFE_HOLD"
+    cycle = faults[0][0]
+    assert cycle >= log.event_cycle("friction falls")
+    for axis in ("x1", "x2"):
+        moved = np.abs(log.truth[axis][cycle:] - log.truth[axis][cycle]).max()
+        assert moved < 1e-3, (axis, moved)
+    assert log.truth["drive1_enabled"][-1] and log.truth["drive2_enabled"][-1]
+    assert r.report["final_mode"] == "SAFE_HOLD"
     assert r.figures["drop_detected"]
     assert r.rc == 0, r.out
 

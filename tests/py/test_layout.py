@@ -11,6 +11,8 @@ from conftest import ROOT
 
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
 HIL_SOURCES = sorted((ROOT / "hil").rglob("*.[ch]pp"))
+NUMBER = r"(?<![\w.])(\d+\.\d*(?:e-?\d+)?|\d+e-?\d+)(?![\w.])"
+SCALED = r"[*/]\s*" + NUMBER + r"|" + NUMBER + r"\s*[*/]"
 
 
 def strip_comments(text):
@@ -27,7 +29,9 @@ def test_the_hil_types_no_dbc_value_name_scaling_or_state_number():
         for lit in re.findall(r'"([A-Z_0-9]+)"', code):
             if lit in names:
                 bad.append(f"{f.name}: the value name \"{lit}\" (use the generated name tables)")
-        for lit in re.findall(r"(?<![\w.])(\d+\.\d*(?:e-?\d+)?|\d+e-?\d+)(?![\w.])", code):
+        # a scaling multiplies or divides a raw value
+        for pair in re.findall(SCALED, code):
+            lit = next(x for x in pair if x)
             if float(lit) in scales:
                 bad.append(f"{f.name}: the DBC scaling {lit} (use TANDEM_PROTO_*_SCALE)")
         for m in re.findall(r"\b(mode|fault|state|status|opcode)_?\s*(?:==|!=)\s*\d+\b", code):
@@ -42,7 +46,8 @@ def test_the_check_above_finds_what_it_looks_for(tmp_path):
     sample = 'if (hb.state == 7) {} double a = x * 0.004; puts("HOLD"); id = 0x200;'
     code = strip_comments(sample)
     assert re.findall(r'"([A-Z_0-9]+)"', code) == ["HOLD"]
-    assert 0.004 in {float(x) for x in re.findall(r"(?<![\w.])(\d+\.\d*(?:e-?\d+)?|\d+e-?\d+)(?![\w.])", code)}
+    assert 0.004 in {float(x) for pair in re.findall(SCALED, code) for x in pair if x}
+    assert not re.findall(SCALED, "std::max(d, 1e-3)")  # a length, not a scaling
     assert re.findall(r"\b(mode|fault|state|status|opcode)_?\s*(?:==|!=)\s*\d+\b", code) == ["state"]
     assert re.findall(r"\b0x[0-9a-fA-F]{3}\b", code) == ["0x200"]
 

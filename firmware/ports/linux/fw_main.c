@@ -14,6 +14,13 @@
 #define FW_NUMERIC_NAME "float"
 #endif
 
+static volatile sig_atomic_t g_stop;
+static void on_stop(int sig)
+{
+    (void)sig;
+    g_stop = 1;
+}
+
 typedef struct {
     tandem_bus_t *bus;
     int trace_fd;
@@ -55,7 +62,8 @@ static void usage(FILE *o)
             "  --bus URL       socketcan:IF | hub:HOST:PORT\n"
             "  --params FILE   'name value' lines (ctl.* and model.* of firmware/params/params.csv)\n"
             "  --trace-fd N    write the per-cycle trace (fw_trace_t records) to file descriptor N\n"
-            "  Exits 0 when the bus closes, 2 on bad arguments or parameters, 1 when the bus cannot be opened.\n",
+            "  Exits 0 when the bus closes or on SIGTERM/SIGINT, 2 on bad arguments or parameters,\n"
+            "  1 when the bus cannot be opened.\n",
             FW_NUMERIC_NAME, FW_NUMERIC_NAME);
 }
 
@@ -84,6 +92,9 @@ int main(int argc, char **argv)
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
+    struct sigaction sa = {.sa_handler = on_stop}; /* no SA_RESTART: a blocking wait returns */
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
     static ctl_params_t p;
     ctl_params_defaults(&p);
     char err[512];
@@ -100,7 +111,7 @@ int main(int argc, char **argv)
     static fw_app_t app;
     fw_hooks_t hooks = {.send = on_send, .trace = trace_fd >= 0 ? on_trace : NULL, .ctx = &h};
     fw_app_init(&app, &hooks, &p);
-    for (;;) {
+    while (!g_stop) {
         hal_can_frame_t f;
         int r = tandem_bus_recv(h.bus, &f, 1000);
         if (r < 0 || h.bus_dead) {

@@ -1,0 +1,109 @@
+#include "derive.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "judge.hpp"
+#include "report.hpp"
+
+namespace tandem {
+
+namespace {
+
+struct Testbed {
+    double M, K_pm, f_in, margin, k[2], sh_fb[2], defl_limit, noise_defl, noise_pos;
+
+    explicit Testbed(const Params &p)
+        : M(p.get("model.M")), K_pm(p.get("model.M") * p.get("ctl.kpmd")), f_in(p.get("ctl.f_in")),
+          margin(p.get("ctl.grasp_margin")), k{p.get("model.k1"), p.get("model.k2")},
+          defl_limit(std::min(p.get("ctl.fault_defl"), p.get("model.spring_travel")) - p.get("ctl.defl_margin")),
+          noise_defl(std::max(p.get("plant.defl_noise") * p.get("plant.noise"), p.get("plant.defl_res"))),
+          noise_pos(std::max(p.get("plant.pos_noise") * p.get("plant.noise"), p.get("plant.pos_res")))
+    {
+        const Shares s = allocation(p);
+        sh_fb[0] = std::fabs(s.fb);
+        sh_fb[1] = std::fabs(1 - s.fb);
+    }
+    // the largest force along the rail the grasp can take on its feedback
+    // share with half of its reserve left: each pad keeps pushing by twice the
+    // margin, each spring stays inside half of its deflection headroom
+    double force_reserve() const
+    {
+        double f = 1e9;
+        for (int i = 0; i < 2; ++i) {
+            if (sh_fb[i] > 1e-9) {
+                f = std::min(f, 0.5 * (f_in - 2 * margin) / sh_fb[i]);
+                f = std::min(f, 0.5 * (defl_limit * k[i] - f_in) / sh_fb[i]);
+            }
+        }
+        return std::max(f, 0.0);
+    }
+};
+
+}  // namespace
+
+Derived derive_scenario(Params &p, const std::string &kind)
+{
+    Derived res;
+    std::vector<std::string> &out = res.lines;
+    const Testbed t(p);
+    auto set = [&](const std::string &name, double v, const std::string &why) {
+        if (p.get(name) == 0) {
+            p.set_number(name, v);
+            out.push_back(strf("%s = %.6g: %s", name.c_str(), p.get(name), why.c_str()));
+        }
+    };
+    // the transport: 0.1 m, or what the travel allows
+    set("scenario.distance", std::min(0.1, 0.8 * p.get("ctl.travel_max")), "0.1 m, inside the travel");
+    // step force and press force: 2 N where the grasp's reserve allows, and
+    // never more than 80 % of the press limit an insertion is clamped at
+    const bool force_derived = p.get("scenario.force") == 0;
+    set("scenario.force", std::min({2.0, t.force_reserve(), 0.8 * p.get("ctl.press_limit")}),
+        "2 N, or what the grasp's reserve allows");
+    // a force is judged by the displacement F / (M K_pmd) it makes: 100 times the position noise floor
+    const double f_needed = 100 * t.noise_pos * t.K_pm;
+    if (force_derived && (kind == "step-force" || kind == "insert") && p.get("scenario.force") < f_needed) {
+        res.refusal = strf("the grasp's reserve allows a force of %.3g N along the rail; the %.3g mm it would "
+                           "displace the payload by is not 100 times the position sensor's noise floor (%.3g N needed)",
+                           p.get("scenario.force"), p.get("scenario.force") / t.K_pm * 1e3, f_needed);
+    }
+    // insertion: the controller presses no harder than a quarter more than
+    // the press force (its pre-flight checks the grasp against this)
+    if (!p.was_set("ctl.press_limit")) {
+        const double limit = std::max(1.25 * p.get("scenario.force"), 0.1);
+        if (limit < p.get("ctl.press_limit")) {
+            p.set_number("ctl.press_limit", limit);
+            out.push_back(strf("ctl.press_limit = %.6g: 1.25 times the press force", limit));
+        }
+    }
+    // vibration: the arms' initial errors (their share of K_pm d over k_i)
+    // must stand 100 times above the deflection sensor's noise floor so that
+    // their settling is measurable, the payload at least 1 mm off; and the
+    // springs must stay inside half of their headroom
+    double needed = 100 * t.noise_pos;
+    double cap = 0.2 * p.get("ctl.travel_max");
+    for (int i = 0; i < 2; ++i) {
+        if (t.sh_fb[i] > 1e-9) {
+            needed = std::max(needed, 100 * t.noise_defl * t.k[i] / (t.sh_fb[i] * t.K_pm));
+            cap = std::min(cap, 0.5 * (t.defl_limit * t.k[i] - t.f_in) / (t.sh_fb[i] * t.K_pm));
+        }
+    }
+    const bool d_derived = p.get("scenario.disturbance") == 0;
+    set("scenario.disturbance", std::max(std::min(std::max(needed, 1e-3), cap), 1e-5),
+        "1 mm, or more for arm errors 100x the deflection noise floor, inside the springs' headroom");
+    if (d_derived && (kind == "vibration" || kind == "disturbed-transport") && cap < needed) {
+        res.refusal = strf("the springs' headroom allows a disturbance of %.3g mm; the errors it makes would not "
+                           "stand 100 times above the sensors' noise floor (%.3g mm needed)",
+                           cap * 1e3, needed * 1e3);
+    }
+    // drop: the pads' friction falls to half of what the squeeze needs to carry the weight
+    set("scenario.mu_drop", 0.5 * p.get("plant.payload_mass") * p.get("plant.gravity") / (2 * t.f_in),
+        "half the friction the squeeze needs");
+    // a bump: enough to drive the softer spring 1.5x past the fault limit in the pulse
+    const double k_soft = std::min(t.k[0], t.k[1]);
+    set("fault.push_force", 1.5 * (p.get("ctl.fault_defl") * k_soft + t.f_in) / std::max(t.sh_fb[0], t.sh_fb[1]),
+        "drives a spring past ctl.fault_defl");
+    return res;
+}
+
+}  // namespace tandem
