@@ -174,6 +174,12 @@ public:
             tandem_bus_send(bus_, &f);
         }
     }
+    void send_all(const std::vector<hal_can_frame_t> &frames) override
+    {
+        if (bus_ && !frames.empty()) {
+            tandem_bus_send_many(bus_, frames.data(), (int)frames.size());
+        }
+    }
 
     bool firmware_gone() override
     {

@@ -31,6 +31,13 @@ class Link {
 public:
     virtual ~Link() = default;
     virtual void send(const hal_can_frame_t &f) = 0;
+    // The frames of one cycle, in order.
+    virtual void send_all(const std::vector<hal_can_frame_t> &frames)
+    {
+        for (const auto &f : frames) {
+            send(f);
+        }
+    }
     // Collect frames from the controller until its DRIVE_CMD for this cycle
     // (alive == the cycle's SYNC counter & 0xF; -1: any) arrives or the
     // wall-clock timeout passes; returns whether the command came.

@@ -57,26 +57,20 @@ Plant::Plant(const Params &p)
     for (int i = 0; i < 2; ++i) {
         const double side = i == 0 ? -1.0 : 1.0;
         const double pad_x = side * (width_ / 2 + pad_t_ / 2 + gap);
-        const double car_x = pad_x + side * L0_;
+        // the carriage moves along the rail only: the plant integrates it
+        // itself (mass W, motor, rail friction, the spring); ODE carries the
+        // pads, the payload and their contacts
+        car_x_[i] = pad_x + side * L0_;
+        car_v_[i] = 0;
+        W_ = W;
         offset_[i] = -side * (L0_ + pad_t_ / 2 + width_ / 2);
-        carriage_[i] = dBodyCreate(world_);
-        dMassSetBoxTotal(&m, W, 0.05, 0.05, 0.05);
-        dBodySetMass(carriage_[i], &m);
-        dBodySetPosition(carriage_[i], car_x, 0, 0);
-        dBodySetGravityMode(carriage_[i], 1);
-        rail_[i] = dJointCreateSlider(world_, nullptr);
-        dJointAttach(rail_[i], carriage_[i], nullptr);
-        dJointSetSliderAxis(rail_[i], 1, 0, 0);
-        // Coulomb friction: a motor that wants zero velocity, with force cap f_c
-        dJointSetSliderParam(rail_[i], dParamVel, 0);
-        dJointSetSliderParam(rail_[i], dParamFMax, fc_);
 
         pad_[i] = dBodyCreate(world_);
         dMassSetBoxTotal(&m, m_pad, pad_t_, 0.03, pad_h_);
         dBodySetMass(pad_[i], &m);
         dBodySetPosition(pad_[i], pad_x, 0, 0);
         pad_slider_[i] = dJointCreateSlider(world_, nullptr);
-        dJointAttach(pad_slider_[i], carriage_[i], pad_[i]);
+        dJointAttach(pad_slider_[i], pad_[i], nullptr);
         dJointSetSliderAxis(pad_slider_[i], 1, 0, 0);
         pad_geom_[i] = dCreateBox(nullptr, pad_t_, 0.03, pad_h_);
         dGeomSetBody(pad_geom_[i], pad_[i]);
@@ -138,27 +132,25 @@ void Plant::substep(double h)
     }
     collide(payload_geom_, tray_geom_, -1);
     collide(pad_geom_[0], pad_geom_[1], -2);
+    double f_spring[2];
     for (int i = 0; i < 2; ++i) {
         // motor: first-order current loop, exact over the substep for a held set-point
         const double a = std::exp(-h / tau_i_);
         const double i0 = i_[i];
         i_[i] = i_cmd_[i] + (i0 - i_cmd_[i]) * a;
-        const double i_avg = i_cmd_[i] + (i0 - i_cmd_[i]) * (tau_i_ / h) * (1 - a);
-        const dReal *vc = dBodyGetLinearVel(carriage_[i]);
+        i_avg_[i] = i_cmd_[i] + (i0 - i_cmd_[i]) * (tau_i_ / h) * (1 - a);
         const dReal *vp = dBodyGetLinearVel(pad_[i]);
-        const dReal *pc = dBodyGetPosition(carriage_[i]);
         const dReal *pp = dBodyGetPosition(pad_[i]);
-        double fm = kt_over_r_ * i_avg - b_ * vc[0];
         // spring: deflection = x_i - x_m as seen at the pad
         const double side = i == 0 ? -1.0 : 1.0;
-        const double defl = pc[0] - side * L0_ - pp[0];
-        double fs = k_[i] * defl + c_[i] * (vc[0] - vp[0]);
+        const double defl = car_x_[i] - side * L0_ - pp[0];
+        double fs = k_[i] * defl + c_[i] * (car_v_[i] - vp[0]);
         const double over = std::fabs(defl) - travel_;
         if (over > 0) {  // end stop: stiff and damped
-            fs += (defl > 0 ? 1 : -1) * (2e5 * over) + 50.0 * (vc[0] - vp[0]);
+            fs += (defl > 0 ? 1 : -1) * (2e5 * over) + 50.0 * (car_v_[i] - vp[0]);
         }
+        f_spring[i] = fs;
         dBodyAddForce(pad_[i], fs, 0, 0);
-        dBodyAddForce(carriage_[i], fm - fs, 0, 0);
     }
     const dReal *pm = dBodyGetPosition(payload_);
     const dReal *vm = dBodyGetLinearVel(payload_);
@@ -172,6 +164,17 @@ void Plant::substep(double h)
     }
     dBodyAddForce(payload_, f_wall_ + f_ext_, 0, 0);
     dWorldStep(world_, h);
+    for (int i = 0; i < 2; ++i) {
+        // the carriage over the substep (semi-implicit Euler, as ODE steps
+        // bodies): the motor, viscous friction and the spring, then Coulomb
+        // friction at the velocity level as a constraint would act: it stops
+        // the carriage if it can, else takes f_c h / W off its speed
+        const double fm = kt_over_r_ * i_avg_[i] - b_ * car_v_[i] - f_spring[i];
+        const double v = car_v_[i] + h * fm / W_;
+        const double dv = h * fc_ / W_;
+        car_v_[i] = std::fabs(v) <= dv ? 0.0 : v - (v > 0 ? dv : -dv);
+        car_x_[i] += h * car_v_[i];
+    }
     normal_ = {0, 0};
     for (size_t k = 0; k < feedback_.size(); ++k) {
         // the force on the payload (body 2 of the pad contact) along x, pushed inward
@@ -199,15 +202,13 @@ Truth Plant::truth() const
     t.v_m = vm[0];
     t.z_m = pm[2];
     for (int i = 0; i < 2; ++i) {
-        const dReal *pc = dBodyGetPosition(carriage_[i]);
-        const dReal *vc = dBodyGetLinearVel(carriage_[i]);
         const dReal *pp = dBodyGetPosition(pad_[i]);
         const dReal *vp = dBodyGetLinearVel(pad_[i]);
         const double side = i == 0 ? -1.0 : 1.0;
-        t.x[i] = pc[0] + offset_[i];
-        t.v[i] = vc[0];
-        t.defl[i] = pc[0] - side * L0_ - pp[0];
-        t.f[i] = k_[i] * t.defl[i] + c_[i] * (vc[0] - vp[0]);
+        t.x[i] = car_x_[i] + offset_[i];
+        t.v[i] = car_v_[i];
+        t.defl[i] = car_x_[i] - side * L0_ - pp[0];
+        t.f[i] = k_[i] * t.defl[i] + c_[i] * (car_v_[i] - vp[0]);
         t.n[i] = normal_[i];
         t.current[i] = i_[i];
     }

@@ -1,11 +1,11 @@
 // plant.hpp - the two-axis spring testbed (docs/testbed.md) on ODE.
 //
 // x along the rail (right positive), z up, gravity -z. Each axis is a carriage
-// (mass m_c + J_m/r^2, the screw's reflected rotor inertia) on a slider to the
-// world, with Coulomb friction as the slider's zero-velocity motor capped at
-// f_c and viscous friction as a force. A pad rides on each carriage on a
-// slider along x; the tip spring (k_i, c_i, end stops at the travel) acts
-// between them. The payload is a free box held only by friction contacts with
+// (mass m_c + J_m/r^2, the screw's reflected rotor inertia) moving along the
+// rail, which the plant integrates itself with the motor, viscous friction and
+// Coulomb friction at the velocity level (stiction as a constraint would give
+// it); ODE carries the rest. A pad on a slider along x is pushed by the tip
+// spring (k_i, c_i, end stops at the travel) between it and its carriage. The payload is a free box held only by friction contacts with
 // the pads (dContactApprox1, so mu is a coefficient), standing on a removable
 // stand at first, with a catch tray below and the fixture wall at wall_x.
 #pragma once
@@ -58,12 +58,13 @@ private:
 
     dWorldID world_;
     dJointGroupID contacts_;
-    dBodyID carriage_[2], pad_[2], payload_;
+    dBodyID pad_[2], payload_;
     dGeomID pad_geom_[2], payload_geom_, stand_geom_, tray_geom_;
-    dJointID rail_[2], pad_slider_[2];
+    dJointID pad_slider_[2];
+    double car_x_[2], car_v_[2], W_;  // the carriages along the rail (the plant integrates them)
     std::vector<dJointFeedback> feedback_;
     std::vector<int> feedback_pad_;
-    std::array<double, 2> normal_{}, i_cmd_{}, i_{};
+    std::array<double, 2> normal_{}, i_cmd_{}, i_{}, i_avg_{};
     std::array<bool, 2> enabled_{};
     double offset_[2];  // hand coordinate = carriage x + offset
     double L0_, pad_t_, width_, pad_h_, payload_h_;

@@ -213,8 +213,8 @@ void Runner::bus_out(int cycle)
         struct tandem_proto_sync_end_t e {(uint8_t)(cycle & 0xFF)};
         tx.push_back(make_frame(TANDEM_PROTO_SYNC_END_FRAME_ID, buf, tandem_proto_sync_end_pack(buf, &e, sizeof buf)));
     }
+    link_->send_all(tx);
     for (auto &f : tx) {
-        link_->send(f);
         log_.frame(utime_, f, 0);
     }
 }

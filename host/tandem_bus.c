@@ -239,6 +239,30 @@ int tandem_bus_send(tandem_bus_t *b, const hal_can_frame_t *f)
     return -1;
 }
 
+int tandem_bus_send_many(tandem_bus_t *b, const hal_can_frame_t *f, int n)
+{
+    if (b->kind != K_HUB) {
+        for (int i = 0; i < n; ++i) {
+            if (tandem_bus_send(b, &f[i]) != 0) {
+                return -1;
+            }
+        }
+        return 0;
+    }
+    char out[4096];
+    size_t len = 0;
+    for (int i = 0; i < n; ++i) {
+        if (len + 64 > sizeof out) {
+            if (write_all(b->fd, out, len) != 0) {
+                return -1;
+            }
+            len = 0;
+        }
+        len += (size_t)socketcand_format_send(out + len, sizeof out - len, &f[i]);
+    }
+    return len ? write_all(b->fd, out, len) : 0;
+}
+
 int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms)
 {
     switch (b->kind) {

@@ -21,6 +21,8 @@ typedef struct tandem_bus tandem_bus_t;
 tandem_bus_t *tandem_bus_open(const char *url, char *err, size_t errlen);
 /* Send one frame; 0 on success, -1 when the bus is gone. */
 int tandem_bus_send(tandem_bus_t *b, const hal_can_frame_t *f);
+/* Send n frames in order (on the hub: one write); 0 on success, -1 when the bus is gone. */
+int tandem_bus_send_many(tandem_bus_t *b, const hal_can_frame_t *f, int n);
 /* Wait up to timeout_ms (-1 forever) for a frame: 1 got one, 0 timed out (or a
  * signal arrived), -1 bus gone. */
 int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms);

@@ -17,12 +17,15 @@
 #include "socketcand_text.h"
 
 #define MAX_CLIENTS 32
+#define OUT_QUEUE (256 * 1024) /* bytes queued for one client before its elements are dropped */
 
 typedef struct {
     int fd;
     int state; /* 0 greeted, 1 opened, 2 rawmode */
     char buf[4096];
     size_t len;
+    char *out;               /* whole elements waiting to be sent: out[head .. head + out_len) */
+    size_t head, out_len;
 } client_t;
 
 struct tandem_hub {
@@ -34,11 +37,43 @@ struct tandem_hub {
     unsigned long dropped, malformed;
 };
 
-static void say(int fd, const char *s) { (void)!send(fd, s, strlen(s), MSG_NOSIGNAL); }
+/* queue a whole element for client c, or drop it (counted) when the client
+ * does not keep up: nobody's slowness stalls the hub, and nobody receives a
+ * piece of an element */
+static void queue(tandem_hub_t *h, client_t *c, const char *s, size_t n)
+{
+    if (c->head + c->out_len + n > OUT_QUEUE) {
+        memmove(c->out, c->out + c->head, c->out_len);
+        c->head = 0;
+    }
+    if (c->out_len + n > OUT_QUEUE) {
+        h->dropped++;
+        return;
+    }
+    memcpy(c->out + c->head + c->out_len, s, n);
+    c->out_len += n;
+}
+
+static void say(tandem_hub_t *h, client_t *c, const char *s) { queue(h, c, s, strlen(s)); }
+
+/* send what the socket takes now, without blocking */
+static void flush(client_t *c)
+{
+    while (c->out_len) {
+        ssize_t w = send(c->fd, c->out + c->head, c->out_len, MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (w <= 0) {
+            return; /* full (later, on POLLOUT) or gone (the read side notices) */
+        }
+        c->head += (size_t)w;
+        c->out_len -= (size_t)w;
+    }
+    c->head = 0;
+}
 
 static void drop_client(tandem_hub_t *h, int i)
 {
     close(h->c[i].fd);
+    free(h->c[i].out);
     h->c[i] = h->c[h->n - 1];
     h->n--;
 }
@@ -50,12 +85,8 @@ static void broadcast(tandem_hub_t *h, int from, const hal_can_frame_t *f)
     char line[96];
     int k = socketcand_format_frame(line, sizeof line, f, (long)ts.tv_sec, ts.tv_nsec / 1000);
     for (int i = 0; i < h->n; ++i) {
-        if (i == from || h->c[i].state != 2) {
-            continue;
-        }
-        ssize_t w = send(h->c[i].fd, line, (size_t)k, MSG_NOSIGNAL | MSG_DONTWAIT);
-        if (w != k) {
-            h->dropped++;
+        if (i != from && h->c[i].state == 2) {
+            queue(h, &h->c[i], line, (size_t)k);
         }
     }
 }
@@ -86,15 +117,15 @@ static void serve(tandem_hub_t *h, int i)
             broadcast(h, i, &f);
         } else if (strncmp(s, "< open ", 7) == 0) {
             c->state = 1;
-            say(c->fd, "< ok >");
+            say(h, c, "< ok >");
         } else if (strcmp(s, "< rawmode >") == 0 && c->state >= 1) {
             c->state = 2;
-            say(c->fd, "< ok >");
+            say(h, c, "< ok >");
         } else if (strcmp(s, "< echo >") == 0) {
-            say(c->fd, "< echo >");
+            say(h, c, "< echo >");
         } else {
             h->malformed++;
-            say(c->fd, "< error malformed >");
+            say(h, c, "< error malformed >");
         }
     }
 }
@@ -107,7 +138,7 @@ static void *run(void *arg)
         p[0] = (struct pollfd){.fd = h->lfd, .events = POLLIN};
         p[1] = (struct pollfd){.fd = h->wake[0], .events = POLLIN};
         for (int i = 0; i < h->n; ++i) {
-            p[i + 2] = (struct pollfd){.fd = h->c[i].fd, .events = POLLIN};
+            p[i + 2] = (struct pollfd){.fd = h->c[i].fd, .events = (short)(POLLIN | (h->c[i].out_len ? POLLOUT : 0))};
         }
         int nc = h->n;
         if (poll(p, (nfds_t)(nc + 2), -1) < 0) {
@@ -133,18 +164,26 @@ static void *run(void *arg)
             c->len += (size_t)r;
             serve(h, i);
         }
+        for (int i = 0; i < h->n; ++i) {
+            flush(&h->c[i]);
+        }
         if (p[0].revents & POLLIN) {
             int fd = accept(h->lfd, NULL, NULL);
             if (fd >= 0) {
-                if (h->n >= MAX_CLIENTS) {
+                char *out = h->n < MAX_CLIENTS ? malloc(OUT_QUEUE) : NULL;
+                if (!out) {
+                    static const char full[] = "< error the hub serves 32 clients at most >";
+                    (void)!send(fd, full, sizeof full - 1, MSG_NOSIGNAL | MSG_DONTWAIT);
                     close(fd);
                 } else {
                     int one = 1;
                     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
                     int sz = 1 << 20;
                     setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof sz);
-                    h->c[h->n++] = (client_t){.fd = fd};
-                    say(fd, "< hi >");
+                    h->c[h->n] = (client_t){.fd = fd, .out = out};
+                    say(h, &h->c[h->n], "< hi >");
+                    flush(&h->c[h->n]);
+                    h->n++;
                 }
             }
         }
@@ -192,6 +231,7 @@ void tandem_hub_stop(tandem_hub_t *h)
     pthread_join(h->th, NULL);
     for (int i = 0; i < h->n; ++i) {
         close(h->c[i].fd);
+        free(h->c[i].out);
     }
     close(h->lfd);
     close(h->wake[0]);
