@@ -11,7 +11,7 @@ namespace tandem {
 namespace {
 
 struct Testbed {
-    double M, K_pm, f_in, margin, k[2], sh_fb[2], defl_limit, noise_defl, noise_pos;
+    double M, K_pm, f_in, margin, k[2], sh_fb[2], defl_limit, noise_defl, noise_pos, resolution = 0;
 
     explicit Testbed(const Params &p)
         : M(p.get("model.M")), K_pm(p.get("model.M") * p.get("ctl.kpmd")), f_in(p.get("ctl.f_in")),
@@ -20,6 +20,12 @@ struct Testbed {
           noise_defl(std::max(p.get("plant.defl_noise") * p.get("plant.noise"), p.get("plant.defl_res"))),
           noise_pos(std::max(p.get("plant.pos_noise") * p.get("plant.noise"), p.get("plant.pos_res")))
     {
+        // the payload is placed through the arms: an arm's position, read to
+        // an encoder count, moves the spring force by k_i counts, which the
+        // payload servo turns into k_i count / (M K_pmd) of payload error. It
+        // joins the position noise floor.
+        resolution = p.get("model.enc_m_per_count") * std::max(k[0], k[1]) / K_pm;
+        noise_pos = std::max(noise_pos, resolution);
         const Shares s = allocation(p);
         sh_fb[0] = std::fabs(s.fb);
         sh_fb[1] = std::fabs(1 - s.fb);
@@ -42,14 +48,15 @@ struct Testbed {
 
 }  // namespace
 
-Derived derive_scenario(Params &p, const std::string &kind)
+Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::string, double> &checks)
 {
     Derived res;
     std::vector<std::string> &out = res.lines;
     const Testbed t(p);
     auto set = [&](const std::string &name, double v, const std::string &why) {
         if (p.get(name) == 0) {
-            p.set_number(name, v);
+            const auto r = p.range(name);
+            p.set_number(name, std::clamp(v, r.first, r.second));  // a derived value stays in the schema
             out.push_back(strf("%s = %.6g: %s", name.c_str(), p.get(name), why.c_str()));
         }
     };
@@ -60,11 +67,11 @@ Derived derive_scenario(Params &p, const std::string &kind)
     const bool force_derived = p.get("scenario.force") == 0;
     set("scenario.force", std::min({2.0, t.force_reserve(), 0.8 * p.get("ctl.press_limit")}),
         "2 N, or what the grasp's reserve allows");
-    // a force is judged by the displacement F / (M K_pmd) it makes: 100 times the position noise floor
-    const double f_needed = 100 * t.noise_pos * t.K_pm;
+    // a force is judged by the displacement F / (M K_pmd) it makes: 20 times the position noise floor
+    const double f_needed = 20 * t.noise_pos * t.K_pm;
     if (force_derived && (kind == "step-force" || kind == "insert") && p.get("scenario.force") < f_needed) {
         res.refusal = strf("the grasp's reserve allows a force of %.3g N along the rail; the %.3g mm it would "
-                           "displace the payload by is not 100 times the position sensor's noise floor (%.3g N needed)",
+                           "displace the payload by is not 20 times the position sensor's noise floor (%.3g N needed)",
                            p.get("scenario.force"), p.get("scenario.force") / t.K_pm * 1e3, f_needed);
     }
     // insertion: the controller presses no harder than a quarter more than
@@ -72,29 +79,57 @@ Derived derive_scenario(Params &p, const std::string &kind)
     if (!p.was_set("ctl.press_limit")) {
         const double limit = std::max(1.25 * p.get("scenario.force"), 0.1);
         if (limit < p.get("ctl.press_limit")) {
-            p.set_number("ctl.press_limit", limit);
+            p.set_number("ctl.press_limit", std::clamp(limit, p.range("ctl.press_limit").first, 100.0));
             out.push_back(strf("ctl.press_limit = %.6g: 1.25 times the press force", limit));
         }
     }
     // vibration: the arms' initial errors (their share of K_pm d over k_i)
-    // must stand 100 times above the deflection sensor's noise floor so that
-    // their settling is measurable, the payload at least 1 mm off; and the
-    // springs must stay inside half of their headroom
-    double needed = 100 * t.noise_pos;
+    // must stand 20 times above the deflection sensor's noise floor, the
+    // payload's 20 times above the position sensor's, so that the settling
+    // bands stay well below the errors; the payload at least 1 mm off; the
+    // springs inside half of their headroom and the step of the hand targets
+    // (K_pi share K_pm d / k_i) inside half of the current headroom
+    double needed = 20 * t.noise_pos;
     double cap = 0.2 * p.get("ctl.travel_max");
+    const double force_room = p.get("ctl.current_headroom") * p.get("model.current_limit") * p.get("model.force_per_amp");
     for (int i = 0; i < 2; ++i) {
         if (t.sh_fb[i] > 1e-9) {
-            needed = std::max(needed, 100 * t.noise_defl * t.k[i] / (t.sh_fb[i] * t.K_pm));
+            const double W = p.get(i == 0 ? "model.W1" : "model.W2");
+            const double kp = std::fabs(W * p.get(i == 0 ? "ctl.kp1d" : "ctl.kp2d") - t.k[i]);
+            const double fc = p.get(i == 0 ? "model.coulomb1" : "model.coulomb2");
+            needed = std::max(needed, 20 * t.noise_defl * t.k[i] / (t.sh_fb[i] * t.K_pm));
             cap = std::min(cap, 0.5 * (t.defl_limit * t.k[i] - t.f_in) / (t.sh_fb[i] * t.K_pm));
+            cap = std::min(cap, 0.5 * (force_room - t.f_in - fc) * t.k[i] / (kp * t.sh_fb[i] * t.K_pm));
         }
     }
+    cap = std::min(cap, p.range("scenario.disturbance").second);
     const bool d_derived = p.get("scenario.disturbance") == 0;
     set("scenario.disturbance", std::max(std::min(std::max(needed, 1e-3), cap), 1e-5),
-        "1 mm, or more for arm errors 100x the deflection noise floor, inside the springs' headroom");
+        "1 mm, or more for errors 20x the sensors' noise floor, inside the springs' and the currents' headroom");
     if (d_derived && (kind == "vibration" || kind == "disturbed-transport") && cap < needed) {
-        res.refusal = strf("the springs' headroom allows a disturbance of %.3g mm; the errors it makes would not "
-                           "stand 100 times above the sensors' noise floor (%.3g mm needed)",
+        res.refusal = strf("the springs' and currents' headroom allows a disturbance of %.3g mm; the errors it "
+                           "makes would not stand 20 times above the sensors' noise floor (%.3g mm needed)",
                            cap * 1e3, needed * 1e3);
+    }
+    // transports: the payload's resolution through the arms (above) inside
+    // half of the tracking tolerance
+    if ((kind == "transport" || kind == "disturbed-transport") && res.refusal.empty() &&
+        t.resolution > 0.5 * checks.at("max_tracking_error_m")) {
+        res.refusal = strf("an arm's encoder count through the stiffer spring (%.0f N/m) against the payload servo "
+                           "(M K_pmd = %.0f N/m) places the payload to %.0f um only, more than half the %.0f um tolerance",
+                           std::max(t.k[0], t.k[1]), t.K_pm, t.resolution * 1e6, checks.at("max_tracking_error_m") * 1e6);
+    }
+    // disturbed transport: the disturbance must have died out (under a
+    // quarter of the tracking tolerance, by the designed error system) within
+    // the first half of the move, or the tracking has nothing left to judge
+    if (kind == "disturbed-transport" && res.refusal.empty()) {
+        const double tol = 0.25 * checks.at("max_tracking_error_m"), half = 0.5 * p.get("scenario.duration");
+        const double t_decay = designed_decay_time(p, std::fabs(p.get("scenario.disturbance")), tol);
+        if (t_decay > half) {
+            res.refusal = strf("the payload's designed poles take %.2f s to bring the %.3g mm disturbance under %.0f um, "
+                               "more than half the %.2f s move", t_decay, std::fabs(p.get("scenario.disturbance")) * 1e3,
+                               tol * 1e6, 2 * half);
+        }
     }
     // drop: the pads' friction falls to half of what the squeeze needs to carry the weight
     set("scenario.mu_drop", 0.5 * p.get("plant.payload_mass") * p.get("plant.gravity") / (2 * t.f_in),

@@ -4,6 +4,7 @@
 // travel, the friction limit); a .scn file or --set can still fix any of them.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -16,7 +17,8 @@ struct Derived {
     std::string refusal;             // not empty: the scenario `kind` cannot be judged on this testbed, and why
 };
 
-// Fill in the derived quantities for a scenario of kind `kind`.
-Derived derive_scenario(Params &p, const std::string &kind);
+// Fill in the derived quantities for a scenario of kind `kind` judged with
+// `checks` (its .scn tolerances).
+Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::string, double> &checks);
 
 }  // namespace tandem

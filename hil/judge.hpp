@@ -38,9 +38,14 @@ double mean_tail(const std::vector<double> &v, int n);
 
 // The payload (and arm) errors over n samples from the action on settle as the
 // designed error system (eq. 3-39/3-40) does from the same initial errors.
-// Tolerances: settle_rel, settle_filter_samples. The arms are judged where
-// judge_arms, else reported.
-void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool judge_arms);
+// Tolerances: settle_rel, settle_filter_samples, noise_band_factor,
+// residual_rel (what the payload may keep at rest, against its initial error).
+// Judged where the target stands still (at_rest); under a move, reported.
+void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool at_rest);
+
+// How long the designed error system (eq. 3-39/3-40) takes to bring a payload
+// error e0 (at rest) under `below` for good (s; 10 s at most).
+double designed_decay_time(const Params &p, double e0, double below);
 
 // The payload tracks the commanded target from sample `from` to half a second
 // after the move (max_tracking_error_m), the squeeze stays within

@@ -6,8 +6,6 @@
 #include <unistd.h>
 
 #include <cstdio>
-#include <fstream>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -152,22 +150,10 @@ int run(int argc, char **argv, const std::string &fw_dir)
         throw BadInput{"scenario.transition", "scenario.transition must be at most half of scenario.duration"};
     }
     params.resolve_model();
-    const Derived derived = derive_scenario(params, sc.kind->name());
-    if (!derived.refusal.empty()) {
-        // the scenario itself cannot be judged on this testbed: refused before anything runs
-        std::printf("%s: REFUSED  (the scenario, on this testbed)\n  %s\n", sc.name.c_str(), derived.refusal.c_str());
-        if (!o.report.empty()) {
-            std::ofstream(o.report) << nlohmann::json{{"scenario", sc.name}, {"kind", sc.kind->name()},
-                                                      {"passed", false}, {"refused", true},
-                                                      {"refusals", {"refused: " + derived.refusal}},
-                                                      {"derived", derived.lines}}
-                                           .dump(1)
-                                    << "\n";
-        }
-        return 4;
-    }
+    const Derived derived = derive_scenario(params, sc.kind->name(), sc.checks);
     Runner r(o, params, sc);
     r.derived = derived.lines;
+    r.scenario_refusal = derived.refusal;
     return r.run();
 }
 
@@ -200,6 +186,9 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
         return 2;
     } catch (const BadInput &e) {
+        std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
+        return 2;
+    } catch (const ParamError &e) {
         std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
         return 2;
     } catch (const std::exception &e) {

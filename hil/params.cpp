@@ -69,6 +69,15 @@ void Params::set(const std::string &name, const std::string &value)
 
 void Params::set_number(const std::string &name, double value) { set(name, fmt(value)); }
 
+std::pair<double, double> Params::range(const std::string &name) const
+{
+    const tandem_param_info_t *in = info(name);
+    if (!in) {
+        throw ParamError{name, "unknown parameter '" + name + "'"};
+    }
+    return {in->min, in->max};
+}
+
 double Params::get(const std::string &name) const
 {
     auto it = v_.find(name);

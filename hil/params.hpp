@@ -19,6 +19,8 @@ public:
     // not a number, or out of the schema's [min, max].
     void set(const std::string &name, const std::string &value);
     void set_number(const std::string &name, double value);
+    // The schema's [min, max] of a parameter.
+    std::pair<double, double> range(const std::string &name) const;
     double get(const std::string &name) const;
     bool was_set(const std::string &name) const { return explicit_.count(name) != 0; }
     // Resolve model.* from plant.* unless set explicitly (the controller is

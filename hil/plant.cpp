@@ -99,6 +99,11 @@ void Plant::command(int axis, double amps, bool enabled)
 
 void Plant::remove_stand() { stand_ = false; }
 
+namespace {
+// contact compliance, m/N per substep-scaled unit (ODE's CFM): about 1e-5 um per N
+constexpr double kContactCfm = 1e-6;
+}  // namespace
+
 void Plant::collide(dGeomID a, dGeomID b, int pad)
 {
     dContactGeom cg[kMaxContacts];
@@ -106,7 +111,12 @@ void Plant::collide(dGeomID a, dGeomID b, int pad)
     for (int k = 0; k < n; ++k) {
         dContact c{};
         c.geom = cg[k];
-        c.surface.mode = dContactApprox1;
+        // a touch of compliance in each contact keeps the LCP of a box held
+        // between two faces (four points on each, all with friction: redundant
+        // constraints) well posed; without it ODE's solver now and then fails
+        // ("LCP internal error") and lets a held payload slip for a step
+        c.surface.mode = dContactApprox1 | dContactSoftCFM;
+        c.surface.soft_cfm = kContactCfm;
         c.surface.mu = pad >= 0 ? mu_ : 0.3;
         dJointID j = dJointCreateContact(world_, contacts_, &c);
         dJointAttach(j, dGeomGetBody(a), dGeomGetBody(b));

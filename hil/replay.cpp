@@ -186,6 +186,8 @@ int replay_main(const ReplayOptions &o)
         for (auto &f : rx.frames) {
             if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                 tandem_proto_drive_cmd_unpack(&mine, f.data, f.dlc);
+            } else if (getenv("TANDEM_REPLAY_DUMP") && f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
+                std::printf("cycle %ld reply %02x %02x %02x %02x\n", n, f.data[0], f.data[1], f.data[2], f.data[3]);
             }
         }
         if (!o.expect_identical && c.have_cmd) {

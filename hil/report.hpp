@@ -29,4 +29,10 @@ private:
 // printf into a std::string
 std::string strf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 
+// a number as the shortest text that reads back the same to 9 digits
+inline std::string dec(double v) { return strf("%.9g", v); }
+
+// a generated name, or `fallback` where there is none
+inline const char *name_or(const char *n, const char *fallback) { return n ? n : fallback; }
+
 }  // namespace tandem

@@ -19,11 +19,6 @@ extern "C" {
 
 namespace tandem {
 
-namespace {
-const char *name_or(const char *n, const char *fallback) { return n ? n : fallback; }
-std::string dec(double v) { return strf("%.9g", v); }
-}  // namespace
-
 Runner::Runner(const RunOptions &o, Params &p, const Scenario &sc)
     : o_(o), p_(p), sc_(sc), log_(o.log), plant_(p), nodes_(p, plant_), faults_(p), rec_(p)
 {
@@ -50,7 +45,7 @@ void Runner::host_cmd(int opcode, int index, double value)
     c.index = (uint8_t)index;
     c.exp10 = e;
     c.mantissa = m;
-    pending_[c.seq] = {opcode, cycle_, value, ""};
+    pending_[c.seq] = {opcode, index, cycle_, value, ""};
     uint8_t buf[8];
     const int n = tandem_proto_host_cmd_pack(buf, &c, sizeof buf);
     outbox_.push_back(make_frame(TANDEM_PROTO_HOST_CMD_FRAME_ID, buf, n));
@@ -131,6 +126,13 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
                              p_.get("ctl.move_transition"));
         } else if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE) {
             rec_.target.step(accepted.cycle, accepted.value);
+        } else if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE) {
+            // the run's parameters follow what the controller took
+            for (const auto &pi : tandem_params_all) {
+                if (pi.fw_index == accepted.index) {
+                    p_.set_number(pi.name, accepted.value);
+                }
+            }
         }
     } else if (f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
         struct tandem_proto_hb_ctrl_t hb;
@@ -151,6 +153,16 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
             rec_.hold_cycle = cycle;
         }
     }
+}
+
+bool Runner::at_rest(int cycle) const
+{
+    double lo = 1e9, hi = -1e9;
+    for (int k = std::max(0, cycle - 100); k < cycle && k < rec_.size(); ++k) {
+        lo = std::min(lo, rec_.samples[k].truth.x_m);
+        hi = std::max(hi, rec_.samples[k].truth.x_m);
+    }
+    return hi - lo <= 10e-6;
 }
 
 bool Runner::host_phase(int cycle)
@@ -178,7 +190,13 @@ bool Runner::host_phase(int cycle)
         stand_removed_ = true;
         event("scenario", "stand removed: friction alone holds the payload");
     }
-    if (hold >= 0 && rec_.action_cycle < 0 && cycle >= hold + 500) {
+    // the action: 300 ms after the stand went and once the payload rests (its
+    // position within 10 um over 100 ms; a slow payload loop takes longer),
+    // at the latest 5 s after HOLD
+    if (hold >= 0 && rec_.action_cycle < 0 && cycle >= hold + 500 && (at_rest(cycle) || cycle >= hold + 5000)) {
+        if (!at_rest(cycle)) {
+            event("scenario", "the payload has not come to rest 5 s after the grasp; acting anyway");
+        }
         // the reference every commanded move starts from: where the payload rests
         auto xs = rec_.slice(cycle - 100, cycle, [](const Sample &s, int) { return s.truth.x_m; });
         double sum = 0;
@@ -188,7 +206,15 @@ bool Runner::host_phase(int cycle)
         rec_.rest_x = sum / xs.size();
         rec_.target.rest(rec_.rest_x);
         rec_.action_cycle = cycle;
+        if (!scenario_refusal.empty()) {
+            rec_.refusals.push_back("refused (the scenario, on this testbed): " + scenario_refusal);
+            event("refused", rec_.refusals.back());
+            refused_cycle_ = cycle;
+            return false;
+        }
         end_cycle_ = cycle + (int)std::lround(sc_.kind->act(*this, p_, rec_.rest_x) / kPeriod);
+    } else if (rec_.action_cycle >= 0) {
+        sc_.kind->tick(*this, p_);
     }
     if (hold < 0 && cycle > 4000 && refused_cycle_ < 0) {
         event("fault", "the grasp did not reach HOLD within 4 s");
@@ -301,91 +327,6 @@ int Runner::run()
     }
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
     return report(wall_s, link_->finish());
-}
-
-int Runner::report(double wall_s, int fw_status)
-{
-    Report rep;
-    const bool refused = refused_cycle_ >= 0;
-    if (!gave_up_ && rec_.action_cycle >= 0 && !refused) {
-        sc_.kind->judge(rec_, Checks(sc_.checks), rep);
-    }
-    for (const auto &r : rec_.refusals) {
-        rep.check(false, r);
-    }
-    for (const auto &e : command_errors_) {
-        rep.check(false, e);
-    }
-    if (missed_ > 0) {
-        rep.check(false, "the controller missed " + std::to_string(missed_) + " cycles" +
-                             (timeout_cycle_ >= 0 ? "; the drives timed out at cycle " + std::to_string(timeout_cycle_) +
-                                                        " (" + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout)"
-                                                  : ""));
-    }
-    double min_pad = 1e9;
-    const int from = std::max(rec_.hold_cycle, 0);
-    const int to = rec_.drop_cycle >= 0 ? std::max(from, rec_.drop_cycle - 200) : rec_.size();
-    for (int i = from; i < to && i < rec_.size(); ++i) {
-        min_pad = std::min({min_pad, rec_.samples[i].truth.n[0], rec_.samples[i].truth.n[1]});
-    }
-    if (min_pad > 1e8) {
-        min_pad = 0;
-    }
-    const bool dropped = rec_.drop_cycle >= 0;
-    if (stale_ > 0) {
-        rep.info(std::to_string(stale_) + " commands came a cycle late and were discarded");
-    }
-    if (!sc_.kind->loses_grasp()) {
-        if (dropped) {
-            rep.check(false, "the payload was dropped");
-        }
-        if (rec_.fault_cycle >= 0) {
-            rep.check(false, "the controller went to FAULT");
-        }
-    }
-    const bool passed = rep.passed() && !gave_up_ && !refused;
-    nlohmann::json j;
-    j["scenario"] = sc_.name;
-    j["kind"] = sc_.kind->name();
-    j["passed"] = passed;
-    j["numeric"] = o_.numeric;
-    j["bus"] = o_.bus;
-    j["sim_s"] = rec_.size() * kPeriod;
-    j["wall_s"] = wall_s;
-    j["cycles"] = rec_.size();
-    j["missed_cycles"] = missed_;
-    j["payload_dropped"] = dropped;
-    j["min_pad_force_n"] = min_pad;
-    j["drive_timeout_cycle"] = timeout_cycle_;
-    j["firmware_exit"] = fw_status;
-    j["final_mode"] = name_or(tandem_proto_hb_ctrl_state_name(mode_), "none");
-    j["refused"] = refused;
-    j["refusals"] = rec_.refusals;
-    j["stale_commands"] = stale_;
-    j["derived"] = derived;
-    j["figures"] = rep.figures();
-    if (!o_.report.empty()) {
-        std::ofstream f(o_.report);
-        f << j.dump(1) << "\n";
-        if (!f) {
-            std::fprintf(stderr, "tandem_hil: cannot write the report '%s'\n", o_.report.c_str());
-            return 3;
-        }
-    }
-    std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : refused ? "REFUSED" : "FAILED",
-                o_.numeric.c_str(), o_.bus.c_str());
-    std::printf("  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
-                rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
-    for (const auto &l : rep.lines()) {
-        std::printf("%s\n", l.c_str());
-    }
-    if (gave_up_ || missed_ > 0) {
-        return 3;
-    }
-    if (refused) {
-        return 4;
-    }
-    return passed ? 0 : 1;
 }
 
 }  // namespace tandem

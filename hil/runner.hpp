@@ -41,6 +41,9 @@ public:
     int run();
     // Lines saying which scenario quantities were derived, logged as events at the start.
     std::vector<std::string> derived;
+    // Not empty: the scenario cannot be judged on this testbed (why); the run
+    // goes as far as the grasp, so that the controller's own refusals come first.
+    std::string scenario_refusal;
 
     void move(double distance, bool insert) override;
     void step(double distance) override;
@@ -48,14 +51,17 @@ public:
     void external_force(double newtons) override;
     void pad_friction(double mu) override;
     void event(const std::string &kind, const std::string &text) override;
+    int mode() const override { return mode_; }
+    int &stage() override { return stage_; }
 
 private:
     struct Pending {
-        int opcode, cycle;
+        int opcode, index, cycle;
         double value;
         std::string refusal;  // the first reply said why it was refused; the second says when
     };
     bool host_phase(int cycle);
+    bool at_rest(int cycle) const;
     void bus_out(int cycle);
     ControllerOutput bus_in(int cycle);
     void physics(int cycle);
@@ -80,6 +86,7 @@ private:
     int64_t utime_ = 0;
     int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1, stale_ = 0, refused_cycle_ = -1;
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
+    int stage_ = 0;
     bool stand_removed_ = false, killed_ = false, gave_up_ = false;
     std::chrono::steady_clock::time_point wall0_;
 };

@@ -36,6 +36,10 @@ public:
     virtual void pad_friction(double mu) = 0;
     // A line in the log and (unless quiet) on the console.
     virtual void event(const std::string &kind, const std::string &text) = 0;
+    // The controller's mode, as its heartbeat last said.
+    virtual int mode() const = 0;
+    // A number the kind keeps between calls (0 at the action).
+    virtual int &stage() = 0;
 };
 
 // The tolerances of one scenario file.
@@ -57,6 +61,8 @@ public:
     // The action, once the payload has rested on friction alone at rest_x;
     // returns how long the scenario runs from then on (s).
     virtual double act(Host &host, const Params &p, double rest_x) const = 0;
+    // Every cycle after the action, for kinds that act in stages.
+    virtual void tick(Host &, const Params &) const {}
     // The figures and checks of a finished run.
     virtual void judge(const Record &r, const Checks &c, Report &rep) const = 0;
     // This kind loses the grasp on purpose (the generic "never dropped" and

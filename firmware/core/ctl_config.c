@@ -65,6 +65,17 @@ void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *
     cfg->grasp_margin = P(p, P_CTL_GRASP_MARGIN);
     cfg->friction_safety = P(p, P_CTL_FRICTION_SAFETY);
     cfg->m_payload = P(p, P_MODEL_M_PAYLOAD);
+    /* a pad (mass m_pad = (M - m_payload) / 2) on its spring accelerated at a
+     * deflects it by m_pad a / k_i: a quarter of the contact threshold at most,
+     * so that neither the lag nor the ringing it leaves counts as contact */
+    {
+        const num_t m_pad = num_mul(num_sub(cfg->coop.M, cfg->m_payload), num_ratio(1, 2));
+        for (int i = 0; i < 2; ++i) {
+            cfg->approach_accel[i] = m_pad > num_ratio(1, 1000)
+                                         ? num_div(num_mul3(cfg->coop.k[i], cfg->contact_defl, num_ratio(1, 4)), m_pad)
+                                         : num_from_int(1000);
+        }
+    }
     cfg->mu = P(p, P_MODEL_MU);
     cfg->gravity = P(p, P_MODEL_GRAVITY);
     cfg->move_duration = P(p, P_CTL_MOVE_DURATION);

@@ -52,7 +52,6 @@ void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_co
     /* payload errors e = x_md - x_m and derivatives */
     num_t e = num_sub(r->x, in->xm);
     num_t de = num_sub(r->v, in->vm);
-    num_t dde = num_sub(r->a, in->am);
     /* payload jerk from the springs' force rate (external force taken as constant):
      * M x'''_m = sum_i k_i (v_i - v_m) + c_i (a_i - a_m) */
     num_t dF_sum = num_zero();
@@ -60,6 +59,15 @@ void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_co
         dF_sum = num_add(dF_sum, num_mac2(cfg->k[i], num_sub(in->v[i], in->vm), cfg->c[i], num_sub(in->a[i], in->am)));
     }
     num_t jm = num_mul(dF_sum, cfg->inv_M);
+    num_t am = in->am;
+    if (in->fb_limit > num_zero()) {
+        /* pressing: something outside the model (a wall) may hold the payload,
+         * so its spring forces no longer tell its acceleration and jerk; it
+         * is taken to follow the (slow) press plan */
+        am = r->a;
+        jm = r->j;
+    }
+    num_t dde = num_sub(r->a, am);
     num_t ddde = num_sub(r->j, jm);
 
     /* eq. 3-30 split into feedforward and feedback parts (Phi = 0 on a horizontal rail):
@@ -68,11 +76,15 @@ void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_co
     num_t fb0 = num_mac2(cfg->kpm, e, cfg->kvm, de);
     num_t fb1 = num_mac2(cfg->kpm, de, cfg->kvm, dde);
     num_t fb2 = num_mac2(cfg->kpm, dde, cfg->kvm, ddde);
-    if (in->fb_limit > num_zero() && num_abs(fb0) > in->fb_limit) {
-        /* pressing against something: the push is capped, and while it is the
-         * feedback force does not change */
-        fb0 = num_clamp(fb0, num_neg(in->fb_limit), in->fb_limit);
-        fb1 = fb2 = num_zero();
+    if (in->fb_limit > num_zero()) {
+        /* pressing against something: the stiffness term is capped at the
+         * push, the damping stays (a capped sum would leave a payload that
+         * leaves the wall accelerating back at it undamped). The feedback
+         * force's rates are the damping's alone, capped or not: a rate that
+         * jumped where the cap sets in would jump the hand targets' rates. */
+        fb0 = num_add(num_clamp(num_mul(cfg->kpm, e), num_neg(in->fb_limit), in->fb_limit), num_mul(cfg->kvm, de));
+        fb1 = num_mul(cfg->kvm, dde);
+        fb2 = num_mul(cfg->kvm, ddde);
     }
     out->fmd = num_add(ff0, fb0);
     out->em = e;
@@ -112,7 +124,7 @@ void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_co
         out->vd[i] = num_mul(num_add(B, num_mul(cfg->g[i], in->v[i])), cfg->inv_1pg[i]);
         num_t de_i = num_sub(out->vd[i], in->v[i]);
         num_t e3 = num_mac2(cfg->e3_de[i], de_i, cfg->e3_e[i], e_i);
-        out->ad[i] = num_add(in->am, num_mul(num_add(F2, num_mul(cfg->c[i], e3)), cfg->inv_k[i]));
+        out->ad[i] = num_add(am, num_mul(num_add(F2, num_mul(cfg->c[i], e3)), cfg->inv_k[i]));
         out->e[i] = e_i;
         out->de[i] = de_i;
         /* eq. 3-29 on a linear axis (J = 1, H = W, no Coriolis or gravity along the rail):

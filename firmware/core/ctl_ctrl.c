@@ -94,6 +94,13 @@ static bool touching(const ctl_ctrl_config_t *cfg, int i, num_t d)
     return i == 0 ? d > cfg->contact_defl : d < num_neg(cfg->contact_defl);
 }
 
+/* A pad can only push (pad 1 along +x, pad 2 along -x): a spring force of
+ * the other sign is a pad come away, no pull on the payload. Taken for a pull
+ * (the viscous term of an arm backing off, the deflection of a pad no longer
+ * touching) it would drag the payload's estimate after the arm, and the arm
+ * after the estimate. */
+static num_t push_only(int i, num_t F) { return i == 0 ? num_max(F, num_zero()) : num_min(F, num_zero()); }
+
 /* stage 4: spring forces and the three observers; afterwards st->tel holds
  * the estimates at the next sample, when this step's command takes effect.
  * An input that did not come is ridden through: its observer predicts
@@ -110,6 +117,7 @@ static void estimate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const c
             if (!grasped && !touching(cfg, i, m->d[i])) {
                 m->F[i] = num_zero();
             }
+            m->F[i] = push_only(i, m->F[i]);
             st->F_last[i] = m->F[i];
         } else {
             m->F[i] = st->F_last[i];
@@ -144,7 +152,8 @@ static void estimate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const c
     for (int i = 0; i < 2; ++i) {
         tel->x[i] = st->obs_arm[i].x;
         tel->v[i] = st->obs_arm[i].v;
-        Fp[i] = grasped ? num_mac2(cc->k[i], num_sub(tel->x[i], tel->xm), cc->c[i], num_sub(tel->v[i], tel->vm))
+        Fp[i] = grasped ? push_only(i, num_mac2(cc->k[i], num_sub(tel->x[i], tel->xm), cc->c[i],
+                                                 num_sub(tel->v[i], tel->vm)))
                         : num_zero();
     }
     tel->am = grasped ? num_add(num_mul(num_add(Fp[0], Fp[1]), cc->inv_M), tel->wm) : num_zero();
@@ -159,12 +168,24 @@ static void approach(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const c
     const ctl_ctrl_tel_t *tel = &st->tel;
     for (int i = 0; i < 2; ++i) {
         num_t dir = i == 0 ? num_one() : num_neg(num_one());
-        if (touching(cfg, i, m->d[i])) {
+        /* contact: its spring deflected by contact_defl, or (a pad on a much
+         * stiffer spring than the other may push the payload into the softer
+         * one without deflecting its own that far) the other pad, touching
+         * and standing, feeling twice its contact force. Either for
+         * CTL_CONTACT_SAMPLES in a row: a pad that strikes and bounces off
+         * does not count. */
+        const int j = 1 - i;
+        const bool evidence = touching(cfg, i, m->d[i]) ||
+                              (st->contact[j] && num_abs(m->F[j]) > num_mul3(num_from_int(2), cc->k[j], cfg->contact_defl));
+        st->contact_n[i] = evidence ? st->contact_n[i] + 1 : 0;
+        if (st->contact_n[i] >= CTL_CONTACT_SAMPLES) {
             st->contact[i] = true;
         }
         num_t vref = num_zero();
         if (!st->contact[i]) {
-            vref = num_mul(dir, cfg->approach_speed);
+            st->approach_v[i] = num_min(num_add(st->approach_v[i], num_mul(cfg->approach_accel[i], cfg->period)),
+                                        cfg->approach_speed);
+            vref = num_mul(dir, st->approach_v[i]);
             st->approach_ref[i] = num_add(st->approach_ref[i], num_mul(vref, cfg->period));
         }
         num_t e = num_sub(st->approach_ref[i], tel->x[i]);
@@ -198,6 +219,13 @@ static void cooperate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t 
      * (the snap steps there, by design) is then taken the same way by both
      * numeric builds, whose clocks differ by rounding well below that */
     const num_t late = num_add(cfg->period, num_ratio(1, 1000000));
+    if (st->mode == CTL_MODE_GRASP) {
+        /* while the squeeze builds, the stand carries the payload: the target
+         * follows it (the feedback only damps it), so that a payload the
+         * approach nudged is not pushed back against the stand's friction on
+         * the springs, which the squeeze's deflections have no room for */
+        ctl_traj_hold(&st->traj, tel->xm);
+    }
     ctl_traj_eval(&st->traj, num_add(st->t_traj, late), &ci.target);
     ctl_traj_eval(&st->fin, num_add(st->t_fin, late), &ci.f_in);
     ci.xm = tel->xm;
@@ -221,11 +249,15 @@ static void cooperate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t 
     tel->f_in = ci.f_in;
     u[0] = tel->law.u[0];
     u[1] = tel->law.u[1];
-    if (st->mode == CTL_MODE_GRASP && !(st->t_fin < st->fin.t_end)) {
+    /* a plan ends at the sample nearest its end: its clock (n periods) falls
+     * on the end only as the numeric build rounds the period, and both
+     * builds must change mode in the same cycle */
+    const num_t half = num_mul(cfg->period, num_ratio(1, 2));
+    if (st->mode == CTL_MODE_GRASP && !(num_add(st->t_fin, half) < st->fin.t_end)) {
         ctl_ctrl_enter(st, CTL_MODE_HOLD);
-    } else if (st->mode == CTL_MODE_MOVE && !(st->t_traj < st->traj.t_end)) {
+    } else if (st->mode == CTL_MODE_MOVE && !(num_add(st->t_traj, half) < st->traj.t_end)) {
         ctl_ctrl_enter(st, CTL_MODE_HOLD);
-    } else if (st->mode == CTL_MODE_RELEASE && !(st->t_fin < st->fin.t_end)) {
+    } else if (st->mode == CTL_MODE_RELEASE && !(num_add(st->t_fin, half) < st->fin.t_end)) {
         ctl_ctrl_enter(st, CTL_MODE_IDLE);
     }
 }

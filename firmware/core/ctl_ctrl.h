@@ -32,6 +32,9 @@ typedef enum {
 } ctl_fault_t;
 
 /* which limit a refused command would break (the pre-flight check) */
+/* samples in a row a pad must show contact for the approach to count it */
+#define CTL_CONTACT_SAMPLES 10
+
 typedef enum {
     CTL_LIMIT_NONE = 0,
     CTL_LIMIT_PAD1_PUSH = 1,      /* pad 1 would push less than ctl.grasp_margin (N) */
@@ -43,7 +46,11 @@ typedef enum {
     CTL_LIMIT_CURRENT1 = 7,       /* axis 1 would need more than the headroom of its current limit (A) */
     CTL_LIMIT_CURRENT2 = 8,       /* axis 2 likewise (A) */
     CTL_LIMIT_TRAVEL = 9,         /* the payload target would leave [travel_min, travel_max] (m) */
-    CTL_LIMIT_GAINS = 10,         /* the designed poles cannot be had at this period (a factor) */
+    CTL_LIMIT_ARMS_NOT_FASTER = 10, /* an arm's slowest pole not 2x the payload's slowest and above its fastest (rad/s) */
+    CTL_LIMIT_OBSERVER = 11,      /* an observer slower than what it must follow (rad/s) */
+    CTL_LIMIT_SAMPLING = 12,      /* a designed pole or observer too fast for the period (pole x period) */
+    CTL_LIMIT_SPRING_STIFF = 13,  /* an arm's servo stiffness W K_pid not 5x its tip spring's (N/m) */
+    CTL_LIMIT_SPRING_VISCOUS = 14, /* a tip spring's c/k beyond 1.5 of its arm's fastest time constants (c/k x pole) */
 } ctl_limit_t;
 
 typedef struct {
@@ -54,6 +61,7 @@ typedef struct {
     num_t m_per_count;            /* encoder scale */
     num_t force_per_amp, inv_force_per_amp, current_limit;
     num_t f_in, squeeze_ramp, approach_speed, contact_defl, fault_defl;
+    num_t approach_accel[2];      /* m/s^2: a pad's inertia deflects its spring by a quarter of contact_defl at most */
     num_t grasp_margin, friction_safety, m_payload, mu, gravity;
     num_t move_duration, move_transition;
     num_t defl_limit;             /* min(fault_defl, spring_travel) - defl_margin: a plan stays inside */
@@ -107,7 +115,9 @@ typedef struct {
     num_t t_fin;
     ctl_traj_t fin;               /* internal force profile */
     num_t approach_ref[2];
+    num_t approach_v[2];          /* each pad's closing speed, ramping up at approach_accel */
     bool contact[2];
+    uint16_t contact_n[2];        /* samples in a row with evidence of contact */
     num_t u_prev[2];              /* force actually applied over the coming period */
     num_t ad_prev[2];             /* last hand target accelerations */
     num_t F_last[2];              /* last spring forces measured (rides through a lost sensor frame) */

@@ -75,8 +75,10 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
         }
         ctl_ctrl_enter(st, CTL_MODE_APPROACH);
         st->contact[0] = st->contact[1] = false;
+        st->contact_n[0] = st->contact_n[1] = 0;
         st->approach_ref[0] = st->obs_arm[0].x;
         st->approach_ref[1] = st->obs_arm[1].x;
+        st->approach_v[0] = st->approach_v[1] = num_zero();
         return true;
     case CTL_MODE_RELEASE:
         if (st->mode == CTL_MODE_SAFE_HOLD) {

@@ -120,15 +120,29 @@ bool ctl_check_gains(const ctl_ctrl_config_t *cfg, ctl_grasp_report_t *rep)
     /* the payload observer must follow the payload's designed poles and the
      * payload's own mode between its springs, sqrt((k1 + k2) / M) */
     const num_t mode = num_sqrt(num_mul(num_add(cc->k[0], cc->k[1]), cc->inv_M));
-    limit(&b, CTL_LIMIT_GAINS, cfg->obs_m_pole, num_mul(num_ratio(3, 2), num_max(p_fast, mode)), true, num_zero());
+    limit(&b, CTL_LIMIT_OBSERVER, cfg->obs_m_pole, num_mul(num_ratio(3, 2), num_max(p_fast, mode)), true, num_zero());
+    /* every observer within the sampling rate */
+    limit(&b, CTL_LIMIT_SAMPLING, num_mul(cfg->obs_m_pole, cfg->period), num_one(), false, num_zero());
+    limit(&b, CTL_LIMIT_SAMPLING, num_mul(cfg->obs_arm_pole, cfg->period), num_one(), false, num_zero());
     for (int i = 0; i < 2; ++i) {
         num_t a_slow, a_fast;
         ctl_poles(cc->kpd[i], cc->kvd[i], &a_slow, &a_fast);
-        /* the arms set well faster than the payload (the law's premise, thesis 3.6) */
-        limit(&b, CTL_LIMIT_GAINS, a_slow, num_mul(num_from_int(3), p_fast), true, num_zero());
+        /* the arms set faster than the payload (the law's premise, thesis 3.6) */
+        limit(&b, CTL_LIMIT_ARMS_NOT_FASTER, a_slow, num_mul(num_from_int(2), p_slow), true, num_zero());
+        limit(&b, CTL_LIMIT_ARMS_NOT_FASTER, a_slow, p_fast, true, num_zero());
+        /* the arm's servo well stiffer than its tip spring: else a payload that
+         * stops (a wall, a bump) unloads the other pad before the arm reacts */
+        limit(&b, CTL_LIMIT_SPRING_STIFF, num_mul(cc->W[i], cc->kpd[i]), num_mul(num_from_int(5), cc->k[i]), true,
+              num_zero());
+        /* the spring's own time constant c/k inside 1.5 of the arm's fastest:
+         * the law takes the arm's acceleration and jerk in the hand-target
+         * derivatives (the viscous terms) from its design, which holds no
+         * further (measured: arms settle off their design beyond) */
+        limit(&b, CTL_LIMIT_SPRING_VISCOUS, num_mul(num_mul(cc->c[i], cc->inv_k[i]), a_fast), num_ratio(3, 2), false,
+              num_zero());
         /* the arm observer faster than the arm, the arm well inside the sampling rate */
-        limit(&b, CTL_LIMIT_GAINS, cfg->obs_arm_pole, num_mul(num_from_int(2), a_fast), true, num_zero());
-        limit(&b, CTL_LIMIT_GAINS, num_mul(a_fast, cfg->period), num_ratio(1, 4), false, num_zero());
+        limit(&b, CTL_LIMIT_OBSERVER, cfg->obs_arm_pole, num_mul(num_from_int(2), a_fast), true, num_zero());
+        limit(&b, CTL_LIMIT_SAMPLING, num_mul(a_fast, cfg->period), num_ratio(1, 4), false, num_zero());
     }
     return rep->limit == CTL_LIMIT_NONE;
 }

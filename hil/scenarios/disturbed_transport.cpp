@@ -1,6 +1,7 @@
 // disturbed-transport (thesis Sim III on the testbed): the vibration
 // disturbance and the transport move at once. Judged: the payload settles as
 // the designed error system (the arms reported), then tracks; the squeeze.
+#include <algorithm>
 #include <cmath>
 
 #include "judge.hpp"
@@ -14,7 +15,7 @@ public:
     std::string name() const override { return "disturbed-transport"; }
     std::vector<std::string> check_keys() const override
     {
-        return {"settle_rel", "settle_filter_samples", "noise_band_factor", "settle_window_s", "tracking_from_s", "max_tracking_error_m",
+        return {"settle_rel", "settle_filter_samples", "noise_band_factor", "residual_rel", "settle_window_s", "tracking_from_s", "max_tracking_error_m",
                 "internal_force_rel"};
     }
     double act(Host &host, const Params &p, double) const override
@@ -27,9 +28,18 @@ public:
     }
     void judge(const Record &r, const Checks &c, Report &rep) const override
     {
-        judge_settling(r, c, rep, (int)std::lround(c["settle_window_s"] / kPeriod), false);
-        const int from = r.action_cycle + 1 + (int)std::lround(c["tracking_from_s"] / kPeriod);
-        judge_tracking(r, c, rep, from, " after the disturbance settles");
+        // the payload's own poles set when the disturbance has died out: the
+        // settling is read over three times the designed settling time at
+        // least, the tracking judged once the designed error system has
+        // brought the disturbance under a quarter of the tolerance
+        const Params &p = r.p;
+        const double d = std::fabs(p.get("scenario.disturbance"));
+        const double window = std::max(c["settle_window_s"], 3 * designed_decay_time(p, d, 0.02 * d));
+        const double from_s = std::max(c["tracking_from_s"], designed_decay_time(p, d, 0.25 * c["max_tracking_error_m"]));
+        rep.figures()["tracking_from_s"] = from_s;
+        judge_settling(r, c, rep, (int)std::lround(window / kPeriod), false);
+        const int from = r.action_cycle + 1 + (int)std::lround(from_s / kPeriod);
+        judge_tracking(r, c, rep, from, strf(" from %.2f s, when the disturbance has died out", from_s).c_str());
     }
 };
 

@@ -1,15 +1,32 @@
-// insert: carry the payload into the fixture wall and press. The target is
-// placed beyond the wall by what the set compliance and the wall's stiffness
-// give for scenario.force: press = F (1 / (M K_pmd) + 1 / k_wall). Judged: the
-// contact force at rest is K_pm (x_md - contact) / (1 + K_pm / k_wall).
+// insert: carry the payload to 2 mm before the fixture wall (a MOVE over
+// scenario.duration), then insert slowly (at 10 mm/s: an INSERT over a move
+// duration the kind writes first) to a target beyond the wall by what the
+// set compliance and the wall's stiffness give for scenario.force:
+// press = F (1 / (M K_pmd) + 1 / k_wall). Judged: the contact force at rest is
+// K_pm (x_md - contact) / (1 + K_pm / k_wall).
+#include <algorithm>
 #include <cmath>
 
 #include "judge.hpp"
+
+extern "C" {
+#include "tandem_proto.h"
+}
 
 namespace tandem {
 namespace {
 
 double contact_x(const Params &p) { return p.get("plant.wall_x") - p.get("plant.payload_width") / 2; }
+
+constexpr double kGap = 0.002, kSpeed = 0.01;  // the slow approach: from 2 mm before the wall at 10 mm/s
+
+double press(const Params &p)
+{
+    const double kpm = p.get("model.M") * p.get("ctl.kpmd");
+    return p.get("scenario.force") * (1 / kpm + 1 / p.get("plant.wall_k"));
+}
+
+double slow_duration(const Params &p) { return std::max(0.2, (kGap + press(p)) / kSpeed); }
 
 class Insert : public Kind {
 public:
@@ -17,12 +34,24 @@ public:
     std::vector<std::string> check_keys() const override { return {"contact_force_rel"}; }
     double act(Host &host, const Params &p, double rest_x) const override
     {
-        const double kpm = p.get("model.M") * p.get("ctl.kpmd");
-        const double press = p.get("scenario.force") * (1 / kpm + 1 / p.get("plant.wall_k"));
-        const double target = contact_x(p) + press;
-        host.move(target - rest_x, true);
-        host.event("scenario", strf("insert: target %.6g m, wall contact at %.6g m", target, contact_x(p)));
-        return p.get("scenario.duration") + p.get("scenario.hold");
+        host.move(contact_x(p) - kGap - rest_x, false);
+        host.event("scenario", strf("insert: to %.6g m, 2 mm before the wall", contact_x(p) - kGap));
+        return p.get("scenario.duration") + slow_duration(p) + 0.1 + p.get("scenario.hold");
+    }
+    void tick(Host &host, const Params &p) const override
+    {
+        int &stage = host.stage();
+        if (stage == 0 && host.mode() == TANDEM_PROTO_HB_CTRL_STATE_MOVE_CHOICE) {
+            stage = 1;
+        } else if (stage == 1 && host.mode() == TANDEM_PROTO_HB_CTRL_STATE_HOLD_CHOICE) {
+            const double d = slow_duration(p);
+            host.param_write("ctl.move_duration", d);
+            host.param_write("ctl.move_transition", 0.4 * d);
+            host.move(kGap + press(p), true);
+            host.event("scenario", strf("insert: %.4g mm into the wall in %.3g s, target %.6g m", (kGap + press(p)) * 1e3,
+                                        d, contact_x(p) + press(p)));
+            stage = 2;
+        }
     }
     void judge(const Record &r, const Checks &c, Report &rep) const override
     {

@@ -2,6 +2,8 @@
 // -scenario.disturbance, which leaves the payload that far from it with the
 // arms at rest. Judged: payload and arm errors settle as the designed error
 // system (eq. 3-39/3-40) does from the same initial errors.
+#include <algorithm>
+
 #include "judge.hpp"
 
 namespace tandem {
@@ -10,13 +12,14 @@ namespace {
 class Vibration : public Kind {
 public:
     std::string name() const override { return "vibration"; }
-    std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples", "noise_band_factor"}; }
+    std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples", "noise_band_factor", "residual_rel"}; }
     double act(Host &host, const Params &p, double) const override
     {
         const double d = p.get("scenario.disturbance");
         host.step(-d);
         host.event("scenario", strf("payload disturbed %g mm from its target", d * 1e3));
-        return 1.0;
+        // long enough to see it settle and then what it keeps at rest
+        return std::max(1.0, 4 * designed_decay_time(p, d, 0.02 * d));
     }
     void judge(const Record &r, const Checks &c, Report &rep) const override
     {

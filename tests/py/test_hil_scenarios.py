@@ -48,7 +48,8 @@ def payload_target(log, first):
 
 def settling_figures(log, first, n, width):
     """Measured (truth) and designed settling of the payload and the arms over
-    n samples from `first`."""
+    n samples from `first`: at 2 % of the peak (the thesis's measure), and the
+    filtered measured and designed errors for other bands."""
     p = log.p
     x_md, v_md, a_md = (v[first:first + n] for v in payload_target(log, first - 1))
     tr = {key: v[first:first + n] for key, v in log.truth.items()}
@@ -58,9 +59,21 @@ def settling_figures(log, first, n, width):
     x0 = [em[0], v_md[0] - tr["v_m"][0], e1[0], d(e1), e2[0], d(e2)]
     des = theory.designed_linear(x0, n, p["model.M"], p["ctl.kpmd"], p["ctl.kvmd"], (p["ctl.kp1d"], p["ctl.kp2d"]),
                                  (p["ctl.kv1d"], p["ctl.kv2d"]), (p["model.k1"], p["model.k2"]))
-    st = lambda v: theory.settling_time(theory.smooth(v, width), tail=50)
+    sm = lambda v: theory.smooth(v, width)
+    st = lambda v: theory.settling_time(sm(v), tail=50)
     return dict(payload=st(em), arms=max(st(e1), st(e2)), exp_payload=st(des[:, 0]),
-                exp_arms=max(st(des[:, 2]), st(des[:, 4])), e0=em[0])
+                exp_arms=max(st(des[:, 2]), st(des[:, 4])), e0=em[0],
+                peak_payload=np.abs(sm(em)).max(), des_payload=sm(des[:, 0]), des_arms=(sm(des[:, 2]), sm(des[:, 4])))
+
+
+def assert_the_hil_band_and_design(f, s):
+    """The HIL's settling band is 2 % of the peak or wider (noise, residual),
+    as it says; its designed time for that band is the design's, computed here."""
+    band = f["payload_settle_band_m"]
+    assert band >= 0.02 * s["peak_payload"] * 0.99  # the HIL takes the peak about the final value
+    if not (f["payload_settle_band_by_noise"] or f["payload_settle_band_by_residual"]):
+        assert band == pytest.approx(0.02 * s["peak_payload"], rel=0.01)
+    assert f["expected_payload_settle_s"] == pytest.approx(theory.settling_time_abs(s["des_payload"], band), abs=1.5e-3)
 
 
 @pytest.mark.parametrize("numeric", NUMERIC)
@@ -78,11 +91,10 @@ def test_vibration_settles_as_the_designed_error_system(hil, pset, numeric):
     s = settling_figures(log, first, len(log.truth["x_m"]) - first, int(c["settle_filter_samples"]))
     f = r.figures
     assert s["e0"] == pytest.approx(-d, rel=0.02)
-    # the HIL's figures are the ones computed here from its truth
-    for mine, its in (("payload", "payload_settle_s"), ("arms", "arm_settle_s"),
-                      ("exp_payload", "expected_payload_settle_s"), ("exp_arms", "expected_arm_settle_s")):
-        assert f[its] == pytest.approx(s[mine], abs=1.5e-3), (its, s)
-    # and they settle as the designed system does
+    # the HIL's band and design are the ones computed here from its truth
+    assert_the_hil_band_and_design(f, s)
+    # and at 2 % of the peak (the thesis's measure) the errors settle as the
+    # designed system does
     assert s["payload"] == pytest.approx(s["exp_payload"], rel=c["settle_rel"])
     assert s["arms"] == pytest.approx(s["exp_arms"], rel=c["settle_rel"])
     # the arms are set faster than the payload (thesis: the arm errors die first)
@@ -143,10 +155,17 @@ def test_disturbed_transport_settles_then_tracks(hil, numeric):
     log = RunLog(r.log)
     first = log.command_cycle("MOVE") + 1
     s = settling_figures(log, first, round(c["settle_window_s"] / PERIOD), int(c["settle_filter_samples"]))
+    # on this testbed the move's own tracking error stays far inside the 2 %
+    # band, and the disturbance settles as the designed system does
     assert s["payload"] == pytest.approx(s["exp_payload"], rel=c["settle_rel"])
-    assert r.figures["payload_settle_s"] == pytest.approx(s["payload"], abs=1.5e-3)
+    assert_the_hil_band_and_design(r.figures, s)
     x_md, _, _ = payload_target(log, first - 1)
-    a = first + round(c["tracking_from_s"] / PERIOD)
+    # tracking is judged once the designed system has brought the disturbance
+    # under a quarter of the tolerance (and no earlier than tracking_from_s)
+    d = np.abs(s["des_payload"])
+    t_decay = (np.nonzero(d > 0.25 * c["max_tracking_error_m"])[0][-1] + 1) * PERIOD
+    assert r.figures["tracking_from_s"] == pytest.approx(max(c["tracking_from_s"], t_decay), abs=1.5e-3)
+    a = first + round(r.figures["tracking_from_s"] / PERIOD)
     end = first + round(log.p["scenario.duration"] / PERIOD) + 500
     assert np.abs(log.truth["x_m"][a:end] - x_md[a:end]).max() <= c["max_tracking_error_m"]
     assert r.rc == 0, r.out
@@ -163,10 +182,11 @@ def test_insert_presses_with_the_force_of_the_set_compliance(hil, numeric):
     # compliance in series with the wall then presses with F at rest
     contact = p["plant.wall_x"] - p["plant.payload_width"] / 2
     kpm, kw, F = p["model.M"] * p["ctl.kpmd"], p["plant.wall_k"], p["scenario.force"]
-    first = log.command_cycle("INSERT")
-    target = log.rest_position(first) + next(d["mantissa"] * 10.0 ** d["exp10"] for _, op, d in log.commands
-                                              if op == "INSERT")
-    assert target == pytest.approx(contact + F * (1 / kpm + 1 / kw), abs=1e-9)
+    # the carry (MOVE) to 2 mm before the wall, then the slow INSERT: where
+    # the commanded target ends, from the rest before the carry
+    x_md, _, _ = payload_target(log, log.command_cycle("MOVE"))
+    assert [op for _, op, _ in log.commands if op in ("MOVE", "INSERT")] == ["MOVE", "INSERT"]
+    assert x_md[-1] == pytest.approx(contact + F * (1 / kpm + 1 / kw), abs=1e-9)
     pressed = -log.truth["f_wall"][-500:].mean()
     assert pressed == pytest.approx(F, rel=c["contact_force_rel"])
     assert r.figures["contact_force_n"] == pytest.approx(pressed, rel=1e-9)

@@ -26,6 +26,12 @@ def settling_time(r, dt=PERIOD, band=0.02, tail=1):
     return (over[-1] + 1) * dt if len(over) else 0.0
 
 
+def settling_time_abs(r, band, centre=0.0, dt=PERIOD):
+    """Time after which |r - centre| stays within the absolute `band`."""
+    over = np.nonzero(np.abs(np.asarray(r, float) - centre) > band)[0]
+    return (over[-1] + 1) * dt if len(over) else 0.0
+
+
 def smooth(v, width):
     """Centred moving average over `width` samples, shorter at the ends."""
     v = np.asarray(v, float)

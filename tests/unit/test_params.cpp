@@ -22,10 +22,10 @@ TEST(Params, out_of_range_write_is_refused_and_changes_nothing)
     ctl_params_defaults(&p);
     int32_t i = ctl_param_find("ctl.f_in");
     num_t before = p.v[i];
-    EXPECT_EQ(ctl_params_write(&p, (uint32_t)i, 1001, -1), CTL_PARAM_OUT_OF_RANGE); /* 100.1 > 100 */
+    EXPECT_EQ(ctl_params_write(&p, (uint32_t)i, 501, -1), CTL_PARAM_OUT_OF_RANGE); /* 50.1 > 50 (params.csv) */
     EXPECT_EQ(ctl_params_write(&p, (uint32_t)i, -1, -3), CTL_PARAM_OUT_OF_RANGE);   /* below 0 */
     EXPECT_EQ(p.v[i], before);
-    EXPECT_EQ(ctl_params_write(&p, (uint32_t)i, 1000, -1), CTL_PARAM_OK); /* exactly the maximum */
-    EXPECT_NEAR(D(p.v[i]), 100.0, 1e-9);
+    EXPECT_EQ(ctl_params_write(&p, (uint32_t)i, 500, -1), CTL_PARAM_OK); /* exactly the maximum */
+    EXPECT_NEAR(D(p.v[i]), 50.0, 1e-9);
     EXPECT_EQ(ctl_params_write(&p, 250, 1, 0), CTL_PARAM_UNKNOWN);
 }

@@ -137,15 +137,15 @@ TEST(Preflight, refuses_gains_whose_arms_are_not_faster_than_the_payload)
 {
     Testbed ok;
     ctl_grasp_report_t rep;
-    EXPECT_TRUE(ctl_check_gains(&ok.cfg, &rep)); /* arms -100 (double), payload -30: 3.3x */
+    EXPECT_TRUE(ctl_check_gains(&ok.cfg, &rep)); /* arms -100 (double), payload -30 (double): 3.3x */
     Testbed slow({{"ctl.kp1d", "900"}, {"ctl.kv1d", "60"}});
     EXPECT_FALSE(ctl_check_gains(&slow.cfg, &rep));
-    EXPECT_EQ(rep.limit, CTL_LIMIT_GAINS);
+    EXPECT_EQ(rep.limit, CTL_LIMIT_ARMS_NOT_FASTER);
     EXPECT_NEAR(D(rep.value), 30, 1e-3);     /* the arm's slowest pole */
-    EXPECT_NEAR(D(rep.required), 90, 1e-3);  /* 3x the payload's fastest */
+    EXPECT_NEAR(D(rep.required), 60, 1e-3);  /* 2x the payload's slowest */
     Testbed fast({{"ctl.kp1d", "1e6"}, {"ctl.kv1d", "2000"}});  /* -1000: beyond 0.25 / T */
     EXPECT_FALSE(ctl_check_gains(&fast.cfg, &rep));
-    EXPECT_EQ(rep.limit, CTL_LIMIT_GAINS);
+    EXPECT_EQ(rep.limit, CTL_LIMIT_SAMPLING);
 }
 
 TEST(Preflight, the_observers_follow_the_poles_unless_set)
@@ -162,7 +162,7 @@ TEST(Preflight, the_observers_follow_the_poles_unless_set)
     // set too slow by hand, the same testbed is refused
     Testbed slow_obs({{"model.k1", "2500"}, {"model.k2", "4000"}, {"model.M", "0.25"}, {"ctl.obs_pole", "120"}});
     EXPECT_FALSE(ctl_check_gains(&slow_obs.cfg, &rep));
-    EXPECT_EQ(rep.limit, CTL_LIMIT_GAINS);
+    EXPECT_EQ(rep.limit, CTL_LIMIT_OBSERVER);
 }
 
 TEST(Preflight, refuses_a_grasp_and_a_squeeze_change_that_cannot_hold)

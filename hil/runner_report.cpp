@@ -1,0 +1,101 @@
+// runner_report.cpp - the end of a run: the kind's verdict on the record,
+// the refusals and faults, the summary on the terminal and the JSON report.
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+
+#include "runner.hpp"
+#include "timing.hpp"
+
+extern "C" {
+#include "tandem_proto_meta.h"
+}
+
+namespace tandem {
+
+int Runner::report(double wall_s, int fw_status)
+{
+    Report rep;
+    const bool refused = refused_cycle_ >= 0;
+    if (!gave_up_ && rec_.action_cycle >= 0 && !refused) {
+        sc_.kind->judge(rec_, Checks(sc_.checks), rep);
+    }
+    for (const auto &r : rec_.refusals) {
+        rep.check(false, r);
+    }
+    for (const auto &e : command_errors_) {
+        rep.check(false, e);
+    }
+    if (missed_ > 0) {
+        rep.check(false, "the controller missed " + std::to_string(missed_) + " cycles" +
+                             (timeout_cycle_ >= 0 ? "; the drives timed out at cycle " + std::to_string(timeout_cycle_) +
+                                                        " (" + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout)"
+                                                  : ""));
+    }
+    double min_pad = 1e9;
+    const int from = std::max(rec_.hold_cycle, 0);
+    const int to = rec_.drop_cycle >= 0 ? std::max(from, rec_.drop_cycle - 200) : rec_.size();
+    for (int i = from; i < to && i < rec_.size(); ++i) {
+        min_pad = std::min({min_pad, rec_.samples[i].truth.n[0], rec_.samples[i].truth.n[1]});
+    }
+    if (min_pad > 1e8) {
+        min_pad = 0;
+    }
+    const bool dropped = rec_.drop_cycle >= 0;
+    if (stale_ > 0) {
+        rep.info(std::to_string(stale_) + " commands came a cycle late and were discarded");
+    }
+    if (!sc_.kind->loses_grasp()) {
+        if (dropped) {
+            rep.check(false, "the payload was dropped");
+        }
+        if (rec_.fault_cycle >= 0) {
+            rep.check(false, "the controller went to FAULT");
+        }
+    }
+    const bool passed = rep.passed() && !gave_up_ && !refused;
+    nlohmann::json j;
+    j["scenario"] = sc_.name;
+    j["kind"] = sc_.kind->name();
+    j["passed"] = passed;
+    j["numeric"] = o_.numeric;
+    j["bus"] = o_.bus;
+    j["sim_s"] = rec_.size() * kPeriod;
+    j["wall_s"] = wall_s;
+    j["cycles"] = rec_.size();
+    j["missed_cycles"] = missed_;
+    j["payload_dropped"] = dropped;
+    j["min_pad_force_n"] = min_pad;
+    j["drive_timeout_cycle"] = timeout_cycle_;
+    j["firmware_exit"] = fw_status;
+    j["final_mode"] = name_or(tandem_proto_hb_ctrl_state_name(mode_), "none");
+    j["refused"] = refused;
+    j["refusals"] = rec_.refusals;
+    j["stale_commands"] = stale_;
+    j["derived"] = derived;
+    j["figures"] = rep.figures();
+    if (!o_.report.empty()) {
+        std::ofstream f(o_.report);
+        f << j.dump(1) << "\n";
+        if (!f) {
+            std::fprintf(stderr, "tandem_hil: cannot write the report '%s'\n", o_.report.c_str());
+            return 3;
+        }
+    }
+    std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : refused ? "REFUSED" : "FAILED",
+                o_.numeric.c_str(), o_.bus.c_str());
+    std::printf("  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
+                rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
+    for (const auto &l : rep.lines()) {
+        std::printf("%s\n", l.c_str());
+    }
+    if (gave_up_ || missed_ > 0) {
+        return 3;
+    }
+    if (refused) {
+        return 4;
+    }
+    return passed ? 0 : 1;
+}
+
+}  // namespace tandem

@@ -1,0 +1,114 @@
+#!/usr/bin/env python3
+"""./tandem sweep SPEC [--scheduler ADDRESS] [--workers N] [--out FILE.csv|FILE.parquet]
+                  [--plot DIR] [--json]
+
+Runs every scenario run a sweep spec names (parameter sets, seeds, numeric
+builds) on Dask: a local cluster of N worker processes by default (N = the
+cores), or a running scheduler (`dask scheduler`, with `dask worker ADDRESS`
+on the machines that share this checkout). Prints a progress line, then the
+summary per scenario: passed, refused up front (with the reasons), failed
+(with the figure). The spec format is in tools/tandem_tools/sweep.py and the
+README. Exit 0 when no run failed or broke (refusals are answers, not
+failures), 1 otherwise, 2 for a bad spec.
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from tandem_tools import sweep  # noqa: E402
+
+
+def progress(done, total, elapsed):
+    rate = done / elapsed if elapsed > 0 else 0
+    eta = (total - done) / rate if rate > 0 else 0
+    bar = "#" * int(30 * done / total)
+    end = "\n" if done == total else ""
+    if sys.stderr.isatty():
+        print(f"\r  [{bar:<30}] {done}/{total} runs, {rate:.1f} runs/s, {eta:.0f} s left", end=end,
+              file=sys.stderr, flush=True)
+    elif done == total or done % max(1, total // 10) == 0:
+        print(f"  {done}/{total} runs, {rate:.1f} runs/s, {eta:.0f} s left", file=sys.stderr, flush=True)
+
+
+def plot(rows, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    params = sorted({k for r in rows for k in r if k.startswith("param.")})
+    colors = {"passed": "tab:green", "refused": "tab:orange", "failed": "tab:red"}
+    for scn in sorted({r["scenario"] for r in rows}):
+        rs = [r for r in rows if r["scenario"] == scn]
+        figs = sorted({k for r in rs for k in r if k.startswith("fig.") and not k.startswith("fig.expected")})
+        if not params:
+            continue
+        fig = figs[0] if figs else None
+        n = len(params)
+        f, axes = plt.subplots(1, n, figsize=(3.2 * n, 3), squeeze=False)
+        for ax, p in zip(axes[0], params):
+            for outcome, col in colors.items():
+                pts = [(r[p], r.get(fig, 0) if fig and r["outcome"] != "refused" else 0) for r in rs
+                       if r["outcome"] == outcome and p in r]
+                if pts:
+                    ax.scatter(*zip(*pts), s=12, c=col, label=outcome)
+            ax.set_xlabel(p[6:])
+            ax.grid(alpha=0.3)
+        axes[0][0].set_ylabel((fig or "outcome")[4:] if fig else "refused (0)")
+        axes[0][0].legend(fontsize=7)
+        f.suptitle(f"{scn}: {fig[4:] if fig else 'outcomes'} over the parameters (refused at 0)")
+        f.tight_layout()
+        f.savefig(out / f"{scn}.png", dpi=80)
+        plt.close(f)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("spec")
+    ap.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
+    ap.add_argument("--workers", type=int, default=0, help="local cluster size (default: the cores)")
+    ap.add_argument("--out", default="sweep.csv", help="the table: .csv or .parquet (default sweep.csv)")
+    ap.add_argument("--plot", metavar="DIR", help="PNGs of the figures over the parameters, one per scenario")
+    ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    a = ap.parse_args()
+    try:
+        spec = sweep.load_spec(a.spec)
+    except sweep.SpecError as e:
+        print(f"sweep: {e}", file=sys.stderr)
+        return 2
+    if not sweep.HIL.exists():
+        print(f"sweep: {sweep.HIL} is not built (./tandem setup)", file=sys.stderr)
+        return 2
+    if not a.out.endswith((".csv", ".parquet")):
+        print("sweep: --out must end in .csv or .parquet", file=sys.stderr)
+        return 2
+    n = len(sweep.runs(spec))
+    where = a.scheduler or f"a local cluster of {a.workers or 'all the'} cores"
+    print(f"sweep: {n} runs on {where}", file=sys.stderr)
+    try:
+        rows = sweep.run_spec(spec, a.scheduler, a.workers, progress)
+    except OSError as e:
+        print(f"sweep: cannot reach the scheduler {a.scheduler}: {e}", file=sys.stderr)
+        return 2
+    sweep.write_table(rows, a.out)
+    s = sweep.summary(rows)
+    if a.json:
+        print(json.dumps(s, indent=1))
+    else:
+        print(f"{'scenario':<22}{'runs':>6}{'passed':>8}{'refused':>9}{'failed':>8}{'other':>7}")
+        for scn, c in s.items():
+            print(f"{scn:<22}{c['runs']:>6}{c['passed']:>8}{c['refused']:>9}{c['failed']:>8}{c['other']:>7}")
+            for why, k in sorted(c["reasons"].items(), key=lambda kv: -kv[1]):
+                print(f"    {k:>4} x {why}")
+        print(f"table: {a.out}")
+    if a.plot:
+        plot(rows, a.plot)
+        print(f"plots: {a.plot}/")
+    bad = sum(c["failed"] + c["other"] for c in s.values())
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,300 @@
+"""./tandem sweep SPEC: many HIL runs over parameter sets, seeds and numeric
+builds, on Dask (a local cluster by default, a running scheduler with
+--scheduler ADDRESS), as one table and a summary.
+
+A spec is a TOML file:
+
+    scenarios = ["transport", "vibration"]     # or "all"
+    numeric = ["float", "fixed"]               # each run in each build; "alternate": one per draw, in turn
+    seeds = [1, 2]                             # or a count: seeds = 3 (1, 2, 3)
+    draws = 20                                 # parameter sets drawn at random (0: the grid of [params] lists)
+    draw_seed = 20261215                       # the draw is reproducible
+    squeeze = [0.1, 0.9]                       # ctl.f_in drawn between what friction needs (0) and what
+                                               # the springs' travel allows (1), for the drawn testbed
+                                               # (top-level keys come before the first [table])
+    [params]
+    "plant.k1" = { range = [300, 5000], log = true }
+    "plant.k2" = "schema"                      # drawn from params.csv's [min, max]
+    "ctl.alloc" = { values = [-1, 0.3, 0.5] }
+    "plant.payload_mass" = 0.3                 # fixed
+    "plant.seed" = { range = [1, 1000000] }    # a range in whole numbers draws whole numbers
+    [poles]                                    # gains drawn as designed poles (natural frequency, damping)
+    payload = { omega = [10, 60], zeta = [0.7, 1.5] }
+    arms = { omega = [80, 200], zeta = [0.8, 1.2] }
+
+Each run is `tandem_hil run` in-process (deterministic per seed, so the table
+is the same wherever it ran); its row holds the parameters, the outcome
+(passed, failed, refused, broke, bad-input), the reason and the figures.
+The workers must see this checkout and its build at the same path.
+"""
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
+HIL = BUILD / "hil" / "tandem_hil"
+SCENARIOS = ROOT / "hil" / "scenarios"
+OUTCOMES = {0: "passed", 1: "failed", 2: "bad-input", 3: "broke", 4: "refused"}
+
+
+class SpecError(Exception):
+    pass
+
+
+def schema():
+    """{name: (unit, default, min, max)} from params.csv."""
+    rows = {}
+    with open(ROOT / "firmware" / "params" / "params.csv", newline="") as f:
+        lines = [l for l in f if l.strip() and not l.lstrip().startswith("#")]
+    for r in csv.DictReader(lines):
+        rows[r["name"]] = (r["unit"], float(r["default"]), float(r["min"]), float(r["max"]))
+    return rows
+
+
+def load_spec(path):
+    try:
+        spec = tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SpecError(f"no spec file '{path}'")
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise SpecError(f"{path}: not a TOML file: {e}")
+    return check_spec(spec, str(path))
+
+
+def check_spec(spec, where="spec"):
+    known = {"scenarios", "numeric", "seeds", "draws", "draw_seed", "params", "poles", "squeeze"}
+    for k in spec:
+        if k not in known:
+            raise SpecError(f"{where}: unknown key '{k}' (known: {', '.join(sorted(known))})")
+    all_scn = sorted(p.stem for p in SCENARIOS.glob("*.scn"))
+    scn = spec.get("scenarios", "all")
+    scn = all_scn if scn == "all" else scn
+    if not isinstance(scn, list) or not scn or any(s not in all_scn for s in scn):
+        raise SpecError(f"{where}: scenarios must be 'all' or a list of {', '.join(all_scn)}")
+    num = spec.get("numeric", ["float"])
+    if num != "alternate" and (not isinstance(num, list) or not num or any(n not in ("float", "fixed") for n in num)):
+        raise SpecError(f"{where}: numeric must be a list of float/fixed or 'alternate'")
+    seeds = spec.get("seeds", [1])
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        seeds = list(range(1, seeds + 1))
+    if not isinstance(seeds, list) or not seeds or any(not isinstance(s, int) or s < 0 for s in seeds):
+        raise SpecError(f"{where}: seeds must be a count or a list of whole numbers")
+    draws = spec.get("draws", 0)
+    if not isinstance(draws, int) or draws < 0:
+        raise SpecError(f"{where}: draws must be a whole number >= 0")
+    sch = schema()
+    params = spec.get("params", {})
+    for name, v in params.items():
+        if name not in sch:
+            raise SpecError(f"{where}: [params] '{name}' is not a parameter of params.csv")
+        if isinstance(v, dict):
+            if "range" in v:
+                lo, hi = v["range"]
+                if not lo <= hi:
+                    raise SpecError(f"{where}: [params] '{name}': range [{lo}, {hi}] is empty")
+                if v.get("log") and lo <= 0:
+                    raise SpecError(f"{where}: [params] '{name}': a log range needs lo > 0")
+            elif "values" not in v or not v["values"]:
+                raise SpecError(f"{where}: [params] '{name}' wants range = [lo, hi] or values = [...]")
+        elif v != "schema" and not isinstance(v, (int, float)):
+            raise SpecError(f"{where}: [params] '{name}' wants a number, 'schema', a range or values")
+    poles = spec.get("poles", {})
+    for k, v in poles.items():
+        if k not in ("payload", "arms") or not isinstance(v, dict) or set(v) != {"omega", "zeta"}:
+            raise SpecError(f"{where}: [poles] takes payload and arms, each {{ omega = [lo, hi], zeta = [lo, hi] }}")
+    if draws == 0 and any(isinstance(v, dict) and "range" in v or v == "schema" for v in params.values()):
+        raise SpecError(f"{where}: ranges are drawn: set draws > 0")
+    squeeze = spec.get("squeeze")
+    if squeeze is not None and (not isinstance(squeeze, list) or len(squeeze) != 2 or not 0 <= squeeze[0] <= squeeze[1]):
+        raise SpecError(f"{where}: squeeze wants [lo, hi] with 0 <= lo <= hi (0: what friction needs, 1: what the "
+                        "springs allow)")
+    return dict(scenarios=scn, numeric=num, seeds=seeds, draws=draws, draw_seed=spec.get("draw_seed", 1),
+                params=params, poles=poles, squeeze=squeeze)
+
+
+def parameter_sets(spec):
+    """The parameter sets of a spec: a list of {name: value} (numbers as text)."""
+    sch = schema()
+    rng = np.random.default_rng(spec["draw_seed"])
+
+    def draw(name, v):
+        if not isinstance(v, dict) and v != "schema":
+            return v
+        if isinstance(v, dict) and "values" in v:
+            return v["values"][int(rng.integers(len(v["values"])))]
+        lo, hi, log = (*v["range"], v.get("log", False)) if isinstance(v, dict) else (
+            sch[name][2], sch[name][3], sch[name][2] > 0 and sch[name][3] / sch[name][2] > 100)
+        if isinstance(lo, int) and isinstance(hi, int) and not log:  # a range in whole numbers draws them
+            return int(rng.integers(lo, hi + 1))
+        return float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if log else float(rng.uniform(lo, hi))
+
+    def poles(sets):
+        for which, keys in (("payload", [("ctl.kpmd", "ctl.kvmd")]),
+                            ("arms", [("ctl.kp1d", "ctl.kv1d"), ("ctl.kp2d", "ctl.kv2d")])):
+            if which in spec["poles"]:
+                p = spec["poles"][which]
+                w = float(math.exp(rng.uniform(*np.log(p["omega"]))))
+                z = float(rng.uniform(*p["zeta"]))
+                for kp, kv in keys:  # s^2 + 2 zeta w s + w^2
+                    sets[kp], sets[kv] = w * w, 2 * z * w
+        return sets
+
+    def value(sets, name):
+        return float(sets[name]) if name in sets else sch[name][1]
+
+    def squeeze(sets):
+        """ctl.f_in between what friction needs to carry the weight with the
+        safety factor and the margin, and what the springs' travel allows"""
+        if spec["squeeze"] is None:
+            return sets
+        m, mu, g = value(sets, "plant.payload_mass"), value(sets, "plant.mu"), value(sets, "plant.gravity")
+        f_min = value(sets, "ctl.friction_safety") * m * g / (2 * mu) + value(sets, "ctl.grasp_margin")
+        travel = min(value(sets, "ctl.fault_defl"), value(sets, "plant.spring_travel")) - value(sets, "ctl.defl_margin")
+        f_max = min(value(sets, "plant.k1"), value(sets, "plant.k2")) * travel
+        u = float(rng.uniform(*spec["squeeze"]))
+        f = f_min + u * (f_max - f_min) if f_max > f_min else f_min
+        sets["ctl.f_in"] = min(max(f, sch["ctl.f_in"][2]), sch["ctl.f_in"][3])
+        return sets
+
+    if spec["draws"]:
+        return [squeeze(poles({n: draw(n, v) for n, v in spec["params"].items()})) for _ in range(spec["draws"])]
+    grid = [{}]
+    for n, v in spec["params"].items():
+        vals = v["values"] if isinstance(v, dict) else [v]
+        grid = [dict(g, **{n: x}) for g in grid for x in vals]
+    return [squeeze(poles(g)) for g in grid]
+
+
+def runs(spec):
+    """Every run of a spec, in a fixed order: (run, draw, scenario, numeric, seed, params)."""
+    out = []
+    for d, ps in enumerate(parameter_sets(spec)):
+        builds = [("float", "fixed")[d % 2]] if spec["numeric"] == "alternate" else spec["numeric"]
+        for scn in spec["scenarios"]:
+            for num in builds:
+                for seed in spec["seeds"]:
+                    out.append(dict(run=len(out), draw=d, scenario=scn, numeric=num, seed=seed, params=ps))
+    return out
+
+
+def fmt(v):
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def run_one(r, hil=str(HIL), scenarios=str(SCENARIOS)):
+    """One HIL run (on a worker): its row."""
+    with tempfile.TemporaryDirectory() as d:
+        rep = Path(d) / "r.json"
+        cmd = [hil, "run", f"{scenarios}/{r['scenario']}.scn", "--bus", "inproc", "--numeric", r["numeric"],
+               "--seed", str(r["seed"]), "--quiet", "--report", str(rep)]
+        for k, v in r["params"].items():
+            cmd += ["--set", f"{k}={fmt(v)}"]
+        t0 = time.monotonic()
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            rc, text = p.returncode, p.stdout + p.stderr
+        except subprocess.TimeoutExpired:
+            rc, text = 3, "timed out after 600 s"
+        report = json.loads(rep.read_text()) if rep.exists() else {}
+    row = {k: r[k] for k in ("run", "draw", "scenario", "numeric", "seed")}
+    row.update({f"param.{k}": v for k, v in r["params"].items()})
+    row["outcome"] = OUTCOMES.get(rc, f"exit {rc}")
+    row["reason"] = reason(rc, report, text)
+    row["payload_dropped"] = bool(report.get("payload_dropped", False))
+    row["final_mode"] = report.get("final_mode", "")
+    row["wall_s"] = round(time.monotonic() - t0, 3)
+    for k, v in (report.get("figures") or {}).items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            row[f"fig.{k}"] = v
+    return row
+
+
+def reason(rc, report, text):
+    if rc == 0:
+        return ""
+    if report.get("refusals"):
+        return report["refusals"][0]
+    fails = [l.strip()[4:].strip() for l in text.splitlines() if l.strip().startswith("FAIL")]
+    if fails:
+        return fails[0]
+    lines = [l for l in text.strip().splitlines() if l.strip()]
+    return lines[-1] if lines else f"exit {rc}"
+
+
+def client_for(scheduler, workers):
+    import logging
+    from dask.distributed import Client, LocalCluster
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # its shutdown chatter is not ours
+    if scheduler:
+        return Client(scheduler, timeout=30), None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=50)
+    return Client(cluster), cluster
+
+
+def run_spec(spec, scheduler=None, workers=0, progress=None):
+    """Run every run of spec on Dask; the rows, in run order."""
+    from dask.distributed import as_completed
+    todo = runs(spec)
+    client, cluster = client_for(scheduler, workers)
+    try:
+        futures = client.map(run_one, todo, hil=str(HIL), scenarios=str(SCENARIOS), pure=False)
+        rows, t0 = [], time.monotonic()
+        for fut in as_completed(futures):
+            rows.append(fut.result())
+            if progress:
+                progress(len(rows), len(todo), time.monotonic() - t0)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return sorted(rows, key=lambda r: r["run"])
+
+
+def write_table(rows, path):
+    cols = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        pq.write_table(pa.table({c: [r.get(c) for r in rows] for c in cols}), str(path))
+        return
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: fmt(r[c]) if c in r else "" for c in cols})
+
+
+def summary(rows):
+    """Per scenario: counts of each outcome, and the reasons of the refusals and failures."""
+    out = {}
+    for r in rows:
+        s = out.setdefault(r["scenario"], {"runs": 0, "passed": 0, "refused": 0, "failed": 0, "other": 0,
+                                           "reasons": {}})
+        s["runs"] += 1
+        key = r["outcome"] if r["outcome"] in ("passed", "refused", "failed") else "other"
+        s[key] += 1
+        if key != "passed":
+            why = short_reason(r["reason"])
+            s["reasons"][f"{key}: {why}"] = s["reasons"].get(f"{key}: {why}", 0) + 1
+    return out
+
+
+def short_reason(text):
+    """A reason without its numbers, so that like reasons count together."""
+    import re
+    text = re.sub(r"refused: (MODE|MOVE|INSERT|STEP|PARAM_WRITE) [-0-9.e]+: ", r"\1: ", text)
+    return re.sub(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", text)[:120]
