@@ -41,13 +41,29 @@ def callgrind_instr(numeric, n):
     raise RuntimeError("no callgrind summary")
 
 
-def hil_rate(bus, scenario="transport"):
+def hil_report(bus, scenario="transport"):
     with tempfile.TemporaryDirectory() as d:
         rep = Path(d) / "r.json"
         subprocess.run([str(BUILD / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / f"{scenario}.scn"),
                         "--bus", bus, "--quiet", "--report", str(rep)], capture_output=True, text=True, check=True)
-        r = json.loads(rep.read_text())
-        return r["cycles"] / r["wall_s"], r["sim_s"] / r["wall_s"]
+        return rep.read_text()
+
+
+def hil_rate(bus, scenario="transport"):
+    r = json.loads(hil_report(bus, scenario))
+    return r["cycles"] / r["wall_s"], r["sim_s"] / r["wall_s"]
+
+
+def sweep_rate(workers, draws=8):
+    """runs per wall-second of the envelope spec (every scenario on `draws`
+    drawn testbeds) on a local Dask cluster of `workers` processes"""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from tandem_tools import sweep
+    spec = sweep.load_spec(ROOT / "examples" / "sweep" / "envelope.toml")
+    spec["draws"] = draws
+    t0 = time.monotonic()
+    rows = sweep.run_spec(spec, workers=workers)
+    return len(rows) / (time.monotonic() - t0), len(rows)
 
 
 def main():
@@ -76,6 +92,15 @@ def main():
     cps = {b: statistics.median([x[0] for x in v]) for b, v in rates.items()}
     rt = {b: statistics.median([x[1] for x in v]) for b, v in rates.items()}
 
+    print(f"sweep throughput, 1 vs 2 local Dask workers ({a.repeats} interleaved repeats)...", flush=True)
+    sw = {1: [], 2: []}
+    for _ in range(a.repeats):
+        for w in sw:
+            rate, n_runs = sweep_rate(w)
+            sw[w].append(rate)
+    swm = {w: statistics.median(v) for w, v in sw.items()}
+    cycles = json.loads(hil_report("inproc"))["cycles"]
+
     lines = [
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {os.cpu_count()} cores "
         f"(`./tandem bench --repeats {a.repeats}`); medians of interleaved repeats.",
@@ -91,10 +116,14 @@ def main():
         "|---|---|---|",
         f"| elastic law, 6-D task space, 2 arms (`TaskSpaceLaw<6, 2>::step`) | {med['narm']:.0f} | {instr['narm']:.0f} |",
         "",
-        "| lock-step HIL (`transport`, 2622 cycles) | inproc | hub (separate firmware process) | hub / inproc |",
+        f"| lock-step HIL (`transport`, {cycles} cycles) | inproc | hub (separate firmware process) | inproc / hub |",
         "|---|---|---|---|",
-        f"| cycles per wall-second | {cps['inproc']:.0f} | {cps['hub']:.0f} | {cps['hub'] / cps['inproc']:.2f} |",
-        f"| simulated seconds per wall-second | {rt['inproc']:.1f} | {rt['hub']:.1f} | |",
+        f"| cycles per wall-second | {cps['inproc']:.0f} | {cps['hub']:.0f} | {cps['inproc'] / cps['hub']:.2f} |",
+        f"| simulated seconds per wall-second (x real time) | {rt['inproc']:.1f} | {rt['hub']:.1f} | |",
+        "",
+        f"| `./tandem sweep` (envelope spec, {n_runs} runs, in-process HIL runs) | 1 worker | 2 workers | 2 / 1 |",
+        "|---|---|---|---|",
+        f"| runs per wall-second | {swm[1]:.1f} | {swm[2]:.1f} | {swm[2] / swm[1]:.2f} |",
     ]
     text = "\n".join(lines)
     print()

@@ -97,11 +97,7 @@ def main():
     if a.json:
         print(json.dumps(s, indent=1))
     else:
-        print(f"{'scenario':<22}{'runs':>6}{'passed':>8}{'refused':>9}{'failed':>8}{'other':>7}")
-        for scn, c in s.items():
-            print(f"{scn:<22}{c['runs']:>6}{c['passed']:>8}{c['refused']:>9}{c['failed']:>8}{c['other']:>7}")
-            for why, k in sorted(c["reasons"].items(), key=lambda kv: -kv[1]):
-                print(f"    {k:>4} x {why}")
+        print(sweep.summary_text(s))
         print(f"table: {a.out}")
     if a.plot:
         plot(rows, a.plot)

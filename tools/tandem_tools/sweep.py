@@ -25,7 +25,8 @@ A spec is a TOML file:
 Each run is `tandem_hil run` in-process (deterministic per seed, so the table
 is the same wherever it ran); its row holds the parameters, the outcome
 (passed, failed, refused, broke, bad-input), the reason and the figures.
-The workers must see this checkout and its build at the same path.
+Workers of a running scheduler need only this build at the same path (and
+numpy): the run function travels to them by value.
 """
 import csv
 import json
@@ -79,11 +80,17 @@ def check_spec(spec, where="spec"):
     all_scn = sorted(p.stem for p in SCENARIOS.glob("*.scn"))
     scn = spec.get("scenarios", "all")
     scn = all_scn if scn == "all" else scn
-    if not isinstance(scn, list) or not scn or any(s not in all_scn for s in scn):
+    if not isinstance(scn, list) or not scn:
         raise SpecError(f"{where}: scenarios must be 'all' or a list of {', '.join(all_scn)}")
+    for x in scn:
+        if x not in all_scn:
+            raise SpecError(f"{where}: scenarios: '{x}' is none of {', '.join(all_scn)}")
     num = spec.get("numeric", ["float"])
-    if num != "alternate" and (not isinstance(num, list) or not num or any(n not in ("float", "fixed") for n in num)):
+    if num != "alternate" and (not isinstance(num, list) or not num):
         raise SpecError(f"{where}: numeric must be a list of float/fixed or 'alternate'")
+    for x in [] if num == "alternate" else num:
+        if x not in ("float", "fixed"):
+            raise SpecError(f"{where}: numeric: '{x}' is not a build (float, fixed)")
     seeds = spec.get("seeds", [1])
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         seeds = list(range(1, seeds + 1))
@@ -242,13 +249,33 @@ def client_for(scheduler, workers):
     return Client(cluster), cluster
 
 
+class _Run:
+    """One run as a self-contained pickle: unpickling it (pickle.loads, on a
+    worker) runs it and gives its row. The run function travels by value, so
+    neither the scheduler nor a worker started anywhere needs this package;
+    a worker needs the build at the same path."""
+
+    def __init__(self, r):
+        self.r = r
+
+    def __reduce__(self):
+        return run_one, (self.r, str(HIL), str(SCENARIOS))
+
+
+def packed(r):
+    import cloudpickle
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    return cloudpickle.dumps(_Run(r))
+
+
 def run_spec(spec, scheduler=None, workers=0, progress=None):
     """Run every run of spec on Dask; the rows, in run order."""
     from dask.distributed import as_completed
     todo = runs(spec)
     client, cluster = client_for(scheduler, workers)
     try:
-        futures = client.map(run_one, todo, hil=str(HIL), scenarios=str(SCENARIOS), pure=False)
+        import pickle
+        futures = client.map(pickle.loads, [packed(r) for r in todo], pure=False)
         rows, t0 = [], time.monotonic()
         for fut in as_completed(futures):
             rows.append(fut.result())
@@ -291,6 +318,16 @@ def summary(rows):
             why = short_reason(r["reason"])
             s["reasons"][f"{key}: {why}"] = s["reasons"].get(f"{key}: {why}", 0) + 1
     return out
+
+
+def summary_text(s):
+    """The summary as a table: a line per scenario, the reasons under it."""
+    lines = [f"{'scenario':<22}{'runs':>6}{'passed':>8}{'refused':>9}{'failed':>8}{'other':>7}"]
+    for scn, c in s.items():
+        lines.append(f"{scn:<22}{c['runs']:>6}{c['passed']:>8}{c['refused']:>9}{c['failed']:>8}{c['other']:>7}")
+        for why, k in sorted(c["reasons"].items(), key=lambda kv: -kv[1]):
+            lines.append(f"    {k:>4} x {why}")
+    return "\n".join(lines)
 
 
 def short_reason(text):

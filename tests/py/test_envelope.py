@@ -1,0 +1,110 @@
+"""Off the defaults: random testbeds across params.csv's ranges, the two sets of
+issue 8, and faults while holding. Every run passes its checks or is refused
+up front with a named reason; a held payload is never let go."""
+import os
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_hil
+from tandem_tools import lcmlog, sweep
+
+SCENARIOS = ["grasp", "vibration", "transport", "disturbed-transport", "step-force", "insert", "drop"]
+# the names a refusal may give: the controller's statuses (DBC) or the HIL's scenario refusal
+NAMED = ("REFUSED_", "refused (the scenario, on this testbed)")
+
+
+def test_random_testbeds_pass_or_are_refused_with_a_reason_and_never_lose_the_payload():
+    """>= 30 parameter sets drawn from examples/sweep/envelope.toml (every
+    testbed parameter over its params.csv range, gains as poles, the squeeze
+    inside what the drawn testbed allows), every scenario on each, on Dask.
+    Rerun a failure with TANDEM_PROPERTY_SEED=<the seed printed>."""
+    spec = sweep.load_spec(ROOT / "examples" / "sweep" / "envelope.toml")
+    spec["draws"] = int(os.environ.get("TANDEM_PROPERTY_DRAWS", "80"))
+    spec["draw_seed"] = int(os.environ.get("TANDEM_PROPERTY_SEED", "20261215"))
+    rows = sweep.run_spec(spec, workers=2)
+    print(f"\nproperty test: {spec['draws']} draws, draw seed {spec['draw_seed']} "
+          f"(TANDEM_PROPERTY_SEED={spec['draw_seed']} reruns them)")
+    print(sweep.summary_text(sweep.summary(rows)))
+    assert len(rows) == spec["draws"] * len(SCENARIOS)
+    feasible = {r["draw"] for r in rows if r["outcome"] == "passed"}
+    # a fair share of the draws is a testbed the law can run (most refusals are
+    # testbeds whose friction needs more squeeze than their springs can take)
+    assert len(feasible) >= 0.1 * spec["draws"], "the envelope should hold feasible testbeds, not only refusals"
+    bad = [r for r in rows if r["outcome"] not in ("passed", "refused")]
+    assert not bad, [(r["draw"], r["scenario"], r["reason"]) for r in bad]
+    unnamed = [r for r in rows if r["outcome"] == "refused" and not any(n in r["reason"] for n in NAMED)]
+    assert not unnamed, unnamed
+    # no payload dropped outside drop; no fault after a feasible pre-flight
+    assert not [r for r in rows if r["payload_dropped"] and r["scenario"] != "drop"]
+    faulted = [r for r in rows if r["scenario"] != "drop" and r["final_mode"] == "SAFE_HOLD"]
+    assert not faulted, [(r["draw"], r["scenario"]) for r in faulted]
+    # and where drop runs, it drops and the controller says so
+    assert all(r["payload_dropped"] for r in rows if r["scenario"] == "drop" and r["outcome"] == "passed")
+
+
+LIGHT_STIFF = ["--set", "plant.payload_mass=0.2", "--set", "plant.k1=3000", "--set", "plant.k2=2500",
+               "--set", "plant.c1=4", "--set", "plant.c2=1", "--set", "ctl.kpmd=1600", "--set", "ctl.kvmd=80",
+               "--set", "ctl.kp1d=22500", "--set", "ctl.kv1d=300", "--set", "ctl.kp2d=22500", "--set", "ctl.kv2d=300",
+               "--set", "ctl.f_in=5", "--set", "ctl.alloc=0.3"]
+SOFT_SQUEEZED = ["--set", "plant.k1=600", "--set", "ctl.f_in=10"]
+
+
+@pytest.mark.parametrize("numeric", ["float", "fixed"])
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_a_lighter_payload_on_stiffer_springs_passes_every_scenario(tmp_path, scenario, numeric):
+    # issue 8's first set: it once failed vibration, disturbed-transport, insert and drop
+    r = run_hil(tmp_path, scenario, "--bus", "inproc", "--numeric", numeric, *LIGHT_STIFF)
+    assert r.rc == 0, r.out
+    assert r.report["payload_dropped"] == (scenario == "drop")
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_a_softer_spring_with_a_larger_squeeze_passes_or_is_refused_before_it_moves(tmp_path, scenario):
+    # issue 8's second set: 10 N on a 600 N/m spring is a 16.7 mm deflection,
+    # inside the 17 mm limit at rest; a carry accelerating the payload adds to
+    # it (the carry to the fixture, the transports) and is refused up front
+    r = run_hil(tmp_path, scenario, "--bus", "inproc", *SOFT_SQUEEZED)
+    rep = r.report
+    assert rep["payload_dropped"] == (scenario == "drop"), r.out
+    if r.rc == 4:
+        assert rep["refused"] and "REFUSED_DEFLECTION1" in rep["refusals"][0], rep["refusals"]
+        log = lcmlog.read(r.log)[0]
+        truth = lcmlog.table(log["TANDEM_TRUTH"])
+        # refused before anything moved: the payload rests where the grasp left it
+        assert np.ptp(truth["x_m"][-200:]) < 1e-4
+        assert rep["final_mode"] == "HOLD"
+    else:
+        assert r.rc == 0, r.out
+        assert scenario not in ("transport", "disturbed-transport", "insert")
+
+
+FAULTS = {
+    "deflection": ["--set", "fault.push_at=1.3"],          # a bump drives a spring past ctl.fault_defl
+    "drive-timeout": ["--set", "fault.drive_stop_at=1.3"],  # drive 1 stops answering
+    "sensor-timeout": ["--set", "fault.sensor_stop_at=1.3"],
+}
+
+
+@pytest.mark.parametrize("fault", list(FAULTS))
+@pytest.mark.parametrize("scenario", [s for s in SCENARIOS if s != "drop"])
+def test_a_fault_while_holding_keeps_the_payload_held(tmp_path, scenario, fault):
+    """At 1.3 s every scenario holds the payload on friction alone; the fault
+    sends the controller to SAFE_HOLD, which keeps both axes where they were:
+    the drives stay enabled, both pads keep pushing, the payload stays up."""
+    r = run_hil(tmp_path, scenario, "--bus", "inproc", *FAULTS[fault])
+    rep = r.report
+    assert rep is not None, r.out
+    assert rep["final_mode"] == "SAFE_HOLD", r.out
+    assert not rep["payload_dropped"], r.out
+    log = lcmlog.read(r.log)[0]
+    t = lcmlog.table(log["TANDEM_TRUTH"])
+    p = dict(zip(log["TANDEM_PARAMS"][0].names, log["TANDEM_PARAMS"][0].values))
+    assert t["drive1_enabled"][-1] and t["drive2_enabled"][-1]
+    # both pads push at the end with at least the grasp's margin
+    assert min(t["n1"][-1], t["n2"][-1]) >= p["ctl.grasp_margin"], (t["n1"][-1], t["n2"][-1])
+    # and the payload has not slid down its pads since the fault (1.3 s)
+    k = int(1.3 / 1e-3)
+    assert abs(t["z_m"][-1] - t["z_m"][k]) < 1e-4
+    # the controller said which fault it reacted to, on the bus (its heartbeat's fault)
+    assert any("SAFE_HOLD" in e.text for e in log["TANDEM_EVENT"])

@@ -1,0 +1,129 @@
+"""./tandem sweep: a spec's runs on Dask, the same table wherever they ran."""
+import csv
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import BUILD, ROOT
+
+PY = sys.executable
+CLI = [PY, str(ROOT / "tools" / "sweep_cli.py")]
+DASK = str(ROOT / ".venv" / "bin" / "dask") if (ROOT / ".venv" / "bin" / "dask").exists() else "dask"
+
+SPEC_100 = """
+scenarios = ["grasp", "vibration", "transport", "step-force", "drop"]
+numeric = "alternate"
+seeds = [1, 2]
+draws = 10
+draw_seed = 42
+squeeze = [0.2, 0.6]
+[params]
+"plant.payload_mass" = { range = [0.2, 1.5] }
+"plant.k1" = { range = [400, 4000], log = true }
+"plant.k2" = { range = [400, 4000], log = true }
+"plant.c1" = { range = [0.1, 4] }
+"plant.c2" = { range = [0.1, 4] }
+"ctl.alloc" = { values = [-1, 0.3, 0.5, 0.7] }
+[poles]
+payload = { omega = [20, 45], zeta = [0.8, 1.2] }
+arms = { omega = [100, 160], zeta = [0.9, 1.1] }
+"""
+
+
+def table(path):
+    """The table without its wall-clock column (how long a run took is the
+    machine's, not the run's)."""
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)]
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """A real `dask scheduler` and two `dask worker` processes on loopback."""
+    sched_file = tmp_path / "scheduler.json"
+    common = ["--no-dashboard"]
+    procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--scheduler-file", str(sched_file), *common],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size > 0:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen([DASK, "worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
+                                           "--host", "127.0.0.1", *common],
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from dask.distributed import Client
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_a_real_scheduler_with_two_workers_gives_the_local_clusters_table(tmp_path, dask_cluster):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC_100)
+    remote, local = tmp_path / "remote.csv", tmp_path / "local.csv"
+    a = subprocess.run([*CLI, str(spec), "--scheduler", dask_cluster, "--out", str(remote)],
+                       capture_output=True, text=True, timeout=900)
+    b = subprocess.run([*CLI, str(spec), "--workers", "2", "--out", str(local)],
+                       capture_output=True, text=True, timeout=900)
+    assert a.returncode in (0, 1) and b.returncode == a.returncode, a.stderr + b.stderr
+    assert "100 runs" in a.stderr and "100 runs" in b.stderr
+    ta, tb = table(remote), table(local)
+    assert len(ta) == 100
+    assert ta == tb
+    # the runs were real: most passed, each outcome is one the HIL gives
+    assert sum(r["outcome"] == "passed" for r in ta) >= 50
+    assert {r["outcome"] for r in ta} <= {"passed", "refused", "failed"}
+
+
+def test_the_table_can_be_parquet_and_holds_the_same_rows(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC_100.replace("draws = 10", "draws = 1").replace("seeds = [1, 2]", "seeds = [1]"))
+    out = tmp_path / "t.parquet"
+    r = subprocess.run([*CLI, str(spec), "--workers", "1", "--out", str(out)], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode in (0, 1), r.stderr
+    t = pq.read_table(str(out)).to_pylist()
+    assert [row["scenario"] for row in t] == ["grasp", "vibration", "transport", "step-force", "drop"]
+    assert all(row["outcome"] in ("passed", "refused", "failed") for row in t)
+
+
+@pytest.mark.parametrize("text, key", [
+    ('scenarios = ["grasp", "nonesuch"]\n', "nonesuch"),
+    ('scenarios = "all"\ndraws = 2\n[params]\n"plant.nonesuch" = "schema"\n', "plant.nonesuch"),
+    ('scenarios = "all"\ndraws = 2\n[params]\n"plant.k1" = { range = [5000, 300] }\n', "plant.k1"),
+    ('scenarios = "all"\n[params]\n"plant.k1" = { range = [300, 5000] }\n', "draws"),
+    ('scenarios = "all"\nnumeric = ["double"]\n', "double"),
+    ("this is = = not toml\n", "spec"),
+])
+def test_a_bad_spec_exits_2_naming_what_is_wrong_and_runs_nothing(tmp_path, text, key):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(text)
+    r = subprocess.run([*CLI, str(spec), "--out", str(tmp_path / "t.csv")], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert key in r.stderr
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_help_tells_what_a_sweep_is_and_how_to_point_it_at_a_scheduler():
+    r = subprocess.run([*CLI, "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0
+    for word in ("SPEC", "--scheduler", "--out", "--plot", ".parquet"):
+        assert word in r.stdout
+    assert (BUILD / "hil" / "tandem_hil").exists()
