@@ -32,35 +32,61 @@ def progress(done, total, elapsed):
         print(f"  {done}/{total} runs, {rate:.1f} runs/s, {eta:.0f} s left", file=sys.stderr, flush=True)
 
 
+# each scenario's headline figure: (label, the value from a row)
+HEADLINE = {
+    "vibration": ("payload settling / designed", lambda r: r["fig.payload_settle_s"] / r["fig.expected_payload_settle_s"]),
+    "transport": ("max tracking error (um)", lambda r: r["fig.max_tracking_error_m"] * 1e6),
+    "disturbed-transport": ("max tracking error (um)", lambda r: r["fig.max_tracking_error_m"] * 1e6),
+    "step-force": ("steady deviation / F/(M K_pmd)", lambda r: r["fig.steady_deviation_m"] / r["fig.expected_deviation_m"]),
+    "insert": ("contact force / set compliance's", lambda r: r["fig.contact_force_n"] / r["fig.expected_contact_force_n"]),
+    "grasp": ("payload creep (um)", lambda r: abs(r["fig.payload_creep_m"]) * 1e6),
+    "drop": ("detection delay (ms)", lambda r: r["fig.detection_delay_s"] * 1e3),
+}
+
+
 def plot(rows, out):
+    """Per scenario, its headline figure over each drawn parameter (a grid of
+    panels); refused runs are marked along the bottom, failed ones in red."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params = sorted({k for r in rows for k in r if k.startswith("param.")})
-    colors = {"passed": "tab:green", "refused": "tab:orange", "failed": "tab:red"}
+    if not params:
+        return
+    colors = {"passed": "tab:green", "failed": "tab:red"}
+    cols = min(4, len(params))
+    nrows = -(-len(params) // cols)
     for scn in sorted({r["scenario"] for r in rows}):
         rs = [r for r in rows if r["scenario"] == scn]
-        figs = sorted({k for r in rs for k in r if k.startswith("fig.") and not k.startswith("fig.expected")})
-        if not params:
-            continue
-        fig = figs[0] if figs else None
-        n = len(params)
-        f, axes = plt.subplots(1, n, figsize=(3.2 * n, 3), squeeze=False)
-        for ax, p in zip(axes[0], params):
+        label, value = HEADLINE.get(scn, ("outcome", lambda r: 1.0))
+
+        def val(r):
+            try:
+                return value(r)
+            except (KeyError, TypeError, ZeroDivisionError):
+                return None
+        f, axes = plt.subplots(nrows, cols, figsize=(4 * cols, 3 * nrows), squeeze=False)
+        for ax, p in zip(axes.flat, params):
             for outcome, col in colors.items():
-                pts = [(r[p], r.get(fig, 0) if fig and r["outcome"] != "refused" else 0) for r in rs
-                       if r["outcome"] == outcome and p in r]
+                pts = [(r[p], val(r)) for r in rs if r["outcome"] == outcome and p in r and val(r) is not None]
                 if pts:
-                    ax.scatter(*zip(*pts), s=12, c=col, label=outcome)
+                    ax.scatter(*zip(*pts), s=14, c=col, label=outcome)
+            ref = [r[p] for r in rs if r["outcome"] == "refused" and p in r]
+            if ref:
+                ax.plot(ref, [0] * len(ref), "|", color="tab:orange", label="refused", transform=ax.get_xaxis_transform())
             ax.set_xlabel(p[6:])
+            ax.set_ylabel(label, fontsize=8)
             ax.grid(alpha=0.3)
-        axes[0][0].set_ylabel((fig or "outcome")[4:] if fig else "refused (0)")
+        for ax in list(axes.flat)[len(params):]:
+            ax.axis("off")
         axes[0][0].legend(fontsize=7)
-        f.suptitle(f"{scn}: {fig[4:] if fig else 'outcomes'} over the parameters (refused at 0)")
+        n = {o: sum(r["outcome"] == o for r in rs) for o in ("passed", "refused", "failed")}
+        f.suptitle(f"{scn}: {label} over the parameters ({n['passed']} passed, {n['refused']} refused, "
+                   f"{n['failed']} failed)")
         f.tight_layout()
-        f.savefig(out / f"{scn}.png", dpi=80)
+        f.savefig(out / f"{scn}.png", dpi=70)
         plt.close(f)
 
 
