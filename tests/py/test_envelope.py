@@ -14,7 +14,7 @@ SCENARIOS = ["grasp", "vibration", "transport", "disturbed-transport", "step-for
 NAMED = ("REFUSED_", "refused (the scenario, on this testbed)")
 
 
-def test_random_testbeds_pass_or_are_refused_with_a_reason_and_never_lose_the_payload():
+def test_random_testbeds_pass_or_are_refused_with_a_reason_and_never_lose_the_payload(capsys):
     """>= 30 parameter sets drawn from examples/sweep/envelope.toml (every
     testbed parameter over its params.csv range, gains as poles, the squeeze
     inside what the drawn testbed allows), every scenario on each, on Dask.
@@ -23,9 +23,10 @@ def test_random_testbeds_pass_or_are_refused_with_a_reason_and_never_lose_the_pa
     spec["draws"] = int(os.environ.get("TANDEM_PROPERTY_DRAWS", "80"))
     spec["draw_seed"] = int(os.environ.get("TANDEM_PROPERTY_SEED", "20261215"))
     rows = sweep.run_spec(spec, workers=2)
-    print(f"\nproperty test: {spec['draws']} draws, draw seed {spec['draw_seed']} "
-          f"(TANDEM_PROPERTY_SEED={spec['draw_seed']} reruns them)")
-    print(sweep.summary_text(sweep.summary(rows)))
+    with capsys.disabled():  # the table is for whoever runs the tests, failing or not
+        print(f"\nproperty test: {spec['draws']} draws, draw seed {spec['draw_seed']} "
+              f"(TANDEM_PROPERTY_SEED={spec['draw_seed']} reruns them)")
+        print(sweep.summary_text(sweep.summary(rows)))
     assert len(rows) == spec["draws"] * len(SCENARIOS)
     feasible = {r["draw"] for r in rows if r["outcome"] == "passed"}
     # a fair share of the draws is a testbed the law can run (most refusals are
