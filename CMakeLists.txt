@@ -54,6 +54,7 @@ add_subdirectory(host)
 add_subdirectory(firmware)
 add_subdirectory(theory)
 add_subdirectory(hil)
+add_subdirectory(calibration)
 
 include(CTest)
 if(BUILD_TESTING)

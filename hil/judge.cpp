@@ -19,6 +19,10 @@ Shares allocation(const Params &p)
     return s;
 }
 
+double true_M(const Params &p) { return p.get("plant.payload_mass") + 2 * p.get("plant.pad_mass"); }
+double true_k(const Params &p, int i) { return p.get(i == 0 ? "plant.k1" : "plant.k2"); }
+double true_c(const Params &p, int i) { return p.get(i == 0 ? "plant.c1" : "plant.c2"); }
+
 double internal_force(const Params &p, const Sample &s)
 {
     const double a = allocation(p).ff;
@@ -33,13 +37,13 @@ std::array<double, 2> arm_errors(const Record &r, int k)
     const Truth &t = r.samples[k].truth;
     const TargetSample x_md = r.target.at(k);
     const Shares sh = allocation(p);
-    const double M = p.get("model.M");
+    const double M = true_M(p);
     const double e = x_md.x - t.x_m, de = x_md.v - t.v_m;
     const double ff = M * x_md.a;                                                   /* eq. 3-30 */
     const double fb = M * p.get("ctl.kpmd") * e + M * p.get("ctl.kvmd") * de;     /* eq. 3-30, 3-41 */
     const double f_in = p.get("ctl.f_in");
     const double Fd[2] = {sh.ff * ff + sh.fb * fb + f_in, (1 - sh.ff) * ff + (1 - sh.fb) * fb - f_in};
-    const double k_[2] = {p.get("model.k1"), p.get("model.k2")}, c_[2] = {p.get("model.c1"), p.get("model.c2")};
+    const double k_[2] = {true_k(p, 0), true_k(p, 1)}, c_[2] = {true_c(p, 0), true_c(p, 1)};
     std::array<double, 2> out{};
     for (int i = 0; i < 2; ++i) {
         const double x_id = t.x_m + (Fd[i] - c_[i] * (t.v[i] - t.v_m)) / k_[i]; /* eq. 3-27/3-28 (erratum) */

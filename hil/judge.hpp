@@ -18,6 +18,14 @@ struct Shares {
 };
 Shares allocation(const Params &p);
 
+// The testbed as it really is (plant.*), which the theory's figures are
+// worked out for: a controller on a model off the truth (model.* set, or a
+// calibration loaded) then shows as a miss. The payload mass the law means
+// (payload and both pads), each spring's stiffness and viscous coefficient.
+double true_M(const Params &p);
+double true_k(const Params &p, int i);
+double true_c(const Params &p, int i);
+
 // The internal (squeeze) force the springs hold at sample s:
 // F_in = (1 - a) F_1 - a F_2, with a arm 1's share.
 double internal_force(const Params &p, const Sample &s);
@@ -26,7 +34,7 @@ double internal_force(const Params &p, const Sample &s);
 double payload_error(const Record &r, int k);
 
 // The arm errors e_i = x_id - x_i at sample k, with the hand targets the law
-// sets from the payload's true state (eq. 3-27 with the viscous term of 3-28,
+// sets from the payload's true state and the true springs (eq. 3-27 with the viscous term of 3-28,
 // erratum sign): x_id = x_m + (F_id - c_i (v_i - v_m)) / k_i, F_id the
 // allocated share of the net force of eq. 3-30 on the true payload error plus
 // the internal force.

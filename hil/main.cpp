@@ -27,6 +27,8 @@ void usage(FILE *o)
                  "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
+                 "  --params FILE          load the controller's parameters (ctl.*, model.*: a calibration,\n"
+                 "                         tandem_calibrate --out) before --set; the plant keeps its truth\n"
                  "  --numeric float|fixed  controller build (default float)\n"
                  "  --bus inproc|hub|hub:HOST:PORT|socketcan:IF   (default hub: a loopback hub this run starts)\n"
                  "  --log FILE.lcm         write the run's LCM log (simulated time stamps)\n"
@@ -41,7 +43,8 @@ void usage(FILE *o)
                  "  Scenario quantities left at 0 (scenario.force, .distance, .disturbance, .mu_drop,\n"
                  "  fault.push_force) are derived from the testbed's parameters; the report lists them.\n"
                  "  Exit: 0 passed, 1 figures out of tolerance, 2 bad input, 3 the run broke (missed\n"
-                 "        cycles, no grasp), 4 refused up front by the controller (the limit named).\n");
+                 "        cycles, no grasp), 4 refused up front: by the controller (the limit named) or\n"
+                 "        by the scenario, which cannot be judged on this testbed (the reason given).\n");
 }
 
 std::string firmware_dir_default(const char *argv0)
@@ -108,6 +111,8 @@ int run(int argc, char **argv, const std::string &fw_dir)
                 throw BadInput{kv, "--set wants KEY=VALUE, got '" + kv + "'"};
             }
             sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+        } else if (opt == "--params") {
+            o.params_file = a.value(opt);
         } else if (opt == "--numeric") {
             o.numeric = numeric_option(a, opt);
         } else if (opt == "--bus") {
@@ -136,6 +141,13 @@ int run(int argc, char **argv, const std::string &fw_dir)
     }
     Params params;
     Scenario sc = load_scenario(o.scenario_path, params);
+    if (!o.params_file.empty()) {  // the controller's model and gains, before --set (which wins)
+        try {
+            params.load_controller_file(o.params_file);
+        } catch (const ParamError &e) {
+            throw BadInput{e.key, "--params: " + e.message};
+        }
+    }
     for (auto &kv : sets) {
         try {
             params.set(kv.first, kv.second);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <sstream>
 
 extern "C" {
@@ -68,6 +69,41 @@ void Params::set(const std::string &name, const std::string &value)
 }
 
 void Params::set_number(const std::string &name, double value) { set(name, fmt(value)); }
+
+void Params::load_controller_file(const std::string &path)
+{
+    std::ifstream f(path);
+    if (!f) {
+        throw ParamError{path, "cannot read the parameter file '" + path + "'"};
+    }
+    std::string line;
+    int n = 0;
+    while (std::getline(f, line)) {
+        ++n;
+        const std::string where = path + ":" + std::to_string(n);
+        if (line.empty() || line[0] == '#' || line.rfind("name,", 0) == 0) {
+            continue;  // blank, a comment, the header
+        }
+        std::vector<std::string> col;
+        std::stringstream ss(line);
+        for (std::string c; std::getline(ss, c, ',');) {
+            col.push_back(c);
+        }
+        if (col.size() < 3) {
+            throw ParamError{where, where + ": wants name,unit,value[,min,max,description], got '" + line + "'"};
+        }
+        const std::string &name = col[0];
+        if (name.rfind("ctl.", 0) != 0 && name.rfind("model.", 0) != 0) {
+            throw ParamError{name, where + ": '" + name + "' is not the controller's (ctl.*, model.*): a parameter "
+                                       "file loads into the controller, the plant keeps its own truth"};
+        }
+        try {
+            set(name, col[2]);
+        } catch (const ParamError &e) {
+            throw ParamError{e.key, where + ": " + e.message};
+        }
+    }
+}
 
 std::pair<double, double> Params::range(const std::string &name) const
 {

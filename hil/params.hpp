@@ -31,6 +31,12 @@ public:
     // Exact decimal text of a value as written (for param writes over CAN).
     std::string text(const std::string &name) const;
     const std::vector<std::string> &names() const { return order_; }
+    // Load a parameter file in the schema's own format (params.csv's columns
+    // name,unit,default,min,max,description; "default" holds the value), as
+    // written by tandem_calibrate --out. Only the controller's keys (ctl.*,
+    // model.*) may be in it: the plant keeps its truth. Throws ParamError
+    // naming the file, line and key.
+    void load_controller_file(const std::string &path);
 
 private:
     std::map<std::string, double> v_;

@@ -214,6 +214,7 @@ bool Runner::host_phase(int cycle)
         }
         end_cycle_ = cycle + (int)std::lround(sc_.kind->act(*this, p_, rec_.rest_x) / kPeriod);
     } else if (rec_.action_cycle >= 0) {
+        since_action_ = cycle - rec_.action_cycle;
         sc_.kind->tick(*this, p_);
     }
     if (hold < 0 && cycle > 4000 && refused_cycle_ < 0) {

@@ -27,7 +27,7 @@
 namespace tandem {
 
 struct RunOptions {
-    std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir;
+    std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir, params_file;
     bool realtime = false, quiet = false;
     int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only
     int cycle_timeout_ms = 1000;
@@ -53,6 +53,8 @@ public:
     void event(const std::string &kind, const std::string &text) override;
     int mode() const override { return mode_; }
     int &stage() override { return stage_; }
+    int &timer() override { return timer_; }
+    int since_action() const override { return since_action_; }
 
 private:
     struct Pending {
@@ -86,7 +88,7 @@ private:
     int64_t utime_ = 0;
     int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1, stale_ = 0, refused_cycle_ = -1;
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
-    int stage_ = 0;
+    int stage_ = 0, timer_ = 0, since_action_ = 0;
     bool stand_removed_ = false, killed_ = false, gave_up_ = false;
     std::chrono::steady_clock::time_point wall0_;
 };

@@ -16,12 +16,13 @@ const Kind &disturbed_transport_kind();
 const Kind &step_force_kind();
 const Kind &insert_kind();
 const Kind &drop_kind();
+const Kind &identify_kind();
 
 static const std::vector<const Kind *> &kinds()
 {
     static const std::vector<const Kind *> k = {&grasp_kind(),      &vibration_kind(), &transport_kind(),
                                                 &disturbed_transport_kind(), &step_force_kind(),
-                                                &insert_kind(),     &drop_kind()};
+                                                &insert_kind(),     &drop_kind(),      &identify_kind()};
     return k;
 }
 

@@ -38,8 +38,11 @@ public:
     virtual void event(const std::string &kind, const std::string &text) = 0;
     // The controller's mode, as its heartbeat last said.
     virtual int mode() const = 0;
-    // A number the kind keeps between calls (0 at the action).
+    // Numbers the kind keeps between calls (0 at the action): a stage, a time (cycles).
     virtual int &stage() = 0;
+    virtual int &timer() = 0;
+    // Cycles since the action.
+    virtual int since_action() const = 0;
 };
 
 // The tolerances of one scenario file.

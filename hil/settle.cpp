@@ -115,9 +115,9 @@ Settled settle(const std::vector<double> &meas, const std::vector<double> &des, 
 
 double designed_decay_time(const Params &p, double e0, double below)
 {
-    const auto sys = theory::linear_axis(p.get("model.M"), p.get("ctl.kpmd"), p.get("ctl.kvmd"),
+    const auto sys = theory::linear_axis(true_M(p), p.get("ctl.kpmd"), p.get("ctl.kvmd"),
                                          {p.get("ctl.kp1d"), p.get("ctl.kp2d")},
-                                         {p.get("ctl.kv1d"), p.get("ctl.kv2d")}, {p.get("model.k1"), p.get("model.k2")});
+                                         {p.get("ctl.kv1d"), p.get("ctl.kv2d")}, {true_k(p, 0), true_k(p, 1)});
     theory::ErrorState x0;
     x0.e = Eigen::VectorXd::Constant(1, e0);
     x0.de = Eigen::VectorXd::Zero(1);
@@ -159,9 +159,9 @@ void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool a
         x0.ei.push_back(Eigen::VectorXd::Constant(1, ea[i][0]));
         x0.dei.push_back(Eigen::VectorXd::Constant(1, (-3 * ea[i][0] + 4 * ea[i][1] - ea[i][2]) / (2 * kPeriod)));
     }
-    const auto sys = theory::linear_axis(p.get("model.M"), p.get("ctl.kpmd"), p.get("ctl.kvmd"),
+    const auto sys = theory::linear_axis(true_M(p), p.get("ctl.kpmd"), p.get("ctl.kvmd"),
                                          {p.get("ctl.kp1d"), p.get("ctl.kp2d")},
-                                         {p.get("ctl.kv1d"), p.get("ctl.kv2d")}, {p.get("model.k1"), p.get("model.k2")});
+                                         {p.get("ctl.kv1d"), p.get("ctl.kv2d")}, {true_k(p, 0), true_k(p, 1)});
     const auto des = theory::simulate(sys, x0, kPeriod, n);
     // Settling times are read off a centred average of settle_filter_samples;
     // the designed responses pass through the same filter and are held to the
@@ -183,7 +183,7 @@ void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool a
     Settled arm{};
     for (int i = 0; i < 2; ++i) {
         // an arm's position is read in encoder counts: a uniform quantiser's noise
-        const double quantum = p.get("model.enc_m_per_count") / std::sqrt(12.0);
+        const double quantum = p.get("plant.lead") / p.get("plant.enc_cpr") / std::sqrt(12.0);
         const double floor = std::max({rest_floor([i](const Sample &s, int) { return s.sensed_defl[i]; }),
                                        rest_floor([&](const Sample &, int k) { return arm_errors(r, k)[i]; }), quantum});
         const Settled s = settle(ea[i], theory::component(des, i, 0), floor, w, k_noise);

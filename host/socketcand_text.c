@@ -49,7 +49,7 @@ static int strip(const char *el, size_t len, char *buf, size_t n)
     return 1;
 }
 
-static int hexval(char c)
+int socketcand_hex_digit(char c)
 {
     if (c >= '0' && c <= '9') {
         return c - '0';
@@ -86,7 +86,7 @@ int socketcand_parse_frame(const char *el, size_t len, hal_can_frame_t *f)
     f->id = (uint32_t)v;
     f->dlc = (uint8_t)(dl / 2);
     for (size_t i = 0; i < dl / 2; ++i) {
-        int hi = hexval(data[2 * i]), lo = hexval(data[2 * i + 1]);
+        int hi = socketcand_hex_digit(data[2 * i]), lo = socketcand_hex_digit(data[2 * i + 1]);
         if (hi < 0 || lo < 0) {
             return 0;
         }

@@ -23,6 +23,9 @@ int socketcand_format_send(char *out, size_t n, const hal_can_frame_t *f);
 int socketcand_format_frame(char *out, size_t n, const hal_can_frame_t *f, long sec, long usec);
 /* Parse one "< frame ... >" element (len bytes); 1 on success. */
 int socketcand_parse_frame(const char *el, size_t len, hal_can_frame_t *f);
+/* The value of one hex digit, -1 for any other character (also for the
+ * candump text captures the calibration reads). */
+int socketcand_hex_digit(char c);
 /* Parse one "< send ... >" element; 1 on success. */
 int socketcand_parse_send(const char *el, size_t len, hal_can_frame_t *f);
 

@@ -26,7 +26,20 @@ typedef struct {
     size_t len;
     char *out;               /* whole elements waiting to be sent: out[head .. head + out_len) */
     size_t head, out_len;
+    long hold_until_ms;      /* frames for a client just in rawmode wait until then (see serve) */
 } client_t;
+
+static long now_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (long)t.tv_sec * 1000 + t.tv_nsec / 1000000;
+}
+
+/* a client waits for the hub's frames this long after its rawmode "< ok >":
+ * python-can's socketcand client reads that reply on its own, and fails on
+ * "< ok >< frame ... >" arriving in one piece */
+#define RAWMODE_HOLD_MS 30
 
 struct tandem_hub {
     int lfd, port;
@@ -121,6 +134,8 @@ static void serve(tandem_hub_t *h, int i)
         } else if (strcmp(s, "< rawmode >") == 0 && c->state >= 1) {
             c->state = 2;
             say(h, c, "< ok >");
+            flush(c); /* the reply alone; the frames from now on are held a moment */
+            c->hold_until_ms = now_ms() + RAWMODE_HOLD_MS;
         } else if (strcmp(s, "< echo >") == 0) {
             say(h, c, "< echo >");
         } else {
@@ -140,8 +155,16 @@ static void *run(void *arg)
         for (int i = 0; i < h->n; ++i) {
             p[i + 2] = (struct pollfd){.fd = h->c[i].fd, .events = (short)(POLLIN | (h->c[i].out_len ? POLLOUT : 0))};
         }
-        int nc = h->n;
-        if (poll(p, (nfds_t)(nc + 2), -1) < 0) {
+        int nc = h->n, timeout = -1;
+        const long now = now_ms();
+        for (int i = 0; i < h->n; ++i) {
+            if (h->c[i].hold_until_ms > now) {
+                const int left = (int)(h->c[i].hold_until_ms - now);
+                timeout = timeout < 0 || left < timeout ? left : timeout;
+                p[i + 2].events = POLLIN; /* nothing to send before then */
+            }
+        }
+        if (poll(p, (nfds_t)(nc + 2), timeout) < 0) {
             if (errno == EINTR) {
                 continue;
             }
@@ -164,8 +187,11 @@ static void *run(void *arg)
             c->len += (size_t)r;
             serve(h, i);
         }
+        const long after = now_ms();
         for (int i = 0; i < h->n; ++i) {
-            flush(&h->c[i]);
+            if (h->c[i].hold_until_ms <= after) {
+                flush(&h->c[i]);
+            }
         }
         if (p[0].revents & POLLIN) {
             int fd = accept(h->lfd, NULL, NULL);

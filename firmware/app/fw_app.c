@@ -47,38 +47,24 @@ _Static_assert(CTL_FAULT_DRIVE == TANDEM_PROTO_HB_CTRL_FAULT_DRIVE_CHOICE, "DBC 
 /* the reply status that names the limit a refused command would break */
 static uint8_t refusal_status(ctl_limit_t limit)
 {
-    switch (limit) {
-    case CTL_LIMIT_PAD1_PUSH:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE;
-    case CTL_LIMIT_PAD2_PUSH:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD2_PUSH_CHOICE;
-    case CTL_LIMIT_FRICTION:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_FRICTION_CHOICE;
-    case CTL_LIMIT_DEFLECTION1:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_DEFLECTION1_CHOICE;
-    case CTL_LIMIT_DEFLECTION2:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_DEFLECTION2_CHOICE;
-    case CTL_LIMIT_CURRENT1:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_CURRENT1_CHOICE;
-    case CTL_LIMIT_CURRENT2:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_CURRENT2_CHOICE;
-    case CTL_LIMIT_TRAVEL:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_TRAVEL_CHOICE;
-    case CTL_LIMIT_ARMS_NOT_FASTER:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_ARMS_NOT_FASTER_CHOICE;
-    case CTL_LIMIT_OBSERVER:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_OBSERVER_TOO_SLOW_CHOICE;
-    case CTL_LIMIT_SAMPLING:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_TOO_FAST_FOR_PERIOD_CHOICE;
-    case CTL_LIMIT_SPRING_STIFF:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_SPRING_TOO_STIFF_CHOICE;
-    case CTL_LIMIT_SPRING_VISCOUS:
-        return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_SPRING_TOO_VISCOUS_CHOICE;
-    case CTL_LIMIT_PLAN:
-    case CTL_LIMIT_NONE:
-        break;
-    }
-    return TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE;
+    /* by the core's limit number (ctl_ctrl.h), the DBC's status */
+    static const uint8_t status[] = {
+        [CTL_LIMIT_PAD1_PUSH] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE,
+        [CTL_LIMIT_PAD2_PUSH] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD2_PUSH_CHOICE,
+        [CTL_LIMIT_FRICTION] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_FRICTION_CHOICE,
+        [CTL_LIMIT_DEFLECTION1] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_DEFLECTION1_CHOICE,
+        [CTL_LIMIT_DEFLECTION2] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_DEFLECTION2_CHOICE,
+        [CTL_LIMIT_CURRENT1] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_CURRENT1_CHOICE,
+        [CTL_LIMIT_CURRENT2] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_CURRENT2_CHOICE,
+        [CTL_LIMIT_TRAVEL] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_TRAVEL_CHOICE,
+        [CTL_LIMIT_ARMS_NOT_FASTER] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_ARMS_NOT_FASTER_CHOICE,
+        [CTL_LIMIT_OBSERVER] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_OBSERVER_TOO_SLOW_CHOICE,
+        [CTL_LIMIT_SAMPLING] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_TOO_FAST_FOR_PERIOD_CHOICE,
+        [CTL_LIMIT_SPRING_STIFF] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_SPRING_TOO_STIFF_CHOICE,
+        [CTL_LIMIT_SPRING_VISCOUS] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_SPRING_TOO_VISCOUS_CHOICE,
+    };
+    const unsigned i = (unsigned)limit;
+    return i < sizeof status && status[i] ? status[i] : TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE;
 }
 
 /* a wire integer clamped to a signed 16-bit signal */
@@ -165,6 +151,11 @@ static void on_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
     bool wrong = false;
     switch (c->opcode) {
     case OP_PARAM_WRITE: {
+        if (c->index < CTL_PARAM_COUNT && c->index != P_CTL_F_IN && ctl_ctrl_moving(app->st.mode)) {
+            /* the model and the gains change only while nothing follows a plan */
+            reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
+            break;
+        }
         if (c->index < CTL_PARAM_COUNT && !ctl_ctrl_param_allowed(&app->cfg, &app->st, c->index, value, &rep)) {
             refuse(app, c, &rep);
             break;

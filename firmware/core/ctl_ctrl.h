@@ -150,6 +150,10 @@ void ctl_ctrl_step(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl
 bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_mode_t mode,
                            ctl_grasp_report_t *rep, bool *wrong_state);
 
+/* true in the modes where the axes follow a plan (APPROACH, GRASP, MOVE,
+ * INSERT, RELEASE): a parameter write other than the squeeze waits */
+bool ctl_ctrl_moving(ctl_mode_t m);
+
 /* Pre-flight of holding the payload with squeeze f_in at rest: pad pushes,
  * friction, spring deflections, currents. */
 bool ctl_check_squeeze(const ctl_ctrl_config_t *cfg, num_t f_in, ctl_grasp_report_t *rep);

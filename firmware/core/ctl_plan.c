@@ -29,6 +29,12 @@ void ctl_ctrl_fault(ctl_ctrl_state_t *st, ctl_fault_t f)
     }
 }
 
+bool ctl_ctrl_moving(ctl_mode_t m)
+{
+    return m == CTL_MODE_APPROACH || m == CTL_MODE_GRASP || m == CTL_MODE_MOVE || m == CTL_MODE_INSERT ||
+           m == CTL_MODE_RELEASE;
+}
+
 bool ctl_ctrl_holding(ctl_mode_t m)
 {
     return m == CTL_MODE_GRASP || m == CTL_MODE_HOLD || m == CTL_MODE_MOVE || m == CTL_MODE_INSERT ||

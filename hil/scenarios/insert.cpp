@@ -58,7 +58,7 @@ public:
         const Params &p = r.p;
         const int b = r.size();
         auto fw = r.slice(b - 500, b, [](const Sample &s, int) { return -s.truth.f_wall; });
-        const double kpm = p.get("model.M") * p.get("ctl.kpmd"), kw = p.get("plant.wall_k");
+        const double kpm = true_M(p) * p.get("ctl.kpmd"), kw = p.get("plant.wall_k");
         const double xmd = r.target.final_x(), contact = contact_x(p);
         const double f_exp = kpm * (xmd - contact) / (1 + kpm / kw);
         const double f = mean_tail(fw, 500);

@@ -25,7 +25,7 @@ public:
     {
         const Params &p = r.p;
         const int b = r.size();
-        const double F = p.get("scenario.force"), M = p.get("model.M"), f_in = p.get("ctl.f_in");
+        const double F = p.get("scenario.force"), M = true_M(p), f_in = p.get("ctl.f_in");
         auto dx = r.slice(b - 500, b, [&](const Sample &, int k) { return -payload_error(r, k); });
         auto d1 = r.slice(b - 500, b, [](const Sample &s, int) { return s.truth.defl[0]; });
         auto d2 = r.slice(b - 500, b, [](const Sample &s, int) { return s.truth.defl[1]; });
@@ -33,7 +33,7 @@ public:
         // at rest the arms carry F_md = -F between them by the feedback share
         const double a_fb = allocation(p).fb;
         const double f1 = a_fb * (-F) + f_in, f2 = (1 - a_fb) * (-F) - f_in;
-        const double d1_exp = f1 / p.get("model.k1"), d2_exp = f2 / p.get("model.k2");
+        const double d1_exp = f1 / true_k(p, 0), d2_exp = f2 / true_k(p, 1);
         const double m1 = mean_tail(d1, 500), m2 = mean_tail(d2, 500);
         auto &fg = rep.figures();
         fg["steady_deviation_m"] = dev;

@@ -57,8 +57,8 @@ def settling_figures(log, first, n, width):
     e1, e2 = theory.arm_errors(p, tr, x_md, v_md, a_md, p["ctl.f_in"])
     d = lambda e: (-3 * e[0] + 4 * e[1] - e[2]) / (2 * PERIOD)  # one-sided: the errors jump at the action
     x0 = [em[0], v_md[0] - tr["v_m"][0], e1[0], d(e1), e2[0], d(e2)]
-    des = theory.designed_linear(x0, n, p["model.M"], p["ctl.kpmd"], p["ctl.kvmd"], (p["ctl.kp1d"], p["ctl.kp2d"]),
-                                 (p["ctl.kv1d"], p["ctl.kv2d"]), (p["model.k1"], p["model.k2"]))
+    des = theory.designed_linear(x0, n, theory.true_M(p), p["ctl.kpmd"], p["ctl.kvmd"], (p["ctl.kp1d"], p["ctl.kp2d"]),
+                                 (p["ctl.kv1d"], p["ctl.kv2d"]), (p["plant.k1"], p["plant.k2"]))
     sm = lambda v: theory.smooth(v, width)
     st = lambda v: theory.settling_time(sm(v), tail=50)
     return dict(payload=st(em), arms=max(st(e1), st(e2)), exp_payload=st(des[:, 0]),
@@ -114,13 +114,13 @@ def test_step_force_gives_the_set_compliance_without_being_told(hil, pset, numer
     first = log.event_cycle("external force")
     # the payload's steady displacement is F / (M K_pmd); the controller never hears of F
     moved = log.truth["x_m"][-500:].mean() - log.rest_position(first)
-    assert moved == pytest.approx(F / (p["model.M"] * p["ctl.kpmd"]), rel=c["deviation_rel"])
+    assert moved == pytest.approx(F / (theory.true_M(p) * p["ctl.kpmd"]), rel=c["deviation_rel"])
     assert r.figures["steady_deviation_m"] == pytest.approx(moved, abs=0.5e-6)
     # the arms then carry -F by the feedback share on top of the squeeze
     _, a_fb = theory.shares(p)
     d1, d2 = log.truth["defl1"][-500:].mean(), log.truth["defl2"][-500:].mean()
-    assert d1 == pytest.approx((p["ctl.f_in"] - a_fb * F) / p["model.k1"], rel=c["deflection_rel"])
-    assert d2 == pytest.approx(-(p["ctl.f_in"] + (1 - a_fb) * F) / p["model.k2"], rel=c["deflection_rel"])
+    assert d1 == pytest.approx((p["ctl.f_in"] - a_fb * F) / p["plant.k1"], rel=c["deflection_rel"])
+    assert d2 == pytest.approx(-(p["ctl.f_in"] + (1 - a_fb) * F) / p["plant.k2"], rel=c["deflection_rel"])
     assert r.figures["spring_deflection_m"] == pytest.approx([d1, d2], rel=1e-9)
     assert r.rc == 0, r.out
 
@@ -181,7 +181,7 @@ def test_insert_presses_with_the_force_of_the_set_compliance(hil, numeric):
     # the target lies beyond the wall by F (1 / (M K_pmd) + 1 / k_wall): the set
     # compliance in series with the wall then presses with F at rest
     contact = p["plant.wall_x"] - p["plant.payload_width"] / 2
-    kpm, kw, F = p["model.M"] * p["ctl.kpmd"], p["plant.wall_k"], p["scenario.force"]
+    kpm, kw, F = theory.true_M(p) * p["ctl.kpmd"], p["plant.wall_k"], p["scenario.force"]
     # the carry (MOVE) to 2 mm before the wall, then the slow INSERT: where
     # the commanded target ends, from the rest before the carry
     x_md, _, _ = payload_target(log, log.command_cycle("MOVE"))

@@ -104,6 +104,11 @@ def shares(p):
     return a, (a if p["ctl.alloc_fb"] < -1.5 else p["ctl.alloc_fb"])
 
 
+def true_M(p):
+    """The mass the law means, as the testbed really is: payload and both pads."""
+    return p["plant.payload_mass"] + 2 * p["plant.pad_mass"]
+
+
 def internal_force(p, f1, f2):
     """F_in = (1 - a) F_1 - a F_2 of the spring forces on the payload."""
     a, _ = shares(p)
@@ -111,16 +116,16 @@ def internal_force(p, f1, f2):
 
 
 def arm_errors(p, tr, x_md, v_md, a_md, f_in):
-    """e_i = x_id - x_i with the hand targets of eq. 3-27 (viscous term of 3-28
+    """e_i = x_id - x_i with the hand targets of eq. 3-27 on the true springs (viscous term of 3-28
     with the sign of 3-32, the erratum), the net force of eq. 3-30 on the true
     payload error and gains by eq. 3-41 (K_pm = M K_pmd, K_vm = M K_vmd)."""
-    M = p["model.M"]
+    M = true_M(p)
     a_ff, a_fb = shares(p)
     e, de = x_md - tr["x_m"], v_md - tr["v_m"]
     ff, fb = M * a_md, M * p["ctl.kpmd"] * e + M * p["ctl.kvmd"] * de
     F = [a_ff * ff + a_fb * fb + f_in, (1 - a_ff) * ff + (1 - a_fb) * fb - f_in]
     out = []
-    for i, (k, c) in enumerate(((p["model.k1"], p["model.c1"]), (p["model.k2"], p["model.c2"]))):
+    for i, (k, c) in enumerate(((p["plant.k1"], p["plant.c1"]), (p["plant.k2"], p["plant.c2"]))):
         x_id = tr["x_m"] + (F[i] - c * (tr[f"v{i + 1}"] - tr["v_m"])) / k
         out.append(x_id - tr[f"x{i + 1}"])
     return out

@@ -9,7 +9,8 @@ HIL="$ROOT/build/hil/tandem_hil"
 PY="${TANDEM_VENV:-$ROOT/.venv}/bin/python"
 [ -x "$PY" ] || PY=python3
 "$PY" "$ROOT/tools/vcan_vm.py" up vcan0 > "$OUT/vcan_up.txt" 2>&1; echo $? > "$OUT/vcan_up.rc"
-candump -L vcan0 > "$OUT/transport.candump.log" &
+# a large receive buffer: a loaded machine must not lose frames to the capture
+candump -r 8388608 -L vcan0 > "$OUT/transport.candump.log" &
 CD=$!
 sleep 0.5
 "$HIL" run "$ROOT/hil/scenarios/transport.scn" --bus socketcan:vcan0 --seed "$SEED" --quiet \
@@ -35,7 +36,7 @@ kill -INT $LG; sleep 1
 PYTHONPATH="$ROOT/tools" "$PY" -m tandem_tools.fwparams "$OUT/transport.lcm" > "$OUT/fw.params"
 "$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" &
 FW=$!
-candump -L vcan0,200:7FF > "$OUT/replay.cmds.log" &
+candump -r 8388608 -L vcan0,200:7FF > "$OUT/replay.cmds.log" &
 CD=$!
 sleep 1
 grep -v -E ' (200|300|580|701)#' "$OUT/transport.candump.log" > "$OUT/plant_only.log"

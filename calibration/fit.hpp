@@ -1,0 +1,52 @@
+// fit.hpp - the calibration: the equations of motion of each axis and of the
+// payload, as the HIL's testbed and the thesis's model have them,
+//   W_i x''_i = u_i - (k_i d_i + c_i d'_i) - b_i x'_i - f_c,i sign(x'_i)
+//   M x''_m   = (k_1 d_1 + c_1 d'_1) + (k_2 d_2 + c_2 d'_2)
+// (d_i the tip deflection the sensor node reads, the spring's force pushing
+// the pad toward the payload; u_i the motor force, the commanded current by
+// the motor's force per ampere, which is not fitted: it sets the scale), in
+// equation-error form on signals that all went through one zero-phase
+// low-pass. Solved on Ceres: each residual whitened by its channel's noise
+// (measured in a first pass), a Huber loss, the parameters bounded to be
+// positive, the covariance from Ceres (corrected for the residuals'
+// correlation in time by the filter). A parameter the data do not pin is
+// named with why, and no value is given for it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "series.hpp"
+
+namespace tandem::calib {
+
+// the fitted parameters, in this order
+enum Param { W1, K1, C1, B1, FC1, W2, K2, C2, B2, FC2, M, N_PARAMS };
+const char *param_key(int p);   // its model.* name
+const char *param_unit(int p);
+
+struct FitOptions {
+    double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it is not identified
+    double max_correlation = 0.995;
+    bool robust = true;
+};
+
+struct FitResult {
+    double nominal[N_PARAMS], value[N_PARAMS], sigma[N_PARAMS];
+    bool identified[N_PARAMS];
+    std::string why[N_PARAMS];     // where not identified
+    double rms[3];                 // residual rms per channel: axis 1, axis 2, payload (N)
+    long samples[3];               // samples each channel used
+    double corr_time;              // the residuals' integrated autocorrelation (samples)
+    int iterations;
+    double solve_s;                // Ceres' solving time, both passes
+    std::vector<std::vector<double>> correlation;
+};
+
+FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions &o);
+
+// the model's prediction of each channel's measured side at every sample
+// (u_i for the axes, M x''_m's spring side for the payload), for plots
+void predictions(const Signals &s, const double value[N_PARAMS], std::vector<double> out[3]);
+
+}  // namespace tandem::calib

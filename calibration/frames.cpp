@@ -1,0 +1,149 @@
+#include "frames.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include <lcm/lcm.h>
+
+#include "tandem/can_frame_t.hpp"
+#include "tandem/params_t.hpp"
+
+extern "C" {
+#include "socketcand_text.h"
+}
+
+namespace tandem::calib {
+namespace {
+
+bool is_lcm(const std::string &path)
+{
+    std::ifstream f(path, std::ios::binary);
+    unsigned char m[4] = {};
+    f.read(reinterpret_cast<char *>(m), 4);
+    return f.gcount() == 4 && m[0] == 0xED && m[1] == 0xA1 && m[2] == 0xDA && m[3] == 0x01;  // LCM log magic
+}
+
+int hex(char c) { return socketcand_hex_digit(c); }
+
+// "(1700000000.123456) vcan0 181#0011223344556677"
+bool parse_candump(const std::string &line, Frame &f)
+{
+    double t;
+    char iface[32], rest[64];
+    if (std::sscanf(line.c_str(), " (%lf) %31s %63s", &t, iface, rest) != 3) {
+        return false;
+    }
+    const char *hash = std::strchr(rest, '#');
+    if (!hash || hash == rest || hash - rest > 3 || std::strchr(hash + 1, 'R')) {
+        return false;  // an extended id or a remote frame is none of ours
+    }
+    unsigned id = 0;
+    for (const char *p = rest; p < hash; ++p) {
+        if (hex(*p) < 0) {
+            return false;
+        }
+        id = id * 16 + (unsigned)hex(*p);
+    }
+    const char *d = hash + 1;
+    const size_t n = std::strlen(d);
+    if (n % 2 || n > 16) {
+        return false;
+    }
+    f.t = t;
+    f.id = id;
+    f.dlc = (uint8_t)(n / 2);
+    std::memset(f.data, 0, 8);
+    for (size_t i = 0; i < n / 2; ++i) {
+        const int hi = hex(d[2 * i]), lo = hex(d[2 * i + 1]);
+        if (hi < 0 || lo < 0) {
+            return false;
+        }
+        f.data[i] = (uint8_t)(hi * 16 + lo);
+    }
+    return true;
+}
+
+Recording read_candump(const std::string &path)
+{
+    std::ifstream in(path);
+    Recording r;
+    r.kind = "candump";
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#') {
+            continue;
+        }
+        Frame f;
+        if (parse_candump(line, f)) {
+            r.frames.push_back(f);
+        } else {
+            ++r.unreadable;
+        }
+    }
+    return r;
+}
+
+Recording read_lcm(const std::string &path)
+{
+    lcm_eventlog_t *log = lcm_eventlog_create(path.c_str(), "r");
+    if (!log) {
+        throw InputError("cannot read the LCM log '" + path + "'");
+    }
+    Recording r;
+    r.kind = "lcm";
+    long events = 0;
+    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(log));) {
+        ++events;
+        const std::string ch(ev->channel, (size_t)ev->channellen);
+        if (ch == "TANDEM_CAN") {
+            tandem::can_frame_t m;
+            if (m.decode(ev->data, 0, ev->datalen) > 0 && m.dlc >= 0 && m.dlc <= 8) {
+                Frame f;
+                f.t = (double)m.utime * 1e-6;
+                f.id = (uint32_t)m.id;
+                f.dlc = (uint8_t)m.dlc;
+                std::memcpy(f.data, m.data, 8);
+                r.frames.push_back(f);
+            } else {
+                ++r.unreadable;
+            }
+        } else if (ch == "TANDEM_PARAMS") {
+            tandem::params_t m;
+            if (m.decode(ev->data, 0, ev->datalen) > 0) {
+                for (int i = 0; i < m.n; ++i) {
+                    r.params[m.names[i]] = m.values[i];
+                }
+            }
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    if (events == 0) {
+        throw InputError("'" + path + "' is an LCM log with no events in it (truncated?)");
+    }
+    return r;
+}
+
+}  // namespace
+
+Recording read_recording(const std::string &path)
+{
+    std::ifstream probe(path);
+    if (!probe) {
+        throw InputError("cannot read '" + path + "'");
+    }
+    probe.seekg(0, std::ios::end);
+    if (probe.tellg() <= 0) {
+        throw InputError("'" + path + "' is empty");
+    }
+    Recording r = is_lcm(path) ? read_lcm(path) : read_candump(path);
+    if (r.frames.empty()) {
+        throw InputError("'" + path + "' holds no CAN frames: neither a candump -l capture nor a Tandem LCM log with "
+                         "a TANDEM_CAN channel");
+    }
+    return r;
+}
+
+}  // namespace tandem::calib

@@ -1,0 +1,241 @@
+// tandem_calibrate LOG: fit the model.* parameters of the axes and the
+// payload from what a bench records on its bus (a candump -l capture, or the
+// TANDEM_CAN channel of a Tandem LCM log; see fit.hpp for the equations).
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "fit.hpp"
+#include "frames.hpp"
+#include "series.hpp"
+#include "tandem_params_all.h"
+
+using namespace tandem::calib;
+
+namespace {
+
+void usage(FILE *o)
+{
+    std::fprintf(o,
+                 "usage: tandem_calibrate LOG [options]\n"
+                 "  Fits the springs' stiffness and viscous coefficients, the axes' effective masses and rail\n"
+                 "  friction (viscous, Coulomb) and the payload mass from a recording of the bus: a candump -l\n"
+                 "  capture, or a Tandem LCM log (its TANDEM_CAN channel; the plant's truth is never read).\n"
+                 "  Record an excitation first: ./tandem hil run identify --log id.lcm\n"
+                 "  --init FILE         nominal values (a parameter file, name,unit,value,...); default: the log's\n"
+                 "                      TANDEM_PARAMS, else params.csv's defaults\n"
+                 "  --out FILE          write the identified model.* values as a parameter file (for --params)\n"
+                 "  --json FILE         write the result as JSON ('-' for stdout)\n"
+                 "  --series FILE       write the used samples, measured and modelled, as CSV (for plots)\n"
+                 "  --cutoff HZ         the low-pass every term goes through (default 25)\n"
+                 "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value is not given (default 0.25)\n"
+                 "  --quiet             no progress lines\n"
+                 "  Exit: 0 every parameter identified; 2 bad input; 3 some not identified (named, no value given).\n");
+}
+
+std::map<std::string, double> schema_defaults()
+{
+    std::map<std::string, double> d;
+    for (const auto &p : tandem_params_all) {
+        d[p.name] = p.def;
+    }
+    return d;
+}
+
+const tandem_param_info_t *schema(const std::string &name)
+{
+    for (const auto &p : tandem_params_all) {
+        if (name == p.name) {
+            return &p;
+        }
+    }
+    return nullptr;
+}
+
+void read_init(const std::string &path, std::map<std::string, double> &nom)
+{
+    std::ifstream f(path);
+    if (!f) {
+        throw InputError("cannot read --init '" + path + "'");
+    }
+    std::string line;
+    for (int n = 1; std::getline(f, line); ++n) {
+        if (line.empty() || line[0] == '#' || line.rfind("name,", 0) == 0) {
+            continue;
+        }
+        const size_t a = line.find(','), b = a == std::string::npos ? a : line.find(',', a + 1);
+        if (b == std::string::npos || !schema(line.substr(0, a))) {
+            throw InputError(path + ":" + std::to_string(n) + ": wants name,unit,value with a name of params.csv");
+        }
+        const std::string v = line.substr(b + 1, line.find(',', b + 1) - b - 1);
+        nom[line.substr(0, a)] = tandem::cli::parse_number(v, path + ":" + std::to_string(n), -1e12, 1e12);
+    }
+}
+
+}  // namespace
+
+int main(int argc, char **argv)
+{
+    if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    std::string log = argv[1], init, out, json, series;
+    SignalOptions so;
+    FitOptions fo;
+    bool quiet = false;
+    try {
+        tandem::cli::Args a(argc, argv, 2);
+        while (!a.done()) {
+            const std::string o = a.next();
+            if (o == "--init") {
+                init = a.value(o);
+            } else if (o == "--out") {
+                out = a.value(o);
+            } else if (o == "--json") {
+                json = a.value(o);
+            } else if (o == "--series") {
+                series = a.value(o);
+            } else if (o == "--cutoff") {
+                so.cutoff_hz = a.number(o, 1, 200);
+            } else if (o == "--max-rel-sigma") {
+                fo.max_rel_sigma = a.number(o, 1e-6, 10);
+            } else if (o == "--quiet") {
+                quiet = true;
+            } else {
+                throw tandem::cli::UsageError{"unknown option '" + o + "'"};
+            }
+        }
+    } catch (const tandem::cli::UsageError &e) {
+        std::fprintf(stderr, "tandem_calibrate: %s\n", e.message.c_str());
+        return 2;
+    }
+    auto say = [&](const std::string &s) {
+        if (!quiet) {
+            std::fprintf(stderr, "calibrate: %s\n", s.c_str());
+        }
+    };
+    try {
+        say("reading " + log + " ...");
+        const Recording rec = read_recording(log);
+        std::map<std::string, double> nom = schema_defaults();
+        std::string nominal_from = "params.csv's defaults";
+        if (!rec.params.empty()) {
+            for (const auto &kv : rec.params) {
+                if (kv.first.rfind("model.", 0) == 0 || kv.first.rfind("ctl.", 0) == 0) {
+                    nom[kv.first] = kv.second;
+                }
+            }
+            nominal_from = "the log's TANDEM_PARAMS";
+        }
+        if (!init.empty()) {
+            read_init(init, nom);
+            nominal_from = init;
+        }
+        const auto cyc = cycles_of(rec);
+        char line[256];
+        std::snprintf(line, sizeof line, "%zu frames (%s%s), %zu cycles; nominal values from %s", rec.frames.size(),
+                      rec.kind.c_str(), rec.unreadable ? (", " + std::to_string(rec.unreadable) + " unreadable lines").c_str() : "",
+                      cyc.size(), nominal_from.c_str());
+        say(line);
+        so.m_per_count = nom["model.enc_m_per_count"];
+        so.force_per_amp = nom["model.force_per_amp"];
+        so.contact_defl = nom["ctl.contact_defl"];
+        const Signals sig = signals_of(cyc, so);
+        double nominal[N_PARAMS];
+        for (int p = 0; p < N_PARAMS; ++p) {
+            nominal[p] = nom[param_key(p)];
+        }
+        say("fitting on Ceres (two passes: the channels' noise, then whitened with a Huber loss) ...");
+        const FitResult r = fit(sig, nominal, fo);
+        std::snprintf(line, sizeof line, "samples used: axis 1 %ld, axis 2 %ld, payload %ld; %d iterations in %.3f s",
+                      r.samples[0], r.samples[1], r.samples[2], r.iterations, r.solve_s);
+        say(line);
+        // the table
+        std::printf("%-16s %12s %12s %12s %9s\n", "parameter", "nominal", "fitted", "1 sigma", "change");
+        bool all = true;
+        for (int p = 0; p < N_PARAMS; ++p) {
+            if (r.identified[p]) {
+                std::printf("%-16s %12.5g %12.5g %12.3g %+8.1f %%  %s\n", param_key(p), r.nominal[p], r.value[p], r.sigma[p],
+                            100 * (r.value[p] / r.nominal[p] - 1), param_unit(p));
+            } else {
+                all = false;
+                std::printf("%-16s %12.5g %12s %12s %9s  not identified: %s\n", param_key(p), r.nominal[p], "-", "-", "-",
+                            r.why[p].c_str());
+            }
+        }
+        if (r.samples[0] + r.samples[1] + r.samples[2] == 0) {
+            std::printf("no sample to fit: the recording holds no excitation of the held payload (record one with "
+                        "./tandem hil run identify --log FILE)\n");
+        } else {
+            std::printf("residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
+                        r.rms[0], r.rms[1], r.rms[2], r.corr_time);
+        }
+        if (!json.empty()) {
+            nlohmann::json j;
+            j["log"] = log;
+            j["nominal_from"] = nominal_from;
+            j["samples"] = {r.samples[0], r.samples[1], r.samples[2]};
+            j["residual_rms_n"] = {r.rms[0], r.rms[1], r.rms[2]};
+            j["solve_s"] = r.solve_s;
+            j["iterations"] = r.iterations;
+            j["corr_time_samples"] = r.corr_time;
+            for (int p = 0; p < N_PARAMS; ++p) {
+                auto &e = j["parameters"][param_key(p)];
+                e["nominal"] = r.nominal[p];
+                e["identified"] = r.identified[p];
+                if (r.identified[p]) {
+                    e["value"] = r.value[p];
+                    e["sigma"] = r.sigma[p];
+                } else {
+                    e["why"] = r.why[p];
+                }
+            }
+            if (json == "-") {
+                std::printf("%s\n", j.dump(1).c_str());
+            } else {
+                std::ofstream(json) << j.dump(1) << "\n";
+            }
+        }
+        if (!out.empty()) {
+            std::ofstream f(out);
+            f << "# tandem_calibrate " << log << ": the identified model.* values (1 sigma in the description)\n";
+            f << "name,unit,default,min,max,description\n";
+            for (int p = 0; p < N_PARAMS; ++p) {
+                const tandem_param_info_t *in = schema(param_key(p));
+                if (r.identified[p] && in) {
+                    char row[256];
+                    std::snprintf(row, sizeof row, "%s,%s,%.6g,%g,%g,calibrated (1 sigma %.3g)\n", in->name, in->unit,
+                                  r.value[p], in->min, in->max, r.sigma[p]);
+                    f << row;
+                }
+            }
+            say("wrote " + out + (all ? "" : " (the identified parameters only)"));
+        }
+        if (!series.empty()) {
+            std::vector<double> pred[3];
+            predictions(sig, r.value, pred);
+            std::ofstream f(series);
+            f << "t,u1,model1,u2,model2,payload,model_payload\n";
+            for (size_t k = 0; k < sig.t.size(); ++k) {
+                auto cell = [&](bool ok, double v) { return ok ? std::to_string(v) : std::string(); };
+                f << sig.t[k] << "," << cell(sig.axis_ok[0][k], sig.u[0][k]) << "," << cell(sig.axis_ok[0][k], pred[0][k])
+                  << "," << cell(sig.axis_ok[1][k], sig.u[1][k]) << "," << cell(sig.axis_ok[1][k], pred[1][k]) << ","
+                  << cell(sig.payload_ok[k], r.value[M] * sig.am[k]) << "," << cell(sig.payload_ok[k], pred[2][k]) << "\n";
+            }
+        }
+        return all ? 0 : 3;
+    } catch (const InputError &e) {
+        std::fprintf(stderr, "tandem_calibrate: %s\n", e.what());
+        return 2;
+    } catch (const tandem::cli::UsageError &e) {
+        std::fprintf(stderr, "tandem_calibrate: %s\n", e.message.c_str());
+        return 2;
+    }
+}

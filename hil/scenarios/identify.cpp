@@ -1,0 +1,122 @@
+// identify: excite the held payload so that a calibration can tell every
+// parameter of the axes and the payload apart (tandem_calibrate reads the
+// log's bus traffic). All through the host commands a bench would use, each
+// checked by the controller's pre-flight before it moves anything, in turn
+// for scenario.hold seconds:
+//   - squeeze changes by +-20 % of ctl.f_in: the springs deflect while the
+//     payload stays, which tells the stiffnesses from the masses;
+//   - a random telegraph of target steps of scenario.disturbance: the arms
+//     and the payload accelerate hard (the masses, the viscous coefficients);
+//   - moves out and back at four speeds: the rail friction's viscous and
+//     Coulomb parts differ by how they grow with speed.
+// Judged: the whole excitation ran (every command accepted).
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "judge.hpp"
+#include "timing.hpp"
+
+extern "C" {
+#include "tandem_proto.h"
+}
+
+namespace tandem {
+namespace {
+
+// one event of the excitation: what, how much, how long to dwell after it
+struct Event {
+    enum Type { Squeeze, Step, Move } type;
+    double value, duration, dwell;
+};
+
+// the excitation's n-th event; deterministic (a fixed LFSR), repeating
+// every cycle of the three phases
+Event event_at(const Params &p, int n)
+{
+    const double f_in = p.get("ctl.f_in"), a = std::fabs(p.get("scenario.disturbance"));
+    const double d = std::min(0.04, 0.25 * std::min(p.get("ctl.travel_max"), -p.get("ctl.travel_min")));
+    static const double speeds[] = {2.0, 1.2, 0.7, 0.45};  // move durations (s) for d out and back
+    const int squeezes = 6, steps = 16, moves = 8, period = squeezes + steps + moves + 1;
+    const int k = n % period;
+    uint32_t lfsr = 0xACE1u + 977u * (uint32_t)n;  // a dwell and a sign per event, from its index
+    for (int i = 0; i < 16; ++i) {
+        lfsr = (lfsr >> 1) ^ (-(lfsr & 1u) & 0xB400u);
+    }
+    const double r = (lfsr & 0xFF) / 255.0;
+    if (k < squeezes) {
+        return {Event::Squeeze, f_in * (k % 2 == 0 ? 1.2 : 0.8), 0, 0.3 + p.get("ctl.squeeze_ramp")};
+    }
+    if (k == squeezes) {
+        return {Event::Squeeze, f_in, 0, 0.3 + p.get("ctl.squeeze_ramp")};
+    }
+    if (k < squeezes + 1 + steps) {
+        // a telegraph: the target sits at +a/2 or -a/2 and flips
+        const int j = k - squeezes - 1;
+        return {Event::Step, (j % 2 == 0 ? a : -a) * (j == 0 ? 0.5 : 1.0), 0, 0.15 + 0.3 * r};
+    }
+    const int j = k - squeezes - 1 - steps;
+    const double back = j == moves - 1 ? 0.5 * a : 0;  // the last move returns to the rest point
+    return {Event::Move, (j % 2 == 0 ? d : -d) + back, speeds[j / 2], 0.2};
+}
+
+class Identify : public Kind {
+public:
+    std::string name() const override { return "identify"; }
+    std::vector<std::string> check_keys() const override { return {}; }
+    double act(Host &host, const Params &p, double) const override
+    {
+        host.event("scenario", strf("identification: squeeze changes, target steps of %.3g mm, moves at four speeds, "
+                                    "for %.3g s", std::fabs(p.get("scenario.disturbance")) * 1e3, p.get("scenario.hold")));
+        return p.get("scenario.hold") + 3.0;
+    }
+    void tick(Host &host, const Params &p) const override
+    {
+        int &n = host.stage(), &next = host.timer();
+        const int now = host.since_action();
+        if (now < next || host.mode() != TANDEM_PROTO_HB_CTRL_STATE_HOLD_CHOICE ||
+            now * kPeriod > p.get("scenario.hold")) {
+            return;
+        }
+        const Event e = event_at(p, n);
+        switch (e.type) {
+        case Event::Squeeze:
+            host.param_write("ctl.f_in", e.value);
+            break;
+        case Event::Step:
+            host.step(e.value);
+            break;
+        case Event::Move:
+            host.param_write("ctl.move_duration", e.duration);
+            host.param_write("ctl.move_transition", 0.25 * e.duration);
+            host.move(e.value, false);
+            break;
+        }
+        ++n;
+        next = now + (int)std::lround((e.duration + e.dwell) / kPeriod) + 2;
+    }
+    void judge(const Record &r, const Checks &, Report &rep) const override
+    {
+        double lo = 1e9, hi = -1e9, vmax = 0;
+        for (int k = r.action_cycle; k < r.size(); ++k) {
+            lo = std::min(lo, r.samples[k].truth.x_m);
+            hi = std::max(hi, r.samples[k].truth.x_m);
+            vmax = std::max({vmax, std::fabs(r.samples[k].truth.v[0]), std::fabs(r.samples[k].truth.v[1])});
+        }
+        rep.figures()["payload_range_m"] = hi - lo;
+        rep.figures()["arm_speed_max_m_s"] = vmax;
+        rep.check(hi - lo > 0.5 * std::min(0.04, 0.25 * std::min(r.p.get("ctl.travel_max"), -r.p.get("ctl.travel_min"))),
+                  strf("the excitation ran: the payload moved over %.1f mm, the arms up to %.3f m/s", (hi - lo) * 1e3,
+                       vmax));
+    }
+};
+
+}  // namespace
+
+const Kind &identify_kind()
+{
+    static const Identify k;
+    return k;
+}
+
+}  // namespace tandem

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""./tandem calibrate LOG: fit the model.* parameters (springs, axes' masses and
+rail friction, payload mass) from a recording of the bus, on Ceres.
+
+LOG is a Tandem LCM log (its TANDEM_CAN channel), a candump -l capture, or a
+python-can capture (.log, .asc, .blf: converted to candump text first). The
+plant's truth in a log is never read. Record an excitation with
+`./tandem hil run identify --log id.lcm` (or the same on a bench).
+
+  ./tandem calibrate id.lcm --out cal.csv       then: ./tandem hil run vibration --params cal.csv
+  ./tandem calibrate capture.asc --plot plots/ --json
+
+Exit: 0 every parameter identified, 2 bad input, 3 some not identified (named, no value given).
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
+EXE = BUILD / "calibration" / "tandem_calibrate"
+
+
+def to_candump(path, out):
+    """A python-can capture as candump -l text (what tandem_calibrate reads)."""
+    import can
+    n = 0
+    with open(out, "w") as f:
+        try:
+            for m in can.LogReader(str(path)):
+                if m.is_extended_id or m.is_remote_frame or m.is_error_frame:
+                    continue
+                f.write(f"({m.timestamp:.6f}) can0 {m.arbitration_id:03X}#{bytes(m.data).hex().upper()}\n")
+                n += 1
+        except Exception as e:  # a corrupt capture: say so, do not crash
+            raise SystemExit(f"calibrate: cannot read the capture '{path}': {e}")
+    return n
+
+
+def plot(series_csv, out_dir, result):
+    import csv
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    rows = list(csv.DictReader(open(series_csv)))
+    t = np.array([float(r["t"]) for r in rows])
+
+    def col(name):
+        return np.array([float(r[name]) if r[name] else np.nan for r in rows])
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    chans = [("axis 1: motor force u_1", "u1", "model1"), ("axis 2: motor force u_2", "u2", "model2"),
+             ("payload: M x''_m", "payload", "model_payload")]
+    f, ax = plt.subplots(len(chans), 2, figsize=(14, 9), squeeze=False, gridspec_kw={"width_ratios": [3, 1]})
+    for r, (title, meas, mod) in enumerate(chans):
+        y, m = col(meas), col(mod)
+        ax[r][0].plot(t, y, ".", ms=1.5, label="measured")
+        ax[r][0].plot(t, m, ".", ms=1.0, label="model (fitted)")
+        ax[r][0].set_title(title, fontsize=9)
+        ax[r][0].set_ylabel("N")
+        ax[r][0].legend(fontsize=7, markerscale=6)
+        res = (y - m)[np.isfinite(y - m)]
+        ax[r][1].hist(res, bins=80)
+        ax[r][1].set_title(f"residual, rms {np.sqrt(np.mean(res ** 2)) if len(res) else 0:.4f} N", fontsize=9)
+    ax[-1][0].set_xlabel("t (s)")
+    f.suptitle(f"calibration of {result.get('log', '')}: measured against the fitted model")
+    f.tight_layout()
+    f.savefig(out / "calibration.png", dpi=80)
+    plt.close(f)
+    return out / "calibration.png"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("log", help="an LCM log, a candump -l capture or a python-can .log/.asc/.blf")
+    ap.add_argument("--out", help="write the identified model.* values as a parameter file (for --params)")
+    ap.add_argument("--plot", metavar="DIR", help="measured against model per channel, and the residuals (PNG)")
+    ap.add_argument("--json", action="store_true", help="print the result as JSON")
+    ap.add_argument("--init", help="nominal values (a parameter file); default: the log's, else params.csv's")
+    ap.add_argument("--cutoff", type=float, help="the low-pass every term goes through (Hz, default 25)")
+    ap.add_argument("--max-rel-sigma", type=float, help="the largest 1 sigma / value given (default 0.25)")
+    a = ap.parse_args()
+    log = Path(a.log)
+    if not log.exists():
+        print(f"calibrate: no file '{log}'", file=sys.stderr)
+        return 2
+    if not EXE.exists():
+        print(f"calibrate: {EXE} is not built (./tandem setup)", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as d:
+        src = log
+        if log.suffix.lower() in (".asc", ".blf"):
+            src = Path(d) / "capture.candump"
+            n = to_candump(log, src)
+            print(f"calibrate: {log.name}: {n} frames converted to candump text", file=sys.stderr)
+        cmd = [str(EXE), str(src)]
+        res_json = Path(d) / "r.json"
+        cmd += ["--json", str(res_json)]
+        for opt, v in (("--out", a.out), ("--init", a.init), ("--cutoff", a.cutoff), ("--max-rel-sigma", a.max_rel_sigma)):
+            if v is not None:
+                cmd += [opt, str(v)]
+        series = Path(d) / "series.csv"
+        if a.plot:
+            cmd += ["--series", str(series)]
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
+        if p.returncode == 2 or not res_json.exists():
+            return p.returncode or 2
+        result = json.loads(res_json.read_text())
+        print(json.dumps(result, indent=1) if a.json else p.stdout, end="" if not a.json else "\n")
+        if a.plot:
+            print(f"calibrate: plot {plot(series, a.plot, result)}", file=sys.stderr)
+        return p.returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())
