@@ -119,6 +119,11 @@ Recording read_lcm(const std::string &path)
         }
         lcm_eventlog_free_event(ev);
     }
+    {
+        const long at = std::ftell(log->f);
+        std::fseek(log->f, 0, SEEK_END);
+        r.truncated = std::ftell(log->f) > at;  // the reader stopped at something that is no event
+    }
     lcm_eventlog_destroy(log);
     if (events == 0) {
         throw InputError("'" + path + "' is an LCM log with no events in it (truncated?)");

@@ -139,6 +139,15 @@ int main(int argc, char **argv)
             nominal_from = init;
         }
         const auto cyc = cycles_of(rec);
+        if (rec.truncated) {
+            say("the log stops being readable after " + std::to_string(rec.frames.size()) +
+                " frames (truncated or corrupt): the frames before are used");
+        }
+        if (cyc.size() < 2000) {
+            throw InputError("'" + log + "' holds " + std::to_string(cyc.size()) + " control cycles only" +
+                             (rec.truncated ? " (it is truncated or corrupt)" : " (cut short, or truncated?)") +
+                             ": a calibration needs seconds of an excitation");
+        }
         char line[256];
         std::snprintf(line, sizeof line, "%zu frames (%s%s), %zu cycles; nominal values from %s", rec.frames.size(),
                       rec.kind.c_str(), rec.unreadable ? (", " + std::to_string(rec.unreadable) + " unreadable lines").c_str() : "",

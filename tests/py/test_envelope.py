@@ -6,10 +6,10 @@ import os
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_hil
+from conftest import ROOT, SCENARIOS as SCENARIO_DIR, run_hil
 from tandem_tools import lcmlog, sweep
 
-SCENARIOS = ["grasp", "vibration", "transport", "disturbed-transport", "step-force", "insert", "drop"]
+SCENARIOS = sorted(p.stem for p in SCENARIO_DIR.glob("*.scn"))  # what the spec's "all" runs
 # the names a refusal may give: the controller's statuses (DBC) or the HIL's scenario refusal
 NAMED = ("REFUSED_", "refused (the scenario, on this testbed)")
 
