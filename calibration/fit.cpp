@@ -17,58 +17,115 @@ const char *kUnits[N_PARAMS] = {"kg", "N/m", "N*s/m", "N*s/m", "N", "kg", "N/m",
 // the smallest scale a parameter is fitted on (a nominal of 0 still gets one)
 const double kFloor[N_PARAMS] = {0.1, 10, 0.1, 0.1, 0.1, 0.1, 10, 0.1, 0.1, 0.1, 0.01};
 
-// W a + k d + c d' + b v + f_c s - u, whitened (q: the parameters over their scales)
-struct AxisCost {
-    double a, d, dd, v, s, u, w;
-    const double *sc;
-    template <typename T>
-    bool operator()(const T *q, T *r) const
-    {
-        r[0] = (sc[0] * q[0] * a + sc[1] * q[1] * d + sc[2] * q[2] * dd + sc[3] * q[3] * v + sc[4] * q[4] * s - u) * w;
-        return true;
-    }
-};
+// The residuals are linear in the parameters: each is a row of constant
+// coefficients (its terms by the parameters' scales, whitened) less a
+// target, so the Jacobian is that row, given analytically. Rows go in chunks
+// (a few hundred residuals per Ceres block, not one block per sample: the
+// per-block overhead dominated the solve). The Huber loss is applied per
+// residual inside the chunk, as sqrt(rho(r^2)) with its sign: the same
+// objective, sum rho(r^2), that a HuberLoss on one-residual blocks minimises.
+constexpr double kHuber = 1.345;  // in units of the channel's sigma
+constexpr int kChunk = 512;
 
-// M x''_m - sum (k_i d_i + c_i d'_i), whitened
-struct PayloadCost {
-    double am, d1, dd1, d2, dd2, w;
-    const double *sc;
-    template <typename T>
-    bool operator()(const T *q1, const T *q2, const T *qm, T *r) const
+class Rows : public ceres::CostFunction {
+public:
+    Rows(std::vector<int> sizes, const bool *robust) : robust_(robust)
     {
-        r[0] = (sc[M] * qm[0] * am - (sc[K1] * q1[1] * d1 + sc[C1] * q1[2] * dd1) - (sc[K2] * q2[1] * d2 + sc[C2] * q2[2] * dd2)) * w;
+        for (int n : sizes) {
+            mutable_parameter_block_sizes()->push_back(n);
+            cols_ += n;
+        }
+    }
+    void add(const double *c, double y)
+    {
+        c_.insert(c_.end(), c, c + cols_);
+        y_.push_back(y);
+        set_num_residuals((int)y_.size());
+    }
+    bool full() const { return y_.size() >= (size_t)kChunk; }
+    bool Evaluate(double const *const *q, double *r, double **jac) const override
+    {
+        const auto &sizes = parameter_block_sizes();
+        for (size_t k = 0; k < y_.size(); ++k) {
+            const double *c = &c_[k * (size_t)cols_];
+            double raw = -y_[k];
+            for (size_t b = 0, off = 0; b < sizes.size(); off += (size_t)sizes[b], ++b) {
+                for (int j = 0; j < sizes[b]; ++j) {
+                    raw += c[off + (size_t)j] * q[b][j];
+                }
+            }
+            double slope = 1;  // d r / d raw
+            r[k] = raw;
+            if (*robust_ && std::fabs(raw) > kHuber) {
+                const double rt = std::sqrt(2 * kHuber * std::fabs(raw) - kHuber * kHuber);
+                r[k] = std::copysign(rt, raw);
+                slope = kHuber / rt;
+            }
+            for (size_t b = 0, off = 0; jac && b < sizes.size(); off += (size_t)sizes[b], ++b) {
+                for (int j = 0; jac[b] && j < sizes[b]; ++j) {
+                    jac[b][k * (size_t)sizes[b] + (size_t)j] = c[off + (size_t)j] * slope;
+                }
+            }
+        }
         return true;
     }
+
+private:
+    const bool *robust_;
+    int cols_ = 0;
+    std::vector<double> c_, y_;
 };
 
 struct Problem {
     double sc[N_PARAMS];
     double q[2][5], qm[1];
+    bool robust = false;  // the Huber loss on (off: the plain residuals, for the channels' rms)
     ceres::Problem problem;
     std::vector<ceres::ResidualBlockId> blocks[3];
+    long rows[3] = {0, 0, 0};
 };
 
 // the residual blocks of one pass, weighted 1 / sigma per channel
 void build(Problem &P, const Signals &s, const double sigma[3], bool robust)
 {
+    P.robust = robust;
     const size_t n = s.am.size();
-    for (int i = 0; i < 2; ++i) {
+    for (int ch = 0; ch < 3; ++ch) {
+        const bool axis = ch < 2;
+        std::vector<double *> params = axis ? std::vector<double *>{P.q[ch]} : std::vector<double *>{P.q[0], P.q[1], P.qm};
+        Rows *chunk = nullptr;
+        auto flush = [&] {
+            if (chunk) {
+                P.blocks[ch].push_back(P.problem.AddResidualBlock(chunk, nullptr, params));
+                chunk = nullptr;
+            }
+        };
+        const double w = 1 / sigma[ch];
         for (size_t k = 0; k < n; ++k) {
-            if (!s.axis_ok[i][k]) {
+            if (!(axis ? s.axis_ok[ch][k] : s.payload_ok[k])) {
                 continue;
             }
-            auto *cost = new ceres::AutoDiffCostFunction<AxisCost, 1, 5>(
-                new AxisCost{s.a[i][k], s.d[i][k], s.dd[i][k], s.v[i][k], s.s[i][k], s.u[i][k], 1 / sigma[i], P.sc + 5 * i});
-            P.blocks[i].push_back(P.problem.AddResidualBlock(cost, robust ? new ceres::HuberLoss(1.345) : nullptr, P.q[i]));
+            if (!chunk) {
+                chunk = new Rows(axis ? std::vector<int>{5} : std::vector<int>{5, 5, 1}, &P.robust);
+            }
+            if (axis) {
+                const double *sc = P.sc + 5 * ch;
+                const double c[5] = {s.a[ch][k] * sc[0] * w, s.d[ch][k] * sc[1] * w, s.dd[ch][k] * sc[2] * w,
+                                     s.v[ch][k] * sc[3] * w, s.s[ch][k] * sc[4] * w};
+                chunk->add(c, s.u[ch][k] * w);
+            } else {
+                const double *sc = P.sc;
+                const double c[11] = {0, -s.d[0][k] * sc[K1] * w, -s.dd[0][k] * sc[C1] * w, 0, 0,
+                                      0, -s.d[1][k] * sc[K2] * w, -s.dd[1][k] * sc[C2] * w, 0, 0,
+                                      s.am[k] * sc[M] * w};
+                chunk->add(c, 0);
+            }
+            ++P.rows[ch];
+            if (chunk->full()) {
+                flush();
+            }
         }
-    }
-    for (size_t k = 0; k < n; ++k) {
-        if (!s.payload_ok[k]) {
-            continue;
-        }
-        auto *cost = new ceres::AutoDiffCostFunction<PayloadCost, 1, 5, 5, 1>(
-            new PayloadCost{s.am[k], s.d[0][k], s.dd[0][k], s.d[1][k], s.dd[1][k], 1 / sigma[2], P.sc});
-        P.blocks[2].push_back(P.problem.AddResidualBlock(cost, robust ? new ceres::HuberLoss(1.345) : nullptr, P.q[0], P.q[1], P.qm));
+        flush();
     }
     for (int i = 0; i < 2; ++i) {
         for (int j = 0; j < 5 && P.problem.HasParameterBlock(P.q[i]); ++j) {
@@ -86,9 +143,11 @@ std::vector<double> channel_residuals(Problem &P, int ch, double sigma)
     std::vector<double> out;
     ceres::Problem::EvaluateOptions eo;
     eo.residual_blocks = P.blocks[ch];
-    eo.apply_loss_function = false;
+    const bool robust = P.robust;
+    P.robust = false;
     double cost;
     P.problem.Evaluate(eo, &cost, &out, nullptr, nullptr);
+    P.robust = robust;
     for (double &r : out) {
         r *= sigma;
     }
@@ -157,13 +216,14 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
         P->qm[0] = qm0;
         build(*P, s, sigma, o.robust && pass == 1);
         for (int ch = 0; ch < 3; ++ch) {
-            res.samples[ch] = (long)P->blocks[ch].size();
+            res.samples[ch] = P->rows[ch];
         }
         if (res.samples[0] + res.samples[1] + res.samples[2] == 0) {
             break;
         }
         ceres::Solver::Options so;
-        so.linear_solver_type = ceres::DENSE_QR;
+        so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+        so.num_threads = 2;
         so.logging_type = ceres::SILENT;
         so.max_num_iterations = 100;
         so.function_tolerance = 1e-12;
@@ -203,6 +263,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
                 first.push_back(b == P->qm ? M : (b == P->q[0] ? W1 : W2));
             }
         }
+        P->robust = false;  // the covariance of the whitened residuals (Gaussian noise: Huber's quadratic part)
         P->problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
         Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(J.num_rows, N_PARAMS);
         std::vector<int> col_of;  // Jacobian column -> parameter

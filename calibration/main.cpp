@@ -2,6 +2,7 @@
 // payload from what a bench records on its bus (a candump -l capture, or the
 // TANDEM_CAN channel of a Tandem LCM log; see fit.hpp for the equations).
 #include <cmath>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -33,10 +34,34 @@ void usage(FILE *o)
                  "  --out FILE          write the identified model.* values as a parameter file (for --params)\n"
                  "  --json FILE         write the result as JSON ('-' for stdout)\n"
                  "  --series FILE       write the used samples, measured and modelled, as CSV (for plots)\n"
+                 "  --regressors FILE   write every term of the equations at every sample, as CSV (to solve the\n"
+                 "                      same residuals elsewhere: tools/bench_calibration.py)\n"
                  "  --cutoff HZ         the low-pass every term goes through (default 25)\n"
                  "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value is not given (default 0.25)\n"
                  "  --quiet             no progress lines\n"
                  "  Exit: 0 every parameter identified; 2 bad input; 3 some not identified (named, no value given).\n");
+}
+
+// the terms of both axes' equations and the payload's at every sample, with
+// where each equation is used (ok1, ok2, okm)
+void write_regressors(const Signals &s, const std::string &path)
+{
+    std::ofstream f(path);
+    f.precision(17);
+    f << "t,ok1,a1,d1,dd1,v1,s1,u1,ok2,a2,d2,dd2,v2,s2,u2,okm,am\n";
+    for (size_t k = 0; k < s.t.size(); ++k) {
+        f << s.t[k];
+        for (int i = 0; i < 2; ++i) {
+            f << "," << (int)s.axis_ok[i][k];
+            for (const auto *x : {&s.a[i], &s.d[i], &s.dd[i], &s.v[i], &s.s[i], &s.u[i]}) {
+                f << "," << (*x)[k];
+            }
+        }
+        f << "," << (int)s.payload_ok[k] << "," << s.am[k] << "\n";
+    }
+    if (!f) {
+        throw InputError("cannot write '" + path + "'");
+    }
 }
 
 std::map<std::string, double> schema_defaults()
@@ -86,7 +111,7 @@ int main(int argc, char **argv)
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
     }
-    std::string log = argv[1], init, out, json, series;
+    std::string log = argv[1], init, out, json, series, regressors;
     SignalOptions so;
     FitOptions fo;
     bool quiet = false;
@@ -102,6 +127,8 @@ int main(int argc, char **argv)
                 json = a.value(o);
             } else if (o == "--series") {
                 series = a.value(o);
+            } else if (o == "--regressors") {
+                regressors = a.value(o);
             } else if (o == "--cutoff") {
                 so.cutoff_hz = a.number(o, 1, 200);
             } else if (o == "--max-rel-sigma") {
@@ -162,7 +189,12 @@ int main(int argc, char **argv)
             nominal[p] = nom[param_key(p)];
         }
         say("fitting on Ceres (two passes: the channels' noise, then whitened with a Huber loss) ...");
+        const auto t_fit = std::chrono::steady_clock::now();
         const FitResult r = fit(sig, nominal, fo);
+        const double fit_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_fit).count();
+        if (!regressors.empty()) {
+            write_regressors(sig, regressors);
+        }
         std::snprintf(line, sizeof line, "samples used: axis 1 %ld, axis 2 %ld, payload %ld; %d iterations in %.3f s",
                       r.samples[0], r.samples[1], r.samples[2], r.iterations, r.solve_s);
         say(line);
@@ -193,6 +225,7 @@ int main(int argc, char **argv)
             j["samples"] = {r.samples[0], r.samples[1], r.samples[2]};
             j["residual_rms_n"] = {r.rms[0], r.rms[1], r.rms[2]};
             j["solve_s"] = r.solve_s;
+            j["fit_s"] = fit_s;  // building the problem, both passes and the covariance
             j["iterations"] = r.iterations;
             j["corr_time_samples"] = r.corr_time;
             for (int p = 0; p < N_PARAMS; ++p) {

@@ -83,6 +83,16 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
             out.push_back(strf("ctl.press_limit = %.6g: 1.25 times the press force", limit));
         }
     }
+    // identify: the squeeze goes up by a quarter, or by what half of the
+    // springs' and the currents' headroom allows (never below the set one)
+    // the drives' force for the springs (the current limit less the headroom kept)
+    const double force_room = p.get("ctl.current_headroom") * p.get("model.current_limit") * p.get("model.force_per_amp");
+    double up = std::min(1.25 * t.f_in, p.range("ctl.f_in").second);
+    for (int i = 0; i < 2; ++i) {
+        const double fc = p.get(i == 0 ? "model.coulomb1" : "model.coulomb2");
+        up = std::min({up, t.f_in + 0.5 * (t.defl_limit * t.k[i] - t.f_in), t.f_in + 0.5 * (force_room - fc - t.f_in)});
+    }
+    set("scenario.squeeze_up", std::max(up, t.f_in), "1.25 ctl.f_in, or what the springs' and currents' headroom allows");
     // vibration: the arms' initial errors (their share of K_pm d over k_i)
     // must stand 20 times above the deflection sensor's noise floor, the
     // payload's 20 times above the position sensor's, so that the settling
@@ -91,7 +101,6 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
     // (K_pi share K_pm d / k_i) inside half of the current headroom
     double needed = 20 * t.noise_pos;
     double cap = 0.2 * p.get("ctl.travel_max");
-    const double force_room = p.get("ctl.current_headroom") * p.get("model.current_limit") * p.get("model.force_per_amp");
     for (int i = 0; i < 2; ++i) {
         if (t.sh_fb[i] > 1e-9) {
             const double W = p.get(i == 0 ? "model.W1" : "model.W2");

@@ -54,6 +54,7 @@ public:
     int mode() const override { return mode_; }
     int &stage() override { return stage_; }
     int &timer() override { return timer_; }
+    double &memo() override { return memo_; }
     int since_action() const override { return since_action_; }
 
 private:
@@ -89,6 +90,7 @@ private:
     int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1, stale_ = 0, refused_cycle_ = -1;
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
     int stage_ = 0, timer_ = 0, since_action_ = 0;
+    double memo_ = 0;
     bool stand_removed_ = false, killed_ = false, gave_up_ = false;
     std::chrono::steady_clock::time_point wall0_;
 };

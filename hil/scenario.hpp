@@ -41,6 +41,8 @@ public:
     // Numbers the kind keeps between calls (0 at the action): a stage, a time (cycles).
     virtual int &stage() = 0;
     virtual int &timer() = 0;
+    // A value the kind keeps between calls (0 at the action).
+    virtual double &memo() = 0;
     // Cycles since the action.
     virtual int since_action() const = 0;
 };

@@ -101,6 +101,11 @@ def main():
     swm = {w: statistics.median(v) for w, v in sw.items()}
     cycles = json.loads(hil_report("inproc"))["cycles"]
 
+    print(f"calibration, Ceres vs scipy least_squares on a 60 s identify log ({a.repeats} interleaved repeats)...",
+          flush=True)
+    import bench_calibration
+    cal = bench_calibration.figures(BUILD, a.repeats)
+
     lines = [
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {os.cpu_count()} cores "
         f"(`./tandem bench --repeats {a.repeats}`); medians of interleaved repeats.",
@@ -124,6 +129,8 @@ def main():
         f"| `./tandem sweep` (envelope spec, {n_runs} runs, in-process HIL runs) | 1 worker | 2 workers | 2 / 1 |",
         "|---|---|---|---|",
         f"| runs per wall-second | {swm[1]:.1f} | {swm[2]:.1f} | {swm[2] / swm[1]:.2f} |",
+        "",
+        *bench_calibration.table(cal),
     ]
     text = "\n".join(lines)
     print()

@@ -64,9 +64,11 @@ def plot(series_csv, out_dir, result):
         ax[r][0].set_title(title, fontsize=9)
         ax[r][0].set_ylabel("N")
         ax[r][0].legend(fontsize=7, markerscale=6)
+        ax[r][0].set_xlim(t[0], t[-1])  # one time axis for all three (gaps: samples not used)
         res = (y - m)[np.isfinite(y - m)]
         ax[r][1].hist(res, bins=80)
         ax[r][1].set_title(f"residual, rms {np.sqrt(np.mean(res ** 2)) if len(res) else 0:.4f} N", fontsize=9)
+        ax[r][1].set_xlabel("N")
     ax[-1][0].set_xlabel("t (s)")
     f.suptitle(f"calibration of {result.get('log', '')}: measured against the fitted model")
     f.tight_layout()

@@ -75,9 +75,7 @@ class Controller:
             m = self.bus.recv(0.1)
             if m is not None and m.arbitration_id == REPLY.frame_id:
                 r = REPLY.decode(m.data, decode_choices=False)
-                if r["seq"] == self.seq and r["opcode"] == CMD.get_signal_by_name("opcode").choices.get(opcode, opcode):
-                    return r
-                if r["seq"] == self.seq:
+                if r["seq"] == self.seq:  # the reply to this request, not a stale one
                     return r
         return None
 

@@ -3,7 +3,7 @@
 // log's bus traffic). All through the host commands a bench would use, each
 // checked by the controller's pre-flight before it moves anything, in turn
 // for scenario.hold seconds:
-//   - squeeze changes by +-20 % of ctl.f_in: the springs deflect while the
+//   - the squeeze up to scenario.squeeze_up and back: the springs deflect while the
 //     payload stays, which tells the stiffnesses from the masses;
 //   - a random telegraph of target steps of scenario.disturbance: the arms
 //     and the payload accelerate hard (the masses, the viscous coefficients);
@@ -32,9 +32,9 @@ struct Event {
 
 // the excitation's n-th event; deterministic (a fixed LFSR), repeating
 // every cycle of the three phases
-Event event_at(const Params &p, int n)
+Event event_at(const Params &p, double base, int n)
 {
-    const double f_in = p.get("ctl.f_in"), a = std::fabs(p.get("scenario.disturbance"));
+    const double a = std::fabs(p.get("scenario.disturbance"));
     const double d = std::min(0.04, 0.25 * std::min(p.get("ctl.travel_max"), -p.get("ctl.travel_min")));
     static const double speeds[] = {2.0, 1.2, 0.7, 0.45};  // move durations (s) for d out and back
     const int squeezes = 6, steps = 16, moves = 8, period = squeezes + steps + moves + 1;
@@ -44,11 +44,14 @@ Event event_at(const Params &p, int n)
         lfsr = (lfsr >> 1) ^ (-(lfsr & 1u) & 0xB400u);
     }
     const double r = (lfsr & 0xFF) / 255.0;
+    // base: the set squeeze. It goes up (scenario.squeeze_up, derived) and back,
+    // never below the set one: a model not yet calibrated may underrate the
+    // payload's weight, and the set squeeze is the one the user gave a margin to.
     if (k < squeezes) {
-        return {Event::Squeeze, f_in * (k % 2 == 0 ? 1.2 : 0.8), 0, 0.3 + p.get("ctl.squeeze_ramp")};
+        return {Event::Squeeze, k % 2 == 0 ? p.get("scenario.squeeze_up") : base, 0, 0.3 + p.get("ctl.squeeze_ramp")};
     }
     if (k == squeezes) {
-        return {Event::Squeeze, f_in, 0, 0.3 + p.get("ctl.squeeze_ramp")};
+        return {Event::Squeeze, base, 0, 0.3 + p.get("ctl.squeeze_ramp")};
     }
     if (k < squeezes + 1 + steps) {
         // a telegraph: the target sits at +a/2 or -a/2 and flips
@@ -68,6 +71,7 @@ public:
     {
         host.event("scenario", strf("identification: squeeze changes, target steps of %.3g mm, moves at four speeds, "
                                     "for %.3g s", std::fabs(p.get("scenario.disturbance")) * 1e3, p.get("scenario.hold")));
+        host.memo() = p.get("ctl.f_in");  // the set squeeze (writes change ctl.f_in)
         return p.get("scenario.hold") + 3.0;
     }
     void tick(Host &host, const Params &p) const override
@@ -78,7 +82,7 @@ public:
             now * kPeriod > p.get("scenario.hold")) {
             return;
         }
-        const Event e = event_at(p, n);
+        const Event e = event_at(p, host.memo(), n);
         switch (e.type) {
         case Event::Squeeze:
             host.param_write("ctl.f_in", e.value);

@@ -2,62 +2,12 @@
 model the controller runs on. The truth a test holds the fit against is the
 plant's parameters, which the calibration never reads."""
 import json
-import math
 import subprocess
 
 import pytest
 
-from conftest import BUILD, ROOT, run_hil
-
-CAL = BUILD / "calibration" / "tandem_calibrate"
-CLI = [str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "calibrate_cli.py")]
-
-# the testbed as it really is, 10-40 % off params.csv's nominal values ...
-TRUTH = {"plant.k1": 1000, "plant.k2": 900, "plant.c1": 2.6, "plant.c2": 1.4, "plant.carriage_mass": 1.12,
-         "plant.viscous": 2.6, "plant.coulomb": 1.1, "plant.payload_mass": 0.65}
-# ... and the controller on the nominal model (model.* follows plant.* unless set)
-NOMINAL = {"model.k1": 800, "model.k2": 1200, "model.c1": 2, "model.c2": 2, "model.W1": 4.7479, "model.W2": 4.7479,
-           "model.viscous1": 2, "model.viscous2": 2, "model.coulomb1": 1.5, "model.coulomb2": 1.5, "model.M": 0.6,
-           "model.m_payload": 0.5}
-
-
-def sets(d):
-    return [a for k, v in d.items() for a in ("--set", f"{k}={v}")]
-
-
-def truth_values(p=None):
-    """What each fitted parameter really is on the TRUTH testbed (from plant.*):
-    W = m_c + J / r^2, r = lead / 2 pi; M = payload + both pads."""
-    from theory import DBC  # noqa: F401  (the schema's defaults come with params.csv)
-    defaults = {}
-    import csv
-    with open(ROOT / "firmware" / "params" / "params.csv") as f:
-        for row in csv.DictReader(line for line in f if not line.startswith("#")):
-            defaults[row["name"]] = float(row["default"])
-    q = dict(defaults, **TRUTH, **(p or {}))
-    r = q["plant.lead"] / (2 * math.pi)
-    W = q["plant.carriage_mass"] + q["plant.rotor_inertia"] / r ** 2
-    return {"model.W1": W, "model.W2": W, "model.k1": q["plant.k1"], "model.k2": q["plant.k2"],
-            "model.c1": q["plant.c1"], "model.c2": q["plant.c2"], "model.viscous1": q["plant.viscous"],
-            "model.viscous2": q["plant.viscous"], "model.coulomb1": q["plant.coulomb"],
-            "model.coulomb2": q["plant.coulomb"], "model.M": q["plant.payload_mass"] + 2 * q["plant.pad_mass"]}
-
-
-# the issue's bounds on each parameter's error
-BOUND = {"k": 0.01, "W": 0.03, "M": 0.03, "c": 0.10, "viscous": 0.10, "coulomb": 0.15}
-
-
-def bound(key):
-    name = key.split(".")[1].rstrip("12")
-    return BOUND[name]
-
-
-def calibrate(path, *args):
-    p = subprocess.run([str(CAL), str(path), "--json", "-", "--quiet", *args], capture_output=True, text=True,
-                       timeout=300)
-    j = json.loads(p.stdout[p.stdout.index("{"):]) if "{" in p.stdout else None
-    return p, j
-
+from calib import CLI, NOMINAL, TRUTH, bound, calibrate, sets, truth_values
+from conftest import run_hil
 
 @pytest.fixture(scope="module")
 def identify_logs(tmp_path_factory):
@@ -191,3 +141,22 @@ def test_a_calibrated_model_brings_a_scenario_back_to_the_theory(round_trip_mode
         # the arms' error system is off its designed poles by more than the 20 % band
         assert abs(f0["arm_settle_s"] / f0["expected_arm_settle_s"] - 1) > 0.2
         assert abs(f1["arm_settle_s"] / f1["expected_arm_settle_s"] - 1) <= 0.2
+
+
+def test_a_long_identify_run_keeps_its_squeeze_around_the_set_one_and_the_payload(tmp_path):
+    """60 s of excitation (three periods of squeeze changes up by 25 % and
+    back): the pads' normal force returns to the set squeeze after each
+    period, it does not drift (it once shrank 4 % a period until the payload
+    slipped out), and it never goes below the set squeeze."""
+    import numpy as np
+    from tandem_tools import lcmlog
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", "--set", "scenario.hold=60", *sets(TRUTH), *sets(NOMINAL))
+    assert r.rc == 0, r.out
+    assert not r.report["payload_dropped"]
+    msgs, _ = lcmlog.read(r.log)
+    n = np.array([(s.cycle, s.n1) for s in msgs["TANDEM_TRUTH"]])
+    medians = [np.median(n[(n[:, 0] >= w) & (n[:, 0] < w + 5000), 1]) for w in range(5000, 60000, 5000)]
+    # the squeeze the law holds on the nominal model (not 8 N: its k is off), the same in every window
+    assert max(medians) / min(medians) < 1.02, medians
+    assert min(n[n[:, 0] > 5000, 1]) > 0.85 * min(medians)  # the fast moves take some (inertia), not the squeeze
+    assert max(n[:, 1]) > 1.2 * max(medians)  # and it did go up

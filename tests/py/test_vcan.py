@@ -12,6 +12,7 @@ import can
 import cantools
 import pytest
 
+from calib import NOMINAL, TRUTH, bound, calibrate, sets, truth_values
 from conftest import BUILD, HIL, ROOT, run_hil
 
 DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
@@ -50,6 +51,7 @@ def guest_runs(request):
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     script = ROOT / "tests" / "vm" / "guest_suite.sh"
+    (out / "identify.args").write_text(" ".join(sets(TRUTH) + sets(NOMINAL)) + "\n")
     t0 = time.monotonic()
     if kernel_has_vcan():
         p = subprocess.run(["sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=900)
@@ -116,6 +118,19 @@ def test_a_candump_capture_decodes_to_the_signals_the_lcm_log_holds(guest_runs):
     for c, s in zip(cmds, states):
         assert c["current1"] == pytest.approx(s.u1 / force_per_amp, abs=6e-4)
         assert c["current2"] == pytest.approx(s.u2 / force_per_amp, abs=6e-4)
+
+
+def test_a_candump_capture_of_an_identify_run_on_vcan0_calibrates_the_testbed(guest_runs):
+    """The calibration reads the capture only (no LCM log was written in the
+    guest); the truth is the testbed the run was set to, off nominal."""
+    out, _ = guest_runs
+    assert (out / "identify.rc").read_text().strip() == "0", (out / "identify.out").read_text()
+    assert not list(out.glob("identify*.lcm"))
+    p, j = calibrate(out / "identify.candump.log", "--init", str(ROOT / "firmware" / "params" / "params.csv"))
+    assert p.returncode == 0, p.stdout + p.stderr
+    for k, t in truth_values().items():
+        e = j["parameters"][k]
+        assert e["value"] == pytest.approx(t, rel=bound(k)), (k, e, t)
 
 
 def test_replaying_the_capture_into_the_firmware_reproduces_its_commands_bit_for_bit(guest_runs):

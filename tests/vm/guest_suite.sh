@@ -1,6 +1,8 @@
 #!/bin/sh
 # Runs inside the vcan VM (or natively where the kernel has vcan): the HIL
-# scenarios over socketcan:vcan0, with a candump capture of the transport run.
+# scenarios over socketcan:vcan0, with a candump capture of the transport run,
+# and an identify run (on the testbed that $OUT/identify.args sets) captured for
+# the calibration.
 # $1: output folder (writable), $2: noise seed
 set -u
 OUT="$1"; SEED="$2"
@@ -23,6 +25,18 @@ for s in step-force drop; do
      --log "$OUT/$s.lcm" --report "$OUT/$s.json" > "$OUT/$s.out" 2>&1
   echo $? > "$OUT/$s.rc"
 done
+# the identify run as a bench records it: candump on the bus, nothing else
+if [ -f "$OUT/identify.args" ]; then
+  candump -r 8388608 -L vcan0 > "$OUT/identify.candump.log" &
+  CD=$!
+  sleep 0.5
+  # shellcheck disable=SC2046  # one --set KEY=VALUE per word
+  "$HIL" run "$ROOT/hil/scenarios/identify.scn" --bus socketcan:vcan0 --seed "$SEED" --quiet \
+     $(cat "$OUT/identify.args") --report "$OUT/identify.json" > "$OUT/identify.out" 2>&1
+  echo $? > "$OUT/identify.rc"
+  sleep 0.5
+  kill $CD
+fi
 # python-can's logger on vcan0 while a run goes on
 "$PY" -m can.logger -i socketcan -c vcan0 -f "$OUT/pycan.log" > /dev/null 2>&1 &
 LG=$!

@@ -1,0 +1,26 @@
+"""What the calibration tests share: a testbed off nominal (the truth), the
+controller's nominal model, what each fitted parameter really is, the issue's
+bounds, and a run of tandem_calibrate."""
+import json
+import subprocess
+
+from conftest import BUILD, ROOT
+from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values  # noqa: F401  (the tests' testbed)
+
+CAL = BUILD / "calibration" / "tandem_calibrate"
+CLI = [str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "calibrate_cli.py")]
+
+# the issue's bounds on each parameter's error
+BOUND = {"k": 0.01, "W": 0.03, "M": 0.03, "c": 0.10, "viscous": 0.10, "coulomb": 0.15}
+
+
+def bound(key):
+    name = key.split(".")[1].rstrip("12")
+    return BOUND[name]
+
+
+def calibrate(path, *args):
+    p = subprocess.run([str(CAL), str(path), "--json", "-", "--quiet", *args], capture_output=True, text=True,
+                       timeout=300)
+    j = json.loads(p.stdout[p.stdout.index("{"):]) if "{" in p.stdout else None
+    return p, j

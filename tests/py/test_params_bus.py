@@ -1,0 +1,64 @@
+"""./tandem params over the hub: a live controller's parameters written and
+read back as a bench does it (HOST_CMD PARAM_WRITE / PARAM_READ), a bad file
+refused before anything is sent."""
+import subprocess
+import sys
+import time
+
+from conftest import BUILD, ROOT, SCENARIOS
+
+TOOL = [sys.executable, str(ROOT / "tools" / "params_tool.py")]
+
+
+def params(*args):
+    return subprocess.run([*TOOL, *args], capture_output=True, text=True, timeout=120)
+
+
+def values(path):
+    out = {}
+    for line in path.read_text().splitlines()[1:]:
+        col = line.split(",")
+        out[col[0]] = float(col[2])
+    return out
+
+
+def test_params_written_over_the_hub_read_back_and_a_bad_value_changes_nothing(tmp_path, hub):
+    bus = f"hub:127.0.0.1:{hub}"
+    # a held payload on a realtime run: the controller holds still for 12 s
+    run = subprocess.Popen([str(BUILD / "hil" / "tandem_hil"), "run", str(SCENARIOS / "step-force.scn"), "--bus", bus,
+                            "--realtime", "--set", "scenario.hold=12", "--report", str(tmp_path / "r.json")],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(3.0)  # past the grasp
+        before = tmp_path / "before.csv"
+        p = params("read", str(before), "--bus", bus)
+        assert p.returncode == 0, p.stderr
+        old = values(before)
+        assert old["model.k1"] == 800 and old["ctl.f_in"] == 8  # params.csv's defaults, off the wire
+        # a calibration's rows (params.csv's format; model.* only, near the testbed's)
+        cal = tmp_path / "cal.csv"
+        cal.write_text("name,unit,default,min,max,description\n"
+                       "model.k1,N/m,812.5,100,20000,fitted\nmodel.c2,N*s/m,2.25,0,20,fitted\n"
+                       "model.coulomb1,N,1.375,0,5,fitted\n")
+        p = params("write", str(cal), "--bus", bus)
+        assert p.returncode == 0, p.stderr
+        assert "3 parameters written and read back" in p.stderr
+        after = tmp_path / "after.csv"
+        assert params("read", str(after), "--bus", bus).returncode == 0
+        new = values(after)
+        assert (new["model.k1"], new["model.c2"], new["model.coulomb1"]) == (812.5, 2.25, 1.375)
+        assert {k: v for k, v in new.items() if k not in ("model.k1", "model.c2", "model.coulomb1")} == \
+            {k: v for k, v in old.items() if k not in ("model.k1", "model.c2", "model.coulomb1")}
+        # one row out of params.csv's range: refused, the key named, nothing sent
+        bad = tmp_path / "bad.csv"
+        bad.write_text("name,unit,default,min,max,description\nmodel.k2,N/m,950,100,20000,\n"
+                       "model.M,kg,900,0.01,100,a typo\n")
+        p = params("write", str(bad), "--bus", bus)
+        assert p.returncode == 2
+        assert "'model.M' = 900 is out of range" in p.stderr and "nothing was written" in p.stderr
+        again = tmp_path / "again.csv"
+        assert params("read", str(again), "--bus", bus).returncode == 0
+        assert values(again) == new  # model.k2 of the same file was not written either
+    finally:
+        run.terminate()
+        run.wait(timeout=30)

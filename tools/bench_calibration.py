@@ -1,0 +1,108 @@
+"""The calibration benchmark (./tandem bench): a 60 s identify log fitted by
+tandem_calibrate on Ceres, and the same residuals (the terms it writes with
+--regressors, the same scales, bounds, two passes and Huber loss) solved with
+scipy.optimize.least_squares, timed side by side, both held against the truth.
+"""
+import json
+import math
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values
+
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = ["model.W1", "model.k1", "model.c1", "model.viscous1", "model.coulomb1",
+        "model.W2", "model.k2", "model.c2", "model.viscous2", "model.coulomb2", "model.M"]
+FLOOR = [0.1, 10, 0.1, 0.1, 0.1, 0.1, 10, 0.1, 0.1, 0.1, 0.01]  # as calibration/fit.cpp
+def design(reg, scale):
+    """the whitening-free design matrix and targets of all three channels"""
+    r = reg
+    ok = [r["ok1"] > 0, r["ok2"] > 0, r["okm"] > 0]
+    rows, ys, ch = [], [], []
+    for i in (0, 1):
+        n = int(ok[i].sum())
+        A = np.zeros((n, 11))
+        for j, term in enumerate(("a", "d", "dd", "v", "s")):
+            A[:, 5 * i + j] = r[f"{term}{i + 1}"][ok[i]] * scale[5 * i + j]
+        rows.append(A), ys.append(r[f"u{i + 1}"][ok[i]]), ch.append(np.full(n, i))
+    m = ok[2]
+    A = np.zeros((int(m.sum()), 11))
+    A[:, 10] = r["am"][m] * scale[10]
+    for i in (0, 1):
+        A[:, 5 * i + 1] = -r[f"d{i + 1}"][m] * scale[5 * i + 1]
+        A[:, 5 * i + 2] = -r[f"dd{i + 1}"][m] * scale[5 * i + 2]
+    rows.append(A), ys.append(np.zeros(len(A))), ch.append(np.full(len(A), 2))
+    return np.vstack(rows), np.concatenate(ys), np.concatenate(ch)
+
+
+def scipy_fit(reg, nominal):
+    """tandem_calibrate's two passes on scipy: the channels' noise from a plain
+    fit, then whitened with a Huber loss (f_scale 1.345, as Ceres' HuberLoss)"""
+    scale = [max(abs(nominal[k]), f) for k, f in zip(KEYS, FLOOR)]
+    A, y, ch = design(reg, scale)
+    q, sigma = np.ones(11), np.full(3, 0.1)
+    for robust in (False, True):
+        w = 1 / sigma[ch]
+        Aw, yw = A * w[:, None], y * w
+        res = least_squares(lambda x: Aw @ x - yw, q, jac=lambda x: Aw, bounds=(0, np.inf), method="trf",
+                            loss="huber" if robust else "linear", f_scale=1.345, ftol=1e-12, xtol=1e-12, gtol=1e-12)
+        q = res.x
+        r = A @ q - y
+        sigma = np.array([math.sqrt(np.mean(r[ch == c] ** 2)) for c in range(3)])
+    return list(q * scale)
+
+
+def figures(build, repeats=3):
+    with tempfile.TemporaryDirectory(prefix="tandem-bench-cal-") as tmp:
+        return measure(build, Path(tmp), repeats)
+
+
+def measure(build, tmp, repeats):
+    log, reg = tmp / "id60.lcm", tmp / "reg.csv"
+    subprocess.run([str(build / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / "identify.scn"),
+                    "--bus", "inproc", "--set", "scenario.hold=60", *sets(TRUTH), *sets(NOMINAL), "--log", str(log),
+                    "--quiet"], check=True, capture_output=True)
+    ceres_fit, ceres_solve, scipy_s, j = [], [], [], None
+    for _ in range(repeats):
+        p = subprocess.run([str(build / "calibration" / "tandem_calibrate"), str(log), "--json", "-", "--quiet",
+                            "--regressors", str(reg)], capture_output=True, text=True, check=True)
+        j = json.loads(p.stdout[p.stdout.index("{"):])
+        ceres_fit.append(j["fit_s"]), ceres_solve.append(j["solve_s"])
+        data = np.genfromtxt(reg, delimiter=",", names=True)
+        nominal = {k: j["parameters"][k]["nominal"] for k in KEYS}
+        t0 = time.perf_counter()
+        sp = scipy_fit(data, nominal)
+        scipy_s.append(time.perf_counter() - t0)
+    t = [truth_values()[k] for k in KEYS]
+    ceres_v = [j["parameters"][k]["value"] for k in KEYS]
+    err = lambda v: max(abs(a / b - 1) for a, b in zip(v, t))  # noqa: E731
+    diff = max(abs(a / b - 1) for a, b in zip(sp, ceres_v))
+    return {"seconds": 60, "samples": sum(j["samples"]), "cycles": int(len(data)),
+            "ceres_fit_s": statistics.median(ceres_fit), "ceres_solve_s": statistics.median(ceres_solve),
+            "scipy_s": statistics.median(scipy_s), "ceres_err": err(ceres_v), "scipy_err": err(sp),
+            "ceres_vs_scipy": diff}
+
+
+def table(f):
+    return [
+        f"| calibration fit, 60 s identify log ({f['cycles']} cycles, {f['samples']} residuals) | Ceres "
+        f"(`tandem_calibrate`) | scipy `least_squares` (same residuals) | scipy / Ceres |",
+        "|---|---|---|---|",
+        f"| solving, both passes | {f['ceres_solve_s']:.3f} s | {f['scipy_s']:.3f} s | "
+        f"{f['scipy_s'] / f['ceres_solve_s']:.2f} |",
+        f"| the whole fit (problem built, solved, covariance) | {f['ceres_fit_s']:.3f} s | | |",
+        f"| largest error against the truth (11 parameters) | {100 * f['ceres_err']:.2f} % | "
+        f"{100 * f['scipy_err']:.2f} % | largest difference {100 * f['ceres_vs_scipy']:.3f} % |",
+    ]
+
+
+if __name__ == "__main__":
+    import os
+    fig = figures(Path(os.environ.get("TANDEM_BUILD", ROOT / "build")))
+    print("\n".join(table(fig)))
