@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <thread>
 
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
@@ -25,7 +26,7 @@ const double kFloor[N_PARAMS] = {0.1, 10, 0.1, 0.1, 0.1, 0.1, 10, 0.1, 0.1, 0.1,
 // residual inside the chunk, as sqrt(rho(r^2)) with its sign: the same
 // objective, sum rho(r^2), that a HuberLoss on one-residual blocks minimises.
 constexpr double kHuber = 1.345;  // in units of the channel's sigma
-constexpr int kChunk = 512;
+constexpr int kChunk = 2048;
 
 class Rows : public ceres::CostFunction {
 public:
@@ -223,7 +224,8 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
         }
         ceres::Solver::Options so;
         so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-        so.num_threads = 2;
+        so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);  // chunks evaluated in parallel
+        so.initial_trust_region_radius = 1e10;  // the residuals are linear: a Gauss-Newton step at once
         so.logging_type = ceres::SILENT;
         so.max_num_iterations = 100;
         so.function_tolerance = 1e-12;

@@ -41,7 +41,7 @@ def design(reg, scale):
     return np.vstack(rows), np.concatenate(ys), np.concatenate(ch)
 
 
-def scipy_fit(reg, nominal):
+def scipy_fit(reg, nominal, exact_jacobian=True):
     """tandem_calibrate's two passes on scipy: the channels' noise from a plain
     fit, then whitened with a Huber loss (f_scale 1.345, as Ceres' HuberLoss)"""
     scale = [max(abs(nominal[k]), f) for k, f in zip(KEYS, FLOOR)]
@@ -50,7 +50,8 @@ def scipy_fit(reg, nominal):
     for robust in (False, True):
         w = 1 / sigma[ch]
         Aw, yw = A * w[:, None], y * w
-        res = least_squares(lambda x: Aw @ x - yw, q, jac=lambda x: Aw, bounds=(0, np.inf), method="trf",
+        res = least_squares(lambda x: Aw @ x - yw, q, jac=(lambda x: Aw) if exact_jacobian else "2-point",
+                            bounds=(0, np.inf), method="trf",
                             loss="huber" if robust else "linear", f_scale=1.345, ftol=1e-12, xtol=1e-12, gtol=1e-12)
         q = res.x
         r = A @ q - y
@@ -68,7 +69,7 @@ def measure(build, tmp, repeats):
     subprocess.run([str(build / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / "identify.scn"),
                     "--bus", "inproc", "--set", "scenario.hold=60", *sets(TRUTH), *sets(NOMINAL), "--log", str(log),
                     "--quiet"], check=True, capture_output=True)
-    ceres_fit, ceres_solve, scipy_s, j = [], [], [], None
+    ceres_fit, ceres_solve, scipy_s, scipy_fd_s, j = [], [], [], [], None
     for _ in range(repeats):
         p = subprocess.run([str(build / "calibration" / "tandem_calibrate"), str(log), "--json", "-", "--quiet",
                             "--regressors", str(reg)], capture_output=True, text=True, check=True)
@@ -79,13 +80,17 @@ def measure(build, tmp, repeats):
         t0 = time.perf_counter()
         sp = scipy_fit(data, nominal)
         scipy_s.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        sp_fd = scipy_fit(data, nominal, exact_jacobian=False)
+        scipy_fd_s.append(time.perf_counter() - t0)
     t = [truth_values()[k] for k in KEYS]
     ceres_v = [j["parameters"][k]["value"] for k in KEYS]
     err = lambda v: max(abs(a / b - 1) for a, b in zip(v, t))  # noqa: E731
     diff = max(abs(a / b - 1) for a, b in zip(sp, ceres_v))
     return {"seconds": 60, "samples": sum(j["samples"]), "cycles": int(len(data)),
             "ceres_fit_s": statistics.median(ceres_fit), "ceres_solve_s": statistics.median(ceres_solve),
-            "scipy_s": statistics.median(scipy_s), "ceres_err": err(ceres_v), "scipy_err": err(sp),
+            "scipy_s": statistics.median(scipy_s), "scipy_fd_s": statistics.median(scipy_fd_s),
+            "ceres_err": err(ceres_v), "scipy_err": err(sp), "scipy_fd_err": err(sp_fd),
             "ceres_vs_scipy": diff}
 
 
@@ -94,8 +99,10 @@ def table(f):
         f"| calibration fit, 60 s identify log ({f['cycles']} cycles, {f['samples']} residuals) | Ceres "
         f"(`tandem_calibrate`) | scipy `least_squares` (same residuals) | scipy / Ceres |",
         "|---|---|---|---|",
-        f"| solving, both passes | {f['ceres_solve_s']:.3f} s | {f['scipy_s']:.3f} s | "
+        f"| solving, both passes (scipy given the exact Jacobian) | {f['ceres_solve_s']:.3f} s | {f['scipy_s']:.3f} s | "
         f"{f['scipy_s'] / f['ceres_solve_s']:.2f} |",
+        f"| solving, both passes (scipy's default: a finite-difference Jacobian) | | {f['scipy_fd_s']:.3f} s "
+        f"(largest error {100 * f['scipy_fd_err']:.2f} %) | {f['scipy_fd_s'] / f['ceres_solve_s']:.2f} |",
         f"| the whole fit (problem built, solved, covariance) | {f['ceres_fit_s']:.3f} s | | |",
         f"| largest error against the truth (11 parameters) | {100 * f['ceres_err']:.2f} % | "
         f"{100 * f['scipy_err']:.2f} % | largest difference {100 * f['ceres_vs_scipy']:.3f} % |",
