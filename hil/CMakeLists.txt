@@ -1,6 +1,6 @@
 # The ODE testbed simulator (C++17) and its LCM telemetry.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET GLOBAL ode)  # GLOBAL: tests/ builds the testbed alone too
 find_package(lcm REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_program(LCM_GEN lcm-gen REQUIRED HINTS ${TANDEM_VENV}/bin)

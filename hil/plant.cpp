@@ -1,20 +1,45 @@
 #include "plant.hpp"
 
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <string>
 
 namespace tandem {
 
 namespace {
 constexpr int kMaxContacts = 4;
+
+// ODE's own messages (e.g. its LCP solver giving up on one step's contacts)
+// are counted per thread and reported with the run, not printed raw
+thread_local long solver_messages_seen = 0;
+thread_local std::string solver_first_message;
+
+void on_solver_message(int num, const char *msg, va_list ap)
+{
+    ++solver_messages_seen;
+    if (solver_first_message.empty()) {
+        char text[256];
+        std::vsnprintf(text, sizeof text, msg, ap);
+        solver_first_message = "ODE message " + std::to_string(num) + ": " + text;
+    }
+}
 }  // namespace
+
+long Plant::solver_messages() const { return solver_messages_seen - solver_messages_at_start_; }
+
+std::string Plant::first_solver_message() const { return solver_messages() > 0 ? solver_first_message : ""; }
 
 Plant::Plant(const Params &p)
 {
     static bool inited = false;
     if (!inited) {
         dInitODE2(0);
+        dSetMessageHandler(on_solver_message);
         inited = true;
     }
+    solver_messages_at_start_ = solver_messages_seen;  // this run's messages only
+    solver_first_message.clear();
     const double r = screw_radius(p);
     const double W = effective_axis_mass(p);
     kt_over_r_ = p.get("plant.kt") / r;

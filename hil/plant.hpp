@@ -13,6 +13,7 @@
 #include <ode/ode.h>
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include "params.hpp"
@@ -47,6 +48,9 @@ public:
     void set_pad_friction(double mu) { mu_ = mu; }
     Truth truth() const;
     double time() const { return t_; }
+    // ODE's own messages during this plant's run (its solver's complaints), and the first
+    long solver_messages() const;
+    std::string first_solver_message() const;
 
 private:
     struct Contact {
@@ -71,6 +75,7 @@ private:
     double k_[2], c_[2], travel_, fc_, b_, kt_over_r_, i_limit_, tau_i_;
     double wall_x_, wall_k_, wall_c_, mu_, f_ext_ = 0, f_wall_ = 0;
     int substeps_;
+    long solver_messages_at_start_ = 0;
     bool stand_ = true;
     double t_ = 0;
 };

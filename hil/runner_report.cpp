@@ -72,6 +72,7 @@ int Runner::report(double wall_s, int fw_status)
     j["refused"] = refused;
     j["refusals"] = rec_.refusals;
     j["stale_commands"] = stale_;
+    j["solver_messages"] = plant_.solver_messages();
     j["derived"] = derived;
     j["figures"] = rep.figures();
     if (!o_.report.empty()) {
@@ -88,6 +89,10 @@ int Runner::report(double wall_s, int fw_status)
                 rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
     for (const auto &l : rep.lines()) {
         std::printf("%s\n", l.c_str());
+    }
+    if (plant_.solver_messages() > 0) {
+        std::printf("  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),
+                    plant_.first_solver_message().c_str());
     }
     if (gave_up_ || missed_ > 0) {
         return 3;

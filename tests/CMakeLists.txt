@@ -12,6 +12,13 @@ add_executable(test_host unit/test_host.cpp)
 target_link_libraries(test_host PRIVATE tandem_host tandem_port_linux tandem_app_float GTest::gtest_main)
 gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
 
+# the ODE testbed alone (its sources; the HIL is one executable)
+add_executable(test_plant unit/test_plant.cpp ${CMAKE_SOURCE_DIR}/hil/plant.cpp ${CMAKE_SOURCE_DIR}/hil/params.cpp)
+add_dependencies(test_plant tandem_params_gen)
+target_include_directories(test_plant PRIVATE ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/hil)
+target_link_libraries(test_plant PRIVATE PkgConfig::ODE tandem_host GTest::gtest_main)
+gtest_discover_tests(test_plant TEST_PREFIX "plant." DISCOVERY_TIMEOUT 30)
+
 # helper for the Python tests: packs signal values with the generated C code
 add_executable(proto_pack unit/proto_pack.c)
 target_link_libraries(proto_pack PRIVATE tandem_proto)
