@@ -228,8 +228,9 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
         so.initial_trust_region_radius = 1e10;  // the residuals are linear: a Gauss-Newton step at once
         so.logging_type = ceres::SILENT;
         so.max_num_iterations = 100;
-        so.function_tolerance = 1e-12;
-        so.parameter_tolerance = 1e-12;
+        so.function_tolerance = 1e-9;  // 1e-5 of a value at most, 0.002 sigma (measured)
+        so.parameter_tolerance = 1e-9;
+        so.gradient_tolerance = 1e-10;
         ceres::Solver::Summary sum;
         const auto t0 = std::chrono::steady_clock::now();
         ceres::Solve(so, &P->problem, &sum);

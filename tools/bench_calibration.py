@@ -50,9 +50,10 @@ def scipy_fit(reg, nominal, exact_jacobian=True):
     for robust in (False, True):
         w = 1 / sigma[ch]
         Aw, yw = A * w[:, None], y * w
+        # the tolerances tandem_calibrate gives Ceres
         res = least_squares(lambda x: Aw @ x - yw, q, jac=(lambda x: Aw) if exact_jacobian else "2-point",
-                            bounds=(0, np.inf), method="trf",
-                            loss="huber" if robust else "linear", f_scale=1.345, ftol=1e-12, xtol=1e-12, gtol=1e-12)
+                            bounds=(0, np.inf), method="trf", loss="huber" if robust else "linear", f_scale=1.345,
+                            ftol=1e-9, xtol=1e-9, gtol=1e-10)
         q = res.x
         r = A @ q - y
         sigma = np.array([math.sqrt(np.mean(r[ch == c] ** 2)) for c in range(3)])
