@@ -72,6 +72,7 @@ def measure(build, tmp, repeats):
                     "--quiet"], check=True, capture_output=True)
     ceres_fit, ceres_solve, scipy_s, scipy_fd_s, j = [], [], [], [], None
     for _ in range(repeats):
+        time.sleep(1.0)  # numpy's BLAS threads spin a while after work: let them rest before Ceres' turn
         p = subprocess.run([str(build / "calibration" / "tandem_calibrate"), str(log), "--json", "-", "--quiet",
                             "--regressors", str(reg)], capture_output=True, text=True, check=True)
         j = json.loads(p.stdout[p.stdout.index("{"):])
