@@ -115,6 +115,10 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
     const bool d_derived = p.get("scenario.disturbance") == 0;
     set("scenario.disturbance", std::max(std::min(std::max(needed, 1e-3), cap), 1e-5),
         "1 mm, or more for errors 20x the sensors' noise floor, inside the springs' and the currents' headroom");
+    // identify: steps as large as that headroom allows (the fit's precision
+    // grows with the excitation against the sensors' noise), at most 5 mm
+    set("scenario.excitation", std::max(std::min(cap, 5e-3), 1e-5),
+        "what half of the springs' and currents' headroom allows, at most 5 mm");
     if (d_derived && (kind == "vibration" || kind == "disturbed-transport") && cap < needed) {
         res.refusal = strf("the springs' and currents' headroom allows a disturbance of %.3g mm; the errors it "
                            "makes would not stand 20 times above the sensors' noise floor (%.3g mm needed)",

@@ -5,7 +5,7 @@
 // for scenario.hold seconds:
 //   - the squeeze up to scenario.squeeze_up and back: the springs deflect while the
 //     payload stays, which tells the stiffnesses from the masses;
-//   - a random telegraph of target steps of scenario.disturbance: the arms
+//   - a random telegraph of target steps of scenario.excitation: the arms
 //     and the payload accelerate hard (the masses, the viscous coefficients);
 //   - moves out and back at four speeds: the rail friction's viscous and
 //     Coulomb parts differ by how they grow with speed.
@@ -34,7 +34,7 @@ struct Event {
 // every cycle of the three phases
 Event event_at(const Params &p, double base, int n)
 {
-    const double a = std::fabs(p.get("scenario.disturbance"));
+    const double a = std::fabs(p.get("scenario.excitation"));
     const double d = std::min(0.04, 0.25 * std::min(p.get("ctl.travel_max"), -p.get("ctl.travel_min")));
     static const double speeds[] = {2.0, 1.2, 0.7, 0.45};  // move durations (s) for d out and back
     const int squeezes = 6, steps = 16, moves = 8, period = squeezes + steps + moves + 1;
@@ -70,7 +70,7 @@ public:
     double act(Host &host, const Params &p, double) const override
     {
         host.event("scenario", strf("identification: squeeze changes, target steps of %.3g mm, moves at four speeds, "
-                                    "for %.3g s", std::fabs(p.get("scenario.disturbance")) * 1e3, p.get("scenario.hold")));
+                                    "for %.3g s", p.get("scenario.excitation") * 1e3, p.get("scenario.hold")));
         host.memo() = p.get("ctl.f_in");  // the set squeeze (writes change ctl.f_in)
         return p.get("scenario.hold") + 3.0;
     }

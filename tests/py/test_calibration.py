@@ -9,12 +9,20 @@ import pytest
 from calib import CLI, NOMINAL, TRUTH, bound, calibrate, sets, truth_values
 from conftest import run_hil
 
+# The plant's springs damp with the velocity at the start of each physics
+# substep (semi-implicit Euler): their damper lags half a substep, which the
+# payload's equation sees as c h / 2 of mass per spring (0.07 % of M at the
+# default 2 substeps, three times the fit's 1 sigma). Finer substeps put that
+# below the fit's precision, so that the truth is the continuous model's.
+FINE = {"plant.substeps": 8}
+
+
 @pytest.fixture(scope="module")
 def identify_logs(tmp_path_factory):
     d = tmp_path_factory.mktemp("identify")
     logs = []
     for seed in range(1, 6):
-        r = run_hil(d, "identify", "--bus", "inproc", "--seed", seed, *sets(TRUTH), *sets(NOMINAL),
+        r = run_hil(d, "identify", "--bus", "inproc", "--seed", seed, *sets(TRUTH), *sets(FINE), *sets(NOMINAL),
                     name=f"id{seed}")
         assert r.rc == 0, r.out
         logs.append(r.log)
@@ -160,3 +168,21 @@ def test_a_long_identify_run_keeps_its_squeeze_around_the_set_one_and_the_payloa
     assert max(medians) / min(medians) < 1.02, medians
     assert min(n[n[:, 0] > 5000, 1]) > 0.85 * min(medians)  # the fast moves take some (inertia), not the squeeze
     assert max(n[:, 1]) > 1.2 * max(medians)  # and it did go up
+
+
+def test_a_stiff_light_testbed_calibrates_within_the_bounds_too(tmp_path):
+    """Stiff springs on a light payload (k 2500/4000 N/m, 0.15 kg: the payload's
+    own mode near 26 Hz) with other gains and squeeze. Its viscous coefficients
+    once came out 12 % low on target steps of 1 mm (the excitation too small
+    against the deflection sensor's noise); identify now steps as far as the
+    springs' and currents' headroom allows."""
+    bed = {"plant.payload_mass": 0.15, "plant.k1": 2500, "plant.k2": 4000, "plant.c1": 1, "plant.c2": 3,
+           "ctl.kpmd": 2500, "ctl.kvmd": 100, "ctl.kp1d": 40000, "ctl.kv1d": 400, "ctl.kp2d": 40000, "ctl.kv2d": 400,
+           "ctl.f_in": 4, "ctl.alloc": 0.6}
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed))
+    assert r.rc == 0, r.out
+    assert r.report["derived"]  # the steps' size was derived, and said so
+    p, j = calibrate(r.log)
+    assert p.returncode == 0, p.stdout + p.stderr
+    for k, t in truth_values(bed, base={}).items():
+        assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)

@@ -21,15 +21,15 @@ def sets(d):
     return [a for k, v in d.items() for a in ("--set", f"{k}={v}")]
 
 
-def truth_values(p=None):
-    """What each fitted parameter really is on the TRUTH testbed (from plant.*;
-    p: plant.* to change besides):
+def truth_values(p=None, base=None):
+    """What each fitted parameter really is on a testbed (from plant.*): the
+    TRUTH one (or `base` over params.csv's defaults) with p's changes:
     W = m_c + J / r^2, r = lead / 2 pi; M = payload + both pads."""
     defaults = {}
     with open(ROOT / "firmware" / "params" / "params.csv") as f:
         for row in csv.DictReader(line for line in f if not line.startswith("#")):
             defaults[row["name"]] = float(row["default"])
-    q = dict(defaults, **TRUTH, **(p or {}))
+    q = dict(defaults, **(TRUTH if base is None else base), **(p or {}))
     r = q["plant.lead"] / (2 * math.pi)
     W = q["plant.carriage_mass"] + q["plant.rotor_inertia"] / r ** 2
     return {"model.W1": W, "model.W2": W, "model.k1": q["plant.k1"], "model.k2": q["plant.k2"],
