@@ -359,7 +359,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
         const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), 1e-12);
         if (res.identified[pa] && rel > o.max_rel_sigma) {
             char t[160];
-            std::snprintf(t, sizeof t, "1 sigma is %.0f %% of the value (over %.0f %%): the excitation does not pin it",
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): the excitation does not pin it",
                           100 * rel, 100 * o.max_rel_sigma);
             res.identified[pa] = false;
             res.why[pa] = t;

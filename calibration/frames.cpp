@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <sys/stat.h>
+
 #include <lcm/lcm.h>
 
 #include "tandem/can_frame_t.hpp"
@@ -93,9 +95,24 @@ Recording read_lcm(const std::string &path)
     }
     Recording r;
     r.kind = "lcm";
-    long events = 0;
-    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(log));) {
+    long events = 0, good_end = std::ftell(log->f);
+    std::fseek(log->f, 0, SEEK_END);
+    const long size = std::ftell(log->f);
+    std::fseek(log->f, good_end, SEEK_SET);
+    // liblcm trusts an event's lengths (a corrupt one makes it allocate
+    // 2 GiB, or crash): each header is checked against the file first
+    auto next_is_whole = [&]() {
+        unsigned char h[28];
+        const long at = std::ftell(log->f);
+        const bool got = std::fread(h, 1, sizeof h, log->f) == sizeof h;
+        std::fseek(log->f, at, SEEK_SET);
+        auto be32 = [&](int o) { return ((uint32_t)h[o] << 24) | ((uint32_t)h[o + 1] << 16) | ((uint32_t)h[o + 2] << 8) | h[o + 3]; };
+        return got && be32(0) == 0xEDA1DA01u && be32(20) <= 256 && be32(24) <= (uint32_t)(size - at) &&
+               (long)sizeof h + (long)be32(20) + (long)be32(24) <= size - at;
+    };
+    for (lcm_eventlog_event_t *ev; next_is_whole() && (ev = lcm_eventlog_read_next_event(log));) {
         ++events;
+        good_end = std::ftell(log->f);
         const std::string ch(ev->channel, (size_t)ev->channellen);
         if (ch == "TANDEM_CAN") {
             tandem::can_frame_t m;
@@ -119,22 +136,30 @@ Recording read_lcm(const std::string &path)
         }
         lcm_eventlog_free_event(ev);
     }
-    {
-        const long at = std::ftell(log->f);
-        std::fseek(log->f, 0, SEEK_END);
-        r.truncated = std::ftell(log->f) > at;  // the reader stopped at something that is no event
-    }
+    std::fseek(log->f, 0, SEEK_END);
+    r.truncated = std::ftell(log->f) > good_end;  // bytes after the last whole event: cut short or corrupt
     lcm_eventlog_destroy(log);
     if (events == 0) {
-        throw InputError("'" + path + "' is an LCM log with no events in it (truncated?)");
+        throw InputError("'" + path + "' is an LCM log with no readable event in it (truncated or corrupt?)");
     }
     return r;
 }
 
 }  // namespace
 
+namespace {
+bool is_dir(const std::string &path)
+{
+    struct stat st;
+    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+}  // namespace
+
 Recording read_recording(const std::string &path)
 {
+    if (is_dir(path)) {
+        throw InputError("'" + path + "' is a directory: give a log or a capture file");
+    }
     std::ifstream probe(path);
     if (!probe) {
         throw InputError("cannot read '" + path + "'");

@@ -29,17 +29,27 @@ void usage(FILE *o)
                  "  friction (viscous, Coulomb) and the payload mass from a recording of the bus: a candump -l\n"
                  "  capture, or a Tandem LCM log (its TANDEM_CAN channel; the plant's truth is never read).\n"
                  "  Record an excitation first: ./tandem hil run identify --log id.lcm\n"
-                 "  --init FILE         nominal values (a parameter file, name,unit,value,...); default: the log's\n"
-                 "                      TANDEM_PARAMS, else params.csv's defaults\n"
+                 "  --init FILE         nominal values (a parameter file, name,unit,value,...) for the rows it has;\n"
+                 "                      the rest from the log's TANDEM_PARAMS, else params.csv's defaults\n"
                  "  --out FILE          write the identified model.* values as a parameter file (for --params)\n"
-                 "  --json FILE         write the result as JSON ('-' for stdout)\n"
+                 "  --json FILE         write the result as JSON ('-': on stdout, the table then on stderr)\n"
                  "  --series FILE       write the used samples, measured and modelled, as CSV (for plots)\n"
                  "  --regressors FILE   write every term of the equations at every sample, as CSV (to solve the\n"
                  "                      same residuals elsewhere: tools/bench_calibration.py)\n"
-                 "  --cutoff HZ         the low-pass every term goes through (default 25)\n"
-                 "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value is not given (default 0.25)\n"
+                 "  --cutoff HZ         the low-pass every term goes through (1-200, default 25)\n"
+                 "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value is not given\n"
+                 "                      (1e-6 to 10, default 0.25)\n"
                  "  --quiet             no progress lines\n"
                  "  Exit: 0 every parameter identified; 2 bad input; 3 some not identified (named, no value given).\n");
+}
+
+// a file written whole, or an InputError naming it
+void written(std::ofstream &f, const std::string &path)
+{
+    f.flush();
+    if (!f) {
+        throw InputError("cannot write '" + path + "'");
+    }
 }
 
 // the terms of both axes' equations and the payload's at every sample, with
@@ -59,9 +69,7 @@ void write_regressors(const Signals &s, const std::string &path)
         }
         f << "," << (int)s.payload_ok[k] << "," << s.am[k] << "\n";
     }
-    if (!f) {
-        throw InputError("cannot write '" + path + "'");
-    }
+    written(f, path);
 }
 
 std::map<std::string, double> schema_defaults()
@@ -83,8 +91,10 @@ const tandem_param_info_t *schema(const std::string &name)
     return nullptr;
 }
 
-void read_init(const std::string &path, std::map<std::string, double> &nom)
+// the rows of an --init file over nom; how many
+int read_init(const std::string &path, std::map<std::string, double> &nom)
 {
+    int rows = 0;
     std::ifstream f(path);
     if (!f) {
         throw InputError("cannot read --init '" + path + "'");
@@ -100,7 +110,9 @@ void read_init(const std::string &path, std::map<std::string, double> &nom)
         }
         const std::string v = line.substr(b + 1, line.find(',', b + 1) - b - 1);
         nom[line.substr(0, a)] = tandem::cli::parse_number(v, path + ":" + std::to_string(n), -1e12, 1e12);
+        ++rows;
     }
+    return rows;
 }
 
 }  // namespace
@@ -162,8 +174,8 @@ int main(int argc, char **argv)
             nominal_from = "the log's TANDEM_PARAMS";
         }
         if (!init.empty()) {
-            read_init(init, nom);
-            nominal_from = init;
+            const int rows = read_init(init, nom);
+            nominal_from = init + " (" + std::to_string(rows) + " rows), the rest from " + nominal_from;
         }
         const auto cyc = cycles_of(rec);
         if (rec.truncated) {
@@ -198,24 +210,25 @@ int main(int argc, char **argv)
         std::snprintf(line, sizeof line, "samples used: axis 1 %ld, axis 2 %ld, payload %ld; %d iterations in %.3f s",
                       r.samples[0], r.samples[1], r.samples[2], r.iterations, r.solve_s);
         say(line);
-        // the table
-        std::printf("%-16s %12s %12s %12s %9s\n", "parameter", "nominal", "fitted", "1 sigma", "change");
+        // the table (on stderr when the JSON goes to stdout)
+        FILE *tab = json == "-" ? stderr : stdout;
+        std::fprintf(tab, "%-16s %12s %12s %12s %9s\n", "parameter", "nominal", "fitted", "1 sigma", "change");
         bool all = true;
         for (int p = 0; p < N_PARAMS; ++p) {
             if (r.identified[p]) {
-                std::printf("%-16s %12.5g %12.5g %12.3g %+8.1f %%  %s\n", param_key(p), r.nominal[p], r.value[p], r.sigma[p],
+                std::fprintf(tab, "%-16s %12.5g %12.5g %12.3g %+8.1f %%  %s\n", param_key(p), r.nominal[p], r.value[p], r.sigma[p],
                             100 * (r.value[p] / r.nominal[p] - 1), param_unit(p));
             } else {
                 all = false;
-                std::printf("%-16s %12.5g %12s %12s %9s  not identified: %s\n", param_key(p), r.nominal[p], "-", "-", "-",
+                std::fprintf(tab, "%-16s %12.5g %12s %12s %9s  not identified: %s\n", param_key(p), r.nominal[p], "-", "-", "-",
                             r.why[p].c_str());
             }
         }
         if (r.samples[0] + r.samples[1] + r.samples[2] == 0) {
-            std::printf("no sample to fit: the recording holds no excitation of the held payload (record one with "
+            std::fprintf(tab, "no sample to fit: the recording holds no excitation of the held payload (record one with "
                         "./tandem hil run identify --log FILE)\n");
         } else {
-            std::printf("residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
+            std::fprintf(tab, "residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
                         r.rms[0], r.rms[1], r.rms[2], r.corr_time);
         }
         if (!json.empty()) {
@@ -242,7 +255,9 @@ int main(int argc, char **argv)
             if (json == "-") {
                 std::printf("%s\n", j.dump(1).c_str());
             } else {
-                std::ofstream(json) << j.dump(1) << "\n";
+                std::ofstream f(json);
+                f << j.dump(1) << "\n";
+                written(f, json);
             }
         }
         if (!out.empty()) {
@@ -258,6 +273,7 @@ int main(int argc, char **argv)
                     f << row;
                 }
             }
+            written(f, out);
             say("wrote " + out + (all ? "" : " (the identified parameters only)"));
         }
         if (!series.empty()) {
@@ -271,6 +287,7 @@ int main(int argc, char **argv)
                   << "," << cell(sig.axis_ok[1][k], sig.u[1][k]) << "," << cell(sig.axis_ok[1][k], pred[1][k]) << ","
                   << cell(sig.payload_ok[k], r.value[M] * sig.am[k]) << "," << cell(sig.payload_ok[k], pred[2][k]) << "\n";
             }
+            written(f, series);
         }
         return all ? 0 : 3;
     } catch (const InputError &e) {

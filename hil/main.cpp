@@ -27,6 +27,8 @@ void usage(FILE *o)
                  "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
+                 "  --model truth|nominal  model.* not given follow plant.* (truth: as if calibrated, the default)\n"
+                 "                         or params.csv's nominal testbed (nominal: the plant off it, uncalibrated)\n"
                  "  --params FILE          load the controller's parameters (ctl.*, model.*: a calibration,\n"
                  "                         tandem_calibrate --out) before --set; the plant keeps its truth\n"
                  "  --numeric float|fixed  controller build (default float)\n"
@@ -111,6 +113,12 @@ int run(int argc, char **argv, const std::string &fw_dir)
                 throw BadInput{kv, "--set wants KEY=VALUE, got '" + kv + "'"};
             }
             sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+        } else if (opt == "--model") {
+            const std::string m = a.value(opt);
+            if (m != "truth" && m != "nominal") {
+                throw tandem::cli::UsageError{"--model takes truth or nominal, not '" + m + "'"};
+            }
+            o.model_nominal = m == "nominal";
         } else if (opt == "--params") {
             o.params_file = a.value(opt);
         } else if (opt == "--numeric") {
@@ -161,7 +169,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
     if (params.get("scenario.transition") * 2 > params.get("scenario.duration")) {
         throw BadInput{"scenario.transition", "scenario.transition must be at most half of scenario.duration"};
     }
-    params.resolve_model();
+    params.resolve_model(o.model_nominal);
     const Derived derived = derive_scenario(params, sc.kind->name(), sc.checks);
     Runner r(o, params, sc);
     r.derived = derived.lines;

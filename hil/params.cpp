@@ -125,16 +125,19 @@ double Params::get(const std::string &name) const
 
 std::string Params::text(const std::string &name) const { return txt_.at(name); }
 
-void Params::resolve_model()
+void Params::resolve_model(bool nominal)
 {
+    const Params defaults;
+    const Params &src = nominal ? defaults : *this;
+    auto get = [&](const std::string &name) { return src.get(name); };
     auto follow = [&](const std::string &m, double value) {
         if (!was_set(m)) {
             v_[m] = value;
             txt_[m] = fmt(value);
         }
     };
-    const double r = screw_radius(*this);
-    const double W = effective_axis_mass(*this);
+    const double r = screw_radius(src);
+    const double W = effective_axis_mass(src);
     follow("model.M", get("plant.payload_mass") + 2.0 * get("plant.pad_mass"));
     follow("model.m_payload", get("plant.payload_mass"));
     follow("model.W1", W);

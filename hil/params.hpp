@@ -25,7 +25,8 @@ public:
     bool was_set(const std::string &name) const { return explicit_.count(name) != 0; }
     // Resolve model.* from plant.* unless set explicitly (the controller is
     // told the testbed it runs on, as if calibrated).
-    void resolve_model();
+    // model.* not set follow plant.* (as if calibrated), or, nominal, params.csv's defaults of plant.*
+    void resolve_model(bool nominal = false);
     // The text the firmware loads: "name value" for ctl.* and model.*.
     std::string firmware_file_text() const;
     // Exact decimal text of a value as written (for param writes over CAN).

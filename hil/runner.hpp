@@ -28,6 +28,7 @@ namespace tandem {
 
 struct RunOptions {
     std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir, params_file;
+    bool model_nominal = false;  // --model nominal
     bool realtime = false, quiet = false;
     int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only
     int cycle_timeout_ms = 1000;

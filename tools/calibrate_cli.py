@@ -37,7 +37,7 @@ def to_candump(path, out):
                 f.write(f"({m.timestamp:.6f}) can0 {m.arbitration_id:03X}#{bytes(m.data).hex().upper()}\n")
                 n += 1
         except Exception as e:  # a corrupt capture: say so, do not crash
-            raise SystemExit(f"calibrate: cannot read the capture '{path}': {e}")
+            raise ValueError(f"cannot read the capture '{path}': {e}")
     return n
 
 
@@ -59,8 +59,8 @@ def plot(series_csv, out_dir, result):
     f, ax = plt.subplots(len(chans), 2, figsize=(14, 9), squeeze=False, gridspec_kw={"width_ratios": [3, 1]})
     for r, (title, meas, mod) in enumerate(chans):
         y, m = col(meas), col(mod)
-        ax[r][0].plot(t, y, ".", ms=1.5, label="measured")
-        ax[r][0].plot(t, m, ".", ms=1.0, label="model (fitted)")
+        ax[r][0].plot(t, y, ".", ms=4, alpha=0.35, label="measured")  # wide and light: the model shows on top
+        ax[r][0].plot(t, m, ".", ms=0.8, color="C3", label="model (fitted)")
         ax[r][0].set_title(title, fontsize=9)
         ax[r][0].set_ylabel("N")
         ax[r][0].legend(fontsize=7, markerscale=6)
@@ -78,14 +78,18 @@ def plot(series_csv, out_dir, result):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog="./tandem calibrate", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("log", help="an LCM log, a candump -l capture or a python-can .log/.asc/.blf")
     ap.add_argument("--out", help="write the identified model.* values as a parameter file (for --params)")
     ap.add_argument("--plot", metavar="DIR", help="measured against model per channel, and the residuals (PNG)")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
-    ap.add_argument("--init", help="nominal values (a parameter file); default: the log's, else params.csv's")
-    ap.add_argument("--cutoff", type=float, help="the low-pass every term goes through (Hz, default 25)")
-    ap.add_argument("--max-rel-sigma", type=float, help="the largest 1 sigma / value given (default 0.25)")
+    ap.add_argument("--init", metavar="FILE", help="nominal values (a parameter file; its rows win); the rest from "
+                    "the log's TANDEM_PARAMS, else params.csv's defaults")
+    ap.add_argument("--cutoff", type=float, metavar="HZ", help="the low-pass every term goes through (1-200 Hz, "
+                    "default 25)")
+    ap.add_argument("--max-rel-sigma", type=float, metavar="X", help="a parameter whose 1 sigma exceeds X of its "
+                    "value is not given (1e-6 to 10, default 0.25)")
     a = ap.parse_args()
     log = Path(a.log)
     if not log.exists():
@@ -94,11 +98,26 @@ def main():
     if not EXE.exists():
         print(f"calibrate: {EXE} is not built (./tandem setup)", file=sys.stderr)
         return 2
+    if a.plot:  # a plot that cannot be written is said before the fit, not after --out is written
+        try:
+            Path(a.plot).mkdir(parents=True, exist_ok=True)
+            if not os.access(a.plot, os.W_OK):
+                raise OSError(f"'{a.plot}' is not writable")
+        except OSError as e:
+            print(f"calibrate: cannot write plots to '{a.plot}': {e}", file=sys.stderr)
+            return 2
     with tempfile.TemporaryDirectory() as d:
         src = log
         if log.suffix.lower() in (".asc", ".blf"):
             src = Path(d) / "capture.candump"
-            n = to_candump(log, src)
+            try:
+                n = to_candump(log, src)
+            except ValueError as e:
+                print(f"calibrate: {e}", file=sys.stderr)
+                return 2
+            if n == 0:
+                print(f"calibrate: '{log}' holds no CAN frames python-can can read", file=sys.stderr)
+                return 2
             print(f"calibrate: {log.name}: {n} frames converted to candump text", file=sys.stderr)
         cmd = [str(EXE), str(src)]
         res_json = Path(d) / "r.json"
@@ -109,7 +128,10 @@ def main():
         series = Path(d) / "series.csv"
         if a.plot:
             cmd += ["--series", str(series)]
-        p = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
+        # a converted capture's messages name the user's file, not the temporary one
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE if src != log else None, text=True)
+        if p.stderr:
+            print(p.stderr.replace(str(src), str(log)), end="", file=sys.stderr)
         if p.returncode == 2 or not res_json.exists():
             return p.returncode or 2
         result = json.loads(res_json.read_text())

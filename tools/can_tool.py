@@ -23,8 +23,20 @@ DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
 
 
 def open_bus(url):
+    """python-can's bus for a URL; SystemExit on a malformed one, ConnectionError
+    (one line) where nothing answers, before python-can retries for 10 s"""
     if url.startswith("hub:"):
-        host, port = url[4:].rsplit(":", 1)
+        host, _, port = url[4:].rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise SystemExit(f"can: bad bus '{url}': expected hub:HOST:PORT (a port 1-65535)")
+        import socket
+        try:
+            socket.create_connection((host, int(port)), timeout=2.0).close()
+        except OSError as e:
+            raise ConnectionError(f"nothing answers at {host}:{port} ({e.strerror or e}): is a hub running?")
+        import logging
+        # python-can's socketcand client warns of every element split across two reads: the stream's business
+        logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
         return can.Bus(interface="socketcand", host=host, port=int(port), channel="can0")
     if url.startswith("socketcan:"):
         return can.Bus(interface="socketcan", channel=url.split(":", 1)[1])
@@ -61,7 +73,10 @@ def cmd_decode(a):
 
 def cmd_monitor(a):
     db = cantools.database.load_file(str(DBC))
-    bus = open_bus(a.bus)
+    try:
+        bus = open_bus(a.bus)
+    except ConnectionError as e:
+        raise SystemExit(f"can monitor: {e}")
     latest, counts = {}, {}
     t_end = time.monotonic() + a.seconds if a.seconds else None
     last = 0

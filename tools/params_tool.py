@@ -52,9 +52,6 @@ def decimal_parts(text):
 
 class Controller:
     def __init__(self, url, timeout=1.0):
-        import logging
-        # python-can's socketcand client warns of every element split across two reads: the stream's business
-        logging.getLogger("can.socketcand").setLevel(logging.ERROR)
         self.bus, self.seq, self.timeout = open_bus(url), 0, timeout
 
     def mode(self):
@@ -93,11 +90,11 @@ def opcode(name):
 
 def read_file(path, sch):
     """the rows of a parameter file, checked against the schema: [(name, text)]"""
-    rows = []
+    rows, seen = [], {}
     try:
         lines = Path(path).read_text().splitlines()
-    except OSError as e:
-        raise SystemExit(f"params: cannot read '{path}': {e}")
+    except (OSError, UnicodeDecodeError) as e:
+        raise SystemExit(f"params: cannot read '{path}' as a parameter file: {e}")
     for n, line in enumerate(lines, 1):
         if not line.strip() or line.startswith("#") or line.startswith("name,"):
             continue
@@ -106,6 +103,9 @@ def read_file(path, sch):
         if len(col) < 3:
             raise SystemExit(f"params: {where}: wants name,unit,value[,min,max,description]")
         name, text = col[0].strip(), col[2].strip()
+        if name in seen:
+            raise SystemExit(f"params: {where}: '{name}' again (first on line {seen[name]}); nothing was written")
+        seen[name] = n
         if name not in sch:
             raise SystemExit(f"params: {where}: '{name}' is not a controller parameter (ctl.*, model.* of params.csv)")
         try:
@@ -122,18 +122,24 @@ def read_file(path, sch):
     return rows
 
 
-def cmd_read(a, sch, ctl):
-    out = open(a.file, "w") if a.file else sys.stdout
-    out.write("name,unit,default,min,max,description\n")
+def cmd_read(a, sch, ctl, out):
+    lines = ["name,unit,default,min,max,description"]
     for name, (idx, row) in sch.items():
         r = ctl.request(opcode("PARAM_READ"), idx)
         if r is None:
             print(f"params: no answer reading {name}", file=sys.stderr)
             return 3
         v = Decimal(r["mantissa"]).scaleb(r["exp10"])
-        out.write(f"{name},{row['unit']},{v.normalize():f},{row['min']},{row['max']},read from the controller\n")
+        lines.append(f"{name},{row['unit']},{v.normalize():f},{row['min']},{row['max']},read from the controller")
+    try:
+        out.write("\n".join(lines) + "\n")
+        out.flush()
+        if out is not sys.stdout:
+            out.close()
+    except OSError as e:
+        print(f"params: cannot write '{a.file}': {e}", file=sys.stderr)
+        return 2
     if a.file:
-        out.close()
         print(f"params: {len(sch)} parameters read to {a.file}", file=sys.stderr)
     return 0
 
@@ -165,7 +171,8 @@ def cmd_write(a, sch, ctl):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog="./tandem params", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("what", choices=["read", "write"])
     ap.add_argument("file", nargs="?")
     ap.add_argument("--bus", required=True, help="hub:HOST:PORT or socketcan:IF")
@@ -173,15 +180,25 @@ def main():
     if a.what == "write" and not a.file:
         ap.error("write needs a FILE")
     sch = schema()
+    out = sys.stdout
     if a.what == "write":
         read_file(a.file, sch)  # bad input is refused before the bus is opened
+    elif a.file:
+        try:
+            out = open(a.file, "w")  # an unwritable file is said before the controller is read
+        except OSError as e:
+            print(f"params: cannot write '{a.file}': {e}", file=sys.stderr)
+            return 2
     try:
         ctl = Controller(a.bus)
+    except ConnectionError as e:
+        print(f"params: {e}", file=sys.stderr)
+        return 3
     except Exception as e:
         print(f"params: cannot open the bus {a.bus}: {e}", file=sys.stderr)
         return 2
     try:
-        return cmd_read(a, sch, ctl) if a.what == "read" else cmd_write(a, sch, ctl)
+        return cmd_read(a, sch, ctl, out) if a.what == "read" else cmd_write(a, sch, ctl)
     finally:
         ctl.close()
 

@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from calib import CLI, NOMINAL, TRUTH, bound, calibrate, sets, truth_values
+from calib import CAL, CLI, NOMINAL, TRUTH, bound, calibrate, sets, truth_values
 from conftest import run_hil
 
 # The plant's springs damp with the velocity at the start of each physics
@@ -63,7 +63,7 @@ def test_a_grasp_only_log_names_what_it_cannot_identify_and_gives_no_values(tmp_
     assert p.returncode == 3, p.stdout + p.stderr
     for k, e in j["parameters"].items():
         assert not e["identified"] and "value" not in e and e["why"], (k, e)
-    assert "identify" in p.stdout  # it says how to record what it needs
+    assert "identify" in p.stdout + p.stderr  # it says how to record what it needs (the table goes to stderr with --json -)
 
 
 def test_bad_recordings_are_refused_with_a_message_and_no_crash(tmp_path, identify_logs):
@@ -84,11 +84,25 @@ def test_bad_recordings_are_refused_with_a_message_and_no_crash(tmp_path, identi
         for fr in msgs["TANDEM_CAN"]:
             if fr.id != 0x190:
                 f.write(f"({fr.utime * 1e-6:.6f}) can0 {fr.id:03X}#{bytes(fr.data[:fr.dlc]).hex().upper()}\n")
+    # an event whose length field says 2 GiB (liblcm itself would crash on it), and one cut in half
+    badlen = bytearray(log.read_bytes())
+    badlen[24:28] = b"\x7f\xff\xff\xff"
+    (tmp_path / "badlen.lcm").write_bytes(bytes(badlen))
+    (tmp_path / "half.lcm").write_bytes(log.read_bytes()[:len(badlen) // 2])
+    (tmp_path / "adir").mkdir()
     for path, words in ((empty, "empty"), (corrupt, "control cycles only"), (text, "no CAN frames"),
-                        (report, "no CAN frames"), (cap, "SENSORS"), (tmp_path / "missing.lcm", "cannot read")):
+                        (report, "no CAN frames"), (cap, "SENSORS"), (tmp_path / "missing.lcm", "cannot read"),
+                        (tmp_path / "badlen.lcm", "no readable event"), (tmp_path / "adir", "is a directory")):
         p, _ = calibrate(path)
         assert p.returncode == 2, (path, p.returncode, p.stderr)
         assert words in p.stderr, (path, p.stderr)
+    # a log cut in half still calibrates from what it holds, and says it was cut
+    p = subprocess.run([str(CAL), str(tmp_path / "half.lcm")], capture_output=True, text=True, timeout=300)
+    assert "stops being readable" in p.stderr, p.stderr
+    # outputs that cannot be written are errors, never "wrote"
+    for opt in ("--out", "--json", "--series"):
+        p, _ = calibrate(log, opt, "/dev/full")
+        assert p.returncode == 2 and "cannot write '/dev/full'" in p.stderr, (opt, p.stderr)
 
 
 def test_a_vector_asc_capture_calibrates_like_the_log_it_was_taken_from(identify_logs, tmp_path):
@@ -186,3 +200,26 @@ def test_a_stiff_light_testbed_calibrates_within_the_bounds_too(tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     for k, t in truth_values(bed, base={}).items():
         assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
+
+
+def test_the_readme_flow_on_the_nominal_model_then_calibrated(tmp_path):
+    """README's flow: --model nominal keeps the controller on params.csv's
+    nominal model while the plant is off it; the wrapper's calibration brings
+    step-force back to F / (M K_pmd)."""
+    bed = ["--set", "plant.k1=1000", "--set", "plant.k2=900", "--set", "plant.c1=2.6", "--set", "plant.payload_mass=0.65"]
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", "--model", "nominal", *bed)
+    assert r.rc == 0, r.out
+    cal = tmp_path / "cal.csv"
+    p = subprocess.run([*CLI, str(r.log), "--out", str(cal), "--json"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    j = json.loads(p.stdout)
+    assert j["parameters"]["model.k1"]["nominal"] == 800  # the nominal model, not the truth
+    miss = run_hil(tmp_path, "step-force", "--bus", "inproc", "--model", "nominal", *bed, name="nominal")
+    back = run_hil(tmp_path, "step-force", "--bus", "inproc", "--params", str(cal), *bed, name="calibrated")
+    assert miss.rc == 1 and back.rc == 0, (miss.out, back.out)
+    f = back.figures
+    assert f["steady_deviation_m"] == pytest.approx(f["expected_deviation_m"], rel=0.01)
+    # a plot directory that cannot be made is said before the fit writes --out
+    bad = subprocess.run([*CLI, str(r.log), "--out", str(tmp_path / "c2.csv"), "--plot", "/dev/null/p"],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "cannot write plots" in bad.stderr and not (tmp_path / "c2.csv").exists()

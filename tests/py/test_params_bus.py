@@ -62,3 +62,19 @@ def test_params_written_over_the_hub_read_back_and_a_bad_value_changes_nothing(t
     finally:
         run.terminate()
         run.wait(timeout=30)
+
+
+def test_params_refuse_bad_files_and_buses_with_one_line_each(tmp_path):
+    dup = tmp_path / "dup.csv"
+    dup.write_text("name,unit,default\nmodel.k1,N/m,900\nmodel.k1,N/m,950\n")
+    binary = tmp_path / "rand.bin"
+    binary.write_bytes(bytes(range(256)) * 8)
+    for args, code, words in ((["write", str(dup), "--bus", "hub:127.0.0.1:1"], 2, "'model.k1' again"),
+                              (["write", str(binary), "--bus", "hub:127.0.0.1:1"], 2, "cannot read"),
+                              (["read", "--bus", "hub:127.0.0.1:1"], 3, "nothing answers"),
+                              (["read", "--bus", "hub:127.0.0.1"], 2, "expected hub:HOST:PORT"),
+                              (["read", "/nonexistent/x.csv", "--bus", "hub:127.0.0.1:1"], 2, "cannot write")):
+        p = params(*args)
+        assert p.returncode == code, (args, p.returncode, p.stderr)
+        assert words in p.stderr and "Traceback" not in p.stderr, (args, p.stderr)
+        assert len(p.stderr.splitlines()) <= 2, (args, p.stderr[:500])  # no flood of retries
