@@ -6,7 +6,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "fw_app.h"
+#include "port.h"  /* the contract this port honours */
 #include "fw_params_file.h"
 #include "tandem_bus.h"
 

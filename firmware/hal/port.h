@@ -1,0 +1,30 @@
+/* port.h - the contract between the controller node (fw_app) and a port:
+ * the Linux process (ports/linux/fw_main.c), the HIL's in-process module
+ * (ports/linux/fw_inproc.c) and the Cortex-M image (ports/cortexm/main.c).
+ *
+ * The port calls (fw_app.h):
+ *   fw_app_init(app, hooks, params)  once, before any frame;
+ *   fw_app_on_frame(app, frame)      for every received classic CAN frame;
+ *   fw_app_tick(app)                 at the cycle's deadline (the port's 1 kHz
+ *                                    timer, or the lock-step master's SYNC_END).
+ * Both of the last two may run the cycle's control step (the one that
+ * completes the cycle's inputs, or the tick if inputs are missing), and a
+ * host request's plan check, so they must not preempt each other: a port
+ * calls them from one context (one thread, or interrupts of one priority).
+ * The step and the checks run to completion inside that call; moving them to
+ * a task of their own (so that no frame waits behind a grasp check) is
+ * still to be done for the board.
+ *
+ * The port provides:
+ *   hooks.send(ctx, frame)           queue a frame for transmission; called
+ *                                    from the context above, must not block;
+ *   hooks.trace(ctx, trace)          optional host-only debug trace (NULL on a board);
+ *   hal_time_us()                    microseconds since boot (hal_can.h), wrapping.
+ * A watchdog kick belongs to the port's tick; the Cortex-M port has none yet. */
+#ifndef PORT_H
+#define PORT_H
+
+#include "fw_app.h"
+#include "hal_can.h"
+
+#endif

@@ -1,0 +1,30 @@
+/* The sections of a Cortex-M image (the board's .ld gives MEMORY). The
+ * vector table first; .data loaded in flash, copied to RAM by the reset
+ * handler; .bss zeroed; the stack from the top of RAM down. */
+ENTRY(Reset_Handler)
+_stack_top = ORIGIN(RAM) + LENGTH(RAM);
+SECTIONS
+{
+    .text : {
+        KEEP(*(.vectors))
+        *(.text*)
+        *(.rodata*)
+        . = ALIGN(4);
+    } > FLASH
+    .ARM.exidx : { *(.ARM.exidx*) } > FLASH
+    _data_load = LOADADDR(.data);
+    .data : {
+        _data_start = .;
+        *(.data*)
+        . = ALIGN(4);
+        _data_end = .;
+    } > RAM AT > FLASH
+    .bss (NOLOAD) : {
+        _bss_start = .;
+        *(.bss*)
+        *(COMMON)
+        . = ALIGN(4);
+        _bss_end = .;
+    } > RAM
+    _heap_start = _bss_end;
+}

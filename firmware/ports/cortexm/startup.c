@@ -1,0 +1,53 @@
+/* startup.c - Cortex-M reset and vector table: copy .data from flash, zero
+ * .bss, enable the FPU where there is one, call main. Only the core's
+ * exceptions and SysTick have handlers; every other vector traps. */
+#include <stdint.h>
+
+extern uint32_t _stack_top, _data_load, _data_start, _data_end, _bss_start, _bss_end;
+int main(void);
+void SysTick_Handler(void);
+
+void Reset_Handler(void);
+void Default_Handler(void);
+
+void Default_Handler(void)
+{
+    for (;;) {
+    }
+}
+
+void Reset_Handler(void)
+{
+    const uint32_t *src = &_data_load;
+    for (uint32_t *dst = &_data_start; dst < &_data_end;) {
+        *dst++ = *src++;
+    }
+    for (uint32_t *dst = &_bss_start; dst < &_bss_end;) {
+        *dst++ = 0;
+    }
+#if defined(__ARM_FP)
+    /* CPACR: full access to CP10 and CP11 (the FPU) before any float instruction */
+    *(volatile uint32_t *)0xE000ED88u |= (0xFu << 20);
+    __asm volatile("dsb\n\tisb");
+#endif
+    (void)main();
+    for (;;) {
+    }
+}
+
+/* the core's exceptions (0-15); the device's interrupts follow once drivers use them */
+__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void) = {
+    (void (*)(void))(uintptr_t)&_stack_top,
+    Reset_Handler,
+    Default_Handler, /* NMI */
+    Default_Handler, /* HardFault */
+    Default_Handler, /* MemManage */
+    Default_Handler, /* BusFault */
+    Default_Handler, /* UsageFault */
+    0, 0, 0, 0,
+    Default_Handler, /* SVCall */
+    Default_Handler, /* DebugMon */
+    0,
+    Default_Handler, /* PendSV */
+    SysTick_Handler,
+};

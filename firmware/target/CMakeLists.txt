@@ -1,0 +1,56 @@
+# The controller for a microcontroller: the same core and node as the host
+# builds, linked into a Cortex-M image. Configured by ./tandem build --target
+# BOARD with the toolchain file beside this one and the host build's generated
+# sources (TANDEM_GEN: the parameter table, the DBC's pack/unpack).
+#   g474    STM32G474-class, Cortex-M4F (512 KiB flash, 128 KiB RAM)
+#   m0plus  a Cortex-M0+ without an FPU (128 KiB flash, 36 KiB RAM): the
+#           fixed-point core's no-floating-point proof
+# This is the core and the node on the target's startup and tick; the FDCAN,
+# flash and watchdog drivers are not written yet (ports/cortexm/main.c).
+cmake_minimum_required(VERSION 3.20)
+project(tandem_target C)
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+
+set(TANDEM_BOARD g474 CACHE STRING "g474 or m0plus")
+set(TANDEM_NUMERIC float CACHE STRING "float or fixed")
+if(NOT TANDEM_GEN)
+  message(FATAL_ERROR "TANDEM_GEN: the host build's generated sources (build/gen)")
+endif()
+get_filename_component(FW ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
+
+if(TANDEM_BOARD STREQUAL "g474")
+  set(CPU -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
+elseif(TANDEM_BOARD STREQUAL "m0plus")
+  set(CPU -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft)
+  if(NOT TANDEM_NUMERIC STREQUAL "fixed")
+    message(FATAL_ERROR "m0plus has no FPU: it takes the fixed-point core only (--numeric fixed)")
+  endif()
+else()
+  message(FATAL_ERROR "unknown board '${TANDEM_BOARD}' (g474, m0plus)")
+endif()
+if(TANDEM_NUMERIC STREQUAL "fixed")
+  set(NUMERIC_DEF CTL_FIXED=1)
+elseif(TANDEM_NUMERIC STREQUAL "float")
+  set(NUMERIC_DEF CTL_FIXED=0)
+else()
+  message(FATAL_ERROR "TANDEM_NUMERIC is float or fixed, not '${TANDEM_NUMERIC}'")
+endif()
+
+add_executable(tandem_fw_${TANDEM_BOARD}
+  ${FW}/core/ctl_traj.c ${FW}/core/ctl_params.c ${FW}/core/ctl_observer.c ${FW}/core/ctl_coop.c
+  ${FW}/core/ctl_ctrl.c ${FW}/core/ctl_config.c ${FW}/core/ctl_plan.c ${FW}/core/ctl_preflight.c
+  ${FW}/app/fw_app.c ${TANDEM_GEN}/tandem_proto.c
+  ${FW}/ports/cortexm/startup.c ${FW}/ports/cortexm/main.c)
+set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
+target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${TANDEM_GEN})
+target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF})
+target_compile_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
+                       -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
+target_link_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs
+                    -Wl,--gc-sections -Wl,-Map=tandem_fw_${TANDEM_BOARD}.map
+                    -L${FW}/ports/cortexm -T${FW}/ports/cortexm/${TANDEM_BOARD}.ld)
+add_custom_command(TARGET tandem_fw_${TANDEM_BOARD} POST_BUILD
+  COMMAND arm-none-eabi-objcopy -O binary tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.bin
+  COMMAND arm-none-eabi-objcopy -O ihex tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.hex
+  COMMENT "bin and hex of tandem_fw_${TANDEM_BOARD}")

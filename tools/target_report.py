@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""The size report of a target image (./tandem build --target BOARD): flash,
+RAM, and a stack bound from GCC's call graph (-fcallgraph-info=su): the
+deepest chain of frames from main, plus the interrupt handlers' deepest
+chains, nested on top (the worst case). An indirect call (the node's send
+hook) is counted as the largest frame of any function it could be.
+
+  target_report.py BUILD_DIR BOARD [--json]
+"""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+RAM = {"g474": 128 * 1024, "m0plus": 36 * 1024}
+FLASH = {"g474": 512 * 1024, "m0plus": 128 * 1024}
+# what runs: the thread (main) and the handlers that can interrupt it
+ROOTS = {"thread": ["main"], "interrupts": ["SysTick_Handler", "on_frame"]}
+
+
+def call_graph(build):
+    frames, edges = {}, {}
+    for ci in Path(build).rglob("*.ci"):
+        for line in ci.read_text().splitlines():
+            m = re.match(r'node: \{ title: "([^"]+)" label: "([^"]*)"', line)
+            if m:
+                title, label = m.groups()
+                size = re.search(r"\\n(\d+) bytes", label)
+                if size:
+                    frames[title.split(":")[-1]] = int(size.group(1))
+            m = re.match(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', line)
+            if m:
+                edges.setdefault(m.group(1).split(":")[-1], set()).add(m.group(2).split(":")[-1])
+    return frames, edges
+
+
+def deepest(fn, frames, edges, seen=()):
+    """bytes of the deepest chain of frames from fn (a recursion counts once)"""
+    if fn in seen:
+        return 0
+    own = frames.get(fn, 0) if fn != "__indirect_call" else max(frames.values(), default=0)
+    return own + max((deepest(c, frames, edges, seen + (fn,)) for c in edges.get(fn, ())), default=0)
+
+
+def report(build, board):
+    elf = next(Path(build).glob("*.elf"))
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout
+    sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", out, re.M)}
+    flash = sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
+    ram = sec.get(".data", 0) + sec.get(".bss", 0)
+    frames, edges = call_graph(build)
+    thread = max(deepest(r, frames, edges) for r in ROOTS["thread"])
+    isr = {r: deepest(r, frames, edges) for r in ROOTS["interrupts"]}
+    stack = thread + sum(isr.values()) + 8 * 4 * (1 + len(isr))  # + each exception's stacked frame
+    return {"board": board, "elf": str(elf), "flash_bytes": flash, "flash_total": FLASH[board], "ram_bytes": ram,
+            "ram_total": RAM[board], "stack_bound_bytes": stack, "stack_thread_bytes": thread, "stack_isr_bytes": isr,
+            "ram_left_for_stack": RAM[board] - ram}
+
+
+def main():
+    if len(sys.argv) < 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    r = report(sys.argv[1], sys.argv[2])
+    if "--json" in sys.argv:
+        print(json.dumps(r, indent=1))
+        return 0
+    print(f"{r['elf']}")
+    print(f"  flash  {r['flash_bytes']:7d} of {r['flash_total']} bytes ({100 * r['flash_bytes'] / r['flash_total']:.1f} %)")
+    print(f"  RAM    {r['ram_bytes']:7d} of {r['ram_total']} bytes (.data + .bss; {r['ram_left_for_stack']} left)")
+    isr = ", ".join(f"{k} {v}" for k, v in r["stack_isr_bytes"].items())
+    print(f"  stack  {r['stack_bound_bytes']:7d} bytes at most (main {r['stack_thread_bytes']}, nested on it: {isr}; "
+          f"from -fcallgraph-info)")
+    return 0 if r["stack_bound_bytes"] < r["ram_left_for_stack"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
