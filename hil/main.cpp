@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -42,8 +43,9 @@ void usage(FILE *o)
                  "  --firmware-dir DIR     where tandem_fw_<numeric> lives (default: beside this program)\n"
                  "  --cycle-timeout-ms N   how long a cycle waits for the controller's command (default 1000)\n"
                  "  --quiet                no event lines\n"
-                 "  Scenario quantities left at 0 (scenario.force, .distance, .disturbance, .mu_drop,\n"
-                 "  fault.push_force) are derived from the testbed's parameters; the report lists them.\n"
+                 "  Scenario quantities left at 0 (scenario.force, .distance, .disturbance, .excitation,\n"
+                 "  .squeeze_up, .mu_drop, fault.push_force) are derived from the testbed's parameters; the\n"
+                 "  report lists them.\n"
                  "  Exit: 0 passed, 1 figures out of tolerance, 2 bad input, 3 the run broke (missed\n"
                  "        cycles, no grasp), 4 refused up front: by the controller (the limit named) or\n"
                  "        by the scenario, which cannot be judged on this testbed (the reason given).\n");
@@ -196,6 +198,10 @@ int main(int argc, char **argv)
                 std::fprintf(stderr, "tandem_hil replay: %s\n", e.what());
                 return 2;
             }
+        }
+        if (cmd == "run" && argc >= 3 && (!std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h"))) {
+            usage(stdout);
+            return 0;
         }
         if (cmd == "run" && argc >= 3) {
             return run(argc, argv, fw_dir);
