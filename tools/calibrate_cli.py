@@ -56,7 +56,9 @@ def plot(series_csv, out_dir, result):
     out.mkdir(parents=True, exist_ok=True)
     chans = [("axis 1: motor force u_1", "u1", "model1"), ("axis 2: motor force u_2", "u2", "model2"),
              ("payload: M x''_m", "payload", "model_payload")]
-    f, ax = plt.subplots(len(chans), 2, figsize=(14, 9), squeeze=False, gridspec_kw={"width_ratios": [3, 1]})
+    # per equation: measured against the model over time, the residual over
+    # time (where it departs: a phase the model lacks), and its distribution
+    f, ax = plt.subplots(len(chans), 3, figsize=(17, 9), squeeze=False, gridspec_kw={"width_ratios": [3, 2, 1]})
     for r, (title, meas, mod) in enumerate(chans):
         y, m = col(meas), col(mod)
         ax[r][0].plot(t, y, ".", ms=4, alpha=0.35, label="measured")  # wide and light: the model shows on top
@@ -65,11 +67,17 @@ def plot(series_csv, out_dir, result):
         ax[r][0].set_ylabel("N")
         ax[r][0].legend(fontsize=7, markerscale=6)
         ax[r][0].set_xlim(t[0], t[-1])  # one time axis for all three (gaps: samples not used)
-        res = (y - m)[np.isfinite(y - m)]
-        ax[r][1].hist(res, bins=80)
-        ax[r][1].set_title(f"residual, rms {np.sqrt(np.mean(res ** 2)) if len(res) else 0:.4f} N", fontsize=9)
-        ax[r][1].set_xlabel("N")
+        e = y - m
+        ax[r][1].plot(t, e, ".", ms=1.0, color="C2")
+        ax[r][1].set_xlim(t[0], t[-1])
+        ax[r][1].set_ylabel("N")
+        ax[r][1].set_title("residual (measured - model)", fontsize=9)
+        res = e[np.isfinite(e)]
+        ax[r][2].hist(res, bins=80, color="C2")
+        ax[r][2].set_title(f"residual, rms {np.sqrt(np.mean(res ** 2)) if len(res) else 0:.4f} N", fontsize=9)
+        ax[r][2].set_xlabel("N")
     ax[-1][0].set_xlabel("t (s)")
+    ax[-1][1].set_xlabel("t (s)")
     f.suptitle(f"calibration of {result.get('log', '')}: measured against the fitted model")
     f.tight_layout()
     f.savefig(out / "calibration.png", dpi=80)
