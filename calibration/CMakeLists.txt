@@ -11,5 +11,5 @@ target_compile_options(tandem_calib PRIVATE -Wall -Wextra -Werror)
 
 add_executable(tandem_calibrate main.cpp)
 target_include_directories(tandem_calibrate PRIVATE ${TANDEM_GEN})
-target_link_libraries(tandem_calibrate PRIVATE tandem_calib tandem_cli nlohmann_json::nlohmann_json)
+target_link_libraries(tandem_calibrate PRIVATE tandem_calib tandem_paramfile tandem_cli nlohmann_json::nlohmann_json)
 target_compile_options(tandem_calibrate PRIVATE -Wall -Wextra -Werror)

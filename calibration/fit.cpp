@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <thread>
 
 #include <Eigen/Dense>
@@ -206,13 +207,13 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
         }
     }
     double seconds = 0;
-    Problem *P = nullptr;
+    for (int p = 0; p < N_PARAMS; ++p) {
+        res.scale[p] = std::max(std::fabs(nominal[p]), kFloor[p]);
+    }
+    std::unique_ptr<Problem> P;
     for (int pass = 0; pass < 2; ++pass) {
-        delete P;
-        P = new Problem;
-        for (int p = 0; p < N_PARAMS; ++p) {
-            P->sc[p] = std::max(std::fabs(nominal[p]), kFloor[p]);
-        }
+        P = std::make_unique<Problem>();
+        std::copy(res.scale, res.scale + N_PARAMS, P->sc);
         std::copy(&q0[0][0], &q0[0][0] + 10, &P->q[0][0]);
         P->qm[0] = qm0;
         build(*P, s, sigma, o.robust && pass == 1);
@@ -247,7 +248,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     for (int p = 0; p < N_PARAMS; ++p) {
         res.nominal[p] = nominal[p];
         const double q = p == M ? qm0 : q0[p / 5][p % 5];
-        res.value[p] = q * std::max(std::fabs(nominal[p]), kFloor[p]);
+        res.value[p] = q * res.scale[p];
         res.identified[p] = true;
     }
     for (int ch = 0; ch < 3; ++ch) {
@@ -286,7 +287,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
             tau = std::max(tau, corr_time(r));
         }
     }
-    delete P;
+    P.reset();
     res.corr_time = tau;
     // a parameter nothing depends on
     std::vector<int> live;
@@ -336,7 +337,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     for (int a = 0; a < m; ++a) {
         const int pa = live[a];
         const double sq = std::sqrt(inv(a, a) * tau / JtJ(pa, pa));
-        res.sigma[pa] = sq * std::max(std::fabs(nominal[pa]), kFloor[pa]);
+        res.sigma[pa] = sq * res.scale[pa];
         for (int b = 0; b < m; ++b) {
             res.correlation[pa][live[b]] = inv(a, b) / std::sqrt(inv(a, a) * inv(b, b));
         }

@@ -33,6 +33,7 @@ struct FitOptions {
 
 struct FitResult {
     double nominal[N_PARAMS], value[N_PARAMS], sigma[N_PARAMS];
+    double scale[N_PARAMS];        // what each parameter is fitted over: |nominal|, or a floor where that is ~0
     bool identified[N_PARAMS];
     std::string why[N_PARAMS];     // where not identified
     double rms[3];                 // residual rms per channel: axis 1, axis 2, payload (N)

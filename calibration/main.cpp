@@ -15,7 +15,7 @@
 #include "fit.hpp"
 #include "frames.hpp"
 #include "series.hpp"
-#include "tandem_params_all.h"
+#include "param_file.hpp"
 
 using namespace tandem::calib;
 
@@ -81,38 +81,22 @@ std::map<std::string, double> schema_defaults()
     return d;
 }
 
-const tandem_param_info_t *schema(const std::string &name)
-{
-    for (const auto &p : tandem_params_all) {
-        if (name == p.name) {
-            return &p;
-        }
-    }
-    return nullptr;
-}
-
 // the rows of an --init file over nom; how many
 int read_init(const std::string &path, std::map<std::string, double> &nom)
 {
-    int rows = 0;
-    std::ifstream f(path);
-    if (!f) {
-        throw InputError("cannot read --init '" + path + "'");
+    std::vector<tandem::ParamRow> rows;
+    try {
+        rows = tandem::read_param_rows(path);
+    } catch (const tandem::ParamFileError &e) {
+        throw InputError("--init: " + e.message);
     }
-    std::string line;
-    for (int n = 1; std::getline(f, line); ++n) {
-        if (line.empty() || line[0] == '#' || line.rfind("name,", 0) == 0) {
-            continue;
+    for (const tandem::ParamRow &r : rows) {
+        if (!tandem::param_info(r.name)) {
+            throw InputError(r.where + ": '" + r.name + "' is not a parameter of params.csv");
         }
-        const size_t a = line.find(','), b = a == std::string::npos ? a : line.find(',', a + 1);
-        if (b == std::string::npos || !schema(line.substr(0, a))) {
-            throw InputError(path + ":" + std::to_string(n) + ": wants name,unit,value with a name of params.csv");
-        }
-        const std::string v = line.substr(b + 1, line.find(',', b + 1) - b - 1);
-        nom[line.substr(0, a)] = tandem::cli::parse_number(v, path + ":" + std::to_string(n), -1e12, 1e12);
-        ++rows;
+        nom[r.name] = tandem::cli::parse_number(r.value, r.where, -1e12, 1e12);
     }
-    return rows;
+    return (int)rows.size();
 }
 
 }  // namespace
@@ -244,6 +228,7 @@ int main(int argc, char **argv)
             for (int p = 0; p < N_PARAMS; ++p) {
                 auto &e = j["parameters"][param_key(p)];
                 e["nominal"] = r.nominal[p];
+                e["scale"] = r.scale[p];
                 e["identified"] = r.identified[p];
                 if (r.identified[p]) {
                     e["value"] = r.value[p];
@@ -265,7 +250,7 @@ int main(int argc, char **argv)
             f << "# tandem_calibrate " << log << ": the identified model.* values (1 sigma in the description)\n";
             f << "name,unit,default,min,max,description\n";
             for (int p = 0; p < N_PARAMS; ++p) {
-                const tandem_param_info_t *in = schema(param_key(p));
+                const tandem_param_info_t *in = tandem::param_info(param_key(p));
                 if (r.identified[p] && in) {
                     char row[256];
                     std::snprintf(row, sizeof row, "%s,%s,%.6g,%g,%g,calibrated (1 sigma %.3g)\n", in->name, in->unit,

@@ -3,25 +3,17 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
+#include <optional>
 #include <sstream>
 
 extern "C" {
 #include "decimal.h"
 }
-#include "tandem_params_all.h"
+#include "param_file.hpp"
 
 namespace tandem {
 
-static const tandem_param_info_t *info(const std::string &name)
-{
-    for (const auto &p : tandem_params_all) {
-        if (name == p.name) {
-            return &p;
-        }
-    }
-    return nullptr;
-}
+static const tandem_param_info_t *info(const std::string &name) { return param_info(name); }
 
 static std::string fmt(double v)
 {
@@ -72,35 +64,21 @@ void Params::set_number(const std::string &name, double value) { set(name, fmt(v
 
 void Params::load_controller_file(const std::string &path)
 {
-    std::ifstream f(path);
-    if (!f) {
-        throw ParamError{path, "cannot read the parameter file '" + path + "'"};
+    std::vector<ParamRow> rows;
+    try {
+        rows = read_param_rows(path);
+    } catch (const ParamFileError &e) {
+        throw ParamError{e.where, e.message};
     }
-    std::string line;
-    int n = 0;
-    while (std::getline(f, line)) {
-        ++n;
-        const std::string where = path + ":" + std::to_string(n);
-        if (line.empty() || line[0] == '#' || line.rfind("name,", 0) == 0) {
-            continue;  // blank, a comment, the header
-        }
-        std::vector<std::string> col;
-        std::stringstream ss(line);
-        for (std::string c; std::getline(ss, c, ',');) {
-            col.push_back(c);
-        }
-        if (col.size() < 3) {
-            throw ParamError{where, where + ": wants name,unit,value[,min,max,description], got '" + line + "'"};
-        }
-        const std::string &name = col[0];
-        if (name.rfind("ctl.", 0) != 0 && name.rfind("model.", 0) != 0) {
-            throw ParamError{name, where + ": '" + name + "' is not the controller's (ctl.*, model.*): a parameter "
-                                       "file loads into the controller, the plant keeps its own truth"};
+    for (const ParamRow &r : rows) {
+        if (r.name.rfind("ctl.", 0) != 0 && r.name.rfind("model.", 0) != 0) {
+            throw ParamError{r.name, r.where + ": '" + r.name + "' is not the controller's (ctl.*, model.*): a parameter "
+                                         "file loads into the controller, the plant keeps its own truth"};
         }
         try {
-            set(name, col[2]);
+            set(r.name, r.value);
         } catch (const ParamError &e) {
-            throw ParamError{e.key, where + ": " + e.message};
+            throw ParamError{e.key, r.where + ": " + e.message};
         }
     }
 }
@@ -127,8 +105,11 @@ std::string Params::text(const std::string &name) const { return txt_.at(name); 
 
 void Params::resolve_model(bool nominal)
 {
-    const Params defaults;
-    const Params &src = nominal ? defaults : *this;
+    std::optional<Params> defaults;  // the schema's, built only when asked for
+    if (nominal) {
+        defaults.emplace();
+    }
+    const Params &src = nominal ? *defaults : *this;
     auto get = [&](const std::string &name) { return src.get(name); };
     auto follow = [&](const std::string &m, double value) {
         if (!was_set(m)) {

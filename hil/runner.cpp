@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "param_file.hpp"
 #include "timing.hpp"
 
 extern "C" {
@@ -61,13 +62,11 @@ void Runner::step(double distance) { host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_STEP_
 
 void Runner::param_write(const std::string &name, double value)
 {
-    for (const auto &pi : tandem_params_all) {
-        if (name == pi.name && pi.fw_index >= 0) {
-            host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, pi.fw_index, value);
-            return;
-        }
+    const tandem_param_info_t *pi = param_info(name);
+    if (!pi || pi->fw_index < 0) {
+        throw std::runtime_error("not a firmware parameter: " + name);
     }
-    throw std::runtime_error("not a firmware parameter: " + name);
+    host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, pi->fw_index, value);
 }
 
 void Runner::external_force(double newtons) { plant_.set_external_force(newtons); }

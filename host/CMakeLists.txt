@@ -10,6 +10,12 @@ target_link_libraries(tandem_host PUBLIC Threads::Threads)
 add_executable(tandem_hub hub_main.c)
 target_link_libraries(tandem_hub PRIVATE tandem_host)
 
+# parameter files and the schema they name (C++; the schema is generated)
+add_library(tandem_paramfile STATIC param_file.cpp)
+add_dependencies(tandem_paramfile tandem_params_gen)
+target_include_directories(tandem_paramfile PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${TANDEM_GEN})
+target_compile_options(tandem_paramfile PRIVATE -Wall -Wextra -Werror)
+
 # command-line parsing shared by the host programs (C++)
 add_library(tandem_cli STATIC cli.cpp)
 target_include_directories(tandem_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -16,7 +16,7 @@ gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
 add_executable(test_plant unit/test_plant.cpp ${CMAKE_SOURCE_DIR}/hil/plant.cpp ${CMAKE_SOURCE_DIR}/hil/params.cpp)
 add_dependencies(test_plant tandem_params_gen)
 target_include_directories(test_plant PRIVATE ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/hil)
-target_link_libraries(test_plant PRIVATE PkgConfig::ODE tandem_host GTest::gtest_main)
+target_link_libraries(test_plant PRIVATE PkgConfig::ODE tandem_host tandem_paramfile GTest::gtest_main)
 gtest_discover_tests(test_plant TEST_PREFIX "plant." DISCOVERY_TIMEOUT 30)
 
 # helper for the Python tests: packs signal values with the generated C code

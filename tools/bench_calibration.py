@@ -19,7 +19,6 @@ from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ["model.W1", "model.k1", "model.c1", "model.viscous1", "model.coulomb1",
         "model.W2", "model.k2", "model.c2", "model.viscous2", "model.coulomb2", "model.M"]
-FLOOR = [0.1, 10, 0.1, 0.1, 0.1, 0.1, 10, 0.1, 0.1, 0.1, 0.01]  # as calibration/fit.cpp
 def design(reg, scale):
     """the whitening-free design matrix and targets of all three channels"""
     r = reg
@@ -41,10 +40,9 @@ def design(reg, scale):
     return np.vstack(rows), np.concatenate(ys), np.concatenate(ch)
 
 
-def scipy_fit(reg, nominal, exact_jacobian=True):
+def scipy_fit(reg, scale, exact_jacobian=True):
     """tandem_calibrate's two passes on scipy: the channels' noise from a plain
     fit, then whitened with a Huber loss (f_scale 1.345, as Ceres' HuberLoss)"""
-    scale = [max(abs(nominal[k]), f) for k, f in zip(KEYS, FLOOR)]
     A, y, ch = design(reg, scale)
     q, sigma = np.ones(11), np.full(3, 0.1)
     for robust in (False, True):
@@ -78,12 +76,12 @@ def measure(build, tmp, repeats):
         j = json.loads(p.stdout[p.stdout.index("{"):])
         ceres_fit.append(j["fit_s"]), ceres_solve.append(j["solve_s"])
         data = np.genfromtxt(reg, delimiter=",", names=True)
-        nominal = {k: j["parameters"][k]["nominal"] for k in KEYS}
+        scale = [j["parameters"][k]["scale"] for k in KEYS]  # the scales tandem_calibrate fits over
         t0 = time.perf_counter()
-        sp = scipy_fit(data, nominal)
+        sp = scipy_fit(data, scale)
         scipy_s.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        sp_fd = scipy_fit(data, nominal, exact_jacobian=False)
+        sp_fd = scipy_fit(data, scale, exact_jacobian=False)
         scipy_fd_s.append(time.perf_counter() - t0)
     t = [truth_values()[k] for k in KEYS]
     ceres_v = [j["parameters"][k]["value"] for k in KEYS]

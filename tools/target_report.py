@@ -13,8 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-RAM = {"g474": 128 * 1024, "m0plus": 36 * 1024}
-FLASH = {"g474": 512 * 1024, "m0plus": 128 * 1024}
+ROOT = Path(__file__).resolve().parents[1]
 # what runs: the thread (main) and the handlers that can interrupt it
 ROOTS = {"thread": ["main"], "interrupts": ["SysTick_Handler", "on_frame"]}
 
@@ -43,6 +42,14 @@ def deepest(fn, frames, edges, seen=()):
     return own + max((deepest(c, frames, edges, seen + (fn,)) for c in edges.get(fn, ())), default=0)
 
 
+def memory(board):
+    """{FLASH: bytes, RAM: bytes} from the board's linker script (the one place they are given)"""
+    text = (ROOT / "firmware" / "ports" / "cortexm" / f"{board}.ld").read_text()
+    unit = {"": 1, "K": 1024, "M": 1024 * 1024}
+    return {m.group(1): int(m.group(2)) * unit[m.group(3)]
+            for m in re.finditer(r"^\s*(\w+)\s*\([rwx]+\)\s*:.*LENGTH\s*=\s*(\d+)([KM]?)", text, re.M)}
+
+
 def report(build, board):
     elf = next(Path(build).glob("*.elf"))
     out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout
@@ -53,9 +60,10 @@ def report(build, board):
     thread = max(deepest(r, frames, edges) for r in ROOTS["thread"])
     isr = {r: deepest(r, frames, edges) for r in ROOTS["interrupts"]}
     stack = thread + sum(isr.values()) + 8 * 4 * (1 + len(isr))  # + each exception's stacked frame
-    return {"board": board, "elf": str(elf), "flash_bytes": flash, "flash_total": FLASH[board], "ram_bytes": ram,
-            "ram_total": RAM[board], "stack_bound_bytes": stack, "stack_thread_bytes": thread, "stack_isr_bytes": isr,
-            "ram_left_for_stack": RAM[board] - ram}
+    mem = memory(board)
+    return {"board": board, "elf": str(elf), "flash_bytes": flash, "flash_total": mem["FLASH"], "ram_bytes": ram,
+            "ram_total": mem["RAM"], "stack_bound_bytes": stack, "stack_thread_bytes": thread, "stack_isr_bytes": isr,
+            "ram_left_for_stack": mem["RAM"] - ram}
 
 
 def main():
