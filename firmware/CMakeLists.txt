@@ -28,7 +28,7 @@ foreach(numeric float fixed)
   endif()
 
   # the controller node (portable app) on top of the core
-  add_library(tandem_app_${numeric} STATIC app/fw_app.c)
+  add_library(tandem_app_${numeric} STATIC app/fw_app.c app/fw_replay.c)
   target_include_directories(tandem_app_${numeric} PUBLIC app hal)
   target_link_libraries(tandem_app_${numeric} PUBLIC tandem_core_${numeric} tandem_proto)
   target_compile_options(tandem_app_${numeric} PRIVATE -Wall -Wextra -Werror)
@@ -37,6 +37,10 @@ foreach(numeric float fixed)
   add_executable(tandem_fw_${numeric} ports/linux/fw_main.c ports/linux/fw_params_file.c)
   target_compile_definitions(tandem_fw_${numeric} PRIVATE FW_NUMERIC_NAME="${numeric}")
   target_link_libraries(tandem_fw_${numeric} PRIVATE tandem_app_${numeric} tandem_port_linux tandem_host)
+
+  # the node on a recorded input stream (the host side of the target replay)
+  add_executable(tandem_fw_replay_${numeric} ports/linux/fw_replay_main.c)
+  target_link_libraries(tandem_fw_replay_${numeric} PRIVATE tandem_app_${numeric} tandem_port_linux)
 
   # in-process module for the HIL (--bus inproc)
   add_library(tandem_fwmod_${numeric} MODULE ports/linux/fw_inproc.c ports/linux/fw_params_file.c)

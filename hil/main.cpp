@@ -25,6 +25,7 @@ void usage(FILE *o)
     std::fprintf(o,
                  "usage: tandem_hil run SCENARIO.scn [options]\n"
                  "       tandem_hil replay LOG.lcm [--numeric float|fixed] [--identical] [--tolerance-pct P]\n"
+                 "                         [--export STREAM [--export-applied]]  (a target replay's input stream)\n"
                  "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
@@ -81,6 +82,10 @@ int replay(int argc, char **argv, const std::string &fw_dir)
             ro.json = a.value(o);
         } else if (o == "--identical") {
             ro.expect_identical = true;
+        } else if (o == "--export") {
+            ro.export_stream = a.value(o);
+        } else if (o == "--export-applied") {
+            ro.export_applied = true;
         } else if (o == "--candump") {
             ro.candump = a.value(o);
         } else if (o == "--tolerance-pct") {

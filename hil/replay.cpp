@@ -16,20 +16,13 @@
 #include <vector>
 
 #include "link.hpp"
+#include "replay_export.hpp"
 #include "tandem/can_frame_t.hpp"
 #include "tandem/params_t.hpp"
 #include "tandem_proto.h"
 #include "tandem_proto_meta.h"
 
 namespace tandem {
-
-namespace {
-struct Cycle {
-    std::vector<hal_can_frame_t> in;
-    bool have_cmd = false;
-    tandem_proto_drive_cmd_t cmd{};
-};
-}  // namespace
 
 // the controller build under test, in this process, with the recorded parameters
 static std::unique_ptr<Link> replay_controller(const ReplayOptions &o, const std::string &params_text)
@@ -124,8 +117,9 @@ int replay_main(const ReplayOptions &o)
         std::fprintf(stderr, "tandem_hil replay: cannot read '%s'\n", o.log.c_str());
         return 2;
     }
-    std::map<int64_t, Cycle> cycles;  // by utime of the cycle
+    std::map<int64_t, ReplayCycle> cycles;  // by utime of the cycle
     std::string params_text;
+    std::vector<std::pair<std::string, std::string>> params;
     double current_limit = 5.0;
     for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(log));) {
         std::string ch(ev->channel, ev->channellen);
@@ -138,6 +132,7 @@ int replay_main(const ReplayOptions &o)
                         char b[64];
                         std::snprintf(b, sizeof b, "%.17g", p.values[i]);
                         params_text += n + " " + b + "\n";
+                        params.emplace_back(n, b);
                     }
                     if (n == "model.current_limit") {
                         current_limit = p.values[i];
@@ -151,7 +146,7 @@ int replay_main(const ReplayOptions &o)
                 h.id = (uint32_t)f.id;
                 h.dlc = (uint8_t)f.dlc;
                 std::memcpy(h.data, f.data, 8);
-                Cycle &c = cycles[f.utime];
+                ReplayCycle &c = cycles[f.utime];
                 if (f.dir == 0) {
                     c.in.push_back(h);
                 } else if (h.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
@@ -169,6 +164,13 @@ int replay_main(const ReplayOptions &o)
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS or TANDEM_CAN\n", o.log.c_str());
         return 2;
     }
+    if (!o.export_stream.empty()) {
+        std::vector<ReplayCycle> seq;
+        for (auto &kv : cycles) {
+            seq.push_back(kv.second);
+        }
+        return export_stream(o.export_stream, params, seq, o.export_applied);
+    }
     std::unique_ptr<Link> link = replay_controller(o, params_text);
 
     long compared = 0, identical = 0, missing = 0;
@@ -176,7 +178,7 @@ int replay_main(const ReplayOptions &o)
     long worst_cycle = -1;
     long n = 0;
     for (auto &kv : cycles) {
-        Cycle &c = kv.second;
+        ReplayCycle &c = kv.second;
         for (auto &f : c.in) {
             link->send(f);
         }

@@ -106,6 +106,10 @@ def main():
     import bench_calibration
     cal = bench_calibration.figures(BUILD, a.repeats)
 
+    print("target images and the core on the emulated Cortex-M4 (QEMU -icount)...", flush=True)
+    import bench_target
+    tgt = bench_target.figures()
+
     lines = [
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {os.cpu_count()} cores "
         f"(`./tandem bench --repeats {a.repeats}`); medians of interleaved repeats.",
@@ -131,6 +135,8 @@ def main():
         f"| runs per wall-second | {swm[1]:.1f} | {swm[2]:.1f} | {swm[2] / swm[1]:.2f} |",
         "",
         *bench_calibration.table(cal),
+        "",
+        *bench_target.table(tgt),
     ]
     text = "\n".join(lines)
     print()

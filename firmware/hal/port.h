@@ -1,6 +1,8 @@
 /* port.h - the contract between the controller node (fw_app) and a port:
  * the Linux process (ports/linux/fw_main.c), the HIL's in-process module
- * (ports/linux/fw_inproc.c) and the Cortex-M image (ports/cortexm/main.c).
+ * (ports/linux/fw_inproc.c), the Cortex-M image (ports/cortexm/main.c), and
+ * the target replay's two ends (fw_replay.h: ports/linux/fw_replay_main.c on
+ * the host, ports/cortexm/replay_an386.c on QEMU's emulated Cortex-M4).
  *
  * The port calls (fw_app.h):
  *   fw_app_init(app, hooks, params)  once, before any frame;
@@ -13,7 +15,9 @@
  * calls them from one context (one thread, or interrupts of one priority).
  * The step and the checks run to completion inside that call; moving them to
  * a task of their own (so that no frame waits behind a grasp check) is
- * still to be done for the board.
+ * still to be done for the board: measured on the emulated Cortex-M4, a
+ * MOVE's grasp check is 0.33 M instructions (float) and 1.9 M (fixed), about
+ * 3 and 17 ms at 170 MHz (BENCHMARKS.md), against a step of 2-9 k.
  *
  * The port provides:
  *   hooks.send(ctx, frame)           queue a frame for transmission; called

@@ -5,6 +5,8 @@
 #   g474    STM32G474-class, Cortex-M4F (512 KiB flash, 128 KiB RAM)
 #   m0plus  a Cortex-M0+ without an FPU (128 KiB flash, 36 KiB RAM): the
 #           fixed-point core's no-floating-point proof
+#   an386   QEMU's mps2-an386 (Cortex-M4F): the node on a recorded input
+#           stream (the target replay, tools/target_replay.py), not a board
 # This is the core and the node on the target's startup and tick; the FDCAN,
 # flash and watchdog drivers are not written yet (ports/cortexm/main.c).
 cmake_minimum_required(VERSION 3.20)
@@ -12,22 +14,26 @@ project(tandem_target C)
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 
-set(TANDEM_BOARD g474 CACHE STRING "g474 or m0plus")
+set(TANDEM_BOARD g474 CACHE STRING "g474, m0plus or an386")
 set(TANDEM_NUMERIC float CACHE STRING "float or fixed")
 if(NOT TANDEM_GEN)
   message(FATAL_ERROR "TANDEM_GEN: the host build's generated sources (build/gen)")
 endif()
 get_filename_component(FW ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
 
-if(TANDEM_BOARD STREQUAL "g474")
+set(PORT_SRC ${FW}/ports/cortexm/main.c)
+if(TANDEM_BOARD STREQUAL "g474" OR TANDEM_BOARD STREQUAL "an386")
   set(CPU -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
+  if(TANDEM_BOARD STREQUAL "an386")
+    set(PORT_SRC ${FW}/ports/cortexm/replay_an386.c ${FW}/app/fw_replay.c)
+  endif()
 elseif(TANDEM_BOARD STREQUAL "m0plus")
   set(CPU -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft)
   if(NOT TANDEM_NUMERIC STREQUAL "fixed")
     message(FATAL_ERROR "m0plus has no FPU: it takes the fixed-point core only (--numeric fixed)")
   endif()
 else()
-  message(FATAL_ERROR "unknown board '${TANDEM_BOARD}' (g474, m0plus)")
+  message(FATAL_ERROR "unknown board '${TANDEM_BOARD}' (g474, m0plus, an386)")
 endif()
 if(TANDEM_NUMERIC STREQUAL "fixed")
   set(NUMERIC_DEF CTL_FIXED=1)
@@ -41,7 +47,7 @@ add_executable(tandem_fw_${TANDEM_BOARD}
   ${FW}/core/ctl_traj.c ${FW}/core/ctl_params.c ${FW}/core/ctl_observer.c ${FW}/core/ctl_coop.c
   ${FW}/core/ctl_ctrl.c ${FW}/core/ctl_config.c ${FW}/core/ctl_plan.c ${FW}/core/ctl_preflight.c
   ${FW}/app/fw_app.c ${TANDEM_GEN}/tandem_proto.c
-  ${FW}/ports/cortexm/startup.c ${FW}/ports/cortexm/main.c)
+  ${FW}/ports/cortexm/startup.c ${PORT_SRC})
 set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
 target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${TANDEM_GEN})
 target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF})

@@ -71,3 +71,13 @@ def test_comments_and_docs_point_only_inside_the_repository():
             if re.search(pat, text) and f != "tests/py/test_layout.py":
                 bad.append(f"{f}: {pat}")
     assert not bad, bad
+
+
+def test_tandem_help_names_every_command_the_script_dispatches():
+    script = (ROOT / "tandem").read_text()
+    dispatch = script[script.index('case "${1:-help}" in'):]
+    commands = {c for group in re.findall(r"^  ([a-z|-]+)\)", dispatch, re.M) for c in group.split("|")}
+    commands -= {"-h", "--help"}
+    shown = subprocess.run([str(ROOT / "tandem"), "help"], capture_output=True, text=True, timeout=30).stdout
+    missing = sorted(c for c in commands if not re.search(rf"\./tandem {re.escape(c)}\b", shown))
+    assert len(commands) >= 15 and not missing, missing

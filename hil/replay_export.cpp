@@ -1,0 +1,85 @@
+// tandem_hil replay LOG --export STREAM: a run's controller inputs as the
+// stream the node replays on any port (firmware/app/fw_replay.h), so the
+// emulated board and the host builds run the same cycles.
+#include "replay_export.hpp"
+
+#include <cstdio>
+#include <cstring>
+
+#include "decimal.h"
+#include "fw_replay.h"
+#include "tandem_proto.h"
+
+namespace tandem {
+
+namespace {
+struct Writer {
+    std::FILE *f;
+    bool ok = true;
+    void raw(const void *p, size_t n) { ok = ok && std::fwrite(p, 1, n, f) == n; }
+    void u32(uint32_t v) { raw(&v, sizeof v); }  // little-endian hosts only (x86, ARM): checked below
+    void i32(int32_t v) { raw(&v, sizeof v); }
+};
+}  // namespace
+
+int export_stream(const std::string &path, const std::vector<std::pair<std::string, std::string>> &params,
+                  const std::vector<ReplayCycle> &cycles, bool applied)
+{
+    static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the stream is little-endian");
+    for (auto &kv : params) {
+        int32_t m;
+        int8_t e;
+        if (kv.first.size() >= FW_REPLAY_NAME_LEN || !decimal_parse(kv.second.c_str(), &m, &e)) {
+            std::fprintf(stderr, "tandem_hil replay: parameter %s = %s cannot go into a stream\n", kv.first.c_str(),
+                         kv.second.c_str());
+            return 2;
+        }
+    }
+    std::FILE *f = std::fopen(path.c_str(), "wb");
+    if (!f) {
+        std::fprintf(stderr, "tandem_hil replay: cannot write '%s': %s\n", path.c_str(), std::strerror(errno));
+        return 2;
+    }
+    Writer w{f};
+    w.u32(FW_REPLAY_MAGIC);
+    w.u32((uint32_t)params.size());
+    w.u32((uint32_t)cycles.size());
+    w.u32(applied ? 1u : 0u);
+    for (auto &kv : params) {
+        char name[FW_REPLAY_NAME_LEN] = {};
+        std::memcpy(name, kv.first.data(), kv.first.size());
+        int32_t m;
+        int8_t e;
+        decimal_parse(kv.second.c_str(), &m, &e);
+        w.raw(name, sizeof name);
+        w.i32(m);
+        w.i32(e);
+    }
+    const ReplayCycle *prev = nullptr;
+    for (const ReplayCycle &c : cycles) {
+        // what the previous cycle's command applied: the observers integrate it this cycle
+        const bool has = prev && prev->have_cmd;
+        w.u32((uint32_t)c.in.size());
+        w.i32(has && prev->cmd.enable1 ? prev->cmd.current1 : 0);
+        w.i32(has && prev->cmd.enable2 ? prev->cmd.current2 : 0);
+        w.u32(has ? 1u : 0u);
+        for (const hal_can_frame_t &fr : c.in) {
+            uint8_t rec[16] = {};
+            std::memcpy(rec, &fr.id, 4);
+            rec[4] = fr.dlc;
+            std::memcpy(rec + 8, fr.data, 8);
+            w.raw(rec, sizeof rec);
+        }
+        prev = &c;
+    }
+    const bool closed = std::fclose(f) == 0;
+    if (!w.ok || !closed) {
+        std::fprintf(stderr, "tandem_hil replay: writing '%s' failed\n", path.c_str());
+        std::remove(path.c_str());
+        return 2;
+    }
+    std::printf("wrote %zu cycles and %zu parameters to %s\n", cycles.size(), params.size(), path.c_str());
+    return 0;
+}
+
+}  // namespace tandem
