@@ -28,7 +28,7 @@ foreach(numeric float fixed)
   endif()
 
   # the controller node (portable app) on top of the core
-  add_library(tandem_app_${numeric} STATIC app/fw_app.c app/fw_replay.c)
+  add_library(tandem_app_${numeric} STATIC app/fw_app.c app/fw_diag.c app/fw_replay.c)
   target_include_directories(tandem_app_${numeric} PUBLIC app hal)
   target_link_libraries(tandem_app_${numeric} PUBLIC tandem_core_${numeric} tandem_proto)
   target_compile_options(tandem_app_${numeric} PRIVATE -Wall -Wextra -Werror)
@@ -56,3 +56,12 @@ add_library(tandem_port_linux STATIC ports/linux/time_linux.c)
 target_include_directories(tandem_port_linux PUBLIC ports/linux hal app)
 target_link_libraries(tandem_port_linux PUBLIC tandem_host)
 target_compile_options(tandem_port_linux PRIVATE -Wall -Wextra -Werror)
+
+# the bootloader (UDS over ISO-TP) and its host build on a file-backed flash
+add_library(tandem_boot_core STATIC boot/boot_uds.c boot/boot_image.c)
+target_include_directories(tandem_boot_core PUBLIC boot hal ${TANDEM_GEN})
+add_dependencies(tandem_boot_core tandem_proto)
+target_compile_options(tandem_boot_core PRIVATE ${CORE_WARN} -ffreestanding)
+add_executable(tandem_boot ports/linux/boot_main.c)
+target_link_libraries(tandem_boot PRIVATE tandem_boot_core tandem_host)
+target_compile_options(tandem_boot PRIVATE -Wall -Wextra -Werror)

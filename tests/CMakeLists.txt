@@ -12,6 +12,10 @@ add_executable(test_host unit/test_host.cpp)
 target_link_libraries(test_host PRIVATE tandem_host tandem_port_linux tandem_app_float GTest::gtest_main)
 gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
 
+add_executable(test_boot unit/test_boot.cpp)
+target_link_libraries(test_boot PRIVATE tandem_boot_core GTest::gtest_main)
+gtest_discover_tests(test_boot TEST_PREFIX "boot." DISCOVERY_TIMEOUT 30)
+
 # the ODE testbed alone (its sources; the HIL is one executable)
 add_executable(test_plant unit/test_plant.cpp ${CMAKE_SOURCE_DIR}/hil/plant.cpp ${CMAKE_SOURCE_DIR}/hil/params.cpp)
 add_dependencies(test_plant tandem_params_gen)

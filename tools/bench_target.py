@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,6 +29,32 @@ def build(board, numeric):
     return ROOT / f"build-{board}-{numeric}"
 
 
+def frame_bits(dlc):
+    """a classic CAN data frame with an 11-bit id, worst-case stuffing (docs/protocol.md's bus budget)"""
+    return 47 + 8 * dlc + (33 + 8 * dlc) // 4
+
+
+def flash_over_hub(image, d):
+    """one ./tandem flash of image onto a host bootloader on a hub: the tool's JSON"""
+    hub = subprocess.Popen([str(BUILD / "host" / "tandem_hub"), "--port", "0"], stdout=subprocess.PIPE, text=True)
+    port = hub.stdout.readline().strip().rsplit(":", 1)[1]
+    bus = f"hub:127.0.0.1:{port}"
+    boot = subprocess.Popen([str(BUILD / "firmware" / "tandem_boot"), "--flash", str(Path(d) / "flash.bin"), "--bus",
+                             bus, "--app", str(BUILD / "firmware" / "tandem_fw_fixed"), "--bus", bus],
+                            stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.3)
+        out = Path(d) / "flash.json"
+        subprocess.run([sys.executable, str(ROOT / "tools" / "flash_tool.py"), str(image), "--bus", bus, "--json",
+                        str(out), "--no-restore"], check=True, capture_output=True)
+        return json.loads(out.read_text())
+    finally:
+        boot.kill()
+        hub.terminate()
+        boot.wait()
+        hub.wait()
+
+
 def figures():
     sizes = {f"{b} {n}": target_report.report(build(b, n), b) for b, n in IMAGES}
     replay = {}
@@ -41,7 +68,12 @@ def figures():
             subprocess.run([sys.executable, str(ROOT / "tools" / "target_replay.py"), str(log), "--no-build",
                             "--numeric", numeric, "--json", str(out)], check=True, capture_output=True)
             replay[numeric] = json.loads(out.read_text())
-    return {"sizes": sizes, "replay": replay}
+        fl = flash_over_hub(build("g474", "float") / "tandem_fw_g474.bin", d)
+    bits = sum(frame_bits(int(n)) * c for h in (fl["dlc_sent"], fl["dlc_received"]) for n, c in h.items())
+    fl["bus_seconds"] = bits / 1e6
+    fl["bytes_per_bus_second"] = fl["bytes"] / fl["bus_seconds"]
+    fl["payload_limit"] = 8 / (frame_bits(8) / 1e6)  # eight bytes in every longest frame, back to back
+    return {"sizes": sizes, "replay": replay, "flash": fl}
 
 
 def table(f):
@@ -64,6 +96,16 @@ def table(f):
                 f"{b:.0f} ({b * us / 1000:.2f} ms) | {b / a:.2f} |")
     rows.append(f"| outputs against the host build | {fl['max_current_diff_pct']:.3f} % of the current limit at most | "
                 f"{fx['identical_cycles']} of {fx['cycles']} cycles identical | |")
+    fl = f["flash"]
+    frames = fl["frames_sent"] + fl["frames_received"]
+    rows += ["", f"| `./tandem flash` of the g474 image ({fl['bytes']} bytes) onto the host bootloader | figure |",
+             "|---|---|",
+             f"| frames both ways (tester out, bootloader in) | {fl['frames_sent']} + {fl['frames_received']} = {frames} |",
+             f"| bus time at 1 Mbit/s, every frame at its worst-case stuffing | {fl['bus_seconds'] * 1000:.1f} ms |",
+             f"| image bytes per bus-second | {fl['bytes_per_bus_second'] / 1024:.1f} KiB/s, "
+             f"{100 * fl['bytes_per_bus_second'] / fl['payload_limit']:.1f} % of the classic-CAN payload limit "
+             f"({fl['payload_limit'] / 1024:.1f} KiB/s: 8 bytes per {frame_bits(8)} bits) |",
+             f"| wall clock over the hub (loopback TCP, Python tester) | {fl['rate_bytes_per_s'] / 1024:.1f} KiB/s |"]
     rows += ["", f"Times at {mhz:g} MHz with a CPI of {cpi:g} assumed (a Cortex-M4 from flash behind the STM32's "
              "accelerator; QEMU counts instructions, not cycles). The 1 ms period's 10 % is 100 us."]
     return rows

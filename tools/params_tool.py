@@ -54,9 +54,9 @@ class Controller:
     def __init__(self, url, timeout=1.0):
         self.bus, self.seq, self.timeout = open_bus(url), 0, timeout
 
-    def mode(self):
+    def mode(self, wait_s=1.5):
         t0 = time.monotonic()
-        while time.monotonic() - t0 < 1.5:  # the heartbeat comes every 100 ms
+        while time.monotonic() - t0 < wait_s:  # the heartbeat comes every 100 ms
             m = self.bus.recv(0.2)
             if m is not None and m.arbitration_id == HB.frame_id:
                 return str(HB.decode(m.data)["state"])
@@ -204,10 +204,5 @@ def main():
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except SystemExit as e:
-        if isinstance(e.code, str):
-            print(e.code, file=sys.stderr)
-            sys.exit(2)
-        raise
+    from tandem_tools import cli
+    cli.run(main)

@@ -55,7 +55,7 @@ def report(build, board):
     out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout
     sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", out, re.M)}
     flash = sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
-    ram = sec.get(".data", 0) + sec.get(".bss", 0)
+    ram = sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".noinit", 0)
     frames, edges = call_graph(build)
     thread = max(deepest(r, frames, edges) for r in ROOTS["thread"])
     isr = {r: deepest(r, frames, edges) for r in ROOTS["interrupts"]}
@@ -76,7 +76,7 @@ def main():
         return 0
     print(f"{r['elf']}")
     print(f"  flash  {r['flash_bytes']:7d} of {r['flash_total']} bytes ({100 * r['flash_bytes'] / r['flash_total']:.1f} %)")
-    print(f"  RAM    {r['ram_bytes']:7d} of {r['ram_total']} bytes (.data + .bss; {r['ram_left_for_stack']} left)")
+    print(f"  RAM    {r['ram_bytes']:7d} of {r['ram_total']} bytes (.data, .bss, .noinit; {r['ram_left_for_stack']} left)")
     isr = ", ".join(f"{k} {v}" for k, v in r["stack_isr_bytes"].items())
     print(f"  stack  {r['stack_bound_bytes']:7d} bytes at most (main {r['stack_thread_bytes']}, nested on it: {isr}; "
           f"from -fcallgraph-info)")

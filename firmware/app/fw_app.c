@@ -364,7 +364,9 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         on_host_cmd(app, &c);
         return;
     }
+    case TANDEM_PROTO_UDS_REQUEST_FRAME_ID: fw_diag_on_frame(app, f); return;
     case TANDEM_PROTO_DRIVE_CMD_FRAME_ID:
+    case TANDEM_PROTO_UDS_RESPONSE_FRAME_ID:
     case TANDEM_PROTO_TELEMETRY_FRAME_ID:
     case TANDEM_PROTO_HOST_REPLY_FRAME_ID:
     case TANDEM_PROTO_HB_CTRL_FRAME_ID:

@@ -12,6 +12,9 @@ typedef struct {
     void (*send)(void *ctx, const hal_can_frame_t *f);
     void (*trace)(void *ctx, const fw_trace_t *t); /* may be NULL */
     void *ctx;
+    /* hand the bus to the bootloader (a UDS programming session asked for in
+     * IDLE); does not return when it does; NULL or false: there is none */
+    bool (*enter_boot)(void *ctx);
 } fw_hooks_t;
 
 typedef struct {
@@ -40,6 +43,9 @@ void fw_app_set_applied(fw_app_t *app, int32_t ma1, int32_t ma2);
 /* Handle one received frame; may send frames through the hooks. The cycle's
  * step runs once its input set (both drives, the sensors) is complete. */
 void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f);
+
+/* A UDS_REQUEST frame (fw_diag.c); fw_app_on_frame passes them on. */
+void fw_diag_on_frame(fw_app_t *app, const hal_can_frame_t *f);
 
 /* The cycle's deadline (the port's timer, or the lock-step master's
  * SYNC_END): a cycle whose step has not run steps now with what came. */

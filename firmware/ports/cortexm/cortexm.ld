@@ -26,5 +26,9 @@ SECTIONS
         . = ALIGN(4);
         _bss_end = .;
     } > RAM
-    _heap_start = _bss_end;
+    .noinit (NOLOAD) : {
+        *(.noinit*)
+        . = ALIGN(4);
+    } > RAM
+    _heap_start = .;
 }

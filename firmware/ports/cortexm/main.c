@@ -17,7 +17,27 @@
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 
+/* AIRCR: the core's reset request (ARMv6-M/ARMv7-M system control block) */
+#define SCB_AIRCR (*(volatile uint32_t *)0xE000ED0Cu)
+#define BOOT_REQUEST_MAGIC 0xB007B007u
+
 static fw_app_t app;
+
+/* kept over a reset (.noinit): what the bootloader reads to stay and answer the
+ * programming session this node was asked for */
+__attribute__((section(".noinit"))) volatile uint32_t boot_request;
+
+static bool enter_boot(void *ctx)
+{
+    (void)ctx;
+    boot_request = BOOT_REQUEST_MAGIC;
+    __asm volatile("dsb");
+    SCB_AIRCR = 0x05FA0004u; /* VECTKEY, SYSRESETREQ */
+    for (;;) {
+        __asm volatile("" ::: "memory"); /* the reset comes */
+    }
+    return false;
+}
 static hal_can_frame_t tx_queue[16];
 static volatile uint32_t tx_count, ticks;
 
@@ -44,7 +64,7 @@ void SysTick_Handler(void)
 
 int main(void)
 {
-    const fw_hooks_t hooks = {queue_frame, 0, 0};
+    const fw_hooks_t hooks = {queue_frame, 0, 0, enter_boot};
     fw_app_init(&app, &hooks, 0);
     can_rx = on_frame;
     SYST_RVR = CORE_CLOCK_HZ / TICK_HZ - 1u;

@@ -16,8 +16,14 @@ void Default_Handler(void)
     }
 }
 
+__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void);
+
 void Reset_Handler(void)
 {
+#if defined(__ARM_ARCH_7EM__)
+    /* VTOR: this image's vector table, wherever it was linked (behind the bootloader on the g474) */
+    *(volatile uint32_t *)0xE000ED08u = (uint32_t)(uintptr_t)vectors;
+#endif
     const uint32_t *src = &_data_load;
     for (uint32_t *dst = &_data_start; dst < &_data_end;) {
         *dst++ = *src++;

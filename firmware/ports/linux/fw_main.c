@@ -1,5 +1,6 @@
 /* tandem_fw_<numeric>: the controller as a Linux process on a CAN bus. */
 #include <errno.h>
+#include <stdbool.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -52,6 +53,47 @@ static void on_trace(void *ctx, const fw_trace_t *t)
         p += w;
         n -= (size_t)w;
     }
+}
+
+/* The bootloader that started this process (tandem_boot, TANDEM_BOOT_ARGV:
+ * its command line, \x1f between words) takes the bus back: exec it with
+ * --stay, so that it answers the programming session this node was asked for. */
+static bool enter_boot(void *ctx)
+{
+    host_t *h = ctx;
+    const char *env = getenv("TANDEM_BOOT_ARGV");
+    if (!env || !*env) {
+        return false;
+    }
+    static char buf[4096];
+    static char *argv[64];
+    if (strlen(env) >= sizeof buf) {
+        return false;
+    }
+    strcpy(buf, env);
+    int n = 0;
+    for (char *w = buf; w && n < 62; ++n) {
+        argv[n] = w;
+        w = strchr(w, '\x1f');
+        if (w) {
+            *w++ = 0;
+        }
+    }
+    /* --stay goes before --app: what follows --app is the application's */
+    int app = n;
+    for (int i = 0; i < n; ++i) {
+        if (!strcmp(argv[i], "--app")) {
+            app = i;
+            break;
+        }
+    }
+    memmove(argv + app + 1, argv + app, (size_t)(n - app) * sizeof argv[0]);
+    argv[app] = "--stay";
+    argv[n + 1] = NULL;
+    tandem_bus_close(h->bus);
+    execvp(argv[0], argv);
+    fprintf(stderr, "tandem_fw: cannot hand over to the bootloader %s: %s\n", argv[0], strerror(errno));
+    exit(1); /* the bus is closed: nothing left to serve */
 }
 
 static void usage(FILE *o)
@@ -109,7 +151,7 @@ int main(int argc, char **argv)
         return 1;
     }
     static fw_app_t app;
-    fw_hooks_t hooks = {.send = on_send, .trace = trace_fd >= 0 ? on_trace : NULL, .ctx = &h};
+    fw_hooks_t hooks = {.send = on_send, .trace = trace_fd >= 0 ? on_trace : NULL, .ctx = &h, .enter_boot = enter_boot};
     fw_app_init(&app, &hooks, &p);
     while (!g_stop) {
         hal_can_frame_t f;

@@ -1,0 +1,87 @@
+/* boot.h - the bootloader: a UDS (ISO 14229) server over ISO-TP (ISO 15765-2)
+ * on classic CAN that puts an application image into its own region of a NOR
+ * flash, and the rule that decides whether that image may run. Portable C11
+ * with no library beyond <stdint.h>/<stdbool.h>: the board's bootloader and
+ * the host's (ports/linux/boot_main.c, a file-backed flash) are this code.
+ *
+ * The flash (docs/bootloader.md has the picture):
+ *   [base, app_start)            the bootloader itself: never written by it
+ *   [app_start, desc)            the application image
+ *   [desc, app_end)              its last sector: the descriptor (boot_desc_t),
+ *                                written last, after the image's CRC matched
+ * An erase clears the descriptor before anything else, and the descriptor is
+ * programmed only once the whole image reads back with the CRC the tester
+ * gave: whenever power goes, the flash holds either a complete, checked image
+ * or no valid descriptor, and the bootloader stays in charge. */
+#ifndef BOOT_H
+#define BOOT_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "hal_can.h"
+
+typedef struct {
+    uint32_t base, size, sector;  /* the whole flash; the erase unit */
+    uint32_t app_start, app_end;  /* the application region, sector-aligned */
+    int (*erase)(void *ctx, uint32_t addr);                                /* the sector at addr to 0xFF; 0 ok */
+    int (*program)(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n);  /* NOR: clears bits only; 0 ok */
+    int (*read)(void *ctx, uint32_t addr, uint8_t *d, uint32_t n);           /* 0 ok */
+    void *ctx;
+} boot_flash_t;
+
+/* the STM32G474's 512 KiB in 2 KiB pages; the bootloader in the first 32 KiB */
+#define BOOT_G474_BASE 0x08000000u
+#define BOOT_G474_SIZE (512u * 1024u)
+#define BOOT_G474_SECTOR 2048u
+#define BOOT_G474_APP_START (BOOT_G474_BASE + 32u * 1024u)
+
+#define BOOT_DESC_MAGIC 0x544E4442u /* "BDNT" */
+typedef struct {
+    uint32_t magic, addr, size, crc, check; /* check = ~(magic ^ addr ^ size ^ crc) */
+} boot_desc_t;
+
+typedef enum {
+    BOOT_APP_VALID = 0,
+    BOOT_APP_NO_DESCRIPTOR,  /* erased, never completed, or a power cut before the commit */
+    BOOT_APP_BAD_DESCRIPTOR, /* a descriptor that does not check or points outside the region */
+    BOOT_APP_CRC_MISMATCH,   /* the image changed after it was committed */
+} boot_app_state_t;
+
+uint32_t boot_desc_addr(const boot_flash_t *fl);
+/* CRC-32 of IEEE 802.3 (as zlib's crc32: start with 0, chain the result) */
+uint32_t boot_crc32(uint32_t crc, const uint8_t *d, uint32_t n);
+/* May the application run? *d gets the descriptor read (when there is one). */
+boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d);
+const char *boot_app_state_text(boot_app_state_t s);
+
+/* the UDS server */
+#define BOOT_ISOTP_MAX 4095u
+#define BOOT_BLOCK_MAX BOOT_ISOTP_MAX /* maxNumberOfBlockLength: SID, counter and 4093 bytes */
+
+typedef struct {
+    const boot_flash_t *fl;
+    void (*send)(void *ctx, const hal_can_frame_t *f);
+    void *ctx;
+    uint8_t session; /* 1 default, 2 programming */
+    /* ISO-TP reception */
+    uint8_t rx[BOOT_ISOTP_MAX];
+    uint32_t rx_len, rx_got;
+    uint8_t rx_sn;
+    bool rx_busy;
+    /* the programming sequence */
+    uint32_t erased_lo, erased_hi;       /* erased since the last commit: [lo, hi) */
+    uint32_t dl_addr, dl_size, dl_done;  /* the download */
+    uint8_t dl_next, dl_last;            /* block counters: expected, last accepted */
+    bool dl_active, dl_complete, reset_requested;
+    uint32_t requests;                   /* complete requests handled */
+} boot_t;
+
+/* Start the server; with answer_session it sends the programming session's
+ * positive response at once (the application handed over on a 10 02). */
+void boot_init(boot_t *b, const boot_flash_t *fl, void (*send)(void *ctx, const hal_can_frame_t *f), void *ctx,
+               bool answer_session);
+/* One frame addressed to it (UDS_REQUEST, tandem.dbc). */
+void boot_on_frame(boot_t *b, const hal_can_frame_t *f);
+
+#endif

@@ -1,0 +1,62 @@
+/* boot_image.c - the descriptor and the boot decision (boot.h). */
+#include "boot.h"
+
+uint32_t boot_desc_addr(const boot_flash_t *fl) { return fl->app_end - fl->sector; }
+
+uint32_t boot_crc32(uint32_t crc, const uint8_t *d, uint32_t n)
+{
+    /* reflected polynomial 0x04C11DB7, a nibble at a time (a 64-byte table) */
+    static const uint32_t t[16] = {0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+                                   0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+                                   0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+    crc = ~crc;
+    for (uint32_t i = 0; i < n; ++i) {
+        crc ^= d[i];
+        crc = (crc >> 4) ^ t[crc & 15u];
+        crc = (crc >> 4) ^ t[crc & 15u];
+    }
+    return ~crc;
+}
+
+static uint32_t desc_check(const boot_desc_t *d) { return ~(d->magic ^ d->addr ^ d->size ^ d->crc); }
+
+boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d)
+{
+    if (fl->read(fl->ctx, boot_desc_addr(fl), (uint8_t *)d, sizeof *d) != 0 || d->magic == 0xFFFFFFFFu) {
+        return BOOT_APP_NO_DESCRIPTOR;
+    }
+    if (d->magic != BOOT_DESC_MAGIC || d->check != desc_check(d) || d->addr != fl->app_start || d->size == 0 ||
+        d->size > boot_desc_addr(fl) - fl->app_start) {
+        return BOOT_APP_BAD_DESCRIPTOR;
+    }
+    uint32_t crc = 0;
+    uint8_t buf[256];
+    for (uint32_t at = 0; at < d->size; at += sizeof buf) {
+        const uint32_t n = d->size - at < sizeof buf ? d->size - at : (uint32_t)sizeof buf;
+        if (fl->read(fl->ctx, d->addr + at, buf, n) != 0) {
+            return BOOT_APP_CRC_MISMATCH;
+        }
+        crc = boot_crc32(crc, buf, n);
+    }
+    return crc == d->crc ? BOOT_APP_VALID : BOOT_APP_CRC_MISMATCH;
+}
+
+const char *boot_app_state_text(boot_app_state_t s)
+{
+    switch (s) {
+    case BOOT_APP_VALID: return "a checked application";
+    case BOOT_APP_NO_DESCRIPTOR: return "no application (none was completed since the last erase)";
+    case BOOT_APP_BAD_DESCRIPTOR: return "a damaged application descriptor";
+    case BOOT_APP_CRC_MISMATCH: return "an application whose CRC no longer matches";
+    }
+    return "?";
+}
+
+/* what boot_uds.c commits once the image reads back with the tester's CRC */
+int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc);
+int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc)
+{
+    boot_desc_t d = {BOOT_DESC_MAGIC, addr, size, crc, 0};
+    d.check = desc_check(&d);
+    return fl->program(fl->ctx, boot_desc_addr(fl), (const uint8_t *)&d, sizeof d);
+}

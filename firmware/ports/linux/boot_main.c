@@ -1,0 +1,215 @@
+/* tandem_boot: the bootloader (firmware/boot) as a Linux process on a CAN bus,
+ * on a file that behaves as the board's NOR flash: it is the flash's size,
+ * an erase sets a sector to 0xFF, programming can only clear bits (what is
+ * written is ANDed into what is there), and every change is in the file
+ * before the frame that caused it is answered. Killing this process between
+ * any two frames is a power cut.
+ *
+ * A host cannot run the Cortex-M image it holds: when the image checks, this
+ * process execs the command after --app in its place (the controller's
+ * Linux build stands for the image), with TANDEM_BOOT_ARGV telling the
+ * application how to hand the bus back (a UDS 10 02 to it, fw_diag.c). */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "boot.h"
+#include "tandem_bus.h"
+#include "tandem_proto.h"
+
+typedef struct {
+    int fd;
+    const boot_flash_t *fl;
+} file_flash_t;
+
+static int at(const file_flash_t *ff, uint32_t addr, uint32_t n, off_t *off)
+{
+    if (addr < ff->fl->base || n > ff->fl->size || addr - ff->fl->base > ff->fl->size - n) {
+        return -1;
+    }
+    *off = (off_t)(addr - ff->fl->base);
+    return 0;
+}
+
+static int f_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
+{
+    off_t off;
+    return at(ctx, addr, n, &off) == 0 && pread(((file_flash_t *)ctx)->fd, d, n, off) == (ssize_t)n ? 0 : -1;
+}
+
+static int f_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
+{
+    uint8_t old[4096];
+    off_t off;
+    for (uint32_t done = 0; done < n;) {
+        const uint32_t k = n - done < sizeof old ? n - done : (uint32_t)sizeof old;
+        if (at(ctx, addr + done, k, &off) != 0 || pread(((file_flash_t *)ctx)->fd, old, k, off) != (ssize_t)k) {
+            return -1;
+        }
+        for (uint32_t i = 0; i < k; ++i) {
+            old[i] &= d[done + i]; /* NOR: a 0 stays 0 until the sector is erased */
+        }
+        if (pwrite(((file_flash_t *)ctx)->fd, old, k, off) != (ssize_t)k) {
+            return -1;
+        }
+        done += k;
+    }
+    return 0;
+}
+
+static int f_erase(void *ctx, uint32_t addr)
+{
+    const file_flash_t *ff = ctx;
+    uint8_t ones[4096];
+    off_t off;
+    if ((addr - ff->fl->base) % ff->fl->sector != 0 || at(ctx, addr, ff->fl->sector, &off) != 0) {
+        return -1;
+    }
+    memset(ones, 0xFF, sizeof ones);
+    for (uint32_t done = 0; done < ff->fl->sector; done += sizeof ones) {
+        const uint32_t k = ff->fl->sector - done < sizeof ones ? ff->fl->sector - done : (uint32_t)sizeof ones;
+        if (pwrite(ff->fd, ones, k, off + (off_t)done) != (ssize_t)k) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static tandem_bus_t *g_bus;
+static int g_bus_dead;
+static void on_send(void *ctx, const hal_can_frame_t *f)
+{
+    (void)ctx;
+    if (tandem_bus_send(g_bus, f) != 0) {
+        g_bus_dead = 1;
+    }
+}
+
+static void usage(FILE *o)
+{
+    fprintf(o, "usage: tandem_boot --flash FILE --bus URL [--stay] [--die-after-frames N] [--app PROGRAM ARGS...]\n"
+               "  The Tandem bootloader (UDS over ISO-TP, docs/bootloader.md) on a file-backed NOR flash\n"
+               "  (the STM32G474's 512 KiB in 2 KiB sectors; created erased if missing).\n"
+               "  --bus URL              socketcan:IF | hub:HOST:PORT\n"
+               "  --stay                 stay in the bootloader and answer the programming session\n"
+               "                         (how the application hands over on a UDS 10 02)\n"
+               "  --die-after-frames N   exit at once after the N-th request frame (a power cut; for tests)\n"
+               "  --app PROGRAM ARGS...  what runs when the image checks (the rest of the line)\n"
+               "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus goes.\n");
+}
+
+int main(int argc, char **argv)
+{
+    const char *path = NULL, *url = NULL;
+    int stay = 0, app_at = 0;
+    long die_after = -1;
+    for (int i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--flash") && i + 1 < argc) {
+            path = argv[++i];
+        } else if (!strcmp(argv[i], "--bus") && i + 1 < argc) {
+            url = argv[++i];
+        } else if (!strcmp(argv[i], "--stay")) {
+            stay = 1;
+        } else if (!strcmp(argv[i], "--die-after-frames") && i + 1 < argc) {
+            char *end;
+            die_after = strtol(argv[++i], &end, 10);
+            if (*end || die_after < 0) {
+                fprintf(stderr, "tandem_boot: --die-after-frames needs a count, got '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (!strcmp(argv[i], "--app") && i + 1 < argc) {
+            app_at = i + 1;
+            break;
+        } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            usage(stdout);
+            return 0;
+        } else {
+            fprintf(stderr, "tandem_boot: unknown argument '%s'\n", argv[i]);
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (!path || !url) {
+        usage(stderr);
+        return 2;
+    }
+    static const boot_flash_t geometry = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
+                                          BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL};
+    boot_flash_t fl = geometry;
+    file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0644), &fl};
+    struct stat st;
+    if (ff.fd < 0 || fstat(ff.fd, &st) != 0) {
+        fprintf(stderr, "tandem_boot: cannot open the flash file '%s': %s\n", path, strerror(errno));
+        return 2;
+    }
+    fl.ctx = &ff;
+    if (st.st_size == 0) { /* a new part: erased */
+        for (uint32_t a = fl.base; a < fl.base + fl.size; a += fl.sector) {
+            if (f_erase(&ff, a) != 0) {
+                fprintf(stderr, "tandem_boot: cannot write the flash file '%s': %s\n", path, strerror(errno));
+                return 2;
+            }
+        }
+    } else if (st.st_size != (off_t)fl.size) {
+        fprintf(stderr, "tandem_boot: '%s' is %lld bytes, not a %u-byte flash: refused\n", path, (long long)st.st_size,
+                fl.size);
+        return 2;
+    }
+    char err[256];
+    for (;;) {
+        boot_desc_t d;
+        const boot_app_state_t s = boot_app_check(&fl, &d);
+        if (!stay && s == BOOT_APP_VALID && app_at) {
+            fprintf(stderr, "tandem_boot: %s (%u bytes, CRC 0x%08x): booting %s\n", boot_app_state_text(s), d.size,
+                    d.crc, argv[app_at]);
+            /* how the application comes back here: this command line with --stay */
+            size_t len = 1;
+            for (int i = 0; i < argc; ++i) {
+                len += strlen(argv[i]) + 1;
+            }
+            char *env = calloc(1, len);
+            for (int i = 0; i < argc; ++i) {
+                strcat(env, argv[i]);
+                strcat(env, i + 1 < argc ? "\x1f" : "");
+            }
+            setenv("TANDEM_BOOT_ARGV", env, 1);
+            if (g_bus) {
+                tandem_bus_close(g_bus);
+            }
+            close(ff.fd);
+            execvp(argv[app_at], argv + app_at);
+            fprintf(stderr, "tandem_boot: cannot run %s: %s\n", argv[app_at], strerror(errno));
+            return 2;
+        }
+        fprintf(stderr, "tandem_boot: %s: staying in the bootloader%s\n",
+                stay ? "asked to" : boot_app_state_text(s),
+                !stay && s == BOOT_APP_VALID ? " (no --app to run)" : "");
+        if (!g_bus && !(g_bus = tandem_bus_open(url, err, sizeof err))) {
+            fprintf(stderr, "tandem_boot: %s\n", err);
+            return 1;
+        }
+        static boot_t b;
+        boot_init(&b, &fl, on_send, NULL, stay);
+        stay = 0;
+        long frames = 0;
+        while (!b.reset_requested) {
+            hal_can_frame_t f;
+            const int r = tandem_bus_recv(g_bus, &f, 1000);
+            if (r < 0 || g_bus_dead) {
+                fprintf(stderr, "tandem_boot: the bus is gone\n");
+                return 1;
+            }
+            if (r == 1 && f.id == TANDEM_PROTO_UDS_REQUEST_FRAME_ID) {
+                boot_on_frame(&b, &f);
+                if (++frames == die_after) {
+                    _exit(9); /* the power goes: whatever is in the file stays */
+                }
+            }
+        }
+        fprintf(stderr, "tandem_boot: reset after %u requests\n", (unsigned)b.requests);
+    }
+}

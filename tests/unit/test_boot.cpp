@@ -1,0 +1,273 @@
+// The bootloader's UDS server (firmware/boot) on an in-memory NOR flash with
+// the STM32G474's geometry: what ISO 14229 and the design say it must do.
+// The flash here is a test double (a byte array with NOR rules: erase to
+// 0xFF by sector, programming only clears bits); the host bootloader's
+// file-backed flash and the real bus are exercised by tests/py/test_flash.py.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+extern "C" {
+#include "boot.h"
+#include "tandem_proto.h"
+}
+
+namespace {
+
+struct Nor {
+    std::vector<uint8_t> mem = std::vector<uint8_t>(BOOT_G474_SIZE, 0xFF);
+    std::vector<uint32_t> erased;  // sector addresses, in order
+    uint8_t *at(uint32_t a) { return mem.data() + (a - BOOT_G474_BASE); }
+};
+
+int nor_erase(void *ctx, uint32_t addr)
+{
+    Nor *n = static_cast<Nor *>(ctx);
+    std::memset(n->at(addr), 0xFF, BOOT_G474_SECTOR);
+    n->erased.push_back(addr);
+    return 0;
+}
+int nor_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t len)
+{
+    uint8_t *p = static_cast<Nor *>(ctx)->at(addr);
+    for (uint32_t i = 0; i < len; ++i) {
+        p[i] &= d[i];
+    }
+    return 0;
+}
+int nor_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t len)
+{
+    std::memcpy(d, static_cast<Nor *>(ctx)->at(addr), len);
+    return 0;
+}
+
+struct Tester {
+    Nor nor;
+    boot_flash_t fl{BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
+                    BOOT_G474_BASE + BOOT_G474_SIZE, nor_erase, nor_program, nor_read, &nor};
+    boot_t b{};
+    std::vector<std::vector<uint8_t>> out;  // single-frame payloads and flow controls received
+
+    static void sent(void *ctx, const hal_can_frame_t *f)
+    {
+        EXPECT_EQ(f->id, TANDEM_PROTO_UDS_RESPONSE_FRAME_ID);
+        static_cast<Tester *>(ctx)->out.emplace_back(f->data, f->data + f->dlc);
+    }
+    Tester() { boot_init(&b, &fl, sent, this, false); }
+
+    // an ISO-TP request (single frame, or first + consecutive frames) and the last response's payload
+    std::vector<uint8_t> req(const std::vector<uint8_t> &d, int drop_cf = -1)
+    {
+        out.clear();
+        hal_can_frame_t f{TANDEM_PROTO_UDS_REQUEST_FRAME_ID, 0, {}};
+        if (d.size() <= 7) {
+            f.dlc = (uint8_t)(d.size() + 1);
+            f.data[0] = (uint8_t)d.size();
+            std::memcpy(f.data + 1, d.data(), d.size());
+            boot_on_frame(&b, &f);
+        } else {
+            f.dlc = 8;
+            f.data[0] = (uint8_t)(0x10 | (d.size() >> 8));
+            f.data[1] = (uint8_t)d.size();
+            std::memcpy(f.data + 2, d.data(), 6);
+            boot_on_frame(&b, &f);
+            EXPECT_EQ(out.at(0), (std::vector<uint8_t>{0x30, 0x00, 0x00}));  // clear to send, no limits
+            size_t at = 6;
+            for (int sn = 1; at < d.size(); ++sn) {
+                const size_t k = std::min<size_t>(7, d.size() - at);
+                f.dlc = (uint8_t)(k + 1);
+                f.data[0] = (uint8_t)(0x20 | (sn & 15));
+                std::memcpy(f.data + 1, d.data() + at, k);
+                if (sn != drop_cf) {
+                    boot_on_frame(&b, &f);
+                }
+                at += k;
+            }
+        }
+        if (out.empty() || out.back()[0] > 7) {
+            return {};
+        }
+        return std::vector<uint8_t>(out.back().begin() + 1, out.back().begin() + 1 + out.back()[0]);
+    }
+    static std::vector<uint8_t> be(uint32_t v) { return {uint8_t(v >> 24), uint8_t(v >> 16), uint8_t(v >> 8), uint8_t(v)}; }
+    std::vector<uint8_t> erase(uint32_t addr, uint32_t len)
+    {
+        std::vector<uint8_t> r{0x31, 0x01, 0xFF, 0x00, 0x44};
+        for (uint8_t x : be(addr)) r.push_back(x);
+        for (uint8_t x : be(len)) r.push_back(x);
+        return req(r);
+    }
+    std::vector<uint8_t> download(uint32_t addr, uint32_t len)
+    {
+        std::vector<uint8_t> r{0x34, 0x00, 0x44};
+        for (uint8_t x : be(addr)) r.push_back(x);
+        for (uint8_t x : be(len)) r.push_back(x);
+        return req(r);
+    }
+    std::vector<uint8_t> block(uint8_t seq, const uint8_t *d, size_t n, int drop_cf = -1)
+    {
+        std::vector<uint8_t> r{0x36, seq};
+        r.insert(r.end(), d, d + n);
+        return req(r, drop_cf);
+    }
+    std::vector<uint8_t> check(uint32_t crc)
+    {
+        std::vector<uint8_t> r{0x31, 0x01, 0x02, 0x02};
+        for (uint8_t x : be(crc)) r.push_back(x);
+        return req(r);
+    }
+};
+
+const std::vector<uint8_t> kProgramming{0x50, 0x02, 0x00, 0x32, 0x01, 0xF4};
+
+std::vector<uint8_t> image(size_t n)
+{
+    std::vector<uint8_t> v(n);
+    for (size_t i = 0; i < n; ++i) v[i] = (uint8_t)(i * 7 + (i >> 8));
+    return v;
+}
+
+// a whole download of img in blocks of the size the bootloader offers; the last response
+void flash(Tester &t, const std::vector<uint8_t> &img)
+{
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, (uint32_t)img.size()), (std::vector<uint8_t>{0x71, 0x01, 0xFF, 0x00, 0x00}));
+    const auto dl = t.download(BOOT_G474_APP_START, (uint32_t)img.size());
+    ASSERT_EQ(dl.size(), 4u);
+    ASSERT_EQ(dl[0], 0x74);
+    const size_t block = ((size_t)dl[2] << 8 | dl[3]) - 2;
+    uint8_t seq = 1;
+    for (size_t at = 0; at < img.size(); at += block, ++seq) {
+        ASSERT_EQ(t.block(seq, img.data() + at, std::min(block, img.size() - at)), (std::vector<uint8_t>{0x76, seq}));
+    }
+    ASSERT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x77}));
+}
+
+uint32_t crc_of(const std::vector<uint8_t> &v) { return boot_crc32(0, v.data(), (uint32_t)v.size()); }
+
+}  // namespace
+
+TEST(Boot, Crc32IsIeee8023AsZlibComputesIt)
+{
+    const uint8_t s[] = "123456789";
+    EXPECT_EQ(boot_crc32(0, s, 9), 0xCBF43926u);  // the standard check value
+    EXPECT_EQ(boot_crc32(boot_crc32(0, s, 4), s + 4, 5), 0xCBF43926u);
+}
+
+TEST(Boot, AGoodDownloadWithTheRightCrcBecomesBootableAndNothingElseDoes)
+{
+    Tester t;
+    const auto img = image(10000);
+    boot_desc_t d;
+    EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_NO_DESCRIPTOR);
+    flash(t, img);
+    EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_NO_DESCRIPTOR);  // not before the check routine
+    EXPECT_EQ(t.check(crc_of(img) ^ 1u), (std::vector<uint8_t>{0x71, 0x01, 0x02, 0x02, 0x01}));
+    EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_NO_DESCRIPTOR);  // a wrong CRC commits nothing
+    EXPECT_EQ(t.check(crc_of(img)), (std::vector<uint8_t>{0x71, 0x01, 0x02, 0x02, 0x00}));
+    ASSERT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_VALID);
+    EXPECT_EQ(d.size, img.size());
+    EXPECT_EQ(std::memcmp(t.nor.at(BOOT_G474_APP_START), img.data(), img.size()), 0);
+    // a bit of the image lost afterwards (a flash cell): it no longer boots
+    ASSERT_EQ(img[1234], 0xC2);
+    t.nor.at(BOOT_G474_APP_START)[1234] = 0x42;
+    EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_CRC_MISMATCH);
+}
+
+TEST(Boot, EraseClearsTheDescriptorBeforeAnySectorOfTheImage)
+{
+    Tester t;
+    const auto img = image(5000);
+    flash(t, img);
+    ASSERT_EQ(t.check(crc_of(img))[4], 0x00);
+    t.nor.erased.clear();
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 5000)[0], 0x71);
+    ASSERT_EQ(t.nor.erased.size(), 1u + 3u);  // the descriptor, then ceil(5000 / 2048) sectors
+    EXPECT_EQ(t.nor.erased.front(), boot_desc_addr(&t.fl));
+    boot_desc_t d;
+    EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_NO_DESCRIPTOR);
+}
+
+TEST(Boot, WritesToTheBootloaderItselfOrPastTheImageRegionAreOutOfRange)
+{
+    Tester t;
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    const std::vector<uint8_t> range{0x7F, 0x31, 0x31};
+    EXPECT_EQ(t.erase(BOOT_G474_BASE, 2048), range);
+    EXPECT_EQ(t.erase(boot_desc_addr(&t.fl), 2048), range);            // the descriptor is the bootloader's
+    EXPECT_EQ(t.erase(BOOT_G474_APP_START, 480u * 1024u), range);      // the region plus its descriptor
+    EXPECT_EQ(t.erase(BOOT_G474_APP_START + 100, 2048), range);        // not on a sector
+    EXPECT_EQ(t.download(BOOT_G474_BASE, 16), (std::vector<uint8_t>{0x7F, 0x34, 0x31}));
+    EXPECT_EQ(t.download(BOOT_G474_APP_START - 8, 16), (std::vector<uint8_t>{0x7F, 0x34, 0x31}));
+    for (size_t i = 0; i < BOOT_G474_APP_START - BOOT_G474_BASE; ++i) {
+        ASSERT_EQ(t.nor.mem[i], 0xFF) << i;  // nothing of the bootloader's region touched
+    }
+    EXPECT_TRUE(t.nor.erased.empty());
+}
+
+TEST(Boot, DownloadingNeedsTheProgrammingSessionAndAnErasedRange)
+{
+    Tester t;
+    EXPECT_EQ(t.download(BOOT_G474_APP_START, 16), (std::vector<uint8_t>{0x7F, 0x34, 0x7F}));  // default session
+    EXPECT_EQ(t.erase(BOOT_G474_APP_START, 16), (std::vector<uint8_t>{0x7F, 0x31, 0x7F}));
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    EXPECT_EQ(t.download(BOOT_G474_APP_START, 16), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));  // not erased
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 2048)[0], 0x71);
+    EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));  // past the erase
+    EXPECT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x7F, 0x37, 0x24}));  // no download to end
+    EXPECT_EQ(t.check(0), (std::vector<uint8_t>{0x7F, 0x31, 0x24}));      // nothing to check
+}
+
+TEST(Boot, ARepeatedBlockIsAnsweredWithoutRewritingAndAWrongCounterIsRefused)
+{
+    Tester t;
+    const auto img = image(3000);
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 3000)[0], 0x71);
+    ASSERT_EQ(t.download(BOOT_G474_APP_START, 3000)[0], 0x74);
+    ASSERT_EQ(t.block(1, img.data(), 2000), (std::vector<uint8_t>{0x76, 0x01}));
+    // the tester lost the answer and sends block 1 again: answered, the image is unchanged
+    std::vector<uint8_t> other(2000, 0x00);
+    EXPECT_EQ(t.block(1, other.data(), 2000), (std::vector<uint8_t>{0x76, 0x01}));
+    EXPECT_EQ(std::memcmp(t.nor.at(BOOT_G474_APP_START), img.data(), 2000), 0);
+    EXPECT_EQ(t.block(3, img.data() + 2000, 1000), (std::vector<uint8_t>{0x7F, 0x36, 0x73}));
+    // a consecutive frame lost on the way: the request is dropped unanswered, the block can come again
+    EXPECT_TRUE(t.block(2, img.data() + 2000, 1000, 5).empty());
+    EXPECT_EQ(t.block(2, img.data() + 2000, 1000), (std::vector<uint8_t>{0x76, 0x02}));
+    EXPECT_EQ(t.block(3, img.data(), 10), (std::vector<uint8_t>{0x7F, 0x36, 0x31}));  // past the size
+    EXPECT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x77}));
+    EXPECT_EQ(t.check(crc_of(img))[4], 0x00);
+}
+
+TEST(Boot, ASecondImageIsTakenOnlyOverItsWholeRangeErasedAgain)
+{
+    // NOR programming ANDs the new image into the old one: a download over flash not
+    // erased since the last commit is refused (uploadDownloadNotAccepted)
+    Tester t;
+    const auto a = image(4096);
+    flash(t, a);
+    ASSERT_EQ(t.check(crc_of(a))[4], 0x00);
+    std::vector<uint8_t> b(a.rbegin(), a.rend());
+    EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));  // no erase
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 2048)[0], 0x71);  // half of it
+    EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 4096)[0], 0x71);
+    flash(t, b);
+    EXPECT_EQ(t.check(crc_of(b))[4], 0x00);
+}
+
+TEST(Boot, UnknownServicesAndMalformedRequestsGetTheirNegativeResponse)
+{
+    Tester t;
+    EXPECT_EQ(t.req({0x27, 0x01}), (std::vector<uint8_t>{0x7F, 0x27, 0x11}));  // security access: not here
+    EXPECT_EQ(t.req({0x10, 0x03}), (std::vector<uint8_t>{0x7F, 0x10, 0x12}));
+    EXPECT_EQ(t.req({0x10}), (std::vector<uint8_t>{0x7F, 0x10, 0x13}));
+    EXPECT_EQ(t.req({0x22, 0xF1, 0x81}), (std::vector<uint8_t>{0x7F, 0x22, 0x31}));  // the application's DID
+    EXPECT_EQ(t.req({0x22, 0xF1, 0x80}), (std::vector<uint8_t>{0x62, 0xF1, 0x80, 'B', 'T', '1'}));
+    EXPECT_EQ(t.req({0x3E, 0x00}), (std::vector<uint8_t>{0x7E, 0x00}));
+    EXPECT_TRUE(t.req({0x3E, 0x80}).empty());  // suppressPosRspMsgIndicationBit
+    EXPECT_FALSE(t.b.reset_requested);
+    EXPECT_EQ(t.req({0x11, 0x01}), (std::vector<uint8_t>{0x51, 0x01}));
+    EXPECT_TRUE(t.b.reset_requested);
+}

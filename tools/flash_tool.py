@@ -1,0 +1,293 @@
+#!/usr/bin/env python3
+"""./tandem flash: put a controller image on a board over the CAN bus it sits
+on, through its bootloader (UDS over ISO-TP, docs/bootloader.md).
+
+  ./tandem flash IMAGE --bus URL [--backup FILE] [--no-restore] [--json FILE]
+                 [--timeout S] [--retries N]
+
+IMAGE: the application's .bin (or .elf / .hex, converted with objcopy), linked
+for the application region (./tandem build --target g474). URL: hub:HOST:PORT
+or socketcan:IF. What it does, saying each step:
+  1. reads the controller's heartbeat: a controller that is not IDLE (holding
+     a payload, moving, in a fault) is not flashed and nothing is sent;
+  2. backs up the controller's parameters (HOST_CMD PARAM_READ) to FILE
+     (default params-backup-TIME.csv here);
+  3. asks for the programming session (the node hands over to its
+     bootloader), erases, downloads the image in blocks with a progress bar,
+     retrying a block whose answer was lost, and has the bootloader check the
+     image's CRC-32 as read back from flash: only then is it marked bootable;
+  4. resets the target and waits for the new controller's heartbeat;
+  5. writes the backed-up parameters back and reads each one back.
+A target already in its bootloader (no heartbeat, but a bootloader answers)
+is flashed without steps 2 and 5. Exit: 0 flashed, verified and booted; 1
+failed (the target stays in its bootloader, ready for another try); 2 bad
+input; 3 nothing answers; 4 refused: the controller is busy (nothing written).
+
+--inject is for the tests: flip-bit:N sends the image with bit N inverted
+(the CRC of the true image), stop-after-blocks:N stops as if the link died.
+"""
+import argparse
+import json
+import re
+import subprocess
+import sys
+import time
+import zlib
+from decimal import Decimal
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import params_tool  # noqa: E402
+from can_tool import open_bus  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+UDS = {n: params_tool.DBC.get_message_by_name(n).frame_id for n in ("UDS_REQUEST", "UDS_RESPONSE")}
+# a controller that runs sends HB_CTRL at the DBC's cycle time: five periods without one mean none runs
+HB_WAIT_S = 5 * params_tool.HB.cycle_time / 1000.0
+
+
+def layout():
+    """the flash layout, from the bootloader's own header (one definition)"""
+    text = (ROOT / "firmware" / "boot" / "boot.h").read_text()
+    vals = {}
+    for name, expr in re.findall(r"#define BOOT_G474_(\w+) \(?([^/\n]+?)\)?\s*(?:/\*.*)?$", text, re.M):
+        expr = re.sub(r"(0x[0-9A-Fa-f]+|\d+)u", r"\1", expr).replace("BOOT_G474_BASE", str(vals.get("BASE", 0)))
+        vals[name] = eval(expr, {"__builtins__": {}})  # integer arithmetic of a header we own
+    desc = vals["BASE"] + vals["SIZE"] - vals["SECTOR"]
+    return {"base": vals["BASE"], "app_start": vals["APP_START"], "desc": desc, "sector": vals["SECTOR"]}
+
+
+def load_image(path, lay):
+    p = Path(path)
+    if not p.is_file():
+        raise SystemExit(f"flash: no image at '{path}'")
+    if p.suffix in (".elf", ".hex"):
+        args = ["-I", "ihex"] if p.suffix == ".hex" else []
+        out = Path(subprocess.run(["mktemp"], capture_output=True, text=True, check=True).stdout.strip())
+        r = subprocess.run(["arm-none-eabi-objcopy", *args, "-O", "binary", str(p), str(out)], capture_output=True,
+                           text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"flash: cannot convert '{path}' to a binary: {r.stderr.strip()}")
+        data = out.read_bytes()
+        out.unlink()
+    else:
+        data = p.read_bytes()
+    room = lay["desc"] - lay["app_start"]
+    if not 8 <= len(data) <= room:
+        raise SystemExit(f"flash: '{path}' is {len(data)} bytes; the application region holds 8 to {room}")
+    sp, reset = int.from_bytes(data[0:4], "little"), int.from_bytes(data[4:8], "little")
+    if not (0x20000000 < sp <= 0x20020000 and reset & 1 and lay["app_start"] <= reset - 1 < lay["app_start"] + len(data)):
+        raise SystemExit(f"flash: '{path}' does not start with a vector table for the application region at "
+                         f"0x{lay['app_start']:08X} (stack 0x{sp:08X}, reset 0x{reset:08X}): "
+                         "is it linked for the board (./tandem build --target g474)?")
+    return data
+
+
+class Counted:
+    """counts every frame both ways on a python-can bus (with its DLC), as
+    ISO-TP sends and takes them: the bus's own send and recv, wrapped"""
+
+    def __init__(self, bus):
+        self.bus, self.sent, self.received = bus, [], []
+        send, recv = bus.send, bus.recv
+
+        def counted_send(msg, timeout=None):
+            self.sent.append(len(msg.data))
+            send(msg, timeout)
+
+        def counted_recv(timeout=None):
+            m = recv(timeout)
+            if m is not None and m.arbitration_id == UDS["UDS_RESPONSE"]:
+                self.received.append(len(m.data))
+            return m
+        bus.send, bus.recv = counted_send, counted_recv
+
+
+def say(msg):
+    print(f"flash: {msg}", file=sys.stderr, flush=True)
+
+
+def progress(done, total, t0, last):
+    pct = int(100 * done / total)
+    rate = done / max(time.monotonic() - t0, 1e-6) / 1024
+    if sys.stderr.isatty():
+        bar = "#" * (pct // 4)
+        print(f"\r  [{bar:<25}] {pct:3d} % {done / 1024:.1f}/{total / 1024:.1f} KiB {rate:.1f} KiB/s",
+              end="" if done < total else "\n", file=sys.stderr, flush=True)
+    elif pct // 10 > last or done == total:
+        say(f"  {pct} % ({done} of {total} bytes, {rate:.1f} KiB/s)")
+        return pct // 10
+    return last
+
+
+def backup(url, path):
+    sch = params_tool.schema()
+    ctl = params_tool.Controller(url)
+    try:
+        vals = {}
+        for name, (idx, row) in sch.items():
+            r = ctl.request(params_tool.opcode("PARAM_READ"), idx)
+            if r is None:
+                raise SystemExit(f"flash: no answer reading {name} for the backup; nothing was written")
+            vals[name] = Decimal(r["mantissa"]).scaleb(r["exp10"]).normalize()
+    finally:
+        ctl.close()
+    lines = ["name,unit,default,min,max,description"] + [
+        f"{n},{sch[n][1]['unit']},{v:f},{sch[n][1]['min']},{sch[n][1]['max']},backed up before flashing"
+        for n, v in vals.items()]
+    Path(path).write_text("\n".join(lines) + "\n")
+    return vals
+
+
+def restore(url, vals):
+    """write back what differs from what the new controller started with; each read back"""
+    sch = params_tool.schema()
+    ctl = params_tool.Controller(url)
+    written = 0
+    try:
+        for name, v in vals.items():
+            idx = sch[name][0]
+            now = ctl.request(params_tool.opcode("PARAM_READ"), idx)
+            if now is not None and Decimal(now["mantissa"]).scaleb(now["exp10"]) == v:
+                continue
+            m, e = params_tool.decimal_parts(f"{v:f}")
+            r = ctl.request(params_tool.opcode("PARAM_WRITE"), idx, m, e)
+            back = ctl.request(params_tool.opcode("PARAM_READ"), idx)
+            if r is None or back is None or Decimal(back["mantissa"]).scaleb(back["exp10"]) != Decimal(m).scaleb(e):
+                return None, name
+            written += 1
+    finally:
+        ctl.close()
+    return written, None
+
+
+def heartbeat(url, wait_s):
+    ctl = params_tool.Controller(url)
+    try:
+        return ctl.mode(wait_s)
+    finally:
+        ctl.close()
+
+
+def flash(a, data, lay):
+    from tandem_tools.uds_flash import Lost, Refused, Session
+    res = {"image": a.image, "bytes": len(data), "crc32": f"0x{zlib.crc32(data):08X}", "retries": 0}
+    say(f"{a.image}: {len(data)} bytes, CRC-32 0x{zlib.crc32(data):08X}, for 0x{lay['app_start']:08X}")
+    try:
+        mode = heartbeat(a.bus, HB_WAIT_S)
+    except ConnectionError as e:
+        say(str(e))
+        return 3, res
+    vals = None
+    if mode is not None and mode != "IDLE":
+        say(f"the controller is in {mode}: it is holding, moving or faulted, and flashing would take its drives "
+            "away; bring it to IDLE first. Nothing was sent.")
+        return 4, dict(res, refused=mode)
+    bus = Counted(open_bus(a.bus))
+    s = Session(bus.bus, UDS["UDS_REQUEST"], UDS["UDS_RESPONSE"], a.timeout)
+    data_sent = data
+    if a.inject.startswith("flip-bit:"):
+        bit = int(a.inject.split(":")[1]) % (8 * len(data))
+        data_sent = bytearray(data)
+        data_sent[bit // 8] ^= 1 << (bit % 8)
+    stop_after = int(a.inject.split(":")[1]) if a.inject.startswith("stop-after-blocks:") else None
+    try:
+        who = s.who()
+        if who is None:
+            say("nothing answers: no controller heartbeat and no UDS server on the bus")
+            return 3, res
+        say(f"the target: the {who}" + (f", {mode}" if mode else ""))
+        if who.startswith("application") and not a.no_restore:
+            path = a.backup or time.strftime("params-backup-%Y%m%d-%H%M%S.csv")
+            vals = backup(a.bus, path)
+            say(f"its {len(vals)} parameters are backed up in {path}")
+            res["backup"] = path
+        t0 = time.monotonic()
+        s.programming_session()
+        say("programming session: the bootloader answers")
+        s.erase(lay["app_start"], len(data))
+        say(f"erased {len(data)} bytes from 0x{lay['app_start']:08X} (and the descriptor)")
+        block = s.download(lay["app_start"], len(data)) - 2
+        done, last = 0, -1
+        for seq, at in enumerate(range(0, len(data), block), start=1):
+            if stop_after is not None and seq > stop_after:
+                say(f"stopped after {stop_after} blocks (--inject): the target stays in its bootloader")
+                return 1, res
+            res["retries"] += s.transfer(seq, bytes(data_sent[at:at + block]), a.retries)
+            done = min(len(data), at + block)
+            last = progress(done, len(data), t0, last)
+        s.exit_transfer()
+        if not s.check_crc(zlib.crc32(data)):
+            say("the image read back from flash does not match its CRC: not bootable; the target stays in its "
+                "bootloader, flash again")
+            return 1, res
+        t_dl = time.monotonic() - t0
+        res.update(seconds=t_dl, rate_bytes_per_s=len(data) / t_dl, frames_sent=len(bus.sent),
+                   frames_received=len(bus.received),
+                   dlc_sent={n: bus.sent.count(n) for n in sorted(set(bus.sent))},
+                   dlc_received={n: bus.received.count(n) for n in sorted(set(bus.received))})
+        say(f"verified: the bootloader read back CRC-32 {res['crc32']}; {len(data) / t_dl / 1024:.1f} KiB/s, "
+            f"{len(bus.sent)} frames out and {len(bus.received)} in, {res['retries']} blocks sent again")
+        s.reset()
+        t1, who = time.monotonic(), None
+        while time.monotonic() - t1 < 5.0 and not (who or "").startswith("application"):
+            who = s.who()
+            time.sleep(0.1)
+        res["after_reset"] = who
+    except Refused as e:
+        say(f"refused: {e}; the target stays in its bootloader" if "session" not in str(e)
+            else f"refused: {e}: the controller would not hand over (not IDLE?); nothing was written")
+        return (4 if "session" in str(e) else 1), res
+    except Lost as e:
+        say(f"{e}: the target is in its bootloader or gone; flash again")
+        return 1, res
+    finally:
+        s.close()
+        bus.bus.shutdown()
+    if not (res["after_reset"] or "").startswith("application"):
+        say(f"the image is on the target and checked, but after the reset the {res['after_reset'] or 'nobody'} "
+            "answers, not the application")
+        return 1, res
+    mode = heartbeat(a.bus, HB_WAIT_S)
+    say(f"booted: the {res['after_reset']} answers" + (f"; its heartbeat says {mode}" if mode else
+                                                        " (no heartbeat: nothing drives its cycles)"))
+    res["booted"] = mode or "no heartbeat"
+    if vals:
+        written, bad = restore(a.bus, vals)
+        if bad:
+            say(f"the parameter {bad} did not read back as written; the backup is in {res['backup']}")
+            return 1, res
+        say(f"parameters restored: {written} written and read back (the rest were already so)")
+        res["restored"] = written
+    return 0, res
+
+
+def main():
+    ap = argparse.ArgumentParser(prog="./tandem flash", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("image")
+    ap.add_argument("--bus", required=True, help="hub:HOST:PORT or socketcan:IF")
+    ap.add_argument("--backup", help="where the parameters go before flashing (default params-backup-TIME.csv)")
+    ap.add_argument("--no-restore", action="store_true", help="neither back up nor restore the parameters")
+    ap.add_argument("--json", help="write what was done and measured here")
+    ap.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for each answer (2)")
+    ap.add_argument("--retries", type=int, default=3, help="times a block is sent again when its answer is lost (3)")
+    ap.add_argument("--inject", default="", help="a fault, for the tests: flip-bit:N or stop-after-blocks:N")
+    a = ap.parse_args()
+    if a.timeout <= 0 or a.retries < 0:
+        ap.error("--timeout must be positive and --retries not negative")
+    if a.inject and not re.fullmatch(r"(flip-bit|stop-after-blocks):\d+", a.inject):
+        ap.error(f"--inject is flip-bit:N or stop-after-blocks:N, not '{a.inject}'")
+    lay = layout()
+    data = load_image(a.image, lay)
+    rc, res = flash(a, data, lay)
+    res["rc"] = rc
+    if a.json:
+        Path(a.json).write_text(json.dumps(res, indent=2) + "\n")
+    return rc
+
+
+if __name__ == "__main__":
+    from tandem_tools import cli
+    cli.run(main)

@@ -1,0 +1,14 @@
+"""What every command-line front end does at its end."""
+import sys
+
+
+def run(main):
+    """exit with main()'s code; a SystemExit carrying a message (bad input, said
+    as one line) exits 2 with the message on stderr, never a traceback"""
+    try:
+        sys.exit(main())
+    except SystemExit as e:
+        if isinstance(e.code, str):
+            print(e.code, file=sys.stderr)
+            sys.exit(2)
+        raise

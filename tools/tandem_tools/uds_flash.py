@@ -1,0 +1,117 @@
+"""The UDS side of ./tandem flash: udsoncan's client over can-isotp on a
+python-can bus, speaking to the bootloader of firmware/boot (boot_uds.c)."""
+import time
+
+import isotp
+import udsoncan
+from udsoncan.client import Client
+from udsoncan.common.MemoryLocation import MemoryLocation
+from udsoncan.connections import PythonIsoTpConnection
+from udsoncan.exceptions import NegativeResponseException, TimeoutException
+
+PROGRAMMING = 2
+
+
+class Refused(Exception):
+    """the target said no (a negative response), with its reason"""
+
+
+class Lost(Exception):
+    """no answer, after the retries"""
+
+
+class Session:
+    def __init__(self, bus, req_id, resp_id, timeout_s):
+        addr = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=req_id, rxid=resp_id)
+        # no padding (the bootloader takes short frames: fewer bits on the bus); the block size and
+        # separation time are the receiver's, from its flow control
+        params = {"stmin": 0, "blocksize": 0, "tx_padding": None, "rx_flowcontrol_timeout": int(timeout_s * 1000),
+                  "rx_consecutive_frame_timeout": int(timeout_s * 1000), "max_frame_size": 4095}
+        self.stack = isotp.CanStack(bus, address=addr, params=params)
+        self.conn = PythonIsoTpConnection(self.stack)
+        cfg = dict(udsoncan.configs.default_client_config)
+        # the server's own timing (50 ms) is for a board on its bus; a hub over TCP and a loaded host need more
+        cfg["data_identifiers"] = {0xF180: udsoncan.AsciiCodec(3), 0xF181: udsoncan.AsciiCodec(4)}
+        cfg.update({"use_server_timing": False, "p2_timeout": timeout_s, "p2_star_timeout": max(5.0, timeout_s),
+                    "request_timeout": max(10.0, 3 * timeout_s), "exception_on_unexpected_response": True})
+        self.client = Client(self.conn, config=cfg)
+        self.client.open()
+
+    def close(self):
+        self.client.close()
+
+    def call(self, what, fn, *args, retries=0, **kw):
+        for attempt in range(retries + 1):
+            try:
+                return fn(*args, **kw)
+            except NegativeResponseException as e:
+                raise Refused(f"{what}: {e.response.code_name} (0x{e.response.code:02X})")
+            except TimeoutException:
+                if attempt == retries:
+                    raise Lost(f"{what}: no answer" + (f" after {retries + 1} tries" if retries else ""))
+        return None
+
+    def programming_session(self):
+        # the node hands over to its bootloader, which answers once it runs
+        return self.call("programming session", self.client.change_session, PROGRAMMING, retries=1)
+
+    def erase(self, addr, size):
+        data = bytes([0x44]) + addr.to_bytes(4, "big") + size.to_bytes(4, "big")
+        self.call("erase", self.client.start_routine, 0xFF00, data, retries=1)
+
+    def download(self, addr, size):
+        r = self.call("request download", self.client.request_download,
+                      MemoryLocation(addr, size, address_format=32, memorysize_format=32), retries=1)
+        return r.service_data.max_length
+
+    def transfer(self, seq, chunk, retries):
+        """one block; a lost answer is asked again with the same counter (the bootloader does not rewrite it)"""
+        tries = 0
+        while True:
+            try:
+                self.client.transfer_data(seq & 0xFF, chunk)
+                return tries
+            except TimeoutException:
+                tries += 1
+                if tries > retries:
+                    raise Lost(f"block {seq}: no answer after {retries + 1} tries")
+            except NegativeResponseException as e:
+                raise Refused(f"block {seq}: {e.response.code_name} (0x{e.response.code:02X})")
+
+    def exit_transfer(self):
+        try:
+            self.call("transfer exit", self.client.request_transfer_exit)
+        except Lost:
+            # asked again: a bootloader that already closed the download says requestSequenceError
+            try:
+                self.client.request_transfer_exit()
+            except NegativeResponseException as e:
+                if e.response.code != 0x24:
+                    raise Refused(f"transfer exit: {e.response.code_name}")
+
+    def check_crc(self, crc):
+        """True when the image read back from flash has this CRC and is now bootable"""
+        r = self.call("CRC check", self.client.start_routine, 0x0202, crc.to_bytes(4, "big"), retries=1)
+        status = r.service_data.routine_status_record
+        return bool(status) and status[0] == 0
+
+    def reset(self):
+        self.call("reset", self.client.ecu_reset, 1)
+        time.sleep(0.05)
+
+    def who(self):
+        """'application' (the node: its build, e.g. CTLF), 'bootloader', or None (no answer)"""
+        try:
+            return "application " + str(self.client.read_data_by_identifier_first(0xF181))
+        except NegativeResponseException:
+            return "bootloader"
+        except TimeoutException:
+            return None
+
+    def present(self):
+        """is a UDS server there? (tester present)"""
+        try:
+            self.client.tester_present()
+            return True
+        except (TimeoutException, NegativeResponseException):
+            return False
