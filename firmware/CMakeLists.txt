@@ -28,7 +28,7 @@ foreach(numeric float fixed)
   endif()
 
   # the controller node (portable app) on top of the core
-  add_library(tandem_app_${numeric} STATIC app/fw_app.c app/fw_diag.c app/fw_replay.c)
+  add_library(tandem_app_${numeric} STATIC app/fw_app.c app/fw_host_cmd.c app/fw_diag.c app/fw_replay.c)
   target_include_directories(tandem_app_${numeric} PUBLIC app hal)
   target_link_libraries(tandem_app_${numeric} PUBLIC tandem_core_${numeric} tandem_proto)
   target_compile_options(tandem_app_${numeric} PRIVATE -Wall -Wextra -Werror)

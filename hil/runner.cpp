@@ -118,13 +118,13 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
         }
         const Pending accepted = cmd;
         pending_.erase(r.seq);
-        // accepted: the commanded target follows (the move starts in the cycle it was sent)
+        // accepted: the commanded target follows, from the cycle of the reply (the controller
+        // answers a move once its grasp check is through, and starts it in that cycle)
         if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_MOVE_CHOICE ||
             accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_INSERT_CHOICE) {
-            rec_.target.move(accepted.cycle, accepted.value, p_.get("ctl.move_duration"),
-                             p_.get("ctl.move_transition"));
+            rec_.target.move(cycle, accepted.value, p_.get("ctl.move_duration"), p_.get("ctl.move_transition"));
         } else if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_STEP_CHOICE) {
-            rec_.target.step(accepted.cycle, accepted.value);
+            rec_.target.step(cycle, accepted.value);
         } else if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE) {
             // the run's parameters follow what the controller took
             for (const auto &pi : tandem_params_all) {

@@ -30,7 +30,8 @@ def build(board, numeric):
 
 
 def frame_bits(dlc):
-    """a classic CAN data frame with an 11-bit id, worst-case stuffing (docs/protocol.md's bus budget)"""
+    """a classic CAN data frame with an 11-bit id, worst-case stuffing (docs/protocol.md's bus budget; the
+    tests compute it in tests/py/flashcheck.py on their own)"""
     return 47 + 8 * dlc + (33 + 8 * dlc) // 4
 
 
@@ -91,9 +92,12 @@ def table(f):
         a, b = fl["control"][key], fx["control"][key]
         rows.append(f"| instructions per cycle (frames in, the step among them), {what} | {a:.0f} ({a * us:.1f} us) | "
                     f"{b:.0f} ({b * us:.1f} us) | {b / a:.2f} |")
-    a, b = fl["host_request"]["max"], fx["host_request"]["max"]
-    rows.append(f"| a MOVE request (its whole grasp check, in one frame handler) | {a:.0f} ({a * us / 1000:.2f} ms) | "
-                f"{b:.0f} ({b * us / 1000:.2f} ms) | {b / a:.2f} |")
+    a, b = fl["checking"]["max"], fx["checking"]["max"]
+    rows.append(f"| a cycle with a slice of a move's grasp check ({fx['checking']['n']} of them), largest | "
+                f"{a:.0f} ({a * us:.1f} us) | {b:.0f} ({b * us:.1f} us) | {b / a:.2f} |")
+    a, b = fl["cycle_max"], fx["cycle_max"]
+    rows.append(f"| the busiest cycle of the run | {a:.0f} ({100 * a * us / 1000:.1f} % of the period) | "
+                f"{b:.0f} ({100 * b * us / 1000:.1f} % of the period) | {b / a:.2f} |")
     rows.append(f"| outputs against the host build | {fl['max_current_diff_pct']:.3f} % of the current limit at most | "
                 f"{fx['identical_cycles']} of {fx['cycles']} cycles identical | |")
     fl = f["flash"]
@@ -105,7 +109,13 @@ def table(f):
              f"| image bytes per bus-second | {fl['bytes_per_bus_second'] / 1024:.1f} KiB/s, "
              f"{100 * fl['bytes_per_bus_second'] / fl['payload_limit']:.1f} % of the classic-CAN payload limit "
              f"({fl['payload_limit'] / 1024:.1f} KiB/s: 8 bytes per {frame_bits(8)} bits) |",
-             f"| wall clock over the hub (loopback TCP, Python tester) | {fl['rate_bytes_per_s'] / 1024:.1f} KiB/s |"]
+             f"| wall clock over the hub (loopback TCP, ISO-TP in Python) | {fl['rate_bytes_per_s'] / 1024:.1f} KiB/s |"]
+    vm = BUILD / "vmtest" / "flash_good.json"  # the VM suite's flash on vcan0 (tests/vm/guest_suite.sh)
+    if vm.exists():
+        v = json.loads(vm.read_text())
+        when = time.strftime("%Y-%m-%d", time.localtime(vm.stat().st_mtime))
+        rows.append(f"| wall clock on vcan0 in the VM suite's guest (qemu TCG, {v['transport']}; its run of {when}) | "
+                    f"{v['rate_bytes_per_s'] / 1024:.1f} KiB/s |")
     rows += ["", f"Times at {mhz:g} MHz with a CPI of {cpi:g} assumed (a Cortex-M4 from flash behind the STM32's "
              "accelerator; QEMU counts instructions, not cycles). The 1 ms period's 10 % is 100 us."]
     return rows

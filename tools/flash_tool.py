@@ -170,7 +170,7 @@ def heartbeat(url, wait_s):
 
 
 def flash(a, data, lay):
-    from tandem_tools.uds_flash import Lost, Refused, Session
+    from tandem_tools.uds_flash import Lost, Refused, Session, kernel_isotp
     res = {"image": a.image, "bytes": len(data), "crc32": f"0x{zlib.crc32(data):08X}", "retries": 0}
     say(f"{a.image}: {len(data)} bytes, CRC-32 0x{zlib.crc32(data):08X}, for 0x{lay['app_start']:08X}")
     try:
@@ -183,8 +183,11 @@ def flash(a, data, lay):
         say(f"the controller is in {mode}: it is holding, moving or faulted, and flashing would take its drives "
             "away; bring it to IDLE first. Nothing was sent.")
         return 4, dict(res, refused=mode)
-    bus = Counted(open_bus(a.bus))
-    s = Session(bus.bus, UDS["UDS_REQUEST"], UDS["UDS_RESPONSE"], a.timeout)
+    # on SocketCAN the kernel's ISO-TP where it has one; else ISO-TP in Python on python-can, counting frames
+    kernel = a.bus.split(":", 1)[1] if a.bus.startswith("socketcan:") and kernel_isotp() else None
+    bus = None if kernel else Counted(open_bus(a.bus))
+    s = Session(bus and bus.bus, UDS["UDS_REQUEST"], UDS["UDS_RESPONSE"], a.timeout, kernel_iface=kernel)
+    res["transport"] = s.transport
     data_sent = data
     if a.inject.startswith("flip-bit:"):
         bit = int(a.inject.split(":")[1]) % (8 * len(data))
@@ -222,12 +225,15 @@ def flash(a, data, lay):
                 "bootloader, flash again")
             return 1, res
         t_dl = time.monotonic() - t0
-        res.update(seconds=t_dl, rate_bytes_per_s=len(data) / t_dl, frames_sent=len(bus.sent),
-                   frames_received=len(bus.received),
-                   dlc_sent={n: bus.sent.count(n) for n in sorted(set(bus.sent))},
-                   dlc_received={n: bus.received.count(n) for n in sorted(set(bus.received))})
-        say(f"verified: the bootloader read back CRC-32 {res['crc32']}; {len(data) / t_dl / 1024:.1f} KiB/s, "
-            f"{len(bus.sent)} frames out and {len(bus.received)} in, {res['retries']} blocks sent again")
+        res.update(seconds=t_dl, rate_bytes_per_s=len(data) / t_dl)
+        if not kernel:
+            res.update(frames_sent=len(bus.sent),
+                       frames_received=len(bus.received),
+                       dlc_sent={n: bus.sent.count(n) for n in sorted(set(bus.sent))},
+                       dlc_received={n: bus.received.count(n) for n in sorted(set(bus.received))})
+        frames = (f", {len(bus.sent)} frames out and {len(bus.received)} in" if not kernel else "")
+        say(f"verified: the bootloader read back CRC-32 {res['crc32']}; {len(data) / t_dl / 1024:.1f} KiB/s over "
+            f"{s.transport}{frames}, {res['retries']} blocks sent again")
         s.reset()
         t1, who = time.monotonic(), None
         while time.monotonic() - t1 < 5.0 and not (who or "").startswith("application"):
@@ -243,7 +249,8 @@ def flash(a, data, lay):
         return 1, res
     finally:
         s.close()
-        bus.bus.shutdown()
+        if bus:
+            bus.bus.shutdown()
     if not (res["after_reset"] or "").startswith("application"):
         say(f"the image is on the target and checked, but after the reset the {res['after_reset'] or 'nobody'} "
             "answers, not the application")

@@ -60,11 +60,11 @@ def frames_per_cycle(path):
 
 
 def costs(path):
-    """(counts per instruction measured, [(control, host) counts per cycle])"""
+    """(counts per instruction measured, [(control, host, checking) per cycle])"""
     blob = Path(path).read_bytes()
     counts, instrs = struct.unpack_from("<II", blob, 0)
     vals = struct.unpack_from(f"<{(len(blob) - 8) // 4}I", blob, 8)
-    return counts / instrs, list(zip(vals[0::2], vals[1::2]))
+    return counts / instrs, list(zip(vals[0::3], vals[1::3], vals[2::3]))
 
 
 def stream_param(path, name, default):
@@ -166,12 +166,16 @@ def main():
     res["max_current_diff_a"] = max(diffs, default=0.0)
     res["max_current_diff_pct"] = 100.0 * res["max_current_diff_a"] / limit
     scale = 1.0 / per_count  # instructions per SysTick count
-    ctrl = [c * scale for c, _ in cost]
-    req = [h * scale for _, h in cost if h]
+    ctrl = [c * scale for c, _, chk in cost if not chk]
+    sliced = [(c + h) * scale for c, h, chk in cost if chk]
+    req = [h * scale for _, h, _ in cost if h]
     us = a.cpi / a.mhz
     res["instructions_per_count"] = scale
     res["control"] = summary(ctrl)
+    res["checking"] = summary(sliced)  # cycles that carried a slice of a move's grasp check too
     res["host_request"] = summary(req)
+    res["cycle_max"] = max([(c + h) * scale for c, h, _ in cost], default=0.0)
+    res["cycle_max_us"] = res["cycle_max"] * us
     res["assumed"] = {"cpi": a.cpi, "mhz": a.mhz}
     res["control_max_us"] = res["control"]["max"] * us if ctrl else 0.0
     res["control_mean_us"] = res["control"]["mean"] * us if ctrl else 0.0
@@ -192,10 +196,12 @@ def main():
           f"max {c['max']:.0f} -> {res['control_mean_us']:.1f} us mean, {res['control_max_us']:.1f} us max "
           f"({100 * res['control_max_us'] / PERIOD_US:.1f} % of the {PERIOD_US:.0f} us period) "
           f"at {a.mhz:g} MHz, CPI {a.cpi:g} assumed")
-    if req:
-        h = res["host_request"]
-        print(f"  host requests (the plan check): {h['n']}, max {h['max']:.0f} instructions -> "
-              f"{res['host_request_max_us']:.0f} us")
+    if sliced:
+        k = res["checking"]
+        print(f"  cycles with a slice of a move's grasp check: {k['n']}, max {k['max']:.0f} instructions -> "
+              f"{k['max'] * us:.1f} us")
+    print(f"  the busiest cycle: {res['cycle_max']:.0f} instructions -> {res['cycle_max_us']:.1f} us "
+          f"({100 * res['cycle_max_us'] / PERIOD_US:.1f} % of the period)")
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0 if ok else 1

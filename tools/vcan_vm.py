@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
 CACHE = BUILD / "vm"
 MODULES = ["virtio_pci", "virtio_net", "netfs", "fscache", "9pnet", "9pnet_virtio", "9p", "can", "can_raw",
-           "can_dev", "vcan"]
+           "can_dev", "vcan", "can_isotp"]
 
 
 def say(msg):

@@ -7,6 +7,7 @@
 #include "ctl_ctrl.h"
 #include "fw_trace.h"
 #include "hal_can.h"
+#include "tandem_proto.h"
 
 typedef struct {
     void (*send)(void *ctx, const hal_can_frame_t *f);
@@ -31,6 +32,7 @@ typedef struct {
     ctl_fault_t hb_fault;
     uint32_t unknown_ids, bad_dlcs;
     uint32_t steps;
+    struct tandem_proto_host_cmd_t move_cmd; /* the move whose check is under way (st.job) */
 } fw_app_t;
 
 /* Start with the parameters given (schema defaults where p is NULL). */

@@ -80,7 +80,7 @@ fw_replay_status_t fw_replay_run(fw_app_t *app, const fw_replay_io_t *io, uint32
         if ((head[3] & 1u) && cyc.has_applied) {
             fw_app_set_applied(app, cyc.ma1, cyc.ma2);
         }
-        uint32_t cost[2] = {0, 0};
+        uint32_t cost[3] = {0, 0, 0};
         for (uint32_t k = 0; k < cyc.n; ++k) {
             wire_frame_t w;
             if (io->read(io->ctx, &w, sizeof w) != 0 || w.dlc > 8u) {
@@ -90,6 +90,7 @@ fw_replay_status_t fw_replay_run(fw_app_t *app, const fw_replay_io_t *io, uint32
             for (uint32_t b = 0; b < 8u; ++b) {
                 f.data[b] = w.data[b];
             }
+            cost[2] |= app->st.job.active ? 1u : 0u; /* a slice of a move's check may run in this frame */
             const uint32_t t0 = now(io);
             fw_app_on_frame(app, &f);
             cost[w.id == TANDEM_PROTO_HOST_CMD_FRAME_ID ? 1 : 0] += now(io) - t0;

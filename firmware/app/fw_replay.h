@@ -13,9 +13,10 @@
  *           then n_frames frames: u32 id, u8 dlc, u8 pad[3], u8 data[8]
  * The outputs, per cycle:
  *   frames  u32 n, then the n frames the node sent (same 16-byte layout)
- *   cost    u32 control, u32 host: the port's clock counted over the cycle's
- *           input frames (the control step among them) and over its host
- *           requests (their plan checks), in the clock's units */
+ *   cost    u32 control, u32 host, u32 checking: the port's clock counted
+ *           over the cycle's input frames (the control step among them) and
+ *           over its host requests, in the clock's units; checking is 1 in
+ *           a cycle that carried a slice of a move's grasp check */
 #ifndef FW_REPLAY_H
 #define FW_REPLAY_H
 

@@ -99,6 +99,30 @@ typedef struct {
     num_t u_applied[2];
 } ctl_ctrl_tel_t;
 
+/* instants of a plan the grasp check takes per control cycle: a move's check
+ * spans cycles (about 63 for a 1 s move at 1 kHz), so that no cycle overruns
+ * on a Cortex-M (docs/control-law.md, BENCHMARKS.md) */
+#define CTL_CHECK_POINTS_PER_CYCLE 16u
+
+typedef struct {
+    ctl_limit_t limit;
+    num_t value;                  /* the worst value met (N) */
+    num_t required;               /* what the limit asks for (N) */
+    num_t at_time;                /* when along the move (s) */
+} ctl_grasp_report_t;
+
+/* a grasp check under way: the plan, what it is checked with, how far it got */
+typedef struct {
+    bool active, insert, step;    /* a requested move waits for it */
+    bool feedback_steps;
+    ctl_traj_t plan;
+    num_t f_in, extra_feedback;
+    num_t t;                      /* the next instant to check */
+    bool done;
+    num_t short_by, scale;        /* the worst breach so far, relative to its limit */
+    ctl_grasp_report_t rep;
+} ctl_check_job_t;
+
 typedef struct {
     ctl_mode_t mode;
     ctl_fault_t fault;
@@ -123,15 +147,9 @@ typedef struct {
     num_t F_last[2];              /* last spring forces measured (rides through a lost sensor frame) */
     num_t x_hold[2];              /* SAFE_HOLD: where each axis holds */
     bool releasing;               /* SAFE_HOLD: RELEASE requested, the squeeze ramps out */
+    ctl_check_job_t job;          /* a requested move's grasp check, a slice per cycle */
     ctl_ctrl_tel_t tel;
 } ctl_ctrl_state_t;
-
-typedef struct {
-    ctl_limit_t limit;
-    num_t value;                  /* the worst value met (N) */
-    num_t required;               /* what the limit asks for (N) */
-    num_t at_time;                /* when along the move (s) */
-} ctl_grasp_report_t;
 
 /* Build the configuration from parameters (gains by eq. 3-41, observer gains). */
 void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *cfg);
@@ -172,12 +190,31 @@ void ctl_poles(num_t kp, num_t kv, num_t *slow, num_t *fast);
 bool ctl_ctrl_param_allowed(const ctl_ctrl_config_t *cfg, const ctl_ctrl_state_t *st, uint32_t index, num_t v,
                             ctl_grasp_report_t *rep);
 
-/* Start a move (or an insertion) of the payload target by distance over
- * ctl.move_duration. The grasp check runs first along the whole move; a move
- * it refuses leaves the state untouched and fills rep. A zero duration steps
- * the target (used to disturb the payload from its target). */
+/* Ask for a move (or an insertion) of the payload target by distance over
+ * ctl.move_duration, or a step of it (used to disturb the payload from its
+ * target). Only in HOLD with no move's check under way (else wrong_state); a
+ * plan that cannot be made, or a step that fails its check, fills rep. A step
+ * is one instant: checked and taken at once. A move's grasp check starts
+ * (st->job.active) and ctl_ctrl_continue_move carries it on, a slice per cycle. */
 bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t distance, bool insert,
                            bool step, ctl_grasp_report_t *rep, bool *wrong_state);
+
+typedef enum {
+    CTL_MOVE_CHECKING = 0, /* the check goes on next cycle */
+    CTL_MOVE_STARTED,      /* checked along the whole plan: the target follows it from this cycle */
+    CTL_MOVE_REFUSED,      /* a limit would break: rep says which, by how much, when */
+    CTL_MOVE_ABANDONED,    /* the mode changed while checking (a fault, a release): nothing moves */
+} ctl_move_status_t;
+
+/* One slice (CTL_CHECK_POINTS_PER_CYCLE instants) of a requested move's
+ * check, before the cycle's step; the state is untouched unless it starts. */
+ctl_move_status_t ctl_ctrl_continue_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_grasp_report_t *rep);
+
+/* The check as slices: begin, then each slice checks up to `points`
+ * instants; true once the whole plan is done (j->rep says what broke). */
+void ctl_grasp_check_begin(ctl_check_job_t *j, const ctl_traj_t *traj, num_t f_in, num_t extra_feedback,
+                           bool feedback_steps);
+bool ctl_grasp_check_slice(const ctl_ctrl_config_t *cfg, ctl_check_job_t *j, uint32_t points);
 
 /* Check a planned move, every period along it, with internal force f_in and
  * a worst-case feedback force extra_feedback on top (feedback_steps: it comes

@@ -120,12 +120,20 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
     }
 }
 
+/* the payload target follows a checked plan from this cycle's step on */
+static void follow(ctl_ctrl_state_t *st, const ctl_traj_t *plan)
+{
+    st->traj = *plan;
+    st->t_traj = num_zero();
+    st->n_traj = 0;
+}
+
 bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t distance, bool insert,
                            bool step, ctl_grasp_report_t *rep, bool *wrong_state)
 {
     *wrong_state = false;
     rep->limit = CTL_LIMIT_NONE;
-    if (st->mode != CTL_MODE_HOLD) {
+    if (st->mode != CTL_MODE_HOLD || st->job.active) {
         *wrong_state = true;
         return false;
     }
@@ -146,16 +154,44 @@ bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, n
         extra = cfg->press_limit;
     }
     num_t f_in = num_min(fin_now(st), st->fin.x_end);
-    if (!ctl_grasp_check(cfg, &plan, f_in, extra, step, rep)) {
-        return false;
+    if (step) {
+        /* a step is one instant: checked, and taken, at once */
+        if (!ctl_grasp_check(cfg, &plan, f_in, extra, true, rep)) {
+            return false;
+        }
+        follow(st, &plan);
+        return true;
     }
-    st->traj = plan;
-    st->t_traj = num_zero();
-    st->n_traj = 0;
-    if (!step) {
-        ctl_ctrl_enter(st, insert ? CTL_MODE_INSERT : CTL_MODE_MOVE);
-    }
+    ctl_grasp_check_begin(&st->job, &plan, f_in, extra, false);
+    st->job.active = true;
+    st->job.insert = insert;
+    st->job.step = false;
     return true;
+}
+
+ctl_move_status_t ctl_ctrl_continue_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, ctl_grasp_report_t *rep)
+{
+    ctl_check_job_t *j = &st->job;
+    if (!j->active) {
+        return CTL_MOVE_ABANDONED;
+    }
+    if (st->mode != CTL_MODE_HOLD) {
+        j->active = false;
+        return CTL_MOVE_ABANDONED;
+    }
+    if (!ctl_grasp_check_slice(cfg, j, CTL_CHECK_POINTS_PER_CYCLE)) {
+        return CTL_MOVE_CHECKING;
+    }
+    j->active = false;
+    *rep = j->rep;
+    if (rep->limit != CTL_LIMIT_NONE) {
+        return CTL_MOVE_REFUSED;
+    }
+    follow(st, &j->plan);
+    if (!j->step) {
+        ctl_ctrl_enter(st, j->insert ? CTL_MODE_INSERT : CTL_MODE_MOVE);
+    }
+    return CTL_MOVE_STARTED;
 }
 
 bool ctl_ctrl_param_allowed(const ctl_ctrl_config_t *cfg, const ctl_ctrl_state_t *st, uint32_t index, num_t v,

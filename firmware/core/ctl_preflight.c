@@ -74,19 +74,45 @@ static void clear(ctl_grasp_report_t *rep)
     *rep = (ctl_grasp_report_t){CTL_LIMIT_NONE, num_zero(), num_zero(), num_zero()};
 }
 
+void ctl_grasp_check_begin(ctl_check_job_t *j, const ctl_traj_t *traj, num_t f_in, num_t extra_feedback,
+                           bool feedback_steps)
+{
+    j->plan = *traj;
+    j->f_in = f_in;
+    j->extra_feedback = extra_feedback;
+    j->feedback_steps = feedback_steps;
+    j->t = num_zero();
+    j->done = false;
+    j->short_by = num_zero();
+    j->scale = num_one();
+    clear(&j->rep);
+}
+
+bool ctl_grasp_check_slice(const ctl_ctrl_config_t *cfg, ctl_check_job_t *j, uint32_t points)
+{
+    breach_t b = {&j->rep, j->short_by, j->scale};
+    for (uint32_t k = 0; k < points && !j->done; ++k) {
+        ctl_traj_sample_t s;
+        ctl_traj_eval(&j->plan, j->t, &s);
+        check_point(cfg, s.x, s.v, s.a, j->f_in, j->extra_feedback, j->feedback_steps, true, j->t, &b);
+        if (!(j->t < j->plan.t_end)) {
+            j->done = true; /* the plan's end checked too */
+        }
+        j->t = num_add(j->t, cfg->period);
+    }
+    j->short_by = b.short_by;
+    j->scale = b.scale;
+    return j->done;
+}
+
 bool ctl_grasp_check(const ctl_ctrl_config_t *cfg, const ctl_traj_t *traj, num_t f_in, num_t extra_feedback,
                      bool feedback_steps, ctl_grasp_report_t *rep)
 {
-    breach_t b = {rep, num_zero(), num_one()};
-    clear(rep);
-    for (num_t t = num_zero();; t = num_add(t, cfg->period)) {
-        ctl_traj_sample_t s;
-        ctl_traj_eval(traj, t, &s);
-        check_point(cfg, s.x, s.v, s.a, f_in, extra_feedback, feedback_steps, true, t, &b);
-        if (!(t < traj->t_end)) {
-            break;
-        }
+    ctl_check_job_t j;
+    ctl_grasp_check_begin(&j, traj, f_in, extra_feedback, feedback_steps);
+    while (!ctl_grasp_check_slice(cfg, &j, UINT32_MAX)) {
     }
+    *rep = j.rep;
     return rep->limit == CTL_LIMIT_NONE;
 }
 

@@ -13,11 +13,14 @@
  * completes the cycle's inputs, or the tick if inputs are missing), and a
  * host request's plan check, so they must not preempt each other: a port
  * calls them from one context (one thread, or interrupts of one priority).
- * The step and the checks run to completion inside that call; moving them to
- * a task of their own (so that no frame waits behind a grasp check) is
- * still to be done for the board: measured on the emulated Cortex-M4, a
- * MOVE's grasp check is 0.33 M instructions (float) and 1.9 M (fixed), about
- * 3 and 17 ms at 170 MHz (BENCHMARKS.md), against a step of 2-9 k.
+ * The step runs to completion inside that call. Work that spans periods is
+ * cut into slices that ride on the steps: a move's grasp check checks 16
+ * instants of its plan before each step (CTL_CHECK_POINTS_PER_CYCLE) and is
+ * answered when through. Whole, it was 0.33 M instructions (float) and 1.9 M
+ * (fixed) on the emulated Cortex-M4, 3 and 17 ms at 170 MHz; sliced, a step
+ * with its slice stays under half a period (BENCHMARKS.md). Not sliced yet:
+ * a GRASP request's gain check and a parameter write's reconfiguration, about
+ * 130 k instructions in the fixed build (one period at CPI 1.5).
  *
  * The port provides:
  *   hooks.send(ctx, frame)           queue a frame for transmission; called

@@ -36,6 +36,9 @@ int main(int argc, char **argv)
         if (k % 3000 == 0) {
             st.mode = CTL_MODE_HOLD;
             ctl_ctrl_request_move(&cfg, &st, num_ratio((k / 3000) % 2 ? -1 : 1, 10), false, false, &rep, &wrong);
+            while (ctl_ctrl_continue_move(&cfg, &st, &rep) == CTL_MOVE_CHECKING) {
+                /* the whole check at once, as before it was sliced: the same work per move */
+            }
         }
         /* sensor readings wander a little, as noise would */
         in.defl[0] = num_from_decimal(10000 + (int32_t)(k % 7) - 3, -6);

@@ -72,9 +72,19 @@ def test_a_softer_spring_with_a_larger_squeeze_passes_or_is_refused_before_it_mo
         assert rep["refused"] and "REFUSED_DEFLECTION1" in rep["refusals"][0], rep["refusals"]
         log = lcmlog.read(r.log)[0]
         truth = lcmlog.table(log["TANDEM_TRUTH"])
-        # refused before anything moved: the payload rests where the grasp left it
-        assert np.ptp(truth["x_m"][-200:]) < 1e-4
         assert rep["final_mode"] == "HOLD"
+        if scenario != "disturbed-transport":
+            # refused before anything moved: the payload rests where the grasp left it
+            assert np.ptp(truth["x_m"][-200:]) < 1e-4
+            return
+        # Sim III's disturbance (a STEP: one instant, checked and taken at once) went in; the MOVE sent with
+        # it, refused when its check was through, never started: the payload stays within the disturbance
+        from theory import RunLog
+        run = RunLog(r.log)
+        c, _, d = next(x for x in run.commands if x[1] == "STEP")
+        step = abs(d["mantissa"] * 10.0 ** d["exp10"])
+        assert not [x for x in run.accepted if x[1] == "MOVE"]
+        assert np.abs(truth["x_m"][c:] - run.rest_position(c)).max() <= 1.2 * step
     else:
         assert r.rc == 0, r.out
         assert scenario not in ("transport", "disturbed-transport", "insert")

@@ -5,23 +5,20 @@ parameters back; a bit flip, a cut-off transfer and a power cut between any
 two frames never leave the target without a way to be flashed again; a
 controller holding a payload is not flashed, and nothing is sent.
 
-What is checked on the flash file is read here independently of the
-bootloader: the image's bytes at the application region, the descriptor's
-fields (firmware/boot/boot.h) and zlib's CRC-32."""
+What is checked on the flash file is read independently of the bootloader
+(flashcheck.py)."""
 import json
 import struct
 import subprocess
 import sys
 import time
-import zlib
 
 import pytest
 
 from conftest import BUILD, ROOT, SCENARIOS
+from flashcheck import APP, BASE, SIZE, committed, payload_share
 
 TOOL = [sys.executable, str(ROOT / "tools" / "flash_tool.py")]
-BASE, SIZE, SECTOR, APP = 0x08000000, 512 * 1024, 2048, 0x08008000
-DESC = SIZE - SECTOR  # file offset of the descriptor
 
 
 @pytest.fixture(scope="module")
@@ -79,14 +76,6 @@ def image_file(t, data, name="app.bin"):
     return f
 
 
-def committed(flash_bytes, img):
-    """the descriptor says img is the application, and the region holds img"""
-    magic, addr, size, crc, check = struct.unpack_from("<5I", flash_bytes, DESC)
-    ok = (magic == 0x544E4442 and addr == APP and size == len(img) and crc == zlib.crc32(img)
-          and check == (~(magic ^ addr ^ size ^ crc)) & 0xFFFFFFFF)
-    return ok and flash_bytes[APP - BASE:APP - BASE + len(img)] == img
-
-
 def answers(t):
     """who answers on UDS now: 'application ...' or 'bootloader'"""
     sys.path.insert(0, str(ROOT / "tools"))
@@ -113,9 +102,8 @@ def test_a_good_image_flashes_verifies_boots_and_gets_the_controllers_parameters
     assert r["bytes"] == len(image) and r["retries"] == 0
     # the bus cost, from the frames both ways at their worst-case stuffing: at least 70 % of classic CAN's
     # payload limit (8 bytes per 135-bit frame) goes into the image (issue 10's goal; figures in BENCHMARKS.md)
-    bits = sum((47 + 8 * int(n) + (33 + 8 * int(n)) // 4) * c for h in (r["dlc_sent"], r["dlc_received"])
-               for n, c in h.items())
-    assert len(image) * 8 * 135 / 8 / bits >= 0.70
+    dlcs = [int(n) for h in (r["dlc_sent"], r["dlc_received"]) for n, c in h.items() for _ in range(c)]
+    assert payload_share(len(image), dlcs) >= 0.70
     # a parameter changed on the running controller survives the next flash (backed up, restored, read back);
     # written with a bare HOST_CMD: the host controller has no cycles (no HIL drives it), so no heartbeat for
     # ./tandem params write to see

@@ -26,14 +26,15 @@ def assert_clean(r):
 
 def payload_target(log, first):
     """The commanded target from sample `first` on: the rest position plus
-    every STEP and MOVE the HIL sent (eq. 3-42 moves), with its rate and
-    acceleration (the moves' own, by central differences of the formulas)."""
+    every STEP and MOVE the controller accepted, from the cycle of its reply
+    (eq. 3-42 moves), with its rate and acceleration (the moves' own, by
+    central differences of the formulas)."""
     p = log.p
     n = len(log.truth["x_m"])
     k = np.arange(n)
     x, v, a = np.full(n, log.rest_position(first)), np.zeros(n), np.zeros(n)
     h = 1e-5
-    for cycle, op, d in log.commands:
+    for cycle, op, d in log.accepted:
         value = d["mantissa"] * 10.0 ** d["exp10"]
         if op == "STEP":
             x[k >= cycle] += value
@@ -185,7 +186,7 @@ def test_insert_presses_with_the_force_of_the_set_compliance(hil, numeric):
     # the carry (MOVE) to 2 mm before the wall, then the slow INSERT: where
     # the commanded target ends, from the rest before the carry
     x_md, _, _ = payload_target(log, log.command_cycle("MOVE"))
-    assert [op for _, op, _ in log.commands if op in ("MOVE", "INSERT")] == ["MOVE", "INSERT"]
+    assert [op for _, op, _ in log.accepted if op in ("MOVE", "INSERT")] == ["MOVE", "INSERT"]
     assert x_md[-1] == pytest.approx(contact + F * (1 / kpm + 1 / kw), abs=1e-9)
     pressed = -log.truth["f_wall"][-500:].mean()
     assert pressed == pytest.approx(F, rel=c["contact_force_rel"])

@@ -46,10 +46,15 @@ def test_the_fixed_point_core_on_the_cortex_m4_matches_the_host_bit_for_bit_over
     # the clock's scale, measured in the image on a loop of known length: QEMU's -icount shift=0
     # (1 instruction per ns) against the 25 MHz system clock SysTick counts
     assert res["instructions_per_count"] == pytest.approx(40.0, rel=1e-3)
-    # every cycle does work (decoding, the step): hundreds of instructions at least, and the move's plan check
-    # (a whole trajectory's grasp check) costs far more than a step
-    assert res["control"]["n"] == r.report["cycles"] and res["control"]["mean"] > 500
-    assert res["host_request"]["n"] >= 1 and res["host_request"]["max"] > 10 * res["control"]["max"]
+    # every cycle does work (decoding, the step): hundreds of instructions at least
+    assert res["control"]["mean"] > 500
+    # the move's grasp check (1001 instants of a 1 s move) spans ceil(1001 / 16) = 63 cycles, a slice each, and
+    # neither a step nor a step with a slice overruns the 1 ms period on a 170 MHz Cortex-M4 even at CPI 1.5:
+    # each stays under half of it. (The GRASP request's gain check is not sliced: in the fixed build it is
+    # the busiest cycle, about 130 k instructions; BENCHMARKS.md.)
+    assert res["checking"]["n"] == 63
+    assert res["control"]["n"] + res["checking"]["n"] == r.report["cycles"]
+    assert max(res["control"]["max"], res["checking"]["max"]) * 1.5 / 170e6 < 0.5e-3
 
 
 def test_the_float_core_on_the_fpu_stays_within_the_replay_tolerance_of_the_host_float_build(images, hil, tmp_path):
@@ -59,6 +64,9 @@ def test_the_float_core_on_the_fpu_stays_within_the_replay_tolerance_of_the_host
     assert p.returncode == 0 and res["ok"], p.stdout + p.stderr
     assert res["cycles"] == res["target_cycles"] == r.report["cycles"]
     assert res["max_current_diff_pct"] <= 0.5
+    # issue 10's goal holds for the float build in every cycle, the move's check slices and requests included:
+    # under 10 % of the 1 ms period at 170 MHz and CPI 1.5
+    assert res["checking"]["n"] == 63 and res["cycle_max"] * 1.5 / 170e6 < 0.1e-3
 
 
 def test_a_log_that_is_not_there_or_not_a_run_is_refused_with_its_reason(images, tmp_path):

@@ -14,6 +14,7 @@ import pytest
 
 from calib import NOMINAL, TRUTH, bound, calibrate, sets, truth_values
 from conftest import BUILD, HIL, ROOT, run_hil
+from flashcheck import committed, payload_share
 
 DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
 VM = ROOT / "tools" / "vcan_vm.py"
@@ -52,6 +53,9 @@ def guest_runs(request):
     out.mkdir(parents=True)
     script = ROOT / "tests" / "vm" / "guest_suite.sh"
     (out / "identify.args").write_text(" ".join(sets(TRUTH) + sets(NOMINAL)) + "\n")
+    # the board image the guest flashes onto its host bootloader
+    b = subprocess.run([str(ROOT / "tandem"), "build", "--target", "g474"], capture_output=True, text=True, timeout=900)
+    assert b.returncode == 0, b.stdout + b.stderr
     t0 = time.monotonic()
     if kernel_has_vcan():
         p = subprocess.run(["sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=900)
@@ -158,3 +162,36 @@ def test_canplayer_replay_into_a_firmware_process_gives_the_same_commands(guest_
     again = [bytes(m.data) for m in can.LogReader(str(out / "replay.cmds.log")) if m.arbitration_id == 0x200]
     assert len(orig) > 2000
     assert again == orig
+
+
+def flash_case(out, name):
+    rc = int((out / f"flash_{name}.rc").read_text())
+    res = json.loads((out / f"flash_{name}.json").read_text())
+    return rc, res, (out / f"flash_{name}.out").read_text()
+
+
+def test_on_vcan0_a_good_image_flashes_verifies_and_boots_at_over_70_percent_of_the_bus_payload_limit(guest_runs):
+    out, _ = guest_runs
+    rc, res, said = flash_case(out, "good")
+    assert rc == 0 and res["after_reset"] == "application CTLX", said
+    kernel = (out / "isotp.rc").read_text().strip() == "0"
+    assert res["transport"] == ("the kernel's ISO-TP socket" if kernel else "can-isotp (Python)")
+    # what went over vcan0, both ways, from candump's capture: classic frames at their worst-case stuffing
+    frames = [m for m in can.LogReader(str(out / "flash.candump.log")) if m.arbitration_id in (0x7E0, 0x7E8)]
+    assert len(frames) > res["bytes"] / 8
+    assert payload_share(res["bytes"], [len(m.data) for m in frames]) >= 0.70
+    img = (ROOT / "build-g474-float" / "tandem_fw_g474.bin").read_bytes()
+    assert res["bytes"] == len(img)
+
+
+def test_on_vcan0_a_bit_flip_a_cut_off_transfer_and_a_power_cut_leave_the_target_flashable(guest_runs):
+    out, _ = guest_runs
+    img = (ROOT / "build-g474-float" / "tandem_fw_g474.bin").read_bytes()
+    for bad, after in (("flip", "boot_after_flip"), ("cut", "boot_after_cut"), ("power_cut", "boot_after_power_cut")):
+        rc, _, said = flash_case(out, bad)
+        assert rc == 1, (bad, said)
+        assert "no application" in (out / f"{after}.log").read_text(), bad  # the power back: the bootloader runs
+        rc, res, said = flash_case(out, f"good_after_{bad}")
+        assert rc == 0 and res["after_reset"] == "application CTLX", (bad, said)
+    assert "does not match its CRC" in flash_case(out, "flip")[2]
+    assert committed((out / "flash.bin").read_bytes(), img)

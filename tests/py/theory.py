@@ -184,12 +184,20 @@ class RunLog:
         self.events = [(e.utime, e.kind, e.text) for e in msgs.get("TANDEM_EVENT", [])]
         self.frames = msgs["TANDEM_CAN"]
         period_us = round(PERIOD * 1e6)
-        self.commands = []  # (cycle, opcode name, decoded)
-        cmd = DBC.get_message_by_name("HOST_CMD")
+        self.commands = []  # (cycle sent, opcode name, decoded)
+        self.accepted = []  # (cycle of the controller's OK reply, opcode name, decoded command)
+        cmd, reply = DBC.get_message_by_name("HOST_CMD"), DBC.get_message_by_name("HOST_REPLY")
+        waiting = {}
         for f in self.frames:
             if f.dir == 0 and f.id == cmd.frame_id:
                 d = cmd.decode(bytes(f.data[:f.dlc]))
                 self.commands.append((f.utime // period_us, str(d["opcode"]), d))
+                waiting[d["seq"]] = d
+            elif f.dir == 1 and f.id == reply.frame_id:
+                r = reply.decode(bytes(f.data[:f.dlc]))
+                if r["seq"] in waiting and str(r["status"]) == "OK":
+                    d = waiting.pop(r["seq"])
+                    self.accepted.append((f.utime // period_us, str(d["opcode"]), d))
 
     def command_cycle(self, opcode):
         return next(c for c, op, _ in self.commands if op == opcode)

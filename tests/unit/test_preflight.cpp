@@ -260,3 +260,61 @@ TEST(SafeHold, a_fault_with_no_payload_held_turns_the_drives_off)
     EXPECT_EQ(st.fault, CTL_FAULT_DRIVE);
     EXPECT_FALSE(out.enable[0] || out.enable[1]);
 }
+
+TEST(Preflight, a_move_checked_a_slice_per_cycle_is_refused_where_and_when_the_whole_check_says)
+{
+    // the pad-1 case above, checked as the node does it: 16 instants per cycle. A 0.5 s move at
+    // 1 kHz has 501 instants (both ends): ceil(501 / 16) = 32 slices, the same breach at 0.45 s.
+    Testbed s({{"ctl.alloc", "1"}, {"model.k1", "20000"}, {"model.k2", "20000"}, {"model.current_limit", "100"},
+               {"ctl.travel_max", "1"}});
+    ctl_traj_t tr;
+    ASSERT_TRUE(ctl_traj_plan_move(&tr, N(0), N(0.3), N(0.5), N(0.1)));
+    ctl_grasp_report_t whole;
+    ASSERT_FALSE(ctl_grasp_check(&s.cfg, &tr, N(2), N(0), false, &whole));
+    ctl_check_job_t j;
+    ctl_grasp_check_begin(&j, &tr, N(2), N(0), false);
+    int slices = 1;
+    while (!ctl_grasp_check_slice(&s.cfg, &j, CTL_CHECK_POINTS_PER_CYCLE)) {
+        ++slices;
+    }
+    EXPECT_EQ(slices, 32);
+    EXPECT_EQ(j.rep.limit, CTL_LIMIT_PAD1_PUSH);
+    EXPECT_EQ(j.rep.at_time, whole.at_time);
+    EXPECT_EQ(j.rep.value, whole.value);
+    EXPECT_NEAR(D(j.rep.at_time), 0.45, 0.002);
+}
+
+TEST(Preflight, a_requested_move_starts_only_when_its_check_is_through_and_not_after_the_mode_changed)
+{
+    Testbed s;
+    ctl_ctrl_state_t st;
+    ctl_ctrl_init(&st);
+    st.mode = CTL_MODE_HOLD;
+    ctl_traj_hold(&st.fin, N(8));  // holding with the default squeeze
+    ctl_grasp_report_t rep;
+    bool wrong = false;
+    // 0.1 m over the default 1 s move: 1001 instants, 63 slices; nothing moves before the last
+    ASSERT_TRUE(ctl_ctrl_request_move(&s.cfg, &st, N(0.1), false, false, &rep, &wrong));
+    EXPECT_FALSE(ctl_ctrl_request_move(&s.cfg, &st, N(0.1), false, false, &rep, &wrong));  // one at a time
+    EXPECT_TRUE(wrong);
+    int cycles = 1;
+    ctl_move_status_t r;
+    while ((r = ctl_ctrl_continue_move(&s.cfg, &st, &rep)) == CTL_MOVE_CHECKING) {
+        EXPECT_EQ(st.mode, CTL_MODE_HOLD);
+        ++cycles;
+    }
+    EXPECT_EQ(r, CTL_MOVE_STARTED);
+    EXPECT_EQ(cycles, 63);
+    EXPECT_EQ(st.mode, CTL_MODE_MOVE);
+    EXPECT_NEAR(D(st.traj.t_end), 1.0, 1e-9);
+    // a second request, then a fault before its check is through: abandoned, the target stays
+    ctl_ctrl_init(&st);
+    st.mode = CTL_MODE_HOLD;
+    ctl_traj_hold(&st.fin, N(8));
+    ASSERT_TRUE(ctl_ctrl_request_move(&s.cfg, &st, N(0.1), false, false, &rep, &wrong));
+    EXPECT_EQ(ctl_ctrl_continue_move(&s.cfg, &st, &rep), CTL_MOVE_CHECKING);
+    st.mode = CTL_MODE_SAFE_HOLD;
+    EXPECT_EQ(ctl_ctrl_continue_move(&s.cfg, &st, &rep), CTL_MOVE_ABANDONED);
+    EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
+    EXPECT_EQ(D(st.traj.t_end), 0.0);
+}

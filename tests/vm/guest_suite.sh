@@ -58,3 +58,48 @@ canplayer -I "$OUT/plant_only.log" vcan0=vcan0
 echo $? > "$OUT/canplayer.rc"
 sleep 1
 kill $CD $FW
+# flashing on vcan0: the host bootloader on a flash file ($OUT/flash.bin), ./tandem flash's tool on
+# SocketCAN (the kernel's ISO-TP socket where the guest has it); candump records every UDS frame
+IMG="$ROOT/build-g474-float/tandem_fw_g474.bin"
+BOOT="$ROOT/build/firmware/tandem_boot"
+FLASH="$PY $ROOT/tools/flash_tool.py"
+boot_on() {  # $1: log name, then extra bootloader options
+  log="$1"; shift
+  "$BOOT" --flash "$OUT/flash.bin" --bus socketcan:vcan0 "$@" --app "$ROOT/build/firmware/tandem_fw_fixed" \
+    --bus socketcan:vcan0 2> "$OUT/$log.log" &
+  BT=$!
+  sleep 0.5
+}
+flash() {  # $1: case name, then tool options
+  name="$1"; shift
+  $FLASH "$IMG" --bus socketcan:vcan0 --timeout 1 --json "$OUT/flash_$name.json" --no-restore "$@" \
+    > "$OUT/flash_$name.out" 2>&1
+  echo $? > "$OUT/flash_$name.rc"
+}
+if [ -f "$IMG" ]; then
+  "$PY" -c "import socket; socket.socket(socket.AF_CAN, socket.SOCK_DGRAM, socket.CAN_ISOTP)" \
+    > "$OUT/isotp.txt" 2>&1; echo $? > "$OUT/isotp.rc"
+  candump -r 8388608 -L vcan0,7E0:7F0 > "$OUT/flash.candump.log" &
+  CD=$!
+  boot_on boot_empty
+  flash good
+  sleep 0.5
+  kill $CD
+  flash flip --inject flip-bit:777
+  kill $BT; wait $BT 2>/dev/null
+  boot_on boot_after_flip
+  flash good_after_flip
+  flash cut --inject stop-after-blocks:2
+  kill $BT; wait $BT 2>/dev/null
+  boot_on boot_after_cut
+  flash good_after_cut
+  kill $BT; wait $BT 2>/dev/null
+  rm -f "$OUT/flash.bin"
+  boot_on boot_dies --die-after-frames 1500  # the power goes in the middle of the download
+  flash power_cut --retries 0
+  wait $BT 2>/dev/null
+  boot_on boot_after_power_cut
+  flash good_after_power_cut
+  kill $BT; wait $BT 2>/dev/null
+fi
+exit 0

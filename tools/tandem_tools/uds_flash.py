@@ -6,7 +6,7 @@ import isotp
 import udsoncan
 from udsoncan.client import Client
 from udsoncan.common.MemoryLocation import MemoryLocation
-from udsoncan.connections import PythonIsoTpConnection
+from udsoncan.connections import IsoTPSocketConnection, PythonIsoTpConnection
 from udsoncan.exceptions import NegativeResponseException, TimeoutException
 
 PROGRAMMING = 2
@@ -20,15 +20,36 @@ class Lost(Exception):
     """no answer, after the retries"""
 
 
+def kernel_isotp():
+    """does this kernel have ISO-TP sockets (can-isotp, Linux 5.10 on)?"""
+    import socket
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_DGRAM, socket.CAN_ISOTP).close()
+        return True
+    except (OSError, AttributeError):
+        return False
+
+
 class Session:
-    def __init__(self, bus, req_id, resp_id, timeout_s):
+    """bus: a python-can bus (ISO-TP in Python, can-isotp), or kernel_iface: a SocketCAN interface whose
+    kernel does ISO-TP itself (the frames are then not seen here: count them on the bus)"""
+
+    def __init__(self, bus, req_id, resp_id, timeout_s, kernel_iface=None):
         addr = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=req_id, rxid=resp_id)
-        # no padding (the bootloader takes short frames: fewer bits on the bus); the block size and
-        # separation time are the receiver's, from its flow control
-        params = {"stmin": 0, "blocksize": 0, "tx_padding": None, "rx_flowcontrol_timeout": int(timeout_s * 1000),
-                  "rx_consecutive_frame_timeout": int(timeout_s * 1000), "max_frame_size": 4095}
-        self.stack = isotp.CanStack(bus, address=addr, params=params)
-        self.conn = PythonIsoTpConnection(self.stack)
+        if kernel_iface:
+            sock = isotp.socket(timeout=0.1)
+            sock.set_fc_opts(stmin=0, bs=0)  # what we ask of a sender: everything at once
+            self.conn = IsoTPSocketConnection(kernel_iface, addr, tpsock=sock)
+            self.transport = "the kernel's ISO-TP socket"
+        else:
+            # no padding (the bootloader takes short frames: fewer bits on the bus); the block size and
+            # separation time are the receiver's, from its flow control
+            params = {"stmin": 0, "blocksize": 0, "tx_padding": None,
+                      "rx_flowcontrol_timeout": int(timeout_s * 1000),
+                      "rx_consecutive_frame_timeout": int(timeout_s * 1000), "max_frame_size": 4095}
+            self.stack = isotp.CanStack(bus, address=addr, params=params)
+            self.conn = PythonIsoTpConnection(self.stack)
+            self.transport = "can-isotp (Python)"
         cfg = dict(udsoncan.configs.default_client_config)
         # the server's own timing (50 ms) is for a board on its bus; a hub over TCP and a loaded host need more
         cfg["data_identifiers"] = {0xF180: udsoncan.AsciiCodec(3), 0xF181: udsoncan.AsciiCodec(4)}
@@ -108,10 +129,3 @@ class Session:
         except TimeoutException:
             return None
 
-    def present(self):
-        """is a UDS server there? (tester present)"""
-        try:
-            self.client.tester_present()
-            return True
-        except (TimeoutException, NegativeResponseException):
-            return False
