@@ -58,6 +58,8 @@ def flash_over_hub(image, d):
 
 def figures():
     sizes = {f"{b} {n}": target_report.report(build(b, n), b) for b, n in IMAGES}
+    g474 = ROOT / "build-g474-float"
+    sizes["g474 bootloader"] = target_report.report(g474, "g474", g474 / "tandem_boot_g474.elf", "boot_g474")
     replay = {}
     with tempfile.TemporaryDirectory() as d:
         for numeric in ("fixed", "float"):

@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
 """The size report of a target image (./tandem build --target BOARD): flash,
 RAM, and a stack bound from GCC's call graph (-fcallgraph-info=su): the
-deepest chain of frames from main, plus the interrupt handlers' deepest
-chains, nested on top (the worst case). An indirect call (the node's send
-hook) is counted as the largest frame of any function it could be.
+deepest chain of frames from main, plus the deepest of the interrupt
+handlers' chains on top (the tick and the CAN interrupt share one priority:
+they do not nest on each other), plus the stacked exception frames. An
+indirect call (the node's send hook) is counted as the largest frame of any
+function it could be. Every image of the build: the node, and on the g474
+its bootloader, each against its own linker script.
 
   target_report.py BUILD_DIR BOARD [--json]
 """
@@ -14,13 +17,18 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# what runs: the thread (main) and the handlers that can interrupt it
-ROOTS = {"thread": ["main"], "interrupts": ["SysTick_Handler", "on_frame"]}
+# what runs: the thread (main) and the handlers that can interrupt it (the
+# node's tick and CAN interrupt share one priority: one of them at a time)
+ROOTS = {"thread": ["main"], "interrupts": ["SysTick_Handler", "FDCAN1_IT0_IRQHandler"]}
+# what a handler calls through a pointer the graph cannot follow: the CAN
+# interrupt's driver hands each frame to the node's on_frame
+THROUGH = {"FDCAN1_IT0_IRQHandler": "on_frame"}
 
 
-def call_graph(build):
+def call_graph(build, elf):
+    """frames and calls of one image: the .ci files of its own objects"""
     frames, edges = {}, {}
-    for ci in Path(build).rglob("*.ci"):
+    for ci in (Path(build) / "CMakeFiles" / f"{Path(elf).stem}.dir").rglob("*.ci"):
         for line in ci.read_text().splitlines():
             m = re.match(r'node: \{ title: "([^"]+)" label: "([^"]*)"', line)
             if m:
@@ -50,17 +58,27 @@ def memory(board):
             for m in re.finditer(r"^\s*(\w+)\s*\([rwx]+\)\s*:.*LENGTH\s*=\s*(\d+)([KM]?)", text, re.M)}
 
 
-def report(build, board):
-    elf = next(Path(build).glob("*.elf"))
+def images(build, board):
+    """(ELF, linker script name) of every image a target build makes: the node, and on the g474 its bootloader"""
+    out = [(Path(build) / f"tandem_fw_{board}.elf", board)]
+    boot = Path(build) / f"tandem_boot_{board}.elf"
+    if boot.exists():
+        out.append((boot, f"boot_{board}"))
+    return out
+
+
+def report(build, board, elf=None, ld=None):
+    elf = Path(elf) if elf else Path(build) / f"tandem_fw_{board}.elf"
     out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout
     sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", out, re.M)}
     flash = sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
     ram = sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".noinit", 0)
-    frames, edges = call_graph(build)
+    frames, edges = call_graph(build, elf)
     thread = max(deepest(r, frames, edges) for r in ROOTS["thread"])
-    isr = {r: deepest(r, frames, edges) for r in ROOTS["interrupts"]}
-    stack = thread + sum(isr.values()) + 8 * 4 * (1 + len(isr))  # + each exception's stacked frame
-    mem = memory(board)
+    isr = {r: deepest(r, frames, edges) + (deepest(THROUGH[r], frames, edges) if r in THROUGH else 0)
+           for r in ROOTS["interrupts"] if r in frames}
+    stack = thread + max(isr.values(), default=0) + 8 * 4 * (1 + (1 if isr else 0))  # + the stacked frames
+    mem = memory(ld or board)
     return {"board": board, "elf": str(elf), "flash_bytes": flash, "flash_total": mem["FLASH"], "ram_bytes": ram,
             "ram_total": mem["RAM"], "stack_bound_bytes": stack, "stack_thread_bytes": thread, "stack_isr_bytes": isr,
             "ram_left_for_stack": mem["RAM"] - ram}
@@ -70,14 +88,18 @@ def main():
     if len(sys.argv) < 3:
         print(__doc__, file=sys.stderr)
         return 2
-    r = report(sys.argv[1], sys.argv[2])
+    reps = [report(sys.argv[1], sys.argv[2], elf, ld) for elf, ld in images(sys.argv[1], sys.argv[2])]
     if "--json" in sys.argv:
-        print(json.dumps(r, indent=1))
+        print(json.dumps(reps, indent=1))
         return 0
+    return max(show(r) for r in reps)
+
+
+def show(r):
     print(f"{r['elf']}")
     print(f"  flash  {r['flash_bytes']:7d} of {r['flash_total']} bytes ({100 * r['flash_bytes'] / r['flash_total']:.1f} %)")
     print(f"  RAM    {r['ram_bytes']:7d} of {r['ram_total']} bytes (.data, .bss, .noinit; {r['ram_left_for_stack']} left)")
-    isr = ", ".join(f"{k} {v}" for k, v in r["stack_isr_bytes"].items())
+    isr = " or ".join(f"{k} {v}" for k, v in r["stack_isr_bytes"].items()) or "nothing"
     print(f"  stack  {r['stack_bound_bytes']:7d} bytes at most (main {r['stack_thread_bytes']}, nested on it: {isr}; "
           f"from -fcallgraph-info)")
     return 0 if r["stack_bound_bytes"] < r["ram_left_for_stack"] else 1

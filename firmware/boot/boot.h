@@ -37,6 +37,9 @@ typedef struct {
 #define BOOT_G474_APP_START (BOOT_G474_BASE + 32u * 1024u)
 
 #define BOOT_DESC_MAGIC 0x544E4442u /* "BDNT" */
+/* the application's word to its bootloader across a reset: stay and answer
+ * the programming session (the first word of RAM, .noinit, in both images) */
+#define BOOT_REQUEST_MAGIC 0xB007B007u
 typedef struct {
     uint32_t magic, addr, size, crc, check; /* check = ~(magic ^ addr ^ size ^ crc) */
 } boot_desc_t;
@@ -57,7 +60,9 @@ const char *boot_app_state_text(boot_app_state_t s);
 
 /* the UDS server */
 #define BOOT_ISOTP_MAX 4095u
-#define BOOT_BLOCK_MAX BOOT_ISOTP_MAX /* maxNumberOfBlockLength: SID, counter and 4093 bytes */
+/* maxNumberOfBlockLength: SID, counter and 4088 bytes, whole double words
+ * (the STM32's programming unit) */
+#define BOOT_BLOCK_MAX 4090u
 
 typedef struct {
     const boot_flash_t *fl;

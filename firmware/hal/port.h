@@ -26,8 +26,13 @@
  *   hooks.send(ctx, frame)           queue a frame for transmission; called
  *                                    from the context above, must not block;
  *   hooks.trace(ctx, trace)          optional host-only debug trace (NULL on a board);
+ *   hooks.enter_boot(ctx)            optional: hand the bus to the bootloader (a UDS
+ *                                    programming session in IDLE, fw_diag.c); does
+ *                                    not return when it does (a board resets, the
+ *                                    Linux port execs tandem_boot);
  *   hal_time_us()                    microseconds since boot (hal_can.h), wrapping.
- * A watchdog kick belongs to the port's tick; the Cortex-M port has none yet. */
+ * A watchdog kick belongs to the port's tick (the Cortex-M port kicks the
+ * G474's independent watchdog from SysTick: a node that stops ticking resets). */
 #ifndef PORT_H
 #define PORT_H
 

@@ -7,8 +7,8 @@
 #           fixed-point core's no-floating-point proof
 #   an386   QEMU's mps2-an386 (Cortex-M4F): the node on a recorded input
 #           stream (the target replay, tools/target_replay.py), not a board
-# This is the core and the node on the target's startup and tick; the FDCAN,
-# flash and watchdog drivers are not written yet (ports/cortexm/main.c).
+# g474 also builds the bootloader (tandem_boot_g474: firmware/boot on the
+# board's FDCAN and flash drivers, ports/cortexm/g474_*.c).
 cmake_minimum_required(VERSION 3.20)
 project(tandem_target C)
 set(CMAKE_C_STANDARD 11)
@@ -21,11 +21,13 @@ if(NOT TANDEM_GEN)
 endif()
 get_filename_component(FW ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
 
-set(PORT_SRC ${FW}/ports/cortexm/main.c)
+set(PORT_SRC ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/generic_board.c)
 if(TANDEM_BOARD STREQUAL "g474" OR TANDEM_BOARD STREQUAL "an386")
   set(CPU -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
   if(TANDEM_BOARD STREQUAL "an386")
     set(PORT_SRC ${FW}/ports/cortexm/replay_an386.c ${FW}/app/fw_replay.c)
+  else()
+    set(PORT_SRC ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/g474_board.c)
   endif()
 elseif(TANDEM_BOARD STREQUAL "m0plus")
   set(CPU -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft)
@@ -49,7 +51,7 @@ add_executable(tandem_fw_${TANDEM_BOARD}
   ${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${TANDEM_GEN}/tandem_proto.c
   ${FW}/ports/cortexm/startup.c ${PORT_SRC})
 set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
-target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${TANDEM_GEN})
+target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${TANDEM_GEN})
 target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF})
 target_compile_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
                        -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
@@ -60,3 +62,20 @@ add_custom_command(TARGET tandem_fw_${TANDEM_BOARD} POST_BUILD
   COMMAND arm-none-eabi-objcopy -O binary tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.bin
   COMMAND arm-none-eabi-objcopy -O ihex tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.hex
   COMMENT "bin and hex of tandem_fw_${TANDEM_BOARD}")
+
+# the bootloader (firmware/boot) for the g474, in the first 32 KiB: its own image, flashed once with a debugger
+if(TANDEM_BOARD STREQUAL "g474")
+  add_executable(tandem_boot_g474 ${FW}/boot/boot_uds.c ${FW}/boot/boot_image.c ${FW}/ports/cortexm/boot_g474.c
+    ${FW}/ports/cortexm/g474_board.c ${FW}/ports/cortexm/g474_flash.c ${FW}/ports/cortexm/startup.c)
+  set_target_properties(tandem_boot_g474 PROPERTIES SUFFIX ".elf")
+  target_include_directories(tandem_boot_g474 PRIVATE ${FW}/boot ${FW}/hal ${TANDEM_GEN})
+  target_compile_options(tandem_boot_g474 PRIVATE ${CPU} -Os -g -ffreestanding -ffunction-sections -fdata-sections
+                         -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
+  target_link_options(tandem_boot_g474 PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs
+                      -Wl,--gc-sections -Wl,-Map=tandem_boot_g474.map -L${FW}/ports/cortexm
+                      -T${FW}/ports/cortexm/boot_g474.ld)
+  add_custom_command(TARGET tandem_boot_g474 POST_BUILD
+    COMMAND arm-none-eabi-objcopy -O binary tandem_boot_g474.elf tandem_boot_g474.bin
+    COMMAND arm-none-eabi-objcopy -O ihex tandem_boot_g474.elf tandem_boot_g474.hex
+    COMMENT "bin and hex of the bootloader")
+endif()

@@ -86,3 +86,33 @@ def test_a_board_without_fpu_refuses_the_float_core_and_unknown_boards_are_named
     assert p.returncode == 2 and "no FPU" in p.stderr
     p = build("esp32")
     assert p.returncode == 2 and "unknown board 'esp32'" in p.stderr
+
+
+def addresses(elf):
+    out = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True).stdout
+    return {p[2]: int(p[0], 16) for p in (line.split() for line in out.splitlines()) if len(p) == 3}
+
+
+def test_the_g474_build_makes_a_bootloader_and_a_node_that_find_each_other(g474):
+    import struct
+    app_elf, out = g474
+    boot_elf = app_elf.with_name("tandem_boot_g474.elf")
+    app, boot = addresses(app_elf), addresses(boot_elf)
+    # the bootloader fills the first 32 KiB from the reset address; the node starts at the application region
+    # (firmware/boot/boot.h: 0x08008000) with its own vector table, which its reset handler points VTOR at
+    boot_bin, app_bin = boot_elf.with_suffix(".bin").read_bytes(), app_elf.with_suffix(".bin").read_bytes()
+    assert len(boot_bin) <= 32 * 1024
+    sp, reset = struct.unpack_from("<II", boot_bin)
+    assert sp == 0x20020000 and 0x08000000 <= reset - 1 < 0x08008000 and reset - 1 == boot["Reset_Handler"]
+    sp, reset = struct.unpack_from("<II", app_bin)
+    assert sp == 0x20020000 and reset - 1 == app["Reset_Handler"] and 0x08008000 <= reset - 1 < 0x0807F800
+    # the CAN receive interrupt (FDCAN1_IT0, IRQ 21) reaches the node's driver
+    (fdcan,) = struct.unpack_from("<I", app_bin, (16 + 21) * 4)
+    assert fdcan - 1 == app["FDCAN1_IT0_IRQHandler"]
+    # the hand-over word lies at one address in both images (the first word of RAM, kept over a reset)
+    assert app["boot_request"] == boot["boot_request"] == 0x20000000
+    # the bootloader holds the UDS server and the flash driver, and no floating point at all
+    for s in ("boot_on_frame", "boot_app_check", "g474_flash", "board_can_poll", "board_watchdog_kick"):
+        assert s in boot, s
+    assert not [s for s in boot if s.startswith(("__aeabi_f", "__aeabi_d"))]
+    assert "tandem_boot_g474.elf" in out and "of 32768 bytes" in out

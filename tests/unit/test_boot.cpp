@@ -137,6 +137,7 @@ void flash(Tester &t, const std::vector<uint8_t> &img)
     ASSERT_EQ(dl.size(), 4u);
     ASSERT_EQ(dl[0], 0x74);
     const size_t block = ((size_t)dl[2] << 8 | dl[3]) - 2;
+    EXPECT_EQ(block % 8, 0u);  // whole double words, the STM32's programming unit
     uint8_t seq = 1;
     for (size_t at = 0; at < img.size(); at += block, ++seq) {
         ASSERT_EQ(t.block(seq, img.data() + at, std::min(block, img.size() - at)), (std::vector<uint8_t>{0x76, seq}));

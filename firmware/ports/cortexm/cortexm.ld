@@ -1,6 +1,8 @@
 /* The sections of a Cortex-M image (the board's .ld gives MEMORY). The
  * vector table first; .data loaded in flash, copied to RAM by the reset
- * handler; .bss zeroed; the stack from the top of RAM down. */
+ * handler; .bss zeroed; .noinit first in RAM and left as a reset found it
+ * (the word the application leaves its bootloader, at the same address in
+ * both images); the stack from the top of RAM down. */
 ENTRY(Reset_Handler)
 _stack_top = ORIGIN(RAM) + LENGTH(RAM);
 SECTIONS
@@ -12,6 +14,10 @@ SECTIONS
         . = ALIGN(4);
     } > FLASH
     .ARM.exidx : { *(.ARM.exidx*) } > FLASH
+    .noinit (NOLOAD) : {
+        KEEP(*(.noinit*))
+        . = ALIGN(4);
+    } > RAM
     _data_load = LOADADDR(.data);
     .data : {
         _data_start = .;
@@ -25,10 +31,6 @@ SECTIONS
         *(COMMON)
         . = ALIGN(4);
         _bss_end = .;
-    } > RAM
-    .noinit (NOLOAD) : {
-        *(.noinit*)
-        . = ALIGN(4);
     } > RAM
     _heap_start = .;
 }

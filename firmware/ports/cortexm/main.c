@@ -1,73 +1,65 @@
-/* main.c - the controller node on a Cortex-M: the node (fw_app) on the core's
- * SysTick at the control rate. What exists: startup, the 1 kHz tick that
- * closes a cycle whose inputs did not all come (fw_app_tick), and the node's
- * parameters at the schema's defaults. What does not exist yet: the FDCAN
- * driver (frames in: fw_app_on_frame from its receive interrupt; frames out:
- * the send hook into its transmit FIFO), the flash driver and the watchdog.
- * Until then frames to send wait in a small queue nobody drains. */
+/* main.c - the controller node on a Cortex-M (port.h's contract): the node
+ * (fw_app) on the board's CAN bus (board.h) and its 1 kHz SysTick. Frames
+ * come from the CAN receive interrupt, the tick from SysTick, both at one
+ * priority so that neither preempts the other; frames out go to the CAN
+ * driver's queue; the tick kicks the watchdog. A UDS programming session
+ * asked for in IDLE leaves the bootloader a word in .noinit and resets. */
 #include <stdint.h>
 
-#include "port.h"  /* the contract this port honours */
+#include "board.h"
+#include "boot.h"
+#include "port.h" /* the contract this port honours */
+#include "stm32g4.h"
 
-#define CORE_CLOCK_HZ 16000000u /* the reset clock (HSI16); the PLL to 170 MHz comes with the clock driver */
 #define TICK_HZ 1000u
-
-/* SysTick: the Cortex-M core's own timer (ARMv6-M/ARMv7-M system control space) */
-#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
-#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
-#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
-
-/* AIRCR: the core's reset request (ARMv6-M/ARMv7-M system control block) */
-#define SCB_AIRCR (*(volatile uint32_t *)0xE000ED0Cu)
-#define BOOT_REQUEST_MAGIC 0xB007B007u
+#define WATCHDOG_MS 20u /* twenty periods without a tick: the node hangs, the board resets */
 
 static fw_app_t app;
+static volatile uint32_t ticks;
 
-/* kept over a reset (.noinit): what the bootloader reads to stay and answer the
- * programming session this node was asked for */
+/* kept over a reset: the bootloader reads it (boot.h) */
 __attribute__((section(".noinit"))) volatile uint32_t boot_request;
+
+static void queue_frame(void *ctx, const hal_can_frame_t *f)
+{
+    (void)ctx;
+    (void)board_can_send(f); /* a full queue drops the frame and counts it (board_can_dropped) */
+}
 
 static bool enter_boot(void *ctx)
 {
     (void)ctx;
     boot_request = BOOT_REQUEST_MAGIC;
-    __asm volatile("dsb");
-    SCB_AIRCR = 0x05FA0004u; /* VECTKEY, SYSRESETREQ */
-    for (;;) {
-        __asm volatile("" ::: "memory"); /* the reset comes */
-    }
+    board_reset();
     return false;
 }
-static hal_can_frame_t tx_queue[16];
-static volatile uint32_t tx_count, ticks;
 
-static void queue_frame(void *ctx, const hal_can_frame_t *f)
-{
-    (void)ctx;
-    tx_queue[tx_count % 16u] = *f;
-    ++tx_count;
-}
-
-/* what the FDCAN receive interrupt will call for each frame; reached through a
- * volatile pointer so that the image holds the whole node, its frame decoding
- * included, before that driver exists */
 static void on_frame(const hal_can_frame_t *f) { fw_app_on_frame(&app, f); }
-void (*volatile can_rx)(const hal_can_frame_t *f);
 
 uint32_t hal_time_us(void) { return ticks * (1000000u / TICK_HZ); }
+
+void FDCAN1_IT0_IRQHandler(void) { board_can_poll(on_frame); }
 
 void SysTick_Handler(void)
 {
     ++ticks;
     fw_app_tick(&app);
+    board_watchdog_kick();
 }
 
 int main(void)
 {
+    /* the frames the node takes (tandem.dbc); the hardware filters the rest */
+    static const uint32_t ids[] = {TANDEM_PROTO_SYNC_FRAME_ID,        TANDEM_PROTO_SYNC_END_FRAME_ID,
+                                   TANDEM_PROTO_DRIVE1_FB_FRAME_ID,   TANDEM_PROTO_DRIVE2_FB_FRAME_ID,
+                                   TANDEM_PROTO_SENSORS_FRAME_ID,     TANDEM_PROTO_HOST_CMD_FRAME_ID,
+                                   TANDEM_PROTO_UDS_REQUEST_FRAME_ID};
     const fw_hooks_t hooks = {queue_frame, 0, 0, enter_boot};
     fw_app_init(&app, &hooks, 0);
-    can_rx = on_frame;
-    SYST_RVR = CORE_CLOCK_HZ / TICK_HZ - 1u;
+    board_init(ids, sizeof ids / sizeof ids[0]);
+    board_watchdog_start(WATCHDOG_MS);
+    SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | (BOARD_NODE_PRIORITY << 24); /* SysTick at the CAN interrupt's priority */
+    SYST_RVR = board_core_hz() / TICK_HZ - 1u;
     SYST_CVR = 0;
     SYST_CSR = 7u; /* core clock, interrupt, enable */
     for (;;) {

@@ -5,7 +5,6 @@
 
 extern uint32_t _stack_top, _data_load, _data_start, _data_end, _bss_start, _bss_end;
 int main(void);
-void SysTick_Handler(void);
 
 void Reset_Handler(void);
 void Default_Handler(void);
@@ -16,7 +15,12 @@ void Default_Handler(void)
     }
 }
 
-__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void);
+/* what a port does not define traps */
+void SysTick_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void FDCAN1_IT0_IRQHandler(void) __attribute__((weak, alias("Default_Handler")));
+
+#define VECTORS (16 + 22) /* the core's, then the device's up to FDCAN1_IT0 (21 on the G474) */
+__attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void);
 
 void Reset_Handler(void)
 {
@@ -41,8 +45,9 @@ void Reset_Handler(void)
     }
 }
 
-/* the core's exceptions (0-15); the device's interrupts follow once drivers use them */
-__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void) = {
+/* the core's exceptions (0-15), then the device's interrupts: those a driver
+ * uses have handlers, the others trap */
+__attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void) = {
     (void (*)(void))(uintptr_t)&_stack_top,
     Reset_Handler,
     Default_Handler, /* NMI */
@@ -56,4 +61,6 @@ __attribute__((section(".vectors"), used)) static void (*const vectors[16])(void
     0,
     Default_Handler, /* PendSV */
     SysTick_Handler,
+    [16 ... 16 + 20] = Default_Handler,
+    [16 + 21] = FDCAN1_IT0_IRQHandler,
 };

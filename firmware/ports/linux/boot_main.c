@@ -45,6 +45,9 @@ static int f_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
 {
     uint8_t old[4096];
     off_t off;
+    if ((addr - ((file_flash_t *)ctx)->fl->base) % 8u) {
+        return -1; /* as the STM32: programming starts on a double word */
+    }
     for (uint32_t done = 0; done < n;) {
         const uint32_t k = n - done < sizeof old ? n - done : (uint32_t)sizeof old;
         if (at(ctx, addr + done, k, &off) != 0 || pread(((file_flash_t *)ctx)->fd, old, k, off) != (ssize_t)k) {

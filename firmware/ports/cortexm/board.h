@@ -1,0 +1,34 @@
+/* board.h - what the Cortex-M ports (main.c: the controller node,
+ * boot_g474.c: the bootloader) need of a board. g474_board.c is the
+ * STM32G474's; generic_board.c stands in where there is no board (the
+ * Cortex-M0+ image of the no-FPU proof): a clock, no bus. */
+#ifndef BOARD_H
+#define BOARD_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "hal_can.h"
+
+/* the core clock (170 MHz on the G474, from the PLL) and the CAN bus at
+ * 1 Mbit/s, classic frames, its filters passing only `ids` */
+void board_init(const uint32_t *ids, uint32_t n_ids);
+uint32_t board_core_hz(void);
+/* the interrupt priority frames and the tick share (they must not preempt
+ * each other: port.h) */
+#define BOARD_NODE_PRIORITY 0x80u
+/* take the frames that came; each goes to rx. Called from the receive
+ * interrupt (or polled) */
+void board_can_poll(void (*rx)(const hal_can_frame_t *f));
+/* queue a frame; false when the queue is full (the frame is dropped and
+ * counted: a send must not block) */
+bool board_can_send(const hal_can_frame_t *f);
+uint32_t board_can_dropped(void);
+/* the independent watchdog: started once (a reset after timeout_ms without
+ * a kick), then kicked from the tick */
+void board_watchdog_start(uint32_t timeout_ms);
+void board_watchdog_kick(void);
+/* a system reset (does not return) */
+void board_reset(void);
+
+#endif

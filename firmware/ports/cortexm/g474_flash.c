@@ -1,0 +1,89 @@
+/* g474_flash.c - the STM32G474's flash as the bootloader's boot_flash_t: in
+ * its default dual-bank layout, 2 KiB pages in two banks of 256 KiB. A page
+ * erases to 0xFF; programming goes a double word (8 bytes) at a time, each
+ * once after an erase (its ECC), so writes start on a double word and a
+ * partial last one is padded with 0xFF: the bootloader's blocks are whole
+ * double words (boot.h), only an image's tail is not. */
+#include "boot.h"
+#include "board.h"
+#include "stm32g4.h"
+
+#define BANK_SIZE (256u * 1024u)
+
+static void unlock(void)
+{
+    if (FLASH_CR & FLASH_CR_LOCK) {
+        FLASH_KEYR = FLASH_KEY1;
+        FLASH_KEYR = FLASH_KEY2;
+    }
+}
+
+static int wait_done(void)
+{
+    while (FLASH_SR & FLASH_SR_BSY) {
+        board_watchdog_kick(); /* a page erase is about 20 ms */
+    }
+    const uint32_t sr = FLASH_SR;
+    FLASH_SR = sr & (FLASH_SR_ERRORS | FLASH_SR_EOP); /* write 1 to clear */
+    return (sr & FLASH_SR_ERRORS) ? -1 : 0;
+}
+
+static int g474_erase(void *ctx, uint32_t addr)
+{
+    (void)ctx;
+    const uint32_t off = addr - BOOT_G474_BASE;
+    if (off >= BOOT_G474_SIZE || off % BOOT_G474_SECTOR) {
+        return -1;
+    }
+    unlock();
+    if (wait_done() != 0) {
+        return -1;
+    }
+    const uint32_t page = (off % BANK_SIZE) / BOOT_G474_SECTOR;
+    FLASH_CR = FLASH_CR_PER | FLASH_CR_PNB(page) | (off >= BANK_SIZE ? FLASH_CR_BKER : 0u);
+    FLASH_CR |= FLASH_CR_STRT;
+    const int r = wait_done();
+    FLASH_CR = 0;
+    return r;
+}
+
+static int g474_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
+{
+    (void)ctx;
+    if ((addr - BOOT_G474_BASE) >= BOOT_G474_SIZE || n > BOOT_G474_BASE + BOOT_G474_SIZE - addr || addr % 8u) {
+        return -1;
+    }
+    unlock();
+    if (wait_done() != 0) {
+        return -1;
+    }
+    FLASH_CR = FLASH_CR_PG;
+    int r = 0;
+    for (uint32_t at = 0; at < n && r == 0; at += 8u) {
+        uint32_t w[2] = {0xFFFFFFFFu, 0xFFFFFFFFu};
+        for (uint32_t k = 0; k < 8u && at + k < n; ++k) {
+            w[k / 4u] &= ~(0xFFu << (8u * (k % 4u)));
+            w[k / 4u] |= (uint32_t)d[at + k] << (8u * (k % 4u));
+        }
+        REG(addr + at) = w[0];
+        REG(addr + at + 4u) = w[1]; /* the second word starts the programming */
+        r = wait_done();
+    }
+    FLASH_CR = 0;
+    return r;
+}
+
+static int g474_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
+{
+    (void)ctx;
+    if ((addr - BOOT_G474_BASE) >= BOOT_G474_SIZE || n > BOOT_G474_BASE + BOOT_G474_SIZE - addr) {
+        return -1;
+    }
+    for (uint32_t k = 0; k < n; ++k) {
+        d[k] = *(const volatile uint8_t *)(addr + k); /* memory-mapped */
+    }
+    return 0;
+}
+
+const boot_flash_t g474_flash = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
+                                 BOOT_G474_BASE + BOOT_G474_SIZE, g474_erase, g474_program, g474_read, 0};
