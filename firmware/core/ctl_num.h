@@ -88,8 +88,11 @@ static inline num_t num_mul(num_t a, num_t b)
     return num_sat_(mag, neg);
 }
 
-/* a / b in Q31.32 by restoring division, truncated toward zero, saturating;
- * b == 0 gives the saturated value with the sign of a. Configuration time only. */
+/* a / b in Q31.32, truncated toward zero, saturating; b == 0 gives the
+ * saturated value with the sign of a. Exact: |a| 2^32 / |b| (96 bits by 64)
+ * as the integer part of |a| / |b| and then the 32 fraction bits in as few
+ * 64-bit divisions as the divisor's length allows (one for |b| < 1, four
+ * for |b| below 2^24). Configuration time only. */
 static inline num_t num_div(num_t a, num_t b)
 {
     bool neg = (a < 0) != (b < 0);
@@ -98,27 +101,27 @@ static inline num_t num_div(num_t a, num_t b)
     if (ub == 0) {
         return neg ? NUM_MIN : NUM_MAX;
     }
-    /* numerator is ua << 32 (96 bits): long division bit by bit */
-    uint64_t q = 0, r = 0;
-    for (int i = 95; i >= 0; --i) {
-        uint64_t bit = (i >= 32) ? ((ua >> (i - 32)) & 1u) : 0u;
-        bool top = (r >> 63) != 0;
-        r = (r << 1) | bit;
-        if (top || r >= ub) {
-            r -= ub;
-            if (q >> 63) {
-                return neg ? NUM_MIN : NUM_MAX;
-            }
-            q = (q << 1) | 1u;
-        } else {
-            if (q >> 63) {
-                return neg ? NUM_MIN : NUM_MAX;
-            }
-            q <<= 1;
-        }
+    uint64_t q = ua / ub, r = ua % ub;
+    if (q >> 31) {
+        return neg ? NUM_MIN : NUM_MAX; /* |a / b| >= 2^31 */
+    }
+    int len = 0; /* the bit length of ub: r < ub, so r << (64 - len) cannot overflow */
+    for (uint64_t t = ub; t; t >>= 1) {
+        ++len;
+    }
+    for (int left = 32; left > 0;) {
+        const int c = left < 64 - len ? left : 64 - len;
+        const uint64_t n = r << c;
+        q = (q << c) | (n / ub);
+        r = n % ub;
+        left -= c;
     }
     return num_sat_(q, neg);
 }
+
+/* a / k for an integer k != 0: num_div(a, num_from_int(k)) in one machine
+ * division (both truncate toward zero) */
+static inline num_t num_div_int(num_t a, int32_t k) { return a / k; }
 
 /* integer n as num. */
 static inline num_t num_from_int(int32_t n) { return (num_t)n * ((num_t)1 << 32); }
@@ -203,6 +206,7 @@ static inline num_t num_sub(num_t a, num_t b) { return a - b; }
 static inline num_t num_neg(num_t a) { return -a; }
 static inline num_t num_mul(num_t a, num_t b) { return a * b; }
 static inline num_t num_div(num_t a, num_t b) { return a / b; }
+static inline num_t num_div_int(num_t a, int32_t k) { return a / (num_t)k; }
 static inline num_t num_from_int(int32_t n) { return (num_t)n; }
 static inline num_t num_ratio(int32_t n, int32_t d) { return (num_t)n / (num_t)d; }
 
@@ -263,13 +267,22 @@ static inline int32_t num_to_decimal(num_t v, int8_t exp10)
 }
 
 /* sqrt(v) (0 for v <= 0) by Newton's method from above, to the last bit
- * the iteration can resolve; configuration time only (up to 60 steps). */
+ * the iteration can resolve; configuration time only. It starts at the power
+ * of two just above the root (half the bits of v), from where it takes a
+ * handful of steps (a start at v itself took dozens on large gains). */
 static inline num_t num_sqrt(num_t v)
 {
     if (!(v > num_zero())) {
         return num_zero();
     }
-    num_t r = num_max(v, num_one());
+    /* v = raw / 2^32 < 2^(b - 32), b the bit length of raw (1..63): sqrt(v) < 2^e, e = ceil((b - 32) / 2) */
+    int b = 0;
+    for (uint64_t raw = (uint64_t)v; raw; raw >>= 1) {
+        ++b;
+    }
+    const int x = b - 32;
+    const int e = x >= 0 ? (x + 1) / 2 : -((-x) / 2); /* -15..16 */
+    num_t r = (num_t)((uint64_t)1 << (32 + e));
     for (int k = 0; k < 60; ++k) {
         num_t next = num_mul(num_add(r, num_div(v, r)), num_ratio(1, 2));
         if (!(next < r)) {
@@ -292,7 +305,7 @@ static inline num_t num_exp_neg(num_t x)
     }
     num_t term = num_one(), sum = num_one();
     for (int k = 1; k <= 16; ++k) {
-        term = num_div(num_mul(term, num_neg(y)), num_from_int(k));
+        term = num_div_int(num_mul(term, num_neg(y)), k);
         sum = num_add(sum, term);
     }
     for (int i = 0; i < halvings; ++i) {

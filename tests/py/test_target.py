@@ -109,6 +109,10 @@ def test_the_g474_build_makes_a_bootloader_and_a_node_that_find_each_other(g474)
     # the CAN receive interrupt (FDCAN1_IT0, IRQ 21) reaches the node's driver
     (fdcan,) = struct.unpack_from("<I", app_bin, (16 + 21) * 4)
     assert fdcan - 1 == app["FDCAN1_IT0_IRQHandler"]
+    # the bootloader polls its FDCAN and has no handler for it: that vector traps (so it must never enable the
+    # interrupt: board_init(..., irq = false); a review found the first version did, and would hang on a frame)
+    (boot_fdcan,) = struct.unpack_from("<I", boot_bin, (16 + 21) * 4)
+    assert boot_fdcan - 1 == boot["Default_Handler"]
     # the hand-over word lies at one address in both images (the first word of RAM, kept over a reset)
     assert app["boot_request"] == boot["boot_request"] == 0x20000000
     # the bootloader holds the UDS server and the flash driver, and no floating point at all

@@ -11,19 +11,22 @@
 #include "hal_can.h"
 
 /* the core clock (170 MHz on the G474, from the PLL) and the CAN bus at
- * 1 Mbit/s, classic frames, its filters passing only `ids` */
-void board_init(const uint32_t *ids, uint32_t n_ids);
+ * 1 Mbit/s, classic frames, its filters passing only `ids`; with irq its
+ * receive, transmit-complete and bus-off events interrupt (the node), else
+ * the caller polls (the bootloader: no handler there) */
+void board_init(const uint32_t *ids, uint32_t n_ids, bool irq);
 uint32_t board_core_hz(void);
 /* the interrupt priority frames and the tick share (they must not preempt
  * each other: port.h) */
 #define BOARD_NODE_PRIORITY 0x80u
-/* take the frames that came; each goes to rx. Called from the receive
- * interrupt (or polled) */
+/* take the frames that came; each goes to rx; send what waits; after a
+ * bus-off, rejoin the bus. Called from the CAN interrupt (or polled) */
 void board_can_poll(void (*rx)(const hal_can_frame_t *f));
 /* queue a frame; false when the queue is full (the frame is dropped and
  * counted: a send must not block) */
 bool board_can_send(const hal_can_frame_t *f);
 uint32_t board_can_dropped(void);
+uint32_t board_can_bus_offs(void);
 /* the independent watchdog: started once (a reset after timeout_ms without
  * a kick), then kicked from the tick */
 void board_watchdog_start(uint32_t timeout_ms);

@@ -31,7 +31,7 @@ static void start_application(void)
     const uint32_t *v = (const uint32_t *)BOOT_G474_APP_START;
     SYST_CSR = 0;
     SCB_VTOR = BOOT_G474_APP_START;
-    __asm volatile("msr msp, %0\n\tbx %1" : : "r"(v[0]), "r"(v[1]) : "memory");
+    __asm volatile("dsb\n\tisb\n\tmsr msp, %0\n\tbx %1" : : "r"(v[0]), "r"(v[1]) : "memory");
 }
 
 int main(void)
@@ -43,7 +43,7 @@ int main(void)
     if (!asked && boot_app_check(&g474_flash, &d) == BOOT_APP_VALID) {
         start_application();
     }
-    board_init(ids, 1);
+    board_init(ids, 1, false); /* polled: the bootloader has no CAN interrupt handler */
     board_watchdog_start(500);
     boot_init(&b, &g474_flash, send, 0, asked);
     for (;;) {

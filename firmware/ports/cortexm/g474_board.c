@@ -1,7 +1,7 @@
 /* g474_board.c - the STM32G474 under the controller node and the bootloader
  * (board.h): the PLL to 170 MHz, FDCAN1 in classic mode at 1 Mbit/s on PA11
- * and PA12 with filters, the independent watchdog. Register names and bits:
- * stm32g4.h (RM0440). */
+ * and PA12 with filters and bus-off recovery, the independent watchdog.
+ * Register names and bits: stm32g4.h (RM0440). */
 #include "board.h"
 #include "stm32g4.h"
 
@@ -13,7 +13,10 @@ static void clock_init(void)
         return; /* the bootloader set it up before it started the application */
     }
     RCC_APB1ENR1 |= RCC_APB1ENR1_PWREN;
+    (void)RCC_APB1ENR1; /* read back: the clock reaches PWR two cycles later */
     PWR_CR5 &= ~PWR_CR5_R1MODE; /* range 1 boost: above 150 MHz */
+    while (PWR_CR5 & PWR_CR5_R1MODE) {
+    }
     /* 4 wait states at 170 MHz, with prefetch and the caches (the ART accelerator) */
     FLASH_ACR = (FLASH_ACR & ~FLASH_ACR_LATENCY_MASK) | 4u | FLASH_ACR_PRFTEN | FLASH_ACR_ICEN | FLASH_ACR_DCEN;
     while ((FLASH_ACR & FLASH_ACR_LATENCY_MASK) != 4u) {
@@ -38,7 +41,7 @@ uint32_t board_core_hz(void) { return CORE_HZ; }
 /* frames waiting for a free Tx buffer (the hardware has three) */
 #define TXQ 16u
 static hal_can_frame_t txq[TXQ];
-static uint32_t txq_head, txq_n, dropped;
+static uint32_t txq_head, txq_n, dropped, bus_offs;
 
 static bool hw_send(const hal_can_frame_t *f)
 {
@@ -81,9 +84,16 @@ bool board_can_send(const hal_can_frame_t *f)
 
 uint32_t board_can_dropped(void) { return dropped; }
 
+uint32_t board_can_bus_offs(void) { return bus_offs; }
+
 void board_can_poll(void (*rx)(const hal_can_frame_t *f))
 {
-    FDCAN_IR = FDCAN_IR_RF0N | FDCAN_IR_TC; /* write 1 to clear */
+    FDCAN_IR = FDCAN_IR_RF0N | FDCAN_IR_TC | FDCAN_IR_BO; /* write 1 to clear */
+    if (FDCAN_CCCR & FDCAN_CCCR_INIT) {
+        /* bus-off: the controller left the bus and waits; rejoin (after 129 x 11 recessive bits) */
+        ++bus_offs;
+        FDCAN_CCCR &= ~FDCAN_CCCR_INIT;
+    }
     drain();
     while (FDCAN_RXF0S & 0xFu) {           /* F0FL: the fill level */
         const uint32_t gi = (FDCAN_RXF0S >> 8) & 3u;
@@ -105,7 +115,7 @@ void board_can_poll(void (*rx)(const hal_can_frame_t *f))
     }
 }
 
-static void can_init(const uint32_t *ids, uint32_t n)
+static void can_init(const uint32_t *ids, uint32_t n, bool irq)
 {
     RCC_AHB2ENR |= RCC_AHB2ENR_GPIOAEN;
     RCC_APB1ENR1 |= RCC_APB1ENR1_FDCANEN;
@@ -131,21 +141,24 @@ static void can_init(const uint32_t *ids, uint32_t n)
     }
     FDCAN_RXGFC = FDCAN_RXGFC_LSS(n_filters) | FDCAN_RXGFC_ANFS_REJECT | FDCAN_RXGFC_ANFE_REJECT | FDCAN_RXGFC_RRFS |
                   FDCAN_RXGFC_RRFE;
-    FDCAN_IE = FDCAN_IR_RF0N | FDCAN_IR_TC; /* both on interrupt line 0 (ILS 0) */
-    FDCAN_ILS = 0;
-    FDCAN_TXBTIE = 7u;
-    FDCAN_ILE = 1u;
     FDCAN_CCCR &= ~FDCAN_CCCR_INIT;
     while (FDCAN_CCCR & FDCAN_CCCR_INIT) {
     }
+    if (!irq) {
+        return; /* polled */
+    }
+    FDCAN_IE = FDCAN_IR_RF0N | FDCAN_IR_TC | FDCAN_IR_BO; /* all on interrupt line 0 (ILS 0) */
+    FDCAN_ILS = 0;
+    FDCAN_TXBTIE = 7u;
+    FDCAN_ILE = 1u;
     NVIC_IPR_BYTE(FDCAN1_IT0_IRQN) = BOARD_NODE_PRIORITY;
     NVIC_ISER0 = 1u << FDCAN1_IT0_IRQN;
 }
 
-void board_init(const uint32_t *ids, uint32_t n_ids)
+void board_init(const uint32_t *ids, uint32_t n_ids, bool irq)
 {
     clock_init();
-    can_init(ids, n_ids);
+    can_init(ids, n_ids, irq);
 }
 
 void board_watchdog_start(uint32_t timeout_ms)

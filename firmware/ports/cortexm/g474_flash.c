@@ -10,12 +10,32 @@
 
 #define BANK_SIZE (256u * 1024u)
 
-static void unlock(void)
+/* unlocked, no error left from before, the ART caches off (they would keep
+ * what an erase or programming changes); false in single-bank mode, whose
+ * 4 KiB pages this layout does not know */
+static bool begin(void)
 {
+    if (!(FLASH_OPTR & FLASH_OPTR_DBANK)) {
+        return false;
+    }
     if (FLASH_CR & FLASH_CR_LOCK) {
         FLASH_KEYR = FLASH_KEY1;
         FLASH_KEYR = FLASH_KEY2;
     }
+    while (FLASH_SR & FLASH_SR_BSY) {
+    }
+    FLASH_SR = FLASH_SR_ERRORS | FLASH_SR_EOP; /* write 1 to clear */
+    FLASH_ACR &= ~(FLASH_ACR_ICEN | FLASH_ACR_DCEN);
+    return true;
+}
+
+/* locked again, the caches flushed and back on */
+static void end(void)
+{
+    FLASH_CR = FLASH_CR_LOCK;
+    FLASH_ACR |= FLASH_ACR_ICRST | FLASH_ACR_DCRST;
+    FLASH_ACR &= ~(FLASH_ACR_ICRST | FLASH_ACR_DCRST);
+    FLASH_ACR |= FLASH_ACR_ICEN | FLASH_ACR_DCEN;
 }
 
 static int wait_done(void)
@@ -35,15 +55,14 @@ static int g474_erase(void *ctx, uint32_t addr)
     if (off >= BOOT_G474_SIZE || off % BOOT_G474_SECTOR) {
         return -1;
     }
-    unlock();
-    if (wait_done() != 0) {
+    if (!begin()) {
         return -1;
     }
     const uint32_t page = (off % BANK_SIZE) / BOOT_G474_SECTOR;
     FLASH_CR = FLASH_CR_PER | FLASH_CR_PNB(page) | (off >= BANK_SIZE ? FLASH_CR_BKER : 0u);
     FLASH_CR |= FLASH_CR_STRT;
     const int r = wait_done();
-    FLASH_CR = 0;
+    end();
     return r;
 }
 
@@ -53,8 +72,7 @@ static int g474_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
     if ((addr - BOOT_G474_BASE) >= BOOT_G474_SIZE || n > BOOT_G474_BASE + BOOT_G474_SIZE - addr || addr % 8u) {
         return -1;
     }
-    unlock();
-    if (wait_done() != 0) {
+    if (!begin()) {
         return -1;
     }
     FLASH_CR = FLASH_CR_PG;
@@ -69,7 +87,7 @@ static int g474_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
         REG(addr + at + 4u) = w[1]; /* the second word starts the programming */
         r = wait_done();
     }
-    FLASH_CR = 0;
+    end();
     return r;
 }
 

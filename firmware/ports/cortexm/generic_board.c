@@ -5,10 +5,11 @@
 
 static uint32_t dropped;
 
-void board_init(const uint32_t *ids, uint32_t n_ids)
+void board_init(const uint32_t *ids, uint32_t n_ids, bool irq)
 {
     (void)ids;
     (void)n_ids;
+    (void)irq;
 }
 
 uint32_t board_core_hz(void) { return 16000000u; }
@@ -23,6 +24,8 @@ bool board_can_send(const hal_can_frame_t *f)
 }
 
 uint32_t board_can_dropped(void) { return dropped; }
+
+uint32_t board_can_bus_offs(void) { return 0; }
 
 void board_watchdog_start(uint32_t timeout_ms) { (void)timeout_ms; }
 

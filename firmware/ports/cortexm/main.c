@@ -56,7 +56,7 @@ int main(void)
                                    TANDEM_PROTO_UDS_REQUEST_FRAME_ID};
     const fw_hooks_t hooks = {queue_frame, 0, 0, enter_boot};
     fw_app_init(&app, &hooks, 0);
-    board_init(ids, sizeof ids / sizeof ids[0]);
+    board_init(ids, sizeof ids / sizeof ids[0], true);
     board_watchdog_start(WATCHDOG_MS);
     SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | (BOARD_NODE_PRIORITY << 24); /* SysTick at the CAN interrupt's priority */
     SYST_RVR = board_core_hz() / TICK_HZ - 1u;

@@ -47,6 +47,8 @@
 #define FLASH_ACR_PRFTEN (1u << 8)
 #define FLASH_ACR_ICEN (1u << 9)
 #define FLASH_ACR_DCEN (1u << 10)
+#define FLASH_ACR_ICRST (1u << 11)
+#define FLASH_ACR_DCRST (1u << 12)
 #define FLASH_KEYR REG(FLASH_BASE_R + 0x08u)
 #define FLASH_KEY1 0x45670123u
 #define FLASH_KEY2 0xCDEF89ABu
@@ -61,6 +63,8 @@
 #define FLASH_CR_BKER (1u << 11)
 #define FLASH_CR_STRT (1u << 16)
 #define FLASH_CR_LOCK (1u << 31)
+#define FLASH_OPTR REG(FLASH_BASE_R + 0x20u)
+#define FLASH_OPTR_DBANK (1u << 22) /* 1: two banks of 2 KiB pages (the default) */
 
 /* GPIOA: PA11 FDCAN1_RX, PA12 FDCAN1_TX (alternate function 9) */
 #define GPIOA_BASE 0x48000000u
@@ -83,6 +87,7 @@
 #define FDCAN_ILE REG(FDCAN1_BASE + 0x05Cu)
 #define FDCAN_IR_RF0N (1u << 0)
 #define FDCAN_IR_TC (1u << 7)
+#define FDCAN_IR_BO (1u << 19) /* bus-off status changed */
 #define FDCAN_RXGFC REG(FDCAN1_BASE + 0x080u)
 #define FDCAN_RXGFC_LSS(n) ((n) << 16)
 #define FDCAN_RXGFC_ANFS_REJECT (2u << 4)
