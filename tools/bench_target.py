@@ -80,7 +80,7 @@ def figures():
 
 
 def table(f):
-    rows = ["| image (`./tandem build --target BOARD --numeric N`) | flash | RAM (.data + .bss) | stack bound |",
+    rows = ["| image (`./tandem build --target BOARD --numeric N`) | flash | RAM (.data, .bss, .noinit) | stack bound |",
             "|---|---|---|---|"]
     for name, r in f["sizes"].items():
         rows.append(f"| {name} | {r['flash_bytes']} B of {r['flash_total'] // 1024} KiB | {r['ram_bytes']} B of "

@@ -18,9 +18,10 @@
  * instants of its plan before each step (CTL_CHECK_POINTS_PER_CYCLE) and is
  * answered when through. Whole, it was 0.33 M instructions (float) and 1.9 M
  * (fixed) on the emulated Cortex-M4, 3 and 17 ms at 170 MHz; sliced, a step
- * with its slice stays under half a period (BENCHMARKS.md). Not sliced yet:
- * a GRASP request's gain check and a parameter write's reconfiguration, about
- * 130 k instructions in the fixed build (one period at CPI 1.5).
+ * with its slice stays under half a period (BENCHMARKS.md). A GRASP
+ * request's gain check and a parameter write's reconfiguration run whole:
+ * after the fixed-point division was made fast they cost about 10-20 k
+ * instructions, a fraction of a period.
  *
  * The port provides:
  *   hooks.send(ctx, frame)           queue a frame for transmission; called

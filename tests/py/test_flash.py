@@ -149,6 +149,16 @@ def test_a_transfer_cut_off_halfway_leaves_the_bootloader_in_charge(target, imag
     assert flash(target, img)[0].returncode == 0 and committed(target.contents(), image)
 
 
+def test_a_frame_lost_on_the_way_is_sent_again_and_the_flash_completes(target, image):
+    # the 700th request frame (a consecutive frame of the second block) never reaches the bootloader: it
+    # drops the half-received block unanswered, the tester times out and sends that block again
+    target.power_on("--lose-frame", "700")
+    img = image_file(target, image)
+    p, r = flash(target, img, "--timeout", "0.5")
+    assert p.returncode == 0, p.stderr
+    assert r["retries"] == 1 and committed(target.contents(), image)
+
+
 def test_a_power_cut_between_any_two_frames_never_leaves_the_target_without_a_bootable_path(target, image):
     img = image_file(target, image)
     target.power_on()
@@ -204,6 +214,8 @@ def test_a_controller_holding_the_payload_is_not_flashed_and_nothing_is_sent(tmp
             if m is not None and m.arbitration_id in (0x7E0, 0x7E8):
                 seen.append((m.arbitration_id, bytes(m.data)))
         assert (0x7E8, bytes([3, 0x7F, 0x10, 0x22])) in seen, seen
+        # and the tool before it sent no UDS request at all (the watch heard the whole bus since before it ran)
+        assert [d for i, d in seen if i == 0x7E0] in ([], [bytes([2, 0x10, 0x02])]), seen
         out, _ = run.communicate(timeout=60)
     finally:
         watch.shutdown()

@@ -48,13 +48,13 @@ def test_the_fixed_point_core_on_the_cortex_m4_matches_the_host_bit_for_bit_over
     assert res["instructions_per_count"] == pytest.approx(40.0, rel=1e-3)
     # every cycle does work (decoding, the step): hundreds of instructions at least
     assert res["control"]["mean"] > 500
-    # the move's grasp check (1001 instants of a 1 s move) spans ceil(1001 / 16) = 63 cycles, a slice each, and
-    # neither a step nor a step with a slice overruns the 1 ms period on a 170 MHz Cortex-M4 even at CPI 1.5:
-    # each stays under half of it. (The GRASP request's gain check is not sliced: in the fixed build it is
-    # the busiest cycle, about 130 k instructions; BENCHMARKS.md.)
+    # the move's grasp check (1001 instants of a 1 s move) spans ceil(1001 / 16) = 63 cycles, a slice each
     assert res["checking"]["n"] == 63
     assert res["control"]["n"] + res["checking"]["n"] == r.report["cycles"]
-    assert max(res["control"]["max"], res["checking"]["max"]) * 1.5 / 170e6 < 0.5e-3
+    # issue 10's goal at 170 MHz and CPI 1.5: every step under 10 % of the 1 ms period; and no cycle of the
+    # run, a slice of the check or a request on top, takes half of it
+    assert res["control"]["max"] * 1.5 / 170e6 < 0.1e-3
+    assert res["cycle_max"] * 1.5 / 170e6 < 0.5e-3
 
 
 def test_the_float_core_on_the_fpu_stays_within_the_replay_tolerance_of_the_host_float_build(images, hil, tmp_path):

@@ -94,13 +94,15 @@ static void on_send(void *ctx, const hal_can_frame_t *f)
 
 static void usage(FILE *o)
 {
-    fprintf(o, "usage: tandem_boot --flash FILE --bus URL [--stay] [--die-after-frames N] [--app PROGRAM ARGS...]\n"
+    fprintf(o, "usage: tandem_boot --flash FILE --bus URL [--stay] [--die-after-frames N] [--lose-frame N]\n"
+               "                   [--app PROGRAM ARGS...]\n"
                "  The Tandem bootloader (UDS over ISO-TP, docs/bootloader.md) on a file-backed NOR flash\n"
                "  (the STM32G474's 512 KiB in 2 KiB sectors; created erased if missing).\n"
                "  --bus URL              socketcan:IF | hub:HOST:PORT\n"
                "  --stay                 stay in the bootloader and answer the programming session\n"
                "                         (how the application hands over on a UDS 10 02)\n"
                "  --die-after-frames N   exit at once after the N-th request frame (a power cut; for tests)\n"
+               "  --lose-frame N         never take the N-th request frame (lost on the bus; for tests)\n"
                "  --app PROGRAM ARGS...  what runs when the image checks (the rest of the line)\n"
                "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus goes.\n");
 }
@@ -109,7 +111,7 @@ int main(int argc, char **argv)
 {
     const char *path = NULL, *url = NULL;
     int stay = 0, app_at = 0;
-    long die_after = -1;
+    long die_after = -1, lose = -1;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--flash") && i + 1 < argc) {
             path = argv[++i];
@@ -122,6 +124,13 @@ int main(int argc, char **argv)
             die_after = strtol(argv[++i], &end, 10);
             if (*end || die_after < 0) {
                 fprintf(stderr, "tandem_boot: --die-after-frames needs a count, got '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (!strcmp(argv[i], "--lose-frame") && i + 1 < argc) {
+            char *end;
+            lose = strtol(argv[++i], &end, 10);
+            if (*end || lose < 1) {
+                fprintf(stderr, "tandem_boot: --lose-frame needs a frame number from 1, got '%s'\n", argv[i]);
                 return 2;
             }
         } else if (!strcmp(argv[i], "--app") && i + 1 < argc) {
@@ -207,8 +216,10 @@ int main(int argc, char **argv)
                 return 1;
             }
             if (r == 1 && f.id == TANDEM_PROTO_UDS_REQUEST_FRAME_ID) {
-                boot_on_frame(&b, &f);
-                if (++frames == die_after) {
+                if (++frames != lose) { /* the lost one never arrives */
+                    boot_on_frame(&b, &f);
+                }
+                if (frames == die_after) {
                     _exit(9); /* the power goes: whatever is in the file stays */
                 }
             }
