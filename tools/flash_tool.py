@@ -3,7 +3,7 @@
 on, through its bootloader (UDS over ISO-TP, docs/bootloader.md).
 
   ./tandem flash IMAGE --bus URL [--backup FILE] [--no-restore] [--json FILE]
-                 [--timeout S] [--retries N]
+                 [--timeout S] [--retries N] [--inject FAULT]
 
 IMAGE: the application's .bin (or .elf / .hex, converted with objcopy), linked
 for the application region (./tandem build --target g474). URL: hub:HOST:PORT
@@ -57,29 +57,66 @@ def layout():
     return {"base": vals["BASE"], "app_start": vals["APP_START"], "desc": desc, "sector": vals["SECTOR"]}
 
 
+def elf_facts(path):
+    """(the lowest physical address the ELF loads at, its CPU architecture) from its headers"""
+    r = subprocess.run(["arm-none-eabi-readelf", "-lW", str(path)], capture_output=True, text=True)
+    loads = [int(line.split()[3], 16) for line in r.stdout.splitlines()
+             if line.split()[:1] == ["LOAD"] and int(line.split()[5], 16) > 0]  # PhysAddr, with bytes in the file
+    a = subprocess.run(["arm-none-eabi-readelf", "-A", str(path)], capture_output=True, text=True).stdout
+    arch = next((line.split(":", 1)[1].strip() for line in a.splitlines() if "Tag_CPU_arch:" in line), None)
+    return (min(loads) if loads else None), arch
+
+
+def to_binary(path, fmt=None):
+    out = Path(subprocess.run(["mktemp"], capture_output=True, text=True, check=True).stdout.strip())
+    r = subprocess.run(["arm-none-eabi-objcopy", *(["-I", fmt] if fmt else []), "-O", "binary", str(path), str(out)],
+                       capture_output=True, text=True)
+    data = out.read_bytes() if r.returncode == 0 else None
+    out.unlink()
+    if data is None:
+        raise SystemExit(f"flash: cannot convert '{path}' to a binary: {r.stderr.strip()}")
+    return data
+
+
+def check_elf(elf, path, lay):
+    """an ELF (the image's own, or the one a .bin was made from) linked for the region, for a Cortex-M4"""
+    at, arch = elf_facts(elf)
+    if at is not None and at != lay["app_start"]:
+        raise SystemExit(f"flash: '{path}' is linked for 0x{at:08X}, not for the application region at "
+                         f"0x{lay['app_start']:08X} (./tandem build --target g474 links it there)")
+    if arch and arch != "v7E-M":
+        raise SystemExit(f"flash: '{path}' is built for an Armv{arch[1:]} core, not the G474's Cortex-M4 (v7E-M)")
+
+
 def load_image(path, lay):
     p = Path(path)
+    if p.is_dir():
+        raise SystemExit(f"flash: '{path}' is a folder, not an image")
     if not p.is_file():
         raise SystemExit(f"flash: no image at '{path}'")
-    if p.suffix in (".elf", ".hex"):
-        args = ["-I", "ihex"] if p.suffix == ".hex" else []
-        out = Path(subprocess.run(["mktemp"], capture_output=True, text=True, check=True).stdout.strip())
-        r = subprocess.run(["arm-none-eabi-objcopy", *args, "-O", "binary", str(p), str(out)], capture_output=True,
-                           text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"flash: cannot convert '{path}' to a binary: {r.stderr.strip()}")
-        data = out.read_bytes()
-        out.unlink()
+    where = f"the application region at 0x{lay['app_start']:08X}"
+    if p.suffix == ".elf":
+        check_elf(p, path, lay)
+        data = to_binary(p)
+    elif p.suffix == ".hex":
+        data = to_binary(p, "ihex")
     else:
         data = p.read_bytes()
+        # a raw binary carries no link address: the ELF it was made from (./tandem build puts it beside) does
+        elf = p.with_suffix(".elf")
+        if elf.is_file() and to_binary(elf) == data:
+            check_elf(elf, path, lay)
     room = lay["desc"] - lay["app_start"]
-    if not 8 <= len(data) <= room:
-        raise SystemExit(f"flash: '{path}' is {len(data)} bytes; the application region holds 8 to {room}")
-    sp, reset = int.from_bytes(data[0:4], "little"), int.from_bytes(data[4:8], "little")
-    if not (0x20000000 < sp <= 0x20020000 and reset & 1 and lay["app_start"] <= reset - 1 < lay["app_start"] + len(data)):
-        raise SystemExit(f"flash: '{path}' does not start with a vector table for the application region at "
-                         f"0x{lay['app_start']:08X} (stack 0x{sp:08X}, reset 0x{reset:08X}): "
-                         "is it linked for the board (./tandem build --target g474)?")
+    if not 64 <= len(data) <= room:
+        raise SystemExit(f"flash: '{path}' is {len(data)} bytes; the application region holds 64 to {room}")
+    # the core's vector table: the stack in the G474's RAM, and every handler given a Thumb address inside the
+    # image as linked for the region (an image linked elsewhere points outside it)
+    vec = [int.from_bytes(data[4 * k:4 * k + 4], "little") for k in range(16)]
+    inside = [v == 0 or (v & 1 and lay["app_start"] <= v - 1 < lay["app_start"] + len(data)) for v in vec[1:]]
+    if not (0x20000000 < vec[0] <= 0x20020000 and vec[1] and all(inside)):
+        bad = next((k + 1 for k, ok in enumerate(inside) if not ok), 1)
+        raise SystemExit(f"flash: '{path}' does not start with a vector table for {where} (stack 0x{vec[0]:08X}, "
+                         f"vector {bad} 0x{vec[bad]:08X}): is it linked for the board (./tandem build --target g474)?")
     return data
 
 
@@ -103,7 +140,11 @@ class Counted:
         bus.send, bus.recv = counted_send, counted_recv
 
 
+LAST = {"said": ""}
+
+
 def say(msg):
+    LAST["said"] = msg
     print(f"flash: {msg}", file=sys.stderr, flush=True)
 
 
@@ -175,8 +216,10 @@ def flash(a, data, lay):
     say(f"{a.image}: {len(data)} bytes, CRC-32 0x{zlib.crc32(data):08X}, for 0x{lay['app_start']:08X}")
     try:
         mode = heartbeat(a.bus, HB_WAIT_S)
-    except ConnectionError as e:
-        say(str(e))
+    except (ConnectionError, OSError) as e:
+        say(f"cannot open the bus {a.bus}: {e}" if not isinstance(e, ConnectionError) else str(e))
+        if a.bus.startswith("socketcan:") and getattr(e, "errno", None) == 97:
+            say("this kernel has no SocketCAN: use a hub (--bus hub:HOST:PORT) or ./tandem vcan-vm")
         return 3, res
     vals = None
     if mode is not None and mode != "IDLE":
@@ -282,14 +325,18 @@ def main():
     ap.add_argument("--retries", type=int, default=3, help="times a block is sent again when its answer is lost (3)")
     ap.add_argument("--inject", default="", help="a fault, for the tests: flip-bit:N or stop-after-blocks:N")
     a = ap.parse_args()
-    if a.timeout <= 0 or a.retries < 0:
-        ap.error("--timeout must be positive and --retries not negative")
+    if a.timeout <= 0:
+        ap.error(f"--timeout must be positive, got {a.timeout:g}")
+    if a.retries < 0:
+        ap.error(f"--retries must be 0 or more, got {a.retries}")
     if a.inject and not re.fullmatch(r"(flip-bit|stop-after-blocks):\d+", a.inject):
         ap.error(f"--inject is flip-bit:N or stop-after-blocks:N, not '{a.inject}'")
     lay = layout()
     data = load_image(a.image, lay)
     rc, res = flash(a, data, lay)
     res["rc"] = rc
+    if rc:
+        res["message"] = LAST["said"]
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=2) + "\n")
     return rc

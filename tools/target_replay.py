@@ -107,7 +107,7 @@ def summary(vals):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog="./tandem target-replay", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     ap.add_argument("log", help="a HIL run's LCM log (tandem_hil run ... --log FILE)")
     ap.add_argument("--numeric", choices=["fixed", "float"], default="fixed")

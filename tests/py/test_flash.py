@@ -227,12 +227,32 @@ def test_a_controller_holding_the_payload_is_not_flashed_and_nothing_is_sent(tmp
 
 def test_images_not_for_the_application_region_are_refused_before_the_bus(tmp_path, image):
     linked_at_0 = b"\x00\x00\x02\x20" + struct.pack("<I", 0x08000101) + image[8:]  # an image without a bootloader
-    cases = {"missing": (None, "no image at"), "empty": (b"", "the application region holds 8 to 489472"),
+    cases = {"missing": (None, "no image at"), "empty": (b"", "the application region holds 64 to 489472"),
              "linked_for_0x08000000": (linked_at_0, "does not start with a vector table for the application region"),
-             "too_big": (image[:8] + b"\0" * SIZE, "the application region holds 8 to 489472")}
+             "too_big": (image[:8] + b"\0" * SIZE, "the application region holds 64 to 489472")}
     for name, (data, why) in cases.items():
         f = tmp_path / f"{name}.bin"
         if data is not None:
             f.write_bytes(data)
         p = subprocess.run([*TOOL, str(f), "--bus", "hub:127.0.0.1:9"], capture_output=True, text=True, timeout=30)
         assert p.returncode == 2 and why in p.stderr and "Traceback" not in p.stderr, (name, p.stderr)
+    # the Cortex-M0+ image (no bootloader: linked at 0x08000000) passes a vector-table check by chance (its
+    # handlers lie beyond 32 KiB); its ELF says where it is linked, beside its .bin or given itself
+    b = subprocess.run([str(ROOT / "tandem"), "build", "--target", "m0plus"], capture_output=True, text=True,
+                       timeout=900)
+    assert b.returncode == 0, b.stderr
+    for img in ("tandem_fw_m0plus.bin", "tandem_fw_m0plus.elf"):
+        p = subprocess.run([*TOOL, str(ROOT / "build-m0plus-fixed" / img), "--bus", "hub:127.0.0.1:9"],
+                           capture_output=True, text=True, timeout=30)
+        assert p.returncode == 2 and "is linked for 0x08000000, not for the application region" in p.stderr, p.stderr
+
+
+def test_a_bus_that_cannot_be_opened_is_said_in_one_line_and_nothing_is_sent(tmp_path, image):
+    img = tmp_path / "app.bin"
+    img.write_bytes(image)
+    for bus in ("socketcan:nope", "hub:127.0.0.1:9"):
+        out = tmp_path / "r.json"
+        p = subprocess.run([*TOOL, str(img), "--bus", bus, "--json", str(out)], capture_output=True, text=True,
+                           timeout=60)
+        assert p.returncode == 3 and "Traceback" not in p.stderr, p.stderr
+        assert json.loads(out.read_text())["message"], p.stderr  # the JSON says why too

@@ -1,5 +1,6 @@
 """The UDS side of ./tandem flash: udsoncan's client over can-isotp on a
 python-can bus, speaking to the bootloader of firmware/boot (boot_uds.c)."""
+import logging
 import time
 
 import isotp
@@ -10,6 +11,10 @@ from udsoncan.connections import IsoTPSocketConnection, PythonIsoTpConnection
 from udsoncan.exceptions import NegativeResponseException, TimeoutException
 
 PROGRAMMING = 2
+# udsoncan logs every negative response it raises; the tool handles them (a bootloader refusing the node's
+# identifier is how it is told apart) and says what matters itself
+logging.getLogger("UdsClient").setLevel(logging.CRITICAL)
+logging.getLogger("udsoncan").setLevel(logging.CRITICAL)
 
 
 class Refused(Exception):

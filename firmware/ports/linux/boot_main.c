@@ -104,7 +104,7 @@ static void usage(FILE *o)
                "  --die-after-frames N   exit at once after the N-th request frame (a power cut; for tests)\n"
                "  --lose-frame N         never take the N-th request frame (lost on the bus; for tests)\n"
                "  --app PROGRAM ARGS...  what runs when the image checks (the rest of the line)\n"
-               "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus goes.\n");
+               "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus cannot be opened or goes.\n");
 }
 
 int main(int argc, char **argv)
@@ -133,7 +133,11 @@ int main(int argc, char **argv)
                 fprintf(stderr, "tandem_boot: --lose-frame needs a frame number from 1, got '%s'\n", argv[i]);
                 return 2;
             }
-        } else if (!strcmp(argv[i], "--app") && i + 1 < argc) {
+        } else if (!strcmp(argv[i], "--app")) {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "tandem_boot: --app needs the program to run (and its arguments)\n");
+                return 2;
+            }
             app_at = i + 1;
             break;
         } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
@@ -146,8 +150,15 @@ int main(int argc, char **argv)
         }
     }
     if (!path || !url) {
+        fprintf(stderr, "tandem_boot: %s is missing\n", !path ? "--flash FILE" : "--bus URL");
         usage(stderr);
         return 2;
+    }
+    char err[256];
+    /* the bus first: a bus that cannot be opened leaves no flash file behind */
+    if (!(g_bus = tandem_bus_open(url, err, sizeof err))) {
+        fprintf(stderr, "tandem_boot: %s\n", err);
+        return 1;
     }
     static const boot_flash_t geometry = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
                                           BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL};
@@ -171,7 +182,6 @@ int main(int argc, char **argv)
                 fl.size);
         return 2;
     }
-    char err[256];
     for (;;) {
         boot_desc_t d;
         const boot_app_state_t s = boot_app_check(&fl, &d);
@@ -189,9 +199,8 @@ int main(int argc, char **argv)
                 strcat(env, i + 1 < argc ? "\x1f" : "");
             }
             setenv("TANDEM_BOOT_ARGV", env, 1);
-            if (g_bus) {
-                tandem_bus_close(g_bus);
-            }
+            tandem_bus_close(g_bus);
+            g_bus = NULL;
             close(ff.fd);
             execvp(argv[app_at], argv + app_at);
             fprintf(stderr, "tandem_boot: cannot run %s: %s\n", argv[app_at], strerror(errno));
@@ -200,7 +209,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "tandem_boot: %s: staying in the bootloader%s\n",
                 stay ? "asked to" : boot_app_state_text(s),
                 !stay && s == BOOT_APP_VALID ? " (no --app to run)" : "");
-        if (!g_bus && !(g_bus = tandem_bus_open(url, err, sizeof err))) {
+        if (!g_bus && !(g_bus = tandem_bus_open(url, err, sizeof err))) { /* again after a boot that failed */
             fprintf(stderr, "tandem_boot: %s\n", err);
             return 1;
         }
