@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include <sys/stat.h>
@@ -13,6 +14,7 @@
 #include "tandem/params_t.hpp"
 
 extern "C" {
+#include "lcm_read.hpp"
 #include "socketcand_text.h"
 }
 
@@ -89,34 +91,23 @@ Recording read_candump(const std::string &path)
 
 Recording read_lcm(const std::string &path)
 {
-    lcm_eventlog_t *log = lcm_eventlog_create(path.c_str(), "r");
-    if (!log) {
-        throw InputError("cannot read the LCM log '" + path + "'");
+    std::unique_ptr<LcmLogReader> log;
+    try {
+        log = std::make_unique<LcmLogReader>(path);
+    } catch (const std::runtime_error &e) {
+        throw InputError(std::string("the LCM log: ") + e.what());
     }
     Recording r;
     r.kind = "lcm";
-    long events = 0, good_end = std::ftell(log->f);
-    std::fseek(log->f, 0, SEEK_END);
-    const long size = std::ftell(log->f);
-    std::fseek(log->f, good_end, SEEK_SET);
-    // liblcm trusts an event's lengths (a corrupt one makes it allocate
-    // 2 GiB, or crash): each header is checked against the file first
-    auto next_is_whole = [&]() {
-        unsigned char h[28];
-        const long at = std::ftell(log->f);
-        const bool got = std::fread(h, 1, sizeof h, log->f) == sizeof h;
-        std::fseek(log->f, at, SEEK_SET);
-        auto be32 = [&](int o) { return ((uint32_t)h[o] << 24) | ((uint32_t)h[o + 1] << 16) | ((uint32_t)h[o + 2] << 8) | h[o + 3]; };
-        return got && be32(0) == 0xEDA1DA01u && be32(20) <= 256 && be32(24) <= (uint32_t)(size - at) &&
-               (long)sizeof h + (long)be32(20) + (long)be32(24) <= size - at;
-    };
-    for (lcm_eventlog_event_t *ev; next_is_whole() && (ev = lcm_eventlog_read_next_event(log));) {
+    long events = 0;
+    // liblcm trusts an event's lengths (a corrupt one makes it allocate 2 GiB,
+    // or crash): host/lcm_read checks each header against the file
+    for (LcmEvent e; log->next(e);) {
         ++events;
-        good_end = std::ftell(log->f);
-        const std::string ch(ev->channel, (size_t)ev->channellen);
+        const std::string &ch = e.channel;
         if (ch == "TANDEM_CAN") {
             tandem::can_frame_t m;
-            if (m.decode(ev->data, 0, ev->datalen) > 0 && m.dlc >= 0 && m.dlc <= 8) {
+            if (m.decode(e.data, 0, (int)e.size) > 0 && m.dlc >= 0 && m.dlc <= 8) {
                 Frame f;
                 f.t = (double)m.utime * 1e-6;
                 f.id = (uint32_t)m.id;
@@ -128,17 +119,15 @@ Recording read_lcm(const std::string &path)
             }
         } else if (ch == "TANDEM_PARAMS") {
             tandem::params_t m;
-            if (m.decode(ev->data, 0, ev->datalen) > 0) {
+            if (m.decode(e.data, 0, (int)e.size) > 0) {
                 for (int i = 0; i < m.n; ++i) {
                     r.params[m.names[i]] = m.values[i];
                 }
             }
         }
-        lcm_eventlog_free_event(ev);
     }
-    std::fseek(log->f, 0, SEEK_END);
-    r.truncated = std::ftell(log->f) > good_end;  // bytes after the last whole event: cut short or corrupt
-    lcm_eventlog_destroy(log);
+    r.truncated = !log->damage().empty();  // cut short or corrupt somewhere
+    r.damage = log->damage_line();
     if (events == 0) {
         throw InputError("'" + path + "' is an LCM log with no readable event in it (truncated or corrupt?)");
     }

@@ -29,7 +29,8 @@ struct Recording {
     std::map<std::string, double> params;  // from TANDEM_PARAMS, when the log has them
     std::string kind;                      // "candump" or "lcm"
     long unreadable = 0;                   // lines of a capture that were not frames
-    bool truncated = false;                // an LCM log whose events stop before its end
+    bool truncated = false;                // an LCM log damaged somewhere (cut short, or corrupt)
+    std::string damage;                    // ... where first, as one line
 };
 
 // A file by its content: an LCM log (its magic number) or a candump -l text

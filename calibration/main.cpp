@@ -163,8 +163,8 @@ int main(int argc, char **argv)
         }
         const auto cyc = cycles_of(rec);
         if (rec.truncated) {
-            say("the log stops being readable after " + std::to_string(rec.frames.size()) +
-                " frames (truncated or corrupt): the frames before are used");
+            say("the log is damaged " + rec.damage + ": the " + std::to_string(rec.frames.size()) +
+                " frames that could be read are used");
         }
         if (cyc.size() < 2000) {
             throw InputError("'" + log + "' holds " + std::to_string(cyc.size()) + " control cycles only" +

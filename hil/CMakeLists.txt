@@ -28,6 +28,6 @@ add_executable(tandem_hil main.cpp runner.cpp runner_report.cpp scenario.cpp jud
                telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp ${HIL_KINDS})
 add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_paramfile tandem_cli tandem_port_linux tandem_proto
+target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_lcmread tandem_paramfile tandem_cli tandem_port_linux tandem_proto
                       tandem_core_double tandem_narm nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 target_compile_options(tandem_hil PRIVATE -Wall -Wextra -Werror)

@@ -3,7 +3,6 @@
 // it answers with against the ones the log recorded.
 #include "replay.hpp"
 
-#include <lcm/eventlog.h>
 
 #include <unistd.h>
 
@@ -15,6 +14,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "lcm_read.hpp"
 #include "link.hpp"
 #include "replay_export.hpp"
 #include "tandem/can_frame_t.hpp"
@@ -112,20 +112,22 @@ static int replay_candump(const ReplayOptions &o, const std::string &params_text
 
 int replay_main(const ReplayOptions &o)
 {
-    lcm_eventlog_t *log = lcm_eventlog_create(o.log.c_str(), "r");
-    if (!log) {
-        std::fprintf(stderr, "tandem_hil replay: cannot read '%s'\n", o.log.c_str());
+    std::unique_ptr<LcmLogReader> log;
+    try {
+        log = std::make_unique<LcmLogReader>(o.log);
+    } catch (const std::runtime_error &e) {
+        std::fprintf(stderr, "tandem_hil replay: %s\n", e.what());
         return 2;
     }
     std::map<int64_t, ReplayCycle> cycles;  // by utime of the cycle
     std::string params_text;
     std::vector<std::pair<std::string, std::string>> params;
     double current_limit = 5.0;
-    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(log));) {
-        std::string ch(ev->channel, ev->channellen);
+    for (LcmEvent ev; log->next(ev);) {
+        const std::string &ch = ev.channel;
         if (ch == "TANDEM_PARAMS") {
             tandem::params_t p;
-            if (p.decode(ev->data, 0, ev->datalen) > 0) {
+            if (p.decode(ev.data, 0, (int)ev.size) > 0) {
                 for (int i = 0; i < p.n; ++i) {
                     const std::string &n = p.names[i];
                     if (n.rfind("ctl.", 0) == 0 || n.rfind("model.", 0) == 0) {
@@ -141,7 +143,7 @@ int replay_main(const ReplayOptions &o)
             }
         } else if (ch == "TANDEM_CAN") {
             tandem::can_frame_t f;
-            if (f.decode(ev->data, 0, ev->datalen) > 0) {
+            if (f.decode(ev.data, 0, (int)ev.size) > 0) {
                 hal_can_frame_t h{};
                 h.id = (uint32_t)f.id;
                 h.dlc = (uint8_t)f.dlc;
@@ -154,9 +156,13 @@ int replay_main(const ReplayOptions &o)
                 }
             }
         }
-        lcm_eventlog_free_event(ev);
     }
-    lcm_eventlog_destroy(log);
+    if (!log->damage().empty()) {
+        // a replay of part of a run would compare part of it and pass: refused, the damage named
+        std::fprintf(stderr, "tandem_hil replay: '%s' is damaged %s; ./tandem log info names every place\n",
+                     o.log.c_str(), log->damage_line().c_str());
+        return 2;
+    }
     if (!o.candump.empty()) {
         return replay_candump(o, params_text);
     }

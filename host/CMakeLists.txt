@@ -20,3 +20,8 @@ target_compile_options(tandem_paramfile PRIVATE -Wall -Wextra -Werror)
 add_library(tandem_cli STATIC cli.cpp)
 target_include_directories(tandem_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(tandem_cli PRIVATE -Wall -Wextra -Werror)
+
+# LCM logs read without trusting their lengths (C++)
+add_library(tandem_lcmread STATIC lcm_read.cpp)
+target_include_directories(tandem_lcmread PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(tandem_lcmread PRIVATE -Wall -Wextra -Werror)

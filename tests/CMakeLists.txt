@@ -12,6 +12,10 @@ add_executable(test_host unit/test_host.cpp)
 target_link_libraries(test_host PRIVATE tandem_host tandem_port_linux tandem_app_float GTest::gtest_main)
 gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
 
+add_executable(test_lcm_read unit/test_lcm_read.cpp)
+target_link_libraries(test_lcm_read PRIVATE tandem_lcmread GTest::gtest_main)
+gtest_discover_tests(test_lcm_read TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)
+
 add_executable(test_boot unit/test_boot.cpp)
 target_link_libraries(test_boot PRIVATE tandem_boot_core GTest::gtest_main)
 gtest_discover_tests(test_boot TEST_PREFIX "boot." DISCOVERY_TIMEOUT 30)

@@ -92,13 +92,16 @@ def test_bad_recordings_are_refused_with_a_message_and_no_crash(tmp_path, identi
     (tmp_path / "adir").mkdir()
     for path, words in ((empty, "empty"), (corrupt, "control cycles only"), (text, "no CAN frames"),
                         (report, "no CAN frames"), (cap, "SENSORS"), (tmp_path / "missing.lcm", "cannot read"),
-                        (tmp_path / "badlen.lcm", "no readable event"), (tmp_path / "adir", "is a directory")):
+                        (tmp_path / "adir", "is a directory")):
         p, _ = calibrate(path)
         assert p.returncode == 2, (path, p.returncode, p.stderr)
         assert words in p.stderr, (path, p.stderr)
-    # a log cut in half still calibrates from what it holds, and says it was cut
+    # a log cut in half still calibrates from what it holds, and says where it was cut; so does one whose
+    # first event's length is damaged (read on from the next event: host/lcm_read.cpp)
     p = subprocess.run([str(CAL), str(tmp_path / "half.lcm")], capture_output=True, text=True, timeout=300)
-    assert "stops being readable" in p.stderr, p.stderr
+    assert "the log is damaged at byte" in p.stderr and "nothing readable after it" in p.stderr, p.stderr
+    p = subprocess.run([str(CAL), str(tmp_path / "badlen.lcm")], capture_output=True, text=True, timeout=300)
+    assert "the log is damaged at byte 0: an event of 2147483647 data bytes" in p.stderr, p.stderr
     # outputs that cannot be written are errors, never "wrote"
     for opt in ("--out", "--json", "--series"):
         p, _ = calibrate(log, opt, "/dev/full")

@@ -1,0 +1,99 @@
+#include "lcm_read.hpp"
+
+#include <sys/stat.h>
+
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+namespace tandem {
+
+namespace {
+constexpr uint32_t kSync = 0xEDA1DA01u;
+constexpr size_t kHeader = 28;       // sync, event number, timestamp, channel length, data length
+constexpr uint32_t kMaxChannel = 256;
+
+uint32_t be32(const uint8_t *p) { return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3]; }
+}  // namespace
+
+LcmLogReader::LcmLogReader(const std::string &path)
+{
+    struct stat st;
+    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+        throw std::runtime_error("'" + path + "' is a folder, not an LCM log");
+    }
+    std::ifstream f(path, std::ios::binary);
+    if (!f) {
+        throw std::runtime_error("cannot read '" + path + "'");
+    }
+    blob_.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    if (f.bad()) {
+        throw std::runtime_error("cannot read '" + path + "'");
+    }
+}
+
+bool LcmLogReader::next(LcmEvent &ev)
+{
+    while (at_ < blob_.size()) {
+        const size_t left = blob_.size() - at_;
+        if (left < kHeader) {
+            damage_.push_back({at_, "the file ends inside an event header (" + std::to_string(left) + " bytes left)"});
+            at_ = blob_.size();
+            return false;
+        }
+        const uint8_t *h = blob_.data() + at_;
+        const uint32_t clen = be32(h + 20), dlen = be32(h + 24);
+        std::string problem;
+        if (be32(h) != kSync) {
+            problem = "no sync word where an event should start";
+        } else if (clen == 0 || clen > kMaxChannel) {
+            problem = "a channel name of " + std::to_string(clen) + " bytes";
+        } else if (left < kHeader + clen) {
+            problem = "the file ends inside an event's channel name";
+        } else if ((uint64_t)dlen > (uint64_t)(left - kHeader - clen)) {
+            problem = "an event of " + std::to_string(dlen) + " data bytes where " +
+                      std::to_string(left - kHeader - clen) + " are left (cut short, or its length is damaged)";
+        }
+        if (problem.empty()) {
+            ev.timestamp = (int64_t)((uint64_t)be32(h + 12) << 32 | be32(h + 16));
+            ev.channel.assign((const char *)h + kHeader, clen);
+            ev.data = h + kHeader + clen;
+            ev.size = dlen;
+            ev.offset = at_;
+            at_ += kHeader + clen + dlen;
+            return true;
+        }
+        const uint8_t sync[4] = {0xED, 0xA1, 0xDA, 0x01};
+        const uint8_t *nxt = nullptr;
+        for (size_t k = at_ + 1; k + 4 <= blob_.size(); ++k) {
+            if (std::memcmp(blob_.data() + k, sync, 4) == 0) {
+                nxt = blob_.data() + k;
+                break;
+            }
+        }
+        if (!nxt) {
+            damage_.push_back({at_, problem + "; nothing readable after it"});
+            at_ = blob_.size();
+            return false;
+        }
+        const size_t skip = (size_t)(nxt - blob_.data()) - at_;
+        damage_.push_back({at_, problem + "; " + std::to_string(skip) + " bytes skipped to the next event"});
+        at_ += skip;
+    }
+    return false;
+}
+
+std::string LcmLogReader::damage_line() const
+{
+    if (damage_.empty()) {
+        return "";
+    }
+    std::string s = "at byte " + std::to_string(damage_[0].offset) + ": " + damage_[0].what;
+    if (damage_.size() > 1) {
+        s += " (and " + std::to_string(damage_.size() - 1) + " more places)";
+    }
+    return s;
+}
+
+}  // namespace tandem

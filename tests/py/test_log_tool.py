@@ -1,0 +1,152 @@
+"""./tandem log on a HIL run's log: what info counts agrees with the run's own
+report and with LCM's own reader (lcm.EventLog), csv carries every sample
+with its unit in the header, and damaged or foreign input is named with its
+place instead of a crash (the cases issue 11 lists: an event length set to
+0x7fffffff, a log cut in half, a stretch of zeros, a folder, text)."""
+import csv
+import io
+import json
+import struct
+import subprocess
+import sys
+
+import lcm
+import pytest
+
+from conftest import ROOT
+
+TOOL = [sys.executable, str(ROOT / "tools" / "log_tool.py")]
+
+
+def log_tool(*args, timeout=60):
+    return subprocess.run([*TOOL, *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    from conftest import run_hil
+    d = tmp_path_factory.mktemp("logtool")
+    r = run_hil(d, "transport", "--bus", "inproc")
+    assert r.rc == 0, r.out
+    return r
+
+
+def lcm_counts(path):
+    """events per channel by LCM's own reader"""
+    counts = {}
+    for ev in lcm.EventLog(str(path), "r"):
+        counts[ev.channel] = counts.get(ev.channel, 0) + 1
+    return counts
+
+
+def test_info_counts_every_channel_as_lcm_reads_them_at_the_rates_of_the_run(run):
+    p = log_tool("info", run.log, "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    counts = lcm_counts(run.log)
+    assert {ch: c["count"] for ch, c in res["channels"].items()} == counts
+    cycles = run.report["cycles"]
+    assert res["channels"]["TANDEM_TRUTH"]["count"] == res["channels"]["TANDEM_CTL"]["count"] == cycles
+    # one sample per 1 ms control period (docs/protocol.md), no gaps in a lock-step run
+    assert res["channels"]["TANDEM_TRUTH"]["rate_hz"] == pytest.approx(1000.0, rel=1e-3)
+    assert res["channels"]["TANDEM_TRUTH"]["gaps"] == 0
+    assert res["channels"]["TANDEM_TRUTH"]["type"] == "truth_t"
+    assert res["parameters"]["scenario"]["scenario.distance"] == pytest.approx(0.1)
+    assert res["events_by_kind"]["mode"] >= 4 and not res["damage"]
+
+
+def test_csv_holds_every_sample_with_units_in_its_header(run, tmp_path):
+    out = tmp_path / "truth.csv"
+    p = log_tool("csv", run.log, "TANDEM_TRUTH", "-o", out)
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.reader(out.open()))
+    head = rows[0]
+    assert head[0] == "t [s]" and "x_m [m]" in head and "f1 [N]" in head and "i1 [A]" in head
+    assert len(rows) - 1 == run.report["cycles"]
+    # the values are LCM's: the last payload position as the lcm package decodes it
+    sys.path.insert(0, str(ROOT / "tools"))
+    from tandem_tools import lcmlog
+    msgs, _ = lcmlog.read(run.log)
+    last = msgs["TANDEM_TRUTH"][-1]
+    assert float(rows[-1][head.index("x_m [m]")]) == pytest.approx(last.x_m, rel=1e-8)
+    # the controller's u1 is a force, and says so
+    p = log_tool("csv", run.log, "TANDEM_CTL", "--fields", "u1,u2", "--from", "1.0", "--to", "1.0999")
+    table = list(csv.reader(io.StringIO(p.stdout)))
+    assert table[0] == ["t [s]", "u1 [N]", "u2 [N]"] and len(table) - 1 == 100
+
+
+def test_show_refuses_an_unknown_channel_or_field_naming_what_there_is(run):
+    p = log_tool("show", run.log, "TANDEM_NOPE")
+    assert p.returncode == 2 and "no channel 'TANDEM_NOPE'" in p.stderr and "TANDEM_TRUTH" in p.stderr
+    p = log_tool("show", run.log, "TANDEM_TRUTH", "--fields", "x_m,warp")
+    assert p.returncode == 2 and "no field warp" in p.stderr and "x_m" in p.stderr
+    p = log_tool("show", run.log, "TANDEM_TRUTH", "--limit", "3")
+    assert p.returncode == 0 and len(p.stdout.splitlines()) == 1 + 3 + 1  # header, rows, "... more rows"
+
+
+def damaged(tmp_path, run, name, edit):
+    blob = bytearray(run.log.read_bytes())
+    edit(blob)
+    f = tmp_path / f"{name}.lcm"
+    f.write_bytes(bytes(blob))
+    return f
+
+
+def test_a_damaged_log_is_read_as_far_as_it_goes_and_each_damage_named_with_its_offset(run, tmp_path):
+    total = sum(lcm_counts(run.log).values())
+    # the length of the first event's data set to 0x7fffffff (bytes 24..27 of its header)
+    f = damaged(tmp_path, run, "length", lambda b: b.__setitem__(slice(24, 28), struct.pack(">I", 0x7FFFFFFF)))
+    p = log_tool("info", f, "--json")
+    res = json.loads(p.stdout)
+    assert p.returncode == 1 and res["damage"][0]["offset"] == 0 and "0x7fffffff" not in p.stderr
+    assert "2147483647 data bytes" in res["damage"][0]["what"] and res["events"] == total - 1
+    # cut in half: everything before the cut, the cut named
+    f = damaged(tmp_path, run, "half", lambda b: b.__delitem__(slice(len(b) // 2, None)))
+    p = log_tool("info", f, "--json")
+    res = json.loads(p.stdout)
+    assert p.returncode == 1 and len(res["damage"]) == 1 and 0 < res["events"] < total
+    assert res["damage"][0]["offset"] > f.stat().st_size - 2000
+    # 4 KiB of zeros in the middle: read on after it, at the next event
+    mid = len(run.log.read_bytes()) // 2
+    f = damaged(tmp_path, run, "zeros", lambda b: b.__setitem__(slice(mid, mid + 4096), bytes(4096)))
+    p = log_tool("info", f, "--json")
+    res = json.loads(p.stdout)
+    assert p.returncode == 1 and res["events"] > total - 200 and "skipped to the next event" in res["damage"][0]["what"]
+    # show and csv still give what is there, and say where it broke
+    p = log_tool("csv", f, "TANDEM_TRUTH")
+    assert p.returncode == 1 and "damaged at byte" in p.stderr and p.stdout.startswith("t [s],")
+
+
+def test_a_replay_of_a_damaged_log_is_refused_naming_the_place_instead_of_crashing_or_passing(run, tmp_path):
+    # before: liblcm's reader allocated 2 GiB for the damaged length and crashed; a log cut in half replayed
+    # "successfully" over half the cycles
+    from conftest import HIL
+    bad = damaged(tmp_path, run, "len", lambda b: b.__setitem__(slice(24, 28), struct.pack(">I", 0x7FFFFFFF)))
+    half = damaged(tmp_path, run, "cut", lambda b: b.__delitem__(slice(len(b) // 2, None)))
+    for f, where in ((bad, "damaged at byte 0:"), (half, "nothing readable after it"), (tmp_path, "is a folder")):
+        p = subprocess.run([str(HIL), "replay", str(f)], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2 and where in p.stderr, (f, p.returncode, p.stderr)
+    p = subprocess.run([str(HIL), "replay", str(run.log)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_what_is_not_a_log_is_refused_in_one_line(tmp_path):
+    text = tmp_path / "notes.txt"
+    text.write_text("not a log\n" * 10)
+    cases = {"missing": (tmp_path / "none.lcm", "no file"), "folder": (tmp_path, "is a folder"),
+             "text": (text, "is not an LCM log")}
+    for name, (path, why) in cases.items():
+        p = log_tool("info", path)
+        assert p.returncode == 2 and why in p.stderr and "Traceback" not in p.stderr, (name, p.stderr)
+
+
+def test_a_foreign_channel_is_listed_as_unknown(tmp_path):
+    f = tmp_path / "foreign.lcm"
+    log = lcm.EventLog(str(f), "w", overwrite=True)
+    for k in range(3):
+        log.write_event(1000 * k, "OTHER_TEAM", b"\x01\x02\x03\x04\x05\x06\x07\x08payload")
+    log.close()
+    p = log_tool("info", f, "--json")
+    res = json.loads(p.stdout)
+    assert p.returncode == 0 and res["channels"]["OTHER_TEAM"] == {**res["channels"]["OTHER_TEAM"],
+                                                                  "type": "unknown", "count": 3}

@@ -1,0 +1,203 @@
+#!/usr/bin/env python3
+"""./tandem log: what is in a Tandem LCM log (a HIL run's --log, or a bench's).
+
+  ./tandem log info LOG [--json]
+        channels, their types (the project's, told by fingerprint; others
+        named unknown), counts, rates, first and last time, gaps, sizes; the
+        run's parameters and events; damage, with its offset
+  ./tandem log show LOG CHANNEL [--fields a,b] [--from T] [--to T] [--limit N]
+        the channel's messages as a table (T in seconds of the log's time)
+  ./tandem log csv LOG CHANNEL [-o FILE] [--fields a,b] [--from T] [--to T]
+        the same as CSV, a header row with the units (to stdout without -o)
+
+A damaged log is read as far as it can be: each damaged place is named with
+its byte offset, and reading resumes at the next event. Exit: 0 done, 1 the
+log is damaged (what could be read is shown), 2 bad input.
+"""
+import argparse
+import csv
+import io
+import json
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from tandem_tools import lcmfile  # noqa: E402
+
+US = 1e-6
+
+
+def decoded(log):
+    """[(event, type or None, message or None)]: the project's types by fingerprint"""
+    kinds = lcmfile.types()
+    out = []
+    for ev in log.events:
+        t = kinds.get(ev.data[:8])
+        m = None
+        if t is not None:
+            try:
+                m = t.decode(ev.data)
+            except Exception:  # a message whose body does not match its type: damage, not a crash
+                t, m = None, None
+        out.append((ev, t, m))
+    return out
+
+
+def channel_info(rows):
+    stamps = [ev.timestamp for ev, _, _ in rows]
+    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+    med = statistics.median(gaps) if gaps else 0
+    t = rows[0][1]
+    return {"type": t.__name__ if t else "unknown", "count": len(rows), "bytes": sum(len(ev.data) for ev, _, _ in rows),
+            "first_s": stamps[0] * US, "last_s": stamps[-1] * US,
+            "rate_hz": (len(rows) - 1) / ((stamps[-1] - stamps[0]) * US) if len(rows) > 1 and stamps[-1] > stamps[0]
+            else None,
+            "largest_gap_s": max(gaps) * US if gaps else 0.0,
+            "gaps": sum(1 for g in gaps if med > 0 and g > 3 * med)}  # longer than three usual periods
+
+
+def info(log, rows):
+    by = {}
+    for r in rows:
+        by.setdefault(r[0].channel, []).append(r)
+    res = {"log": log.path, "bytes": log.size, "events": len(log.events),
+           "channels": {ch: channel_info(rs) for ch, rs in sorted(by.items())},
+           "damage": [{"offset": d.offset, "what": d.what} for d in log.damage]}
+    params = [m for ev, t, m in rows if ev.channel == "TANDEM_PARAMS" and m is not None]
+    if params:
+        p = dict(zip(params[0].names, params[0].values))
+        res["parameters"] = {"count": len(p), "scenario": {k: v for k, v in p.items() if k.startswith("scenario.")}}
+    evs = [m for ev, t, m in rows if ev.channel == "TANDEM_EVENT" and m is not None]
+    if evs:
+        kinds = {}
+        for e in evs:
+            kinds[e.kind] = kinds.get(e.kind, 0) + 1
+        res["events_by_kind"] = kinds
+        res["event_lines"] = [f"{e.utime * US:8.3f} s  {e.kind:<9} {e.text}" for e in evs[:40]]
+    return res
+
+
+def print_info(res):
+    print(f"{res['log']}: {res['bytes']} bytes, {res['events']} events")
+    print(f"  {'channel':<14} {'type':<13} {'count':>7} {'rate':>9} {'first':>9} {'last':>9} {'gaps':>5} {'bytes':>9}")
+    for ch, c in res["channels"].items():
+        rate = f"{c['rate_hz']:.1f} Hz" if c["rate_hz"] else "-"
+        print(f"  {ch:<14} {c['type']:<13} {c['count']:7d} {rate:>9} {c['first_s']:8.3f}s {c['last_s']:8.3f}s "
+              f"{c['gaps']:5d} {c['bytes']:9d}")
+    if "parameters" in res:
+        sc = ", ".join(f"{k[9:]}={v:g}" for k, v in res["parameters"]["scenario"].items())
+        print(f"  parameters: {res['parameters']['count']} ({sc})")
+    if "events_by_kind" in res:
+        print("  events: " + ", ".join(f"{n} {k}" for k, n in res["events_by_kind"].items()))
+        for line in res["event_lines"]:
+            print(f"    {line}")
+        if sum(res["events_by_kind"].values()) > len(res["event_lines"]):
+            print(f"    ... (./tandem log show LOG TANDEM_EVENT --limit 0 lists them all)")
+    for d in res["damage"]:
+        print(f"  DAMAGED at byte {d['offset']}: {d['what']}")
+
+
+def columns(t, fields):
+    """the numeric fields of type t (in its order), or those asked for, each checked"""
+    avail = [f for f in t.__slots__ if f not in ("names", "values", "data")]
+    if not fields:
+        return avail
+    bad = [f for f in fields if f not in t.__slots__]
+    if bad:
+        raise SystemExit(f"log: {t.__name__} has no field {', '.join(bad)}; it has {', '.join(avail)}")
+    return fields
+
+
+def table(rows, channel, fields, t_from, t_to):
+    """(header with units, [row]) of one channel's messages between the times"""
+    sel = [(ev, t, m) for ev, t, m in rows if ev.channel == channel]
+    if not sel:
+        known = sorted({ev.channel for ev, _, _ in rows})
+        raise SystemExit(f"log: no channel '{channel}' in the log; it has {', '.join(known) or 'none'}")
+    t = sel[0][1]
+    if t is None:
+        raise SystemExit(f"log: '{channel}' holds messages of a type this project does not know")
+    cols = columns(t, fields)
+    units = lcmfile.units()
+    head = ["t [s]"] + [f"{c} [{units[(t.__name__, c)]}]" if (t.__name__, c) in units else c for c in cols]
+    out = []
+    for ev, _, m in sel:
+        ts = ev.timestamp * US
+        if (t_from is not None and ts < t_from) or (t_to is not None and ts > t_to) or m is None:
+            continue
+        vals = []
+        for c in cols:
+            v = getattr(m, c)
+            vals.append(v.hex() if isinstance(v, (bytes, bytearray)) else v)
+        out.append([ts] + vals)
+    return head, out
+
+
+def fmt(v):
+    if isinstance(v, float):
+        return f"{v:.9g}"
+    return str(v)
+
+
+def main():
+    ap = argparse.ArgumentParser(prog="./tandem log", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("what", choices=["info", "show", "csv"])
+    ap.add_argument("log")
+    ap.add_argument("channel", nargs="?")
+    ap.add_argument("--json", action="store_true", help="info: as JSON")
+    ap.add_argument("--fields", help="show, csv: these fields only (comma-separated)")
+    ap.add_argument("--from", dest="t_from", type=float, help="show, csv: from this time [s]")
+    ap.add_argument("--to", dest="t_to", type=float, help="show, csv: up to this time [s]")
+    ap.add_argument("--limit", type=int, default=50, help="show: at most this many rows (50; 0: all)")
+    ap.add_argument("-o", "--out", help="csv: write here instead of stdout")
+    a = ap.parse_args()
+    if a.what in ("show", "csv") and not a.channel:
+        ap.error(f"{a.what} needs a CHANNEL (./tandem log info LOG lists them)")
+    if not Path(a.log).exists():
+        raise SystemExit(f"log: no file '{a.log}'")
+    try:
+        log = lcmfile.read(a.log)
+    except (ValueError, OSError) as e:
+        raise SystemExit(f"log: {e}")
+    rows = decoded(log)
+    damaged = 1 if log.damage else 0
+    if a.what == "info":
+        res = info(log, rows)
+        print(json.dumps(res, indent=2)) if a.json else print_info(res)
+        return damaged
+    fields = [f.strip() for f in a.fields.split(",")] if a.fields else None
+    head, data = table(rows, a.channel, fields, a.t_from, a.t_to)
+    for d in log.damage:
+        print(f"log: {a.log} is damaged at byte {d.offset}: {d.what}", file=sys.stderr)
+    if a.what == "csv":
+        if a.out:
+            try:
+                f = open(a.out, "w", newline="")
+            except OSError as e:
+                raise SystemExit(f"log: cannot write '{a.out}': {e.strerror}")
+        else:
+            f = io.TextIOWrapper(sys.stdout.buffer, newline="", write_through=True)
+        w = csv.writer(f)
+        w.writerow(head)
+        w.writerows([[fmt(v) for v in r] for r in data])
+        f.flush()
+        if a.out:
+            f.close()
+            print(f"log: {len(data)} rows of {a.channel} to {a.out}", file=sys.stderr)
+        return damaged
+    shown = data if a.limit == 0 else data[:a.limit]
+    widths = [max(len(h), *(len(fmt(r[k])) for r in shown)) if shown else len(h) for k, h in enumerate(head)]
+    print("  ".join(h.rjust(wd) for h, wd in zip(head, widths)))
+    for r in shown:
+        print("  ".join(fmt(v).rjust(wd) for v, wd in zip(r, widths)))
+    if len(shown) < len(data):
+        print(f"... {len(data) - len(shown)} more rows (--limit 0 shows all, ./tandem log csv writes them)")
+    return damaged
+
+
+if __name__ == "__main__":
+    from tandem_tools import cli
+    cli.run(main)
