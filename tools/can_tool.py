@@ -54,29 +54,74 @@ def decoded(db, msg):
         return m.name, None
 
 
+def lcm_frames(path):
+    """a Tandem LCM log's TANDEM_CAN channel as python-can messages, and the log's damage"""
+    from tandem_tools import lcmfile, lcmlog
+    log = lcmfile.read(path)
+    frame_t = lcmlog.decoders()["TANDEM_CAN"]
+    out = []
+    for ev in log.events:
+        if ev.channel == "TANDEM_CAN" and ev.data[:8] == frame_t._get_packed_fingerprint():
+            f = frame_t.decode(ev.data)
+            if 0 <= f.dlc <= 8:
+                out.append(can.Message(timestamp=f.utime * 1e-6, arbitration_id=f.id, data=bytes(f.data[:f.dlc]),
+                                       is_extended_id=False))
+    return out, [f"at byte {d.offset}: {d.what}" for d in log.damage]
+
+
+def frames_of(path):
+    """(messages, problems): a Tandem LCM log, or any capture python-can reads; what could be read, and where it
+    stopped being readable"""
+    p = Path(path)
+    if p.is_dir():
+        raise SystemExit(f"can decode: '{path}' is a folder, not a capture")
+    if not p.exists():
+        raise SystemExit(f"can decode: no file '{path}'")
+    with open(p, "rb") as f:
+        head = f.read(4)
+    if head == bytes.fromhex("EDA1DA01"):
+        try:
+            return lcm_frames(p)
+        except ValueError as e:
+            raise SystemExit(f"can decode: {e}")
+    try:
+        reader = can.LogReader(str(p))
+    except ValueError as e:  # an extension python-can has no reader for
+        raise SystemExit(f"can decode: {e} (a Tandem LCM log, or a capture: .log (candump -l), .asc, .blf, .csv)")
+    except Exception as e:  # a reader that fails on the file's first bytes (an empty .blf, ...)
+        raise SystemExit(f"can decode: '{path}' cannot be read as its extension says: {type(e).__name__}: {e}")
+    out, problems = [], []
+    try:
+        for msg in reader:
+            out.append(msg)
+    except Exception as e:  # a line cut by Ctrl-C, bytes that are not text, a damaged binary capture
+        problems.append(f"after frame {len(out)}: {type(e).__name__}: {e}")
+    return out, problems
+
+
 def cmd_decode(a):
     db = cantools.database.load_file(str(DBC))
-    if not Path(a.file).exists():
-        raise SystemExit(f"can decode: no file '{a.file}'")
-    n = 0
-    for msg in can.LogReader(a.file):
+    msgs, problems = frames_of(a.file)
+    for msg in msgs:
         name, sig = decoded(db, msg)
-        n += 1
         if a.csv:
             if sig:
                 print(",".join([f"{msg.timestamp:.6f}", name] + [f"{k}={v}" for k, v in sig.items()]))
         else:
             body = " ".join(f"{k}={v:g}" for k, v in sig.items()) if sig else msg.data.hex()
             print(f"{msg.timestamp:17.6f} {msg.arbitration_id:03X} {name or '?':<11} {body}")
-    print(f"# {n} frames", file=sys.stderr)
+    print(f"# {len(msgs)} frames", file=sys.stderr)
+    for pr in problems:
+        print(f"can decode: '{a.file}' stops being readable {pr}", file=sys.stderr)
+    return 1 if problems else 0
 
 
 def cmd_monitor(a):
     db = cantools.database.load_file(str(DBC))
     try:
         bus = open_bus(a.bus)
-    except ConnectionError as e:
-        raise SystemExit(f"can monitor: {e}")
+    except (ConnectionError, OSError) as e:
+        raise SystemExit(f"can monitor: cannot open {a.bus}: {e}")
     latest, counts = {}, {}
     t_end = time.monotonic() + a.seconds if a.seconds else None
     last = 0
@@ -123,4 +168,6 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from tandem_tools import cli
+    cli.run(main)

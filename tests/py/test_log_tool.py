@@ -150,3 +150,26 @@ def test_a_foreign_channel_is_listed_as_unknown(tmp_path):
     res = json.loads(p.stdout)
     assert p.returncode == 0 and res["channels"]["OTHER_TEAM"] == {**res["channels"]["OTHER_TEAM"],
                                                                   "type": "unknown", "count": 3}
+
+
+def test_can_decode_reads_a_tandem_log_and_names_bad_captures_without_a_traceback(run, tmp_path):
+    tool = [sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode"]
+    p = subprocess.run([*tool, str(run.log)], capture_output=True, text=True, timeout=120)
+    # every TANDEM_CAN frame of the log, decoded with the DBC (before: "No read support for unknown log format")
+    assert p.returncode == 0 and f"# {lcm_counts(run.log)['TANDEM_CAN']} frames" in p.stderr, p.stderr
+    assert " SYNC " in p.stdout and " DRIVE_CMD " in p.stdout
+    cut = tmp_path / "cut.log"
+    cut.write_text("(1.000000) can0 080#01\n(1.000100) can0 18")  # Ctrl-C in the middle of a line
+    nonutf = tmp_path / "bytes.log"
+    nonutf.write_bytes(b"\xff\xfe\x00 not text")
+    blf = tmp_path / "empty.blf"
+    blf.write_bytes(b"")
+    other = tmp_path / "report.json"
+    other.write_text("{}")
+    half = damaged(tmp_path, run, "halfcan", lambda b: b.__delitem__(slice(len(b) // 2, None)))
+    cases = [(cut, 1, "stops being readable after frame 1"), (nonutf, 1, "stops being readable after frame 0"),
+             (half, 1, "stops being readable at byte"), (blf, 2, "cannot be read as its extension says"),
+             (other, 2, "unknown log format"), (tmp_path, 2, "is a folder"), (tmp_path / "no.log", 2, "no file")]
+    for path, rc, why in cases:
+        p = subprocess.run([*tool, str(path)], capture_output=True, text=True, timeout=60)
+        assert p.returncode == rc and why in p.stderr and "Traceback" not in p.stderr, (path, p.returncode, p.stderr)
