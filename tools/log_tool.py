@@ -9,6 +9,10 @@
         the channel's messages as a table (T in seconds of the log's time)
   ./tandem log csv LOG CHANNEL [-o FILE] [--fields a,b] [--from T] [--to T]
         the same as CSV, a header row with the units (to stdout without -o)
+  ./tandem log mcap LOG [-o FILE]
+        every channel as MCAP (JSON messages, a JSON Schema per type with the
+        units as descriptions), which Foxglove and PlotJuggler open; the log's
+        time as the messages' time (default LOG with .mcap)
 
 A damaged log is read as far as it can be: each damaged place is named with
 its byte offset, and reading resumes at the next event. Exit: 0 done, 1 the
@@ -144,7 +148,7 @@ def main():
     ap = argparse.ArgumentParser(prog="./tandem log", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("what", choices=["info", "show", "csv"])
+    ap.add_argument("what", choices=["info", "show", "csv", "mcap"])
     ap.add_argument("log")
     ap.add_argument("channel", nargs="?")
     ap.add_argument("--json", action="store_true", help="info: as JSON")
@@ -152,7 +156,7 @@ def main():
     ap.add_argument("--from", dest="t_from", type=float, help="show, csv: from this time [s]")
     ap.add_argument("--to", dest="t_to", type=float, help="show, csv: up to this time [s]")
     ap.add_argument("--limit", type=int, default=50, help="show: at most this many rows (50; 0: all)")
-    ap.add_argument("-o", "--out", help="csv: write here instead of stdout")
+    ap.add_argument("-o", "--out", help="csv: write here instead of stdout; mcap: the file (LOG with .mcap)")
     a = ap.parse_args()
     if a.what in ("show", "csv") and not a.channel:
         ap.error(f"{a.what} needs a CHANNEL (./tandem log info LOG lists them)")
@@ -167,6 +171,17 @@ def main():
     if a.what == "info":
         res = info(log, rows)
         print(json.dumps(res, indent=2)) if a.json else print_info(res)
+        return damaged
+    if a.what == "mcap":
+        from tandem_tools import mcapout
+        out = a.out or str(Path(a.log).with_suffix(".mcap"))
+        try:
+            counts = mcapout.write(out, rows, lcmfile.units())
+        except OSError as e:
+            raise SystemExit(f"log: cannot write '{out}': {e.strerror}")
+        for d in log.damage:
+            print(f"log: {a.log} is damaged at byte {d.offset}: {d.what}", file=sys.stderr)
+        print(f"log: {sum(counts.values())} messages on {len(counts)} channels to {out}", file=sys.stderr)
         return damaged
     fields = [f.strip() for f in a.fields.split(",")] if a.fields else None
     head, data = table(rows, a.channel, fields, a.t_from, a.t_to)

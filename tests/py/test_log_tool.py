@@ -173,3 +173,26 @@ def test_can_decode_reads_a_tandem_log_and_names_bad_captures_without_a_tracebac
     for path, rc, why in cases:
         p = subprocess.run([*tool, str(path)], capture_output=True, text=True, timeout=60)
         assert p.returncode == rc and why in p.stderr and "Traceback" not in p.stderr, (path, p.returncode, p.stderr)
+
+
+def test_mcap_holds_every_channel_with_a_schema_and_the_same_messages(run, tmp_path):
+    from mcap.reader import make_reader
+    out = tmp_path / "run.mcap"
+    p = log_tool("mcap", run.log, "-o", out)
+    assert p.returncode == 0, p.stderr
+    reader = make_reader(out.open("rb"))
+    summary = reader.get_summary()
+    topics = {c.topic: summary.statistics.channel_message_counts[i] for i, c in summary.channels.items()}
+    assert topics == lcm_counts(run.log)
+    schemas = {s.name: json.loads(s.data) for s in summary.schemas.values()}
+    assert schemas["tandem.truth_t"]["properties"]["i1"]["description"] == "[A]"
+    assert schemas["tandem.ctl_state_t"]["properties"]["u1"]["description"] == "[N]"
+    # the messages are the log's: the last payload position and its time, as LCM's reader has them
+    last = None
+    for sch, ch, msg in reader.iter_messages(topics=["TANDEM_TRUTH"]):
+        last = (msg.log_time, json.loads(msg.data))
+    ev = [e for e in lcm.EventLog(str(run.log), "r") if e.channel == "TANDEM_TRUTH"][-1]
+    sys.path.insert(0, str(ROOT / "tools"))
+    from tandem_tools import lcmlog
+    truth = lcmlog.decoders()["TANDEM_TRUTH"].decode(ev.data)
+    assert last[0] == ev.timestamp * 1000 and last[1]["x_m"] == truth.x_m and last[1]["cycle"] == truth.cycle
