@@ -20,6 +20,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -175,6 +176,11 @@ int main(int argc, char **argv)
         return 2;
     }
     json in;
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+        std::fprintf(stderr, "tandem_kin: '%s' is a folder: give a JSON file (examples/kin/)\n", path.c_str());
+        return 2;
+    }
     try {
         std::ifstream f(path);
         if (!f) {
@@ -198,6 +204,10 @@ int main(int argc, char **argv)
             throw Bad{"arms", "must list exactly two arms"};
         }
         Arm a1 = load_arm(arms[0], 0, D, delta), a2 = load_arm(arms[1], 1, D, delta);
+        if (a1.name == a2.name) {
+            // the report keys its figures by arm name: one name for both would keep one arm's
+            throw Bad{"arms", "both arms are named '" + a1.name + "': give each its own name"};
+        }
         ClosedChain c = analyse_chain(a1.J, a2.J, a1.split, a2.split, a1.K, a2.K);
         Mobility mob = mobility_conditions(a1.J, a2.J, a1.split, a2.split);
         // joint names for the representative set
@@ -293,6 +303,9 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "tandem_kin: %s: %s: %s\n", path.c_str(), b.field.c_str(), b.why.c_str());
         return 2;
     } catch (const json::exception &e) {
+        std::fprintf(stderr, "tandem_kin: %s: %s\n", path.c_str(), e.what());
+        return 2;
+    } catch (const std::exception &e) {
         std::fprintf(stderr, "tandem_kin: %s: %s\n", path.c_str(), e.what());
         return 2;
     }

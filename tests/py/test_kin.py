@@ -70,3 +70,16 @@ def test_not_json_exits_2(tmp_path):
     f = tmp_path / "x.json"
     f.write_text("{ arms: ")
     assert analyze(f).returncode == 2
+
+
+def test_a_folder_or_two_arms_with_one_name_are_refused_not_aborted_or_merged(tmp_path):
+    p = analyze(tmp_path)
+    assert p.returncode == 2 and "is a folder" in p.stderr, (p.returncode, p.stderr)  # it aborted (rc 134)
+    d = json.loads((EX / "thesis_planar.json").read_text())
+    for a in d["arms"]:
+        a["name"] = "same"
+    f = tmp_path / "dup.json"
+    f.write_text(json.dumps(d))
+    p = analyze(f)
+    # one name for both: the report, keyed by name, would silently have kept one arm
+    assert p.returncode == 2 and "both arms are named 'same'" in p.stderr, p.stderr
