@@ -9,6 +9,11 @@
         the channel's messages as a table (T in seconds of the log's time)
   ./tandem log csv LOG CHANNEL [-o FILE] [--fields a,b] [--from T] [--to T]
         the same as CSV, a header row with the units (to stdout without -o)
+  ./tandem log plot LOG [--out DIR]
+        the picture of the run (DIR/LOG-name.png, default beside the log):
+        payload and target, tracking error, forces and the squeeze, pad
+        normal forces against friction's need, currents against the limit,
+        the controller's modes as bands
   ./tandem log mcap LOG [-o FILE]
         every channel as MCAP (JSON messages, a JSON Schema per type with the
         units as descriptions), which Foxglove and PlotJuggler open; the log's
@@ -148,7 +153,7 @@ def main():
     ap = argparse.ArgumentParser(prog="./tandem log", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("what", choices=["info", "show", "csv", "mcap"])
+    ap.add_argument("what", choices=["info", "show", "csv", "plot", "mcap"])
     ap.add_argument("log")
     ap.add_argument("channel", nargs="?")
     ap.add_argument("--json", action="store_true", help="info: as JSON")
@@ -156,7 +161,8 @@ def main():
     ap.add_argument("--from", dest="t_from", type=float, help="show, csv: from this time [s]")
     ap.add_argument("--to", dest="t_to", type=float, help="show, csv: up to this time [s]")
     ap.add_argument("--limit", type=int, default=50, help="show: at most this many rows (50; 0: all)")
-    ap.add_argument("-o", "--out", help="csv: write here instead of stdout; mcap: the file (LOG with .mcap)")
+    ap.add_argument("-o", "--out", help="csv: write here instead of stdout; mcap: the file (LOG with .mcap); "
+                    "plot: the folder (the log's)")
     a = ap.parse_args()
     if a.what in ("show", "csv") and not a.channel:
         ap.error(f"{a.what} needs a CHANNEL (./tandem log info LOG lists them)")
@@ -171,6 +177,18 @@ def main():
     if a.what == "info":
         res = info(log, rows)
         print(json.dumps(res, indent=2)) if a.json else print_info(res)
+        return damaged
+    if a.what == "plot":
+        from tandem_tools import runplot
+        folder = Path(a.out) if a.out else Path(a.log).resolve().parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            png = runplot.plot(a.log, str(folder / (Path(a.log).stem + ".png")))
+        except ValueError as e:
+            raise SystemExit(f"log: {e}")
+        except OSError as e:
+            raise SystemExit(f"log: cannot write into '{folder}': {e.strerror}")
+        print(f"log: {png}", file=sys.stderr)
         return damaged
     if a.what == "mcap":
         from tandem_tools import mcapout

@@ -196,3 +196,39 @@ def test_mcap_holds_every_channel_with_a_schema_and_the_same_messages(run, tmp_p
     from tandem_tools import lcmlog
     truth = lcmlog.decoders()["TANDEM_TRUTH"].decode(ev.data)
     assert last[0] == ev.timestamp * 1000 and last[1]["x_m"] == truth.x_m and last[1]["cycle"] == truth.cycle
+
+
+def test_plot_draws_the_run_with_the_controllers_modes_from_its_heartbeat(run, tmp_path):
+    p = log_tool("plot", run.log, "--out", tmp_path / "plots")
+    png = tmp_path / "plots" / (run.log.stem + ".png")
+    assert p.returncode == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 30000, p.stderr
+    # the mode bands come from HB_CTRL on the bus: the run's own mode events, in order, at their times
+    sys.path.insert(0, str(ROOT / "tools"))
+    import cantools
+    from tandem_tools import lcmlog, runplot
+    msgs, _ = lcmlog.read(run.log)
+    bands = runplot.modes(msgs["TANDEM_CAN"], cantools.database.load_file(str(ROOT / "firmware/proto/tandem.dbc")))
+    events = [(e.utime * 1e-6, e.text.split()[-1]) for e in msgs["TANDEM_EVENT"] if e.kind == "mode"]
+    bands = [b for k, b in enumerate(bands) if not (k == 0 and b[2] == "IDLE")]  # the boot-up heartbeat's, if logged
+    assert [n for _, _, n in bands] == [n for _, n in events]
+    for (t0, _, _), (te, _) in zip(bands, events):
+        assert abs(t0 - te) <= 0.0015
+    # a log that is not a run's
+    other = tmp_path / "foreign.lcm"
+    lg = lcm.EventLog(str(other), "w", overwrite=True)
+    lg.write_event(0, "OTHER", b"12345678x")
+    lg.close()
+    p = log_tool("plot", other)
+    assert p.returncode == 2 and "no TANDEM_TRUTH" in p.stderr
+
+
+def test_a_hil_run_with_plot_leaves_its_log_and_its_picture_and_keeps_its_exit_code(tmp_path):
+    out = tmp_path / "pics"
+    p = subprocess.run([str(ROOT / "tandem"), "hil", "run", "grasp", "--bus", "inproc", "--quiet", "--plot", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (out / "grasp.lcm").stat().st_size > 0 and (out / "grasp.png").read_bytes()[:4] == b"\x89PNG"
+    # a refused run still exits 4, with its picture
+    p = subprocess.run([str(ROOT / "tandem"), "hil", "run", "grasp", "--bus", "inproc", "--quiet", "--plot", str(out),
+                        "--set", "ctl.f_in=0.2"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 4 and (out / "grasp.png").exists(), p.stderr

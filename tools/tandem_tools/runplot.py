@@ -1,0 +1,108 @@
+"""The picture of a run an engineer wants first, from its LCM log: the payload
+against its target and the tracking error, the spring forces against their
+targets and the internal force against the set squeeze, the pad normal
+forces against what friction needs to hold the weight, the motor currents
+against their limit; the controller's modes (from its heartbeat on the bus)
+as bands behind every panel. Units on every axis. The controller's own trace
+(TANDEM_CTL: targets) is drawn where the log has it."""
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from tandem_tools import lcmlog  # noqa: E402
+
+MODE_COLORS = {"APPROACH": "#e8f0ff", "GRASP": "#d8e8ff", "HOLD": "#f2f2f2", "MOVE": "#e6f6e6", "INSERT": "#fff0d8",
+               "RELEASE": "#f6e6f6", "FAULT": "#ffd8d8", "SAFE_HOLD": "#ffe8c0"}
+
+
+def modes(frames, db):
+    """[(t0, t1, name)] from the controller's heartbeats (HB_CTRL) on the bus"""
+    hb = db.get_message_by_name("HB_CTRL")
+    seen = []
+    for f in frames:
+        if f.dir == 1 and f.id == hb.frame_id:
+            name = str(hb.decode(bytes(f.data[:f.dlc]))["state"])
+            if not seen or seen[-1][1] != name:
+                seen.append((f.utime * 1e-6, name))
+    end = frames[-1].utime * 1e-6 if frames else 0.0
+    return [(t, seen[k + 1][0] if k + 1 < len(seen) else end, n) for k, (t, n) in enumerate(seen)]
+
+
+def shares(p):
+    a = p["model.k1"] / (p["model.k1"] + p["model.k2"]) if p["ctl.alloc"] < 0 else p["ctl.alloc"]
+    return a
+
+
+def plot(log_path, out_png, title=None):
+    import cantools
+    from pathlib import Path
+    db = cantools.database.load_file(str(Path(__file__).resolve().parents[2] / "firmware" / "proto" / "tandem.dbc"))
+    msgs, _ = lcmlog.read(log_path)
+    if "TANDEM_TRUTH" not in msgs:
+        raise ValueError(f"'{log_path}' has no TANDEM_TRUTH channel: not a HIL run's log")
+    p = dict(zip(msgs["TANDEM_PARAMS"][0].names, msgs["TANDEM_PARAMS"][0].values)) if "TANDEM_PARAMS" in msgs else {}
+    tr = lcmlog.table(msgs["TANDEM_TRUTH"])
+    t = tr["utime"] * 1e-6
+    ctl = lcmlog.table(msgs.get("TANDEM_CTL", []))
+    tc = ctl["utime"] * 1e-6 if ctl else None
+    bands = modes(msgs.get("TANDEM_CAN", []), db)
+
+    fig, ax = plt.subplots(5, 1, figsize=(11, 13), sharex=True)
+    for a in ax:
+        for t0, t1, name in bands:
+            a.axvspan(t0, t1, color=MODE_COLORS.get(name, "white"), lw=0, zorder=0)
+    for t0, _, name in bands:
+        ax[0].annotate(name, (t0, 1.0), xycoords=("data", "axes fraction"), fontsize=7, va="bottom", rotation=0)
+
+    ax[0].plot(t, tr["x_m"] * 1e3, label="payload x_m (truth)")
+    if ctl:
+        ax[0].plot(tc, ctl["x_md"] * 1e3, "--", label="target x_md (controller)")
+    ax[0].set_ylabel("position [mm]")
+    ax[0].legend(loc="best", fontsize=8)
+
+    if ctl:
+        x_md = np.interp(t, tc, ctl["x_md"])
+        ax[1].plot(t, (x_md - tr["x_m"]) * 1e6, color="C3")
+        ax[1].set_ylabel("x_md - x_m [um]")
+    else:
+        ax[1].text(0.5, 0.5, "no controller trace in this log (tandem_hil run --trace)", ha="center",
+                   transform=ax[1].transAxes)
+        ax[1].set_ylabel("tracking error")
+
+    ax[2].plot(t, tr["f1"], label="spring 1 force F1")
+    ax[2].plot(t, tr["f2"], label="spring 2 force F2")
+    if p:
+        a = shares(p)
+        ax[2].plot(t, (1 - a) * tr["f1"] - a * tr["f2"], color="k", lw=1, label="internal force (1-a)F1 - aF2")
+        ax[2].axhline(p.get("ctl.f_in", 0), color="k", ls=":", lw=1, label="ctl.f_in")
+    if ctl:
+        ax[2].plot(tc, ctl["f1d"], "--", lw=0.8, label="F1d (controller)")
+        ax[2].plot(tc, ctl["f2d"], "--", lw=0.8, label="F2d (controller)")
+    ax[2].set_ylabel("force [N]")
+    ax[2].legend(loc="best", fontsize=7, ncol=3)
+
+    ax[3].plot(t, tr["n1"], label="pad 1 normal force")
+    ax[3].plot(t, tr["n2"], label="pad 2 normal force")
+    if p:
+        need = p["plant.payload_mass"] * p["plant.gravity"] / (2 * p["plant.mu"])
+        ax[3].axhline(need, color="C3", ls="--", lw=1, label="friction holds the weight above this (each pad)")
+    ax[3].set_ylabel("normal force [N]")
+    ax[3].legend(loc="best", fontsize=7)
+
+    ax[4].plot(t, tr["i1"], label="motor 1")
+    ax[4].plot(t, tr["i2"], label="motor 2")
+    if p:
+        lim = p["plant.current_limit"]
+        for s in (1, -1):
+            ax[4].axhline(s * lim, color="C3", ls="--", lw=1, label="current limit" if s > 0 else None)
+    ax[4].set_ylabel("current [A]")
+    ax[4].set_xlabel("t [s]")
+    ax[4].legend(loc="best", fontsize=7)
+
+    fig.suptitle(title or str(log_path), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=90)
+    plt.close(fig)
+    return out_png
