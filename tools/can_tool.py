@@ -113,7 +113,7 @@ def cmd_decode(a):
     print(f"# {len(msgs)} frames", file=sys.stderr)
     for pr in problems:
         print(f"can decode: '{a.file}' stops being readable {pr}", file=sys.stderr)
-    return 1 if problems else 0
+    return 2 if problems else 0
 
 
 def cmd_monitor(a):

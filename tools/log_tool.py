@@ -20,8 +20,10 @@
         time as the messages' time (default LOG with .mcap)
 
 A damaged log is read as far as it can be: each damaged place is named with
-its byte offset, and reading resumes at the next event. Exit: 0 done, 1 the
-log is damaged (what could be read is shown), 2 bad input.
+its byte offset, and reading resumes at the next event. Exit: 0 done (info
+also on a damaged log: the damage is what it reports); 2 bad input, a log
+with nothing readable, or (show, csv, plot, mcap) a damaged one: what could
+be read is given, then the damage in one line.
 """
 import argparse
 import csv
@@ -173,11 +175,13 @@ def main():
     except (ValueError, OSError) as e:
         raise SystemExit(f"log: {e}")
     rows = decoded(log)
-    damaged = 1 if log.damage else 0
+    if not log.events:
+        raise SystemExit(f"log: nothing readable in '{a.log}'" + (f" ({log.damage[0].what})" if log.damage else ""))
+    damaged = 2 if log.damage else 0
     if a.what == "info":
         res = info(log, rows)
         print(json.dumps(res, indent=2)) if a.json else print_info(res)
-        return damaged
+        return 0
     if a.what == "plot":
         from tandem_tools import runplot
         folder = Path(a.out) if a.out else Path(a.log).resolve().parent

@@ -98,23 +98,24 @@ def test_a_damaged_log_is_read_as_far_as_it_goes_and_each_damage_named_with_its_
     f = damaged(tmp_path, run, "length", lambda b: b.__setitem__(slice(24, 28), struct.pack(">I", 0x7FFFFFFF)))
     p = log_tool("info", f, "--json")
     res = json.loads(p.stdout)
-    assert p.returncode == 1 and res["damage"][0]["offset"] == 0 and "0x7fffffff" not in p.stderr
+    assert p.returncode == 0 and res["damage"][0]["offset"] == 0 and "0x7fffffff" not in p.stderr
     assert "2147483647 data bytes" in res["damage"][0]["what"] and res["events"] == total - 1
     # cut in half: everything before the cut, the cut named
     f = damaged(tmp_path, run, "half", lambda b: b.__delitem__(slice(len(b) // 2, None)))
     p = log_tool("info", f, "--json")
     res = json.loads(p.stdout)
-    assert p.returncode == 1 and len(res["damage"]) == 1 and 0 < res["events"] < total
+    assert p.returncode == 0 and len(res["damage"]) == 1 and 0 < res["events"] < total
     assert res["damage"][0]["offset"] > f.stat().st_size - 2000
     # 4 KiB of zeros in the middle: read on after it, at the next event
     mid = len(run.log.read_bytes()) // 2
     f = damaged(tmp_path, run, "zeros", lambda b: b.__setitem__(slice(mid, mid + 4096), bytes(4096)))
     p = log_tool("info", f, "--json")
     res = json.loads(p.stdout)
-    assert p.returncode == 1 and res["events"] > total - 200 and "skipped to the next event" in res["damage"][0]["what"]
-    # show and csv still give what is there, and say where it broke
+    assert p.returncode == 0 and res["events"] > total - 200 and "skipped to the next event" in res["damage"][0]["what"]
+    # show and csv still give what is there, then say where it broke and exit 2
     p = log_tool("csv", f, "TANDEM_TRUTH")
-    assert p.returncode == 1 and "damaged at byte" in p.stderr and p.stdout.startswith("t [s],")
+    assert p.returncode == 2 and "damaged at byte" in p.stderr and p.stdout.startswith("t [s],")
+    assert len(p.stdout.splitlines()) > run.report["cycles"] - 200
 
 
 def test_a_replay_of_a_damaged_log_is_refused_naming_the_place_instead_of_crashing_or_passing(run, tmp_path):
@@ -130,11 +131,28 @@ def test_a_replay_of_a_damaged_log_is_refused_naming_the_place_instead_of_crashi
     assert p.returncode == 0, p.stdout + p.stderr
 
 
+def test_a_gap_cut_into_a_log_is_found(run, tmp_path):
+    # 50 consecutive events taken out of the middle (at event boundaries: the file stays whole)
+    sys.path.insert(0, str(ROOT / "tools"))
+    from tandem_tools import lcmfile
+    log = lcmfile.read(run.log)
+    blob = run.log.read_bytes()
+    k = len(log.events) // 2
+    cut = blob[:log.events[k].offset] + blob[log.events[k + 50].offset:]
+    f = tmp_path / "gap.lcm"
+    f.write_bytes(cut)
+    res = json.loads(log_tool("info", f, "--json").stdout)
+    assert not res["damage"] and res["channels"]["TANDEM_TRUTH"]["gaps"] == 1
+    assert res["channels"]["TANDEM_TRUTH"]["largest_gap_s"] > 0.003  # more than three 1 ms periods
+
+
 def test_what_is_not_a_log_is_refused_in_one_line(tmp_path):
     text = tmp_path / "notes.txt"
     text.write_text("not a log\n" * 10)
+    empty = tmp_path / "empty.lcm"
+    empty.write_bytes(b"")
     cases = {"missing": (tmp_path / "none.lcm", "no file"), "folder": (tmp_path, "is a folder"),
-             "text": (text, "is not an LCM log")}
+             "text": (text, "is not an LCM log"), "empty": (empty, "nothing readable")}
     for name, (path, why) in cases.items():
         p = log_tool("info", path)
         assert p.returncode == 2 and why in p.stderr and "Traceback" not in p.stderr, (name, p.stderr)
@@ -167,8 +185,8 @@ def test_can_decode_reads_a_tandem_log_and_names_bad_captures_without_a_tracebac
     other = tmp_path / "report.json"
     other.write_text("{}")
     half = damaged(tmp_path, run, "halfcan", lambda b: b.__delitem__(slice(len(b) // 2, None)))
-    cases = [(cut, 1, "stops being readable after frame 1"), (nonutf, 1, "stops being readable after frame 0"),
-             (half, 1, "stops being readable at byte"), (blf, 2, "cannot be read as its extension says"),
+    cases = [(cut, 2, "stops being readable after frame 1"), (nonutf, 2, "stops being readable after frame 0"),
+             (half, 2, "stops being readable at byte"), (blf, 2, "cannot be read as its extension says"),
              (other, 2, "unknown log format"), (tmp_path, 2, "is a folder"), (tmp_path / "no.log", 2, "no file")]
     for path, rc, why in cases:
         p = subprocess.run([*tool, str(path)], capture_output=True, text=True, timeout=60)
