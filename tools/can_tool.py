@@ -99,16 +99,35 @@ def frames_of(path):
     return out, problems
 
 
+def labelled(db, msg):
+    """(message name, [(signal, number, value name or "", unit)]) with the DBC's value tables, or (name, None)"""
+    name, sig = decoded(db, msg)
+    if not sig:
+        return name, None
+    m = db.get_message_by_frame_id(msg.arbitration_id)
+    out = []
+    for k, v in sig.items():
+        s = m.get_signal_by_name(k)
+        label = str(s.choices[v]) if s.choices and v in s.choices else ""
+        out.append((k, v, label, s.unit or ""))
+    return name, out
+
+
 def cmd_decode(a):
     db = cantools.database.load_file(str(DBC))
     msgs, problems = frames_of(a.file)
+    w = None
+    if a.csv:
+        import csv
+        w = csv.writer(sys.stdout)
+        w.writerow(["t [s]", "id", "message", "signal", "value", "name", "unit"])
     for msg in msgs:
-        name, sig = decoded(db, msg)
-        if a.csv:
-            if sig:
-                print(",".join([f"{msg.timestamp:.6f}", name] + [f"{k}={v}" for k, v in sig.items()]))
+        name, sig = labelled(db, msg)
+        if w:
+            for k, v, label, unit in sig or []:
+                w.writerow([f"{msg.timestamp:.6f}", f"0x{msg.arbitration_id:03X}", name, k, f"{v:g}", label, unit])
         else:
-            body = " ".join(f"{k}={v:g}" for k, v in sig.items()) if sig else msg.data.hex()
+            body = " ".join(f"{k}={label or format(v, 'g')}" for k, v, label, _ in sig) if sig else msg.data.hex()
             print(f"{msg.timestamp:17.6f} {msg.arbitration_id:03X} {name or '?':<11} {body}")
     print(f"# {len(msgs)} frames", file=sys.stderr)
     for pr in problems:
@@ -129,15 +148,16 @@ def cmd_monitor(a):
         while t_end is None or time.monotonic() < t_end:
             msg = bus.recv(timeout=0.1)
             if msg is not None:
-                name, sig = decoded(db, msg)
+                name, sig = labelled(db, msg)
                 if name:
                     latest[name] = sig
                     counts[name] = counts.get(name, 0) + 1
             if time.monotonic() - last > 1.0:
                 last = time.monotonic()
                 for name in sorted(latest):
-                    sig = latest[name] or {}
-                    print(f"{name:<11} {counts[name]:>7}  " + " ".join(f"{k}={v:g}" for k, v in sig.items()))
+                    sig = latest[name] or []
+                    print(f"{name:<11} {counts[name]:>7}  " +
+                          " ".join(f"{k}={label or format(v, 'g')}" for k, v, label, _ in sig))
                 print("--", flush=True)
     except KeyboardInterrupt:
         pass

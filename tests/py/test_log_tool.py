@@ -250,3 +250,17 @@ def test_a_hil_run_with_plot_leaves_its_log_and_its_picture_and_keeps_its_exit_c
     p = subprocess.run([str(ROOT / "tandem"), "hil", "run", "grasp", "--bus", "inproc", "--quiet", "--plot", str(out),
                         "--set", "ctl.f_in=0.2"], capture_output=True, text=True, timeout=300)
     assert p.returncode == 4 and (out / "grasp.png").exists(), p.stderr
+
+
+def test_can_decode_names_states_by_the_dbc_and_writes_real_csv(run):
+    tool = [sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode", str(run.log)]
+    p = subprocess.run(tool, capture_output=True, text=True, timeout=120)
+    assert "HB_CTRL     state=HOLD fault=NONE" in p.stdout  # the DBC's value tables, not numbers
+    p = subprocess.run([*tool, "--csv"], capture_output=True, text=True, timeout=120)
+    rows = list(csv.reader(io.StringIO(p.stdout)))
+    assert rows[0] == ["t [s]", "id", "message", "signal", "value", "name", "unit"]
+    assert all(len(r) == 7 for r in rows)
+    hb = [r for r in rows[1:] if r[2] == "HB_CTRL" and r[3] == "state"]
+    assert hb and {r[5] for r in hb} >= {"APPROACH", "GRASP", "HOLD", "MOVE"}
+    # a value with its unit, as the DBC gives it
+    assert any(r[2] == "DRIVE_CMD" and r[3] == "current1" and r[6] == "A" for r in rows[1:])
