@@ -39,6 +39,8 @@ void usage(FILE *o)
                  "  --report FILE.json     write the figures as JSON\n"
                  "  --seed N               sensor noise seed (same as --set plant.seed=N)\n"
                  "  --realtime             pace cycles by the wall clock instead of lock-step\n"
+                 "  --lcm-url URL          publish the log's channels live on LCM too (udpm://239.255.76.67:7667?ttl=0;\n"
+                 "                         lcm-spy and ./tandem log can watch it); best with --realtime\n"
                  "  --trace | --no-trace   log the host build's debug trace as TANDEM_CTL (default: with --log);\n"
                  "                         no verdict reads it\n"
                  "  --firmware-dir DIR     where tandem_fw_<numeric> lives (default: beside this program)\n"
@@ -136,6 +138,8 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.log = a.value(opt);
         } else if (opt == "--report") {
             o.report = a.value(opt);
+        } else if (opt == "--lcm-url") {
+            o.lcm_url = a.value(opt);
         } else if (opt == "--seed") {
             sets.emplace_back("plant.seed", std::to_string(a.integer(opt, 0, 2147483647)));
         } else if (opt == "--realtime") {

@@ -21,7 +21,7 @@ extern "C" {
 namespace tandem {
 
 Runner::Runner(const RunOptions &o, Params &p, const Scenario &sc)
-    : o_(o), p_(p), sc_(sc), log_(o.log), plant_(p), nodes_(p, plant_), faults_(p), rec_(p)
+    : o_(o), p_(p), sc_(sc), log_(o.log, o.lcm_url), plant_(p), nodes_(p, plant_), faults_(p), rec_(p)
 {
 }
 
@@ -294,7 +294,7 @@ int Runner::run()
 {
     // the firmware's parameters: the run's ctl.* and model.* values
     const std::string params_path = write_temp_file("tandem_fw_params", p_.firmware_file_text());
-    LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params_path, o_.trace == 1 || (o_.trace < 0 && !o_.log.empty())};
+    LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params_path, o_.trace == 1 || (o_.trace < 0 && (!o_.log.empty() || !o_.lcm_url.empty()))};
     try {
         link_ = open_link(lo);
     } catch (...) {

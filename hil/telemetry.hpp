@@ -18,7 +18,7 @@ namespace tandem {
 
 class RunLog {
 public:
-    explicit RunLog(const std::string &path) : log_(path) {}
+    RunLog(const std::string &path, const std::string &live_url) : log_(path, live_url) {}
     void params(const Params &p);
     void event(int64_t utime, const std::string &kind, const std::string &text);
     // dir 0: sent by the HIL (plant nodes, host); 1: from the controller

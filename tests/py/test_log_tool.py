@@ -264,3 +264,26 @@ def test_can_decode_names_states_by_the_dbc_and_writes_real_csv(run):
     assert hb and {r[5] for r in hb} >= {"APPROACH", "GRASP", "HOLD", "MOVE"}
     # a value with its unit, as the DBC gives it
     assert any(r[2] == "DRIVE_CMD" and r[3] == "current1" and r[6] == "A" for r in rows[1:])
+
+
+def test_a_realtime_run_publishes_its_log_live_on_lcm_udpm_over_loopback(tmp_path):
+    # udpm needs a multicast route: a network namespace of its own, with one on its loopback
+    probe = subprocess.run(["unshare", "-n", "sh", "-c", "ip link set lo up && ip route add 224.0.0.0/4 dev lo"],
+                           capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f"no network namespace with a multicast route here: {probe.stderr.strip()}")
+    from conftest import HIL, SCENARIOS
+    url = "udpm://239.255.76.67:7667?ttl=0"
+    heard, log = tmp_path / "heard.json", tmp_path / "run.lcm"
+    script = (f"ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
+              f"{sys.executable} {ROOT / 'tests' / 'py' / 'lcm_listen.py'} '{url}' {heard} 2 60 & "
+              f"while [ ! -e {heard}.ready ]; do sleep 0.05; done; "
+              f"{HIL} run {SCENARIOS / 'grasp.scn'} --bus inproc --realtime --quiet --lcm-url '{url}' --log {log}; "
+              f"rc=$?; wait; exit $rc")
+    p = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    got, logged = json.loads(heard.read_text()), lcm_counts(log)
+    assert set(got) == set(logged)
+    for ch, n in logged.items():
+        # the same messages, live; a loaded machine may lose a few datagrams of the 1 kHz channels
+        assert got[ch] >= (n if n < 100 else 0.98 * n), (ch, got[ch], n)
