@@ -26,14 +26,19 @@ int export_stream(const std::string &path, const std::vector<std::pair<std::stri
                   const std::vector<ReplayCycle> &cycles, bool applied)
 {
     static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the stream is little-endian");
-    for (auto &kv : params) {
+    struct Decimal {
         int32_t m;
         int8_t e;
-        if (kv.first.size() >= FW_REPLAY_NAME_LEN || !decimal_parse(kv.second.c_str(), &m, &e)) {
+    };
+    std::vector<Decimal> values;  // every parameter checked before the file is made
+    for (auto &kv : params) {
+        Decimal d;
+        if (kv.first.size() >= FW_REPLAY_NAME_LEN || !decimal_parse(kv.second.c_str(), &d.m, &d.e)) {
             std::fprintf(stderr, "tandem_hil replay: parameter %s = %s cannot go into a stream\n", kv.first.c_str(),
                          kv.second.c_str());
             return 2;
         }
+        values.push_back(d);
     }
     std::FILE *f = std::fopen(path.c_str(), "wb");
     if (!f) {
@@ -45,15 +50,12 @@ int export_stream(const std::string &path, const std::vector<std::pair<std::stri
     w.u32((uint32_t)params.size());
     w.u32((uint32_t)cycles.size());
     w.u32(applied ? 1u : 0u);
-    for (auto &kv : params) {
+    for (size_t k = 0; k < params.size(); ++k) {
         char name[FW_REPLAY_NAME_LEN] = {};
-        std::memcpy(name, kv.first.data(), kv.first.size());
-        int32_t m;
-        int8_t e;
-        decimal_parse(kv.second.c_str(), &m, &e);
+        std::memcpy(name, params[k].first.data(), params[k].first.size());
         w.raw(name, sizeof name);
-        w.i32(m);
-        w.i32(e);
+        w.i32(values[k].m);
+        w.i32(values[k].e);
     }
     const ReplayCycle *prev = nullptr;
     for (const ReplayCycle &c : cycles) {

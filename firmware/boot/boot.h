@@ -57,6 +57,9 @@ uint32_t boot_crc32(uint32_t crc, const uint8_t *d, uint32_t n);
 /* May the application run? *d gets the descriptor read (when there is one). */
 boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d);
 const char *boot_app_state_text(boot_app_state_t s);
+/* Program the descriptor of the image at addr (size bytes, its CRC): the
+ * commit, once the image read back with that CRC (boot_uds.c's check). */
+int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc);
 
 /* the UDS server */
 #define BOOT_ISOTP_MAX 4095u

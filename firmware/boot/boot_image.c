@@ -52,8 +52,6 @@ const char *boot_app_state_text(boot_app_state_t s)
     return "?";
 }
 
-/* what boot_uds.c commits once the image reads back with the tester's CRC */
-int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc);
 int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc)
 {
     boot_desc_t d = {BOOT_DESC_MAGIC, addr, size, crc, 0};

@@ -16,8 +16,6 @@
 #include "boot.h"
 #include "tandem_proto.h"
 
-int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc);
-
 enum { /* negative response codes */
     NRC_SERVICE = 0x11, NRC_SUBFUNCTION = 0x12, NRC_LENGTH = 0x13, NRC_CONDITIONS = 0x22, NRC_SEQUENCE = 0x24,
     NRC_RANGE = 0x31, NRC_NOT_ACCEPTED = 0x70, NRC_PROGRAMMING = 0x72, NRC_COUNTER = 0x73, NRC_PENDING = 0x78,

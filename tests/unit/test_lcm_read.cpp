@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "lcm_read.hpp"
 
 namespace {
@@ -48,7 +50,10 @@ struct Read {
 
 Read read(const std::vector<uint8_t> &bytes)
 {
-    const std::string path = ::testing::TempDir() + "lcm_read_case.lcm";
+    // a file of this test's own: CTest runs the cases as parallel processes
+    const std::string path = ::testing::TempDir() + "lcm_read_" +
+                             ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+                             std::to_string(::getpid()) + ".lcm";
     std::ofstream(path, std::ios::binary).write((const char *)bytes.data(), (std::streamsize)bytes.size());
     tandem::LcmLogReader r(path);
     Read out;

@@ -10,6 +10,7 @@
  * Linux build stands for the image), with TANDEM_BOOT_ARGV telling the
  * application how to hand the bus back (a UDS 10 02 to it, fw_diag.c). */
 #include <errno.h>
+#include <stdbool.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -107,6 +108,18 @@ static void usage(FILE *o)
                "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus cannot be opened or goes.\n");
 }
 
+/* a whole number >= min from an option's value; false (said) when it is not one */
+static bool count_arg(const char *opt, const char *text, long min, long *out)
+{
+    char *end;
+    *out = strtol(text, &end, 10);
+    if (!*text || *end || *out < min) {
+        fprintf(stderr, "tandem_boot: %s needs a whole number from %ld, got '%s'\n", opt, min, text);
+        return false;
+    }
+    return true;
+}
+
 int main(int argc, char **argv)
 {
     const char *path = NULL, *url = NULL;
@@ -120,19 +133,15 @@ int main(int argc, char **argv)
         } else if (!strcmp(argv[i], "--stay")) {
             stay = 1;
         } else if (!strcmp(argv[i], "--die-after-frames") && i + 1 < argc) {
-            char *end;
-            die_after = strtol(argv[++i], &end, 10);
-            if (*end || die_after < 0) {
-                fprintf(stderr, "tandem_boot: --die-after-frames needs a count, got '%s'\n", argv[i]);
+            if (!count_arg(argv[i], argv[i + 1], 0, &die_after)) {
                 return 2;
             }
+            ++i;
         } else if (!strcmp(argv[i], "--lose-frame") && i + 1 < argc) {
-            char *end;
-            lose = strtol(argv[++i], &end, 10);
-            if (*end || lose < 1) {
-                fprintf(stderr, "tandem_boot: --lose-frame needs a frame number from 1, got '%s'\n", argv[i]);
+            if (!count_arg(argv[i], argv[i + 1], 1, &lose)) {
                 return 2;
             }
+            ++i;
         } else if (!strcmp(argv[i], "--app")) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "tandem_boot: --app needs the program to run (and its arguments)\n");
@@ -209,10 +218,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "tandem_boot: %s: staying in the bootloader%s\n",
                 stay ? "asked to" : boot_app_state_text(s),
                 !stay && s == BOOT_APP_VALID ? " (no --app to run)" : "");
-        if (!g_bus && !(g_bus = tandem_bus_open(url, err, sizeof err))) { /* again after a boot that failed */
-            fprintf(stderr, "tandem_boot: %s\n", err);
-            return 1;
-        }
         static boot_t b;
         boot_init(&b, &fl, on_send, NULL, stay);
         stay = 0;
