@@ -40,7 +40,8 @@ void usage(FILE *o)
                  "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value is not given\n"
                  "                      (1e-6 to 10, default 0.25)\n"
                  "  --quiet             no progress lines\n"
-                 "  Exit: 0 every parameter identified; 2 bad input; 3 some not identified (named, no value given).\n");
+                 "  Exit: 0 every parameter identified; 2 bad input, or a damaged recording (what could be read\n"
+                 "  is fitted and written first); 3 some not identified (named, no value given).\n");
 }
 
 // a file written whole, or an InputError naming it
@@ -273,6 +274,12 @@ int main(int argc, char **argv)
                   << cell(sig.payload_ok[k], r.value[M] * sig.am[k]) << "," << cell(sig.payload_ok[k], pred[2][k]) << "\n";
             }
             written(f, series);
+        }
+        if (rec.truncated || rec.unreadable) {
+            // the result above stands, but it is not that of the whole recording: say so last, and exit 2
+            std::fprintf(stderr, "tandem_calibrate: '%s' is damaged (%s): the fit used what could be read\n", log.c_str(),
+                         rec.truncated ? rec.damage.c_str() : (std::to_string(rec.unreadable) + " unreadable lines").c_str());
+            return 2;
         }
         return all ? 0 : 3;
     } catch (const InputError &e) {

@@ -97,11 +97,16 @@ def test_bad_recordings_are_refused_with_a_message_and_no_crash(tmp_path, identi
         assert p.returncode == 2, (path, p.returncode, p.stderr)
         assert words in p.stderr, (path, p.stderr)
     # a log cut in half still calibrates from what it holds, and says where it was cut; so does one whose
-    # first event's length is damaged (read on from the next event: host/lcm_read.cpp)
-    p = subprocess.run([str(CAL), str(tmp_path / "half.lcm")], capture_output=True, text=True, timeout=300)
-    assert "the log is damaged at byte" in p.stderr and "nothing readable after it" in p.stderr, p.stderr
-    p = subprocess.run([str(CAL), str(tmp_path / "badlen.lcm")], capture_output=True, text=True, timeout=300)
-    assert "the log is damaged at byte 0: an event of 2147483647 data bytes" in p.stderr, p.stderr
+    # first event's length is damaged (read on from the next event: host/lcm_read.cpp); both end in exit 2
+    # with the damage on the last line, after the table and the files
+    for name, words in (("half.lcm", "nothing readable after it"),
+                        ("badlen.lcm", "at byte 0: an event of 2147483647 data bytes")):
+        out = tmp_path / (name + ".csv")
+        p = subprocess.run([str(CAL), str(tmp_path / name), "--out", str(out)], capture_output=True, text=True,
+                           timeout=300)
+        last = p.stderr.strip().splitlines()[-1]
+        assert p.returncode == 2 and "is damaged" in last and words in last, (name, p.returncode, p.stderr)
+        assert "model.M " in p.stdout and "model.M," in out.read_text(), (name, p.stdout)
     # outputs that cannot be written are errors, never "wrote"
     for opt in ("--out", "--json", "--series"):
         p, _ = calibrate(log, opt, "/dev/full")
