@@ -1,10 +1,11 @@
 #include "lcm_read.hpp"
 
+#include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <stdexcept>
 
 namespace tandem {
@@ -19,30 +20,50 @@ uint32_t be32(const uint8_t *p) { return (uint32_t)p[0] << 24 | (uint32_t)p[1] <
 
 LcmLogReader::LcmLogReader(const std::string &path)
 {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     struct stat st;
-    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-        throw std::runtime_error("'" + path + "' is a folder, not an LCM log");
-    }
-    std::ifstream f(path, std::ios::binary);
-    if (!f) {
+    if (fd < 0 || ::fstat(fd, &st) != 0) {
+        if (fd >= 0) {
+            ::close(fd);
+        }
         throw std::runtime_error("cannot read '" + path + "'");
     }
-    blob_.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-    if (f.bad()) {
-        throw std::runtime_error("cannot read '" + path + "'");
+    if (S_ISDIR(st.st_mode) || !S_ISREG(st.st_mode)) {
+        ::close(fd);
+        throw std::runtime_error("'" + path + "' is " + (S_ISDIR(st.st_mode) ? "a folder" : "not a file") +
+                                 ", not an LCM log");
+    }
+    size_ = (size_t)st.st_size;
+    if (size_ > 0) {
+        map_ = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+        if (map_ == MAP_FAILED) {
+            map_ = nullptr;
+            ::close(fd);
+            throw std::runtime_error("cannot read '" + path + "'");
+        }
+        ::madvise(map_, size_, MADV_SEQUENTIAL);
+        blob_ = (const uint8_t *)map_;
+    }
+    ::close(fd);
+}
+
+LcmLogReader::~LcmLogReader()
+{
+    if (map_) {
+        ::munmap(map_, size_);
     }
 }
 
 bool LcmLogReader::next(LcmEvent &ev)
 {
-    while (at_ < blob_.size()) {
-        const size_t left = blob_.size() - at_;
+    while (at_ < size_) {
+        const size_t left = size_ - at_;
         if (left < kHeader) {
             damage_.push_back({at_, "the file ends inside an event header (" + std::to_string(left) + " bytes left)"});
-            at_ = blob_.size();
+            at_ = size_;
             return false;
         }
-        const uint8_t *h = blob_.data() + at_;
+        const uint8_t *h = blob_ + at_;
         const uint32_t clen = be32(h + 20), dlen = be32(h + 24);
         std::string problem;
         if (be32(h) != kSync) {
@@ -54,6 +75,13 @@ bool LcmLogReader::next(LcmEvent &ev)
         } else if ((uint64_t)dlen > (uint64_t)(left - kHeader - clen)) {
             problem = "an event of " + std::to_string(dlen) + " data bytes where " +
                       std::to_string(left - kHeader - clen) + " are left (cut short, or its length is damaged)";
+        } else {
+            for (uint32_t k = 0; k < clen; ++k) {
+                if (h[kHeader + k] >= 0x80) {
+                    problem = "a channel name that is not text";
+                    break;
+                }
+            }
         }
         if (problem.empty()) {
             ev.timestamp = (int64_t)((uint64_t)be32(h + 12) << 32 | be32(h + 16));
@@ -65,19 +93,13 @@ bool LcmLogReader::next(LcmEvent &ev)
             return true;
         }
         const uint8_t sync[4] = {0xED, 0xA1, 0xDA, 0x01};
-        const uint8_t *nxt = nullptr;
-        for (size_t k = at_ + 1; k + 4 <= blob_.size(); ++k) {
-            if (std::memcmp(blob_.data() + k, sync, 4) == 0) {
-                nxt = blob_.data() + k;
-                break;
-            }
-        }
+        const uint8_t *nxt = (const uint8_t *)::memmem(blob_ + at_ + 1, size_ - at_ - 1, sync, 4);
         if (!nxt) {
             damage_.push_back({at_, problem + "; nothing readable after it"});
-            at_ = blob_.size();
+            at_ = size_;
             return false;
         }
-        const size_t skip = (size_t)(nxt - blob_.data()) - at_;
+        const size_t skip = (size_t)(nxt - blob_) - at_;
         damage_.push_back({at_, problem + "; " + std::to_string(skip) + " bytes skipped to the next event"});
         at_ += skip;
     }

@@ -26,8 +26,12 @@ struct LcmDamage {
 
 class LcmLogReader {
 public:
-    // the whole file; std::runtime_error when it cannot be read
+    // the whole file (mapped, not copied); std::runtime_error when it cannot be read
     explicit LcmLogReader(const std::string &path);
+    ~LcmLogReader();
+    LcmLogReader(const LcmLogReader &) = delete;
+    LcmLogReader &operator=(const LcmLogReader &) = delete;
+    size_t size() const { return size_; }
     // the next readable event; false at the end
     bool next(LcmEvent &ev);
     const std::vector<LcmDamage> &damage() const { return damage_; }
@@ -35,7 +39,9 @@ public:
     std::string damage_line() const;
 
 private:
-    std::vector<uint8_t> blob_;
+    const uint8_t *blob_ = nullptr;
+    size_t size_ = 0;
+    void *map_ = nullptr;  // the mapping, or null for an empty file
     size_t at_ = 0;
     std::vector<LcmDamage> damage_;
 };

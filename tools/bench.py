@@ -106,6 +106,10 @@ def main():
     import bench_calibration
     cal = bench_calibration.figures(BUILD, a.repeats)
 
+    print(f"log info on a 1 GiB log vs a plain lcm.EventLog loop ({a.repeats} interleaved repeats)...", flush=True)
+    import bench_log
+    lg = bench_log.figures(a.repeats)
+
     print("target images and the core on the emulated Cortex-M4 (QEMU -icount)...", flush=True)
     import bench_target
     tgt = bench_target.figures()
@@ -137,6 +141,8 @@ def main():
         *bench_calibration.table(cal),
         "",
         *bench_target.table(tgt),
+        "",
+        *bench_log.table(lg),
     ]
     text = "\n".join(lines)
     print()

@@ -29,7 +29,8 @@ import argparse
 import csv
 import io
 import json
-import statistics
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -55,36 +56,63 @@ def decoded(log):
     return out
 
 
-def channel_info(rows):
-    stamps = [ev.timestamp for ev, _, _ in rows]
-    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
-    med = statistics.median(gaps) if gaps else 0
-    t = rows[0][1]
-    return {"type": t.__name__ if t else "unknown", "count": len(rows), "bytes": sum(len(ev.data) for ev, _, _ in rows),
-            "first_s": stamps[0] * US, "last_s": stamps[-1] * US,
-            "rate_hz": (len(rows) - 1) / ((stamps[-1] - stamps[0]) * US) if len(rows) > 1 and stamps[-1] > stamps[0]
-            else None,
-            "largest_gap_s": max(gaps) * US if gaps else 0.0,
-            "gaps": sum(1 for g in gaps if med > 0 and g > 3 * med)}  # longer than three usual periods
+def scan(path):
+    """the header scan of build/host/tandem_lcm_scan (one pass in C++, nothing decoded), as a dict"""
+    exe = Path(os.environ.get("TANDEM_BUILD", lcmfile.ROOT / "build")) / "host" / "tandem_lcm_scan"
+    if not exe.exists():
+        raise SystemExit(f"log: {exe} is not built (./tandem build)")
+    p = subprocess.run([str(exe), path, "--keep", "TANDEM_PARAMS", "--keep", "TANDEM_EVENT"], capture_output=True,
+                       text=True)
+    if p.returncode != 0:
+        raise SystemExit("log: " + p.stderr.strip().removeprefix("tandem_lcm_scan: "))
+    return json.loads(p.stdout)
 
 
-def info(log, rows):
-    by = {}
-    for r in rows:
-        by.setdefault(r[0].channel, []).append(r)
-    res = {"log": log.path, "bytes": log.size, "events": len(log.events),
-           "channels": {ch: channel_info(rs) for ch, rs in sorted(by.items())},
-           "damage": [{"offset": d.offset, "what": d.what} for d in log.damage]}
-    params = [m for ev, t, m in rows if ev.channel == "TANDEM_PARAMS" and m is not None]
+def kept(path, channel, scanned, kinds):
+    """the decoded messages of a channel the scan kept the places of (those that decode)"""
+    out = []
+    with open(path, "rb") as f:
+        for offset, size in scanned["channels"].get(channel, {}).get("kept", []):
+            f.seek(offset)
+            data = f.read(size)
+            t = kinds.get(data[:8])
+            try:
+                out.append(t.decode(data))
+            except Exception:  # not the project's type, or a body that does not match it: left out
+                pass
+    return out
+
+
+def info(path):
+    """what the log holds: the scan's figures with the types named, the parameters and events decoded"""
+    sc = scan(path)
+    if not sc["events"]:
+        if sc["damage"] and sc["damage"][0]["offset"] == 0:
+            raise SystemExit(f"log: '{path}' is not an LCM log (no event at its start)")
+        raise SystemExit(f"log: nothing readable in '{path}'" + (f" ({sc['damage'][0]['what']})" if sc["damage"]
+                                                                 else " (the file is empty)"))
+    kinds = lcmfile.types()
+    chans = {}
+    for ch, c in sorted(sc["channels"].items()):
+        t = kinds.get(bytes.fromhex(c["fingerprint"]))
+        span = (c["last_us"] - c["first_us"]) * US
+        chans[ch] = {"type": t.__name__ if t else "unknown", "count": c["count"], "bytes": c["bytes"],
+                     "first_s": c["first_us"] * US, "last_s": c["last_us"] * US,
+                     "rate_hz": (c["count"] - 1) / span if c["count"] > 1 and span > 0 else None,
+                     "largest_gap_s": c["largest_gap_us"] * US, "gaps": c["gaps"]}
+        if c["other_types"]:
+            chans[ch]["other_types"] = c["other_types"]
+    res = {"log": path, "bytes": sc["bytes"], "events": sc["events"], "channels": chans, "damage": sc["damage"]}
+    params = kept(path, "TANDEM_PARAMS", sc, kinds)
     if params:
         p = dict(zip(params[0].names, params[0].values))
         res["parameters"] = {"count": len(p), "scenario": {k: v for k, v in p.items() if k.startswith("scenario.")}}
-    evs = [m for ev, t, m in rows if ev.channel == "TANDEM_EVENT" and m is not None]
+    evs = kept(path, "TANDEM_EVENT", sc, kinds)
     if evs:
-        kinds = {}
+        counts = {}
         for e in evs:
-            kinds[e.kind] = kinds.get(e.kind, 0) + 1
-        res["events_by_kind"] = kinds
+            counts[e.kind] = counts.get(e.kind, 0) + 1
+        res["events_by_kind"] = counts
         res["event_lines"] = [f"{e.utime * US:8.3f} s  {e.kind:<9} {e.text}" for e in evs[:40]]
     return res
 
@@ -95,7 +123,8 @@ def print_info(res):
     for ch, c in res["channels"].items():
         rate = f"{c['rate_hz']:.1f} Hz" if c["rate_hz"] else "-"
         print(f"  {ch:<14} {c['type']:<13} {c['count']:7d} {rate:>9} {c['first_s']:8.3f}s {c['last_s']:8.3f}s "
-              f"{c['gaps']:5d} {c['bytes']:9d}")
+              f"{c['gaps']:5d} {c['bytes']:9d}" + (f"  ({c['other_types']} of another type)" if "other_types" in c
+                                                  else ""))
     if "parameters" in res:
         sc = ", ".join(f"{k[9:]}={v:g}" for k, v in res["parameters"]["scenario"].items())
         print(f"  parameters: {res['parameters']['count']} ({sc})")
@@ -170,6 +199,10 @@ def main():
         ap.error(f"{a.what} needs a CHANNEL (./tandem log info LOG lists them)")
     if not Path(a.log).exists():
         raise SystemExit(f"log: no file '{a.log}'")
+    if a.what == "info":  # from the headers alone (a GiB log in seconds); the few summarised messages decoded
+        res = info(a.log)
+        print(json.dumps(res, indent=2)) if a.json else print_info(res)
+        return 0
     try:
         log = lcmfile.read(a.log)
     except (ValueError, OSError) as e:
@@ -178,10 +211,6 @@ def main():
     if not log.events:
         raise SystemExit(f"log: nothing readable in '{a.log}'" + (f" ({log.damage[0].what})" if log.damage else ""))
     damaged = 2 if log.damage else 0
-    if a.what == "info":
-        res = info(log, rows)
-        print(json.dumps(res, indent=2)) if a.json else print_info(res)
-        return 0
     if a.what == "plot":
         from tandem_tools import runplot
         folder = Path(a.out) if a.out else Path(a.log).resolve().parent

@@ -13,7 +13,6 @@ nothing if any row is wrong; it is refused while the controller follows a plan
 a value (named), 2 bad input, 3 no answer.
 """
 import argparse
-import csv
 import sys
 import time
 from decimal import Decimal, InvalidOperation
@@ -23,6 +22,7 @@ import cantools
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from can_tool import open_bus  # noqa: E402
+from tandem_tools import paramcsv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
@@ -33,10 +33,9 @@ MOVING = {"APPROACH", "GRASP", "MOVE", "INSERT", "RELEASE"}
 def schema():
     """params.csv's controller rows in the firmware table's order: {name: (index, row)}."""
     out = {}
-    with open(ROOT / "firmware" / "params" / "params.csv") as f:
-        for row in csv.DictReader(line for line in f if not line.startswith("#")):
-            if row["name"].startswith(("ctl.", "model.")):
-                out[row["name"]] = (len(out), row)
+    for row in paramcsv.rows():
+        if row["name"].startswith(("ctl.", "model.")):
+            out[row["name"]] = (len(out), row)
     return out
 
 

@@ -13,6 +13,7 @@ import sys
 import lcm
 import pytest
 
+from bench_log import plain_eventlog as lcm_counts  # events per channel by LCM's own reader
 from conftest import ROOT
 
 TOOL = [sys.executable, str(ROOT / "tools" / "log_tool.py")]
@@ -29,14 +30,6 @@ def run(tmp_path_factory):
     r = run_hil(d, "transport", "--bus", "inproc")
     assert r.rc == 0, r.out
     return r
-
-
-def lcm_counts(path):
-    """events per channel by LCM's own reader"""
-    counts = {}
-    for ev in lcm.EventLog(str(path), "r"):
-        counts[ev.channel] = counts.get(ev.channel, 0) + 1
-    return counts
 
 
 def test_info_counts_every_channel_as_lcm_reads_them_at_the_rates_of_the_run(run):
@@ -237,7 +230,7 @@ def test_plot_draws_the_run_with_the_controllers_modes_from_its_heartbeat(run, t
     lg.write_event(0, "OTHER", b"12345678x")
     lg.close()
     p = log_tool("plot", other)
-    assert p.returncode == 2 and "no TANDEM_TRUTH" in p.stderr
+    assert p.returncode == 2 and "neither TANDEM_TRUTH nor TANDEM_BUS" in p.stderr
 
 
 def test_a_hil_run_with_plot_leaves_its_log_and_its_picture_and_keeps_its_exit_code(tmp_path):

@@ -17,13 +17,14 @@ def _types_path():
 
 def decoders():
     _types_path()
-    from tandem import ctl_state_t, truth_t, can_frame_t, event_t, params_t  # noqa: E402
+    from tandem import ctl_state_t, truth_t, can_frame_t, event_t, params_t, bus_cycle_t  # noqa: E402
     return {
         "TANDEM_CTL": ctl_state_t,
         "TANDEM_TRUTH": truth_t,
         "TANDEM_CAN": can_frame_t,
         "TANDEM_EVENT": event_t,
         "TANDEM_PARAMS": params_t,
+        "TANDEM_BUS": bus_cycle_t,
     }
 
 

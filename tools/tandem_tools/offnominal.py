@@ -2,7 +2,6 @@
 params.csv's nominal values, the controller's nominal model, and what each
 parameter the calibration fits really is on it (from plant.*). Used by the
 calibration tests and the calibration benchmark."""
-import csv
 import math
 from pathlib import Path
 
@@ -25,11 +24,8 @@ def truth_values(p=None, base=None):
     """What each fitted parameter really is on a testbed (from plant.*): the
     TRUTH one (or `base` over params.csv's defaults) with p's changes:
     W = m_c + J / r^2, r = lead / 2 pi; M = payload + both pads."""
-    defaults = {}
-    with open(ROOT / "firmware" / "params" / "params.csv") as f:
-        for row in csv.DictReader(line for line in f if not line.startswith("#")):
-            defaults[row["name"]] = float(row["default"])
-    q = dict(defaults, **(TRUTH if base is None else base), **(p or {}))
+    from tandem_tools import paramcsv
+    q = dict(paramcsv.defaults(), **(TRUTH if base is None else base), **(p or {}))
     r = q["plant.lead"] / (2 * math.pi)
     W = q["plant.carriage_mass"] + q["plant.rotor_inertia"] / r ** 2
     return {"model.W1": W, "model.W2": W, "model.k1": q["plant.k1"], "model.k2": q["plant.k2"],

@@ -4,7 +4,10 @@ targets and the internal force against the set squeeze, the pad normal
 forces against what friction needs to hold the weight, the motor currents
 against their limit; the controller's modes (from its heartbeat on the bus)
 as bands behind every panel. Units on every axis. The controller's own trace
-(TANDEM_CTL: targets) is drawn where the log has it."""
+(TANDEM_CTL: targets) is drawn where the log has it. A bench's log (from
+./tandem can2lcm: no truth, only the bus) gets the picture the bus gives:
+positions, the controller's payload error and spring forces (telemetry),
+deflections, currents commanded and reported."""
 import matplotlib
 
 matplotlib.use("Agg")
@@ -40,8 +43,11 @@ def plot(log_path, out_png, title=None):
     from pathlib import Path
     db = cantools.database.load_file(str(Path(__file__).resolve().parents[2] / "firmware" / "proto" / "tandem.dbc"))
     msgs, _ = lcmlog.read(log_path)
+    if "TANDEM_TRUTH" not in msgs and "TANDEM_BUS" in msgs:
+        return plot_bus(msgs, out_png, title or str(log_path), modes(msgs.get("TANDEM_CAN", []), db))
     if "TANDEM_TRUTH" not in msgs:
-        raise ValueError(f"'{log_path}' has no TANDEM_TRUTH channel: not a HIL run's log")
+        raise ValueError(f"'{log_path}' has neither TANDEM_TRUTH nor TANDEM_BUS: not a HIL run's log, nor a bench's "
+                         "(./tandem can2lcm)")
     p = dict(zip(msgs["TANDEM_PARAMS"][0].names, msgs["TANDEM_PARAMS"][0].values)) if "TANDEM_PARAMS" in msgs else {}
     tr = lcmlog.table(msgs["TANDEM_TRUTH"])
     t = tr["utime"] * 1e-6
@@ -49,12 +55,7 @@ def plot(log_path, out_png, title=None):
     tc = ctl["utime"] * 1e-6 if ctl else None
     bands = modes(msgs.get("TANDEM_CAN", []), db)
 
-    fig, ax = plt.subplots(5, 1, figsize=(11, 13), sharex=True)
-    for a in ax:
-        for t0, t1, name in bands:
-            a.axvspan(t0, t1, color=MODE_COLORS.get(name, "white"), lw=0, zorder=0)
-    for t0, _, name in bands:
-        ax[0].annotate(name, (t0, 1.0), xycoords=("data", "axes fraction"), fontsize=7, va="bottom", rotation=0)
+    fig, ax = panels(5, bands)
 
     ax[0].plot(t, tr["x_m"] * 1e3, label="payload x_m (truth)")
     if ctl:
@@ -101,8 +102,52 @@ def plot(log_path, out_png, title=None):
     ax[4].set_xlabel("t [s]")
     ax[4].legend(loc="best", fontsize=7)
 
-    fig.suptitle(title or str(log_path), fontsize=10)
+    return save(fig, out_png, title or str(log_path))
+
+
+def panels(n, bands):
+    """n panels over one time axis, the modes as bands behind each, named on the first"""
+    fig, ax = plt.subplots(n, 1, figsize=(11, 2.6 * n), sharex=True)
+    for a in ax:
+        for t0, t1, name in bands:
+            a.axvspan(t0, t1, color=MODE_COLORS.get(name, "white"), lw=0, zorder=0)
+    for t0, _, name in bands:
+        ax[0].annotate(name, (t0, 1.0), xycoords=("data", "axes fraction"), fontsize=7, va="bottom", rotation=0)
+    return fig, ax
+
+
+def save(fig, out_png, title):
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(out_png, dpi=90)
     plt.close(fig)
     return out_png
+
+
+def plot_bus(msgs, out_png, title, bands):
+    """the picture of a bench run from the bus alone (TANDEM_BUS)"""
+    b = lcmlog.table(msgs["TANDEM_BUS"])
+    t = b["utime"] * 1e-6
+    fig, ax = panels(5, bands)
+    ax[0].plot(t, b["payload_pos"] * 1e3, label="payload (SENSORS)")
+    ax[0].plot(t, b["x1"] * 1e3, lw=0.8, label="hand 1 (encoder)")
+    ax[0].plot(t, b["x2"] * 1e3, lw=0.8, label="hand 2 (encoder)")
+    ax[0].set_ylabel("position [mm]")
+    ax[0].legend(loc="best", fontsize=8)
+    ax[1].step(t, b["payload_err"] * 1e6, where="post", color="C3")
+    ax[1].set_ylabel("payload error [um]\n(TELEMETRY, 100 Hz)")
+    ax[2].step(t, b["f1"], where="post", label="spring 1 force F1")
+    ax[2].step(t, b["f2"], where="post", label="spring 2 force F2")
+    ax[2].set_ylabel("force [N]\n(TELEMETRY)")
+    ax[2].legend(loc="best", fontsize=7)
+    ax[3].plot(t, b["defl1"] * 1e3, label="spring 1 deflection")
+    ax[3].plot(t, b["defl2"] * 1e3, label="spring 2 deflection")
+    ax[3].set_ylabel("deflection [mm]")
+    ax[3].legend(loc="best", fontsize=7)
+    for k in (1, 2):
+        ax[4].plot(t, b[f"cmd_i{k}"], lw=0.8, label=f"drive {k} commanded (DRIVE_CMD)")
+        ax[4].plot(t, b[f"i{k}"], "--", lw=0.8, label=f"drive {k} reported (DRIVE{k}_FB)")
+    ax[4].set_ylabel("current [A]")
+    ax[4].set_xlabel("t [s] (bus time)")
+    ax[4].legend(loc="best", fontsize=7, ncol=2)
+    return save(fig, out_png, title + " (from the bus)")

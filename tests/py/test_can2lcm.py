@@ -1,0 +1,98 @@
+"""./tandem can2lcm: a board's CAN traffic as Tandem LCM. Judged against the
+HIL's own log of the same run: its TANDEM_CAN channel decoded here with the
+DBC (cantools), cycle by cycle, must give the values can2lcm wrote."""
+import signal
+import subprocess
+import sys
+
+import cantools
+import pytest
+
+from conftest import ROOT, run_hil
+from tandem_tools import lcmlog
+
+DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
+TOOL = [sys.executable, str(ROOT / "tools" / "can2lcm.py")]
+M_PER_COUNT = 2.44140625e-6  # params.csv: model.enc_m_per_count
+
+
+def cycles_of(frames):
+    """[{message name: decoded signals}] per SYNC, from a log's TANDEM_CAN frames"""
+    out = []
+    for f in frames:
+        if f.id == 0x080:
+            out.append({"SYNC": DBC.decode_message(f.id, bytes(f.data[:f.dlc]))})
+        elif out and f.id in (0x181, 0x182, 0x190, 0x200):
+            m = DBC.get_message_by_frame_id(f.id)
+            out[-1][m.name] = m.decode(bytes(f.data[:f.dlc]), decode_choices=False)
+    return out
+
+
+def assert_cycles_equal(bus, ref):
+    assert len(bus) == len(ref), (len(bus), len(ref))
+    for k, (b, r) in enumerate(zip(bus, ref)):
+        assert b.counter == r["SYNC"]["counter"], k
+        assert b.seen == 15 and set(r) == {"SYNC", "DRIVE1_FB", "DRIVE2_FB", "SENSORS", "DRIVE_CMD"}, (k, b.seen)
+        s, c = r["SENSORS"], r["DRIVE_CMD"]
+        assert (b.defl1, b.defl2, b.payload_pos) == (s["defl1"], s["defl2"], s["payload_pos"]), k
+        assert (b.cmd_i1, b.cmd_i2, b.cmd_enable) == (c["current1"], c["current2"], c["enable1"] | c["enable2"] << 1), k
+        for i in (1, 2):
+            fb = r[f"DRIVE{i}_FB"]
+            assert getattr(b, f"enc{i}") == fb["enc_counts"] and getattr(b, f"i{i}") == fb["current"], (k, i)
+            assert getattr(b, f"x{i}") == pytest.approx(fb["enc_counts"] * M_PER_COUNT, abs=1e-15), (k, i)
+
+
+def test_a_capture_converts_to_one_bus_cycle_per_sync_with_the_values_the_dbc_gives(tmp_path):
+    r = run_hil(tmp_path, "transport")
+    assert r.rc == 0, r.out
+    out = tmp_path / "bus.lcm"
+    p = subprocess.run([*TOOL, "--capture", str(r.log), "--log", str(out)], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    hil, _ = lcmlog.read(r.log)
+    bus, _ = lcmlog.read(out)
+    assert_cycles_equal(bus["TANDEM_BUS"], cycles_of(hil["TANDEM_CAN"]))
+    assert len(bus["TANDEM_BUS"]) == r.report["cycles"]  # every cycle the report counts
+    # every frame, in order, with the direction the HIL logged (1: sent by the controller)
+    key = [(f.id, bytes(f.data[:f.dlc]), f.dir) for f in hil["TANDEM_CAN"]]
+    assert [(f.id, bytes(f.data[:f.dlc]), f.dir) for f in bus["TANDEM_CAN"]] == key
+    # the controller's modes as events, at the heartbeat that first said them: those of the HIL's own events
+    hil_modes = [e.text for e in hil["TANDEM_EVENT"] if e.kind == "mode"]
+    assert [e.text for e in bus["TANDEM_EVENT"] if e.kind == "mode"] == hil_modes
+    # and the bench picture is drawn from it
+    p = subprocess.run([sys.executable, str(ROOT / "tools" / "log_tool.py"), "plot", str(out), "--out",
+                        str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and (tmp_path / "bus.png").stat().st_size > 10000, p.stderr
+
+
+def test_can2lcm_live_on_a_hub_run_gives_the_sensor_and_command_values_of_the_hil_log(tmp_path, hub):
+    out = tmp_path / "bench.lcm"
+    c2l = subprocess.Popen([*TOOL, "--bus", f"hub:127.0.0.1:{hub}", "--log", str(out), "--quiet"],
+                           stderr=subprocess.PIPE, text=True)
+    assert "listening" in c2l.stderr.readline()
+    # real time, as a board runs: 5 frames a cycle at 1 kHz, which a Python listener keeps up with
+    r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")
+    c2l.send_signal(signal.SIGINT)
+    err = c2l.communicate(timeout=30)[1]
+    assert r.rc == 0, r.out
+    assert c2l.returncode == 0, err
+    hil, _ = lcmlog.read(r.log)
+    bus, _ = lcmlog.read(out)
+    assert_cycles_equal(bus["TANDEM_BUS"], cycles_of(hil["TANDEM_CAN"]))
+
+
+def test_bad_input_is_refused_in_one_line(tmp_path):
+    cut = tmp_path / "cut.log"
+    cut.write_text("(0.000000) can0 080#00\n(0.000100) can0 190#0102030405060708\n(0.000200) can0 18")
+    cases = [(["--capture", str(tmp_path / "none.log"), "--log", str(tmp_path / "o.lcm")], 2, "no file"),
+             (["--capture", str(cut)], 2, "needs --log"),
+             (["--capture", str(cut), "--log", "/dev/full/x.lcm"], 2, "cannot write"),
+             (["--bus", "hub:127.0.0.1:1", "--log", str(tmp_path / "o.lcm")], 2, "nothing answers"),
+             (["--bus", "nonsense", "--log", str(tmp_path / "o.lcm")], 2, "unknown bus"),
+             (["--capture", str(cut), "--log", str(tmp_path / "cut.lcm")], 2, "is damaged")]
+    for args, rc, words in cases:
+        p = subprocess.run([*TOOL, *args], capture_output=True, text=True, timeout=60)
+        assert p.returncode == rc and words in p.stderr and "Traceback" not in p.stderr, (args, p.returncode,
+                                                                                          p.stderr)
+    # the cut capture's readable part was still written
+    assert len(lcmlog.read(tmp_path / "cut.lcm")[0]["TANDEM_CAN"]) == 2
