@@ -14,6 +14,16 @@
         payload and target, tracking error, forces and the squeeze, pad
         normal forces against friction's need, currents against the limit,
         the controller's modes as bands
+  ./tandem log spy [--lcm-url URL]
+        lcm-spy (a window) with the project's types, so it decodes Tandem's
+        channels live (a run's --lcm-url, can2lcm); the Java types are built
+        on first use, and a JDK installed where none is
+  ./tandem log spy LOG
+        headless: every event of LOG decoded through lcm-spy's own type
+        database, counted per channel (exit 1 if any did not decode)
+  ./tandem log watch [--lcm-url URL] [--duration S] [--quiet-exit S] [--json-out F]
+        live LCM once a second: per channel the messages and their rate, the
+        latest values that say where the run is; every event as it comes
   ./tandem log mcap LOG [-o FILE]
         every channel as MCAP (JSON messages, a JSON Schema per type with the
         units as descriptions), which Foxglove and PlotJuggler open; the log's
@@ -180,12 +190,32 @@ def fmt(v):
     return str(v)
 
 
+def spy(a):
+    from tandem_tools import lcmjava
+    if not a.log:
+        lcmjava.spy(a.lcm_url)  # does not return
+    if not Path(a.log).is_file():
+        raise SystemExit(f"log: no file '{a.log}'")
+    lcmjava.build()
+    rc, out, err = lcmjava.decode_log(a.log)
+    if rc not in (0, 1):
+        raise SystemExit(f"log spy: the decoder failed: {err.strip().splitlines()[-1] if err.strip() else rc}")
+    print(f"  {'channel':<14} {'events':>8} {'decoded':>8}  type (lcm-spy's)")
+    for line in out.splitlines():
+        w = line.split()
+        if w[0] == "channel":
+            print(f"  {w[1]:<14} {w[2]:>8} {w[3]:>8}  {w[4]}")
+        elif w[0] == "total":
+            print(f"  {'total':<14} {w[1]:>8} {w[2]:>8}")
+    return rc
+
+
 def main():
     ap = argparse.ArgumentParser(prog="./tandem log", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("what", choices=["info", "show", "csv", "plot", "mcap"])
-    ap.add_argument("log")
+    ap.add_argument("what", choices=["info", "show", "csv", "plot", "mcap", "spy", "watch"])
+    ap.add_argument("log", nargs="?")
     ap.add_argument("channel", nargs="?")
     ap.add_argument("--json", action="store_true", help="info: as JSON")
     ap.add_argument("--fields", help="show, csv: these fields only (comma-separated)")
@@ -194,7 +224,22 @@ def main():
     ap.add_argument("--limit", type=int, default=50, help="show: at most this many rows (50; 0: all)")
     ap.add_argument("-o", "--out", help="csv: write here instead of stdout; mcap: the file (LOG with .mcap); "
                     "plot: the folder (the log's)")
+    ap.add_argument("--lcm-url", help="spy, watch: listen here (default: LCM's own)")
+    ap.add_argument("--duration", type=float, help="watch: stop after this many seconds")
+    ap.add_argument("--quiet-exit", type=float, help="watch: stop once nothing has come for this many seconds")
+    ap.add_argument("--json-out", help="watch: write {channel: messages heard} here at the end")
     a = ap.parse_args()
+    if a.what == "spy":
+        return spy(a)
+    if a.what == "watch":
+        from tandem_tools import lcmwatch
+        for opt in ("duration", "quiet_exit"):
+            if getattr(a, opt) is not None and not getattr(a, opt) > 0:
+                ap.error(f"--{opt.replace('_', '-')} takes a positive number of seconds")
+        lcmwatch.watch(a.lcm_url, a.duration, a.quiet_exit, a.json_out)
+        return 0
+    if not a.log:
+        ap.error(f"{a.what} needs a LOG")
     if a.what in ("show", "csv") and not a.channel:
         ap.error(f"{a.what} needs a CHANNEL (./tandem log info LOG lists them)")
     if not Path(a.log).exists():

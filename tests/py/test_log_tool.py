@@ -6,6 +6,7 @@ place instead of a crash (the cases issue 11 lists: an event length set to
 import csv
 import io
 import json
+import re
 import struct
 import subprocess
 import sys
@@ -269,7 +270,8 @@ def test_a_realtime_run_publishes_its_log_live_on_lcm_udpm_over_loopback(tmp_pat
     url = "udpm://239.255.76.67:7667?ttl=0"
     heard, log = tmp_path / "heard.json", tmp_path / "run.lcm"
     script = (f"ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
-              f"{sys.executable} {ROOT / 'tests' / 'py' / 'lcm_listen.py'} '{url}' {heard} 2 60 & "
+              f"{sys.executable} {ROOT / 'tools' / 'log_tool.py'} watch --lcm-url '{url}' --json-out {heard} "
+              f"--quiet-exit 2 --duration 60 > {tmp_path / 'watch.txt'} & "
               f"while [ ! -e {heard}.ready ]; do sleep 0.05; done; "
               f"{HIL} run {SCENARIOS / 'grasp.scn'} --bus inproc --realtime --quiet --lcm-url '{url}' --log {log}; "
               f"rc=$?; wait; exit $rc")
@@ -280,3 +282,8 @@ def test_a_realtime_run_publishes_its_log_live_on_lcm_udpm_over_loopback(tmp_pat
     for ch, n in logged.items():
         # the same messages, live; a loaded machine may lose a few datagrams of the 1 kHz channels
         assert got[ch] >= (n if n < 100 else 0.98 * n), (ch, got[ch], n)
+    # ./tandem log watch said where the run was as it went: the modes as they came, rates near 1 kHz
+    shown = (tmp_path / "watch.txt").read_text()
+    assert "controller mode HOLD" in shown and "mode=HOLD" in shown, shown
+    rates = [float(m) for m in re.findall(r"TANDEM_TRUTH\s+\d+\s+([\d.]+) Hz", shown)]
+    assert rates and 900 < max(rates) < 1100, shown
