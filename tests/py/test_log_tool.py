@@ -49,6 +49,22 @@ def test_info_counts_every_channel_as_lcm_reads_them_at_the_rates_of_the_run(run
     assert res["events_by_kind"]["mode"] >= 4 and not res["damage"]
 
 
+@pytest.mark.parametrize("scenario", sorted(f.stem for f in (ROOT / "hil" / "scenarios").glob("*.scn")))
+def test_info_on_every_scenarios_log_gives_the_counts_and_rates_of_its_run(scenario, tmp_path):
+    from conftest import run_hil
+    r = run_hil(tmp_path, scenario)
+    assert r.report is not None, r.out
+    p = log_tool("info", r.log, "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    assert {ch: c["count"] for ch, c in res["channels"].items()} == lcm_counts(r.log)
+    truth = res["channels"]["TANDEM_TRUTH"]
+    # one truth sample per control cycle the report counts, at the 1 kHz period, no gap (lock-step)
+    assert truth["count"] == r.report["cycles"] and truth["gaps"] == 0
+    assert truth["rate_hz"] == pytest.approx(1000.0, rel=1e-3)
+    assert res["parameters"]["count"] > 50 and not res["damage"]
+
+
 def test_csv_holds_every_sample_with_units_in_its_header(run, tmp_path):
     out = tmp_path / "truth.csv"
     p = log_tool("csv", run.log, "TANDEM_TRUTH", "-o", out)
