@@ -3,10 +3,13 @@
 // controller in lock-step (or paced in real time) and judging the run from the
 // outside: the plant's truth, the bus traffic and the parameters.
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 
@@ -106,6 +109,64 @@ int replay(int argc, char **argv, const std::string &fw_dir)
     return replay_main(ro);
 }
 
+// whether a file can be written, trying it without harm: a file that is there is not touched (only
+// its permission asked), a new one is made and removed again, a device (/dev/full) is written a byte
+bool writable(const std::string &path)
+{
+    struct stat st;
+    errno = 0;
+    if (stat(path.c_str(), &st) == 0) {
+        if (S_ISDIR(st.st_mode)) {
+            errno = EISDIR;
+            return false;
+        }
+        if (S_ISREG(st.st_mode)) {
+            return access(path.c_str(), W_OK) == 0;
+        }
+        std::ofstream f(path, std::ios::app);
+        f << "\n";
+        f.flush();
+        return (bool)f;
+    }
+    std::ofstream f(path);
+    f << "\n";
+    f.flush();
+    const bool ok = (bool)f;
+    f.close();
+    if (ok) {
+        std::remove(path.c_str());
+    }
+    return ok;
+}
+
+// what can be known bad before a run is refused before it (exit 2, nothing lost): the bus named, the
+// firmware that a process bus starts, and the report and log files, which are written once here (an
+// writable() check) so that a path that cannot be written (a folder, /dev/full) fails now, not at the end
+void check_run_options(const RunOptions &o)
+{
+    if (o.bus.rfind("hub:", 0) == 0) {
+        const std::string rest = o.bus.substr(4);
+        const auto colon = rest.rfind(':');
+        if (colon == std::string::npos || colon == 0) {
+            throw BadInput{"--bus", "--bus '" + o.bus + "' wants hub:HOST:PORT"};
+        }
+        cli::parse_integer(rest.substr(colon + 1), "--bus " + o.bus + ": the port", 1, 65535);
+    } else if (o.bus != "inproc" && o.bus != "hub" && !(o.bus.rfind("socketcan:", 0) == 0 && o.bus.size() > 10)) {
+        throw BadInput{"--bus", "unknown --bus '" + o.bus + "' (want inproc, hub, hub:HOST:PORT or socketcan:IF)"};
+    }
+    const std::string fw = o.firmware_dir + "/tandem_fw_" + o.numeric + (o.bus == "inproc" ? ".so" : "");
+    if (access(fw.c_str(), o.bus == "inproc" ? R_OK : X_OK) != 0) {
+        throw BadInput{"--firmware-dir", "no firmware '" + fw + "' (" + std::strerror(errno) +
+                                             "): --firmware-dir names the folder of the tandem_fw_* builds"};
+    }
+    for (const auto &out : {std::make_pair(o.report, "--report"), std::make_pair(o.log, "--log")}) {
+        if (!out.first.empty() && !writable(out.first)) {
+            throw BadInput{out.second, std::string(out.second) + ": cannot write '" + out.first + "'" +
+                                           (errno ? std::string(" (") + std::strerror(errno) + ")" : "")};
+        }
+    }
+}
+
 int run(int argc, char **argv, const std::string &fw_dir)
 {
     RunOptions o;
@@ -168,6 +229,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
         }
     }
     for (auto &kv : sets) {
+        check_scenario_key(*sc.kind, kv.first, "--set " + kv.first + ": ");
         try {
             params.set(kv.first, kv.second);
         } catch (const ParamError &e) {
@@ -181,6 +243,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
         throw BadInput{"scenario.transition", "scenario.transition must be at most half of scenario.duration"};
     }
     params.resolve_model(o.model_nominal);
+    check_run_options(o);
     const Derived derived = derive_scenario(params, sc.kind->name(), sc.checks);
     Runner r(o, params, sc);
     r.derived = derived.lines;

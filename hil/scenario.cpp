@@ -60,6 +60,22 @@ static std::string joined(const std::vector<std::string> &v)
     return s;
 }
 
+void check_scenario_key(const Kind &kind, const std::string &key, const std::string &where)
+{
+    if (key.rfind("scenario.", 0) != 0 || key == "scenario.kill_at") {
+        return;
+    }
+    const auto used = kind.scenario_keys();
+    if (std::find(used.begin(), used.end(), key.substr(9)) == used.end()) {
+        std::vector<std::string> full;
+        for (const auto &u : used) {
+            full.push_back("scenario." + u);
+        }
+        throw BadInput{key, where + "kind '" + kind.name() + "' does not use '" + key + "' (it uses: " +
+                                (full.empty() ? std::string("none") : joined(full)) + "; and scenario.kill_at)"};
+    }
+}
+
 Scenario load_scenario(const std::string &path, Params &params)
 {
     std::ifstream f(path);
@@ -73,6 +89,7 @@ Scenario load_scenario(const std::string &path, Params &params)
     }
     std::map<std::string, int> seen;  // key -> line
     std::map<std::string, int> check_line;
+    std::map<std::string, int> scenario_line;
     std::string line;
     for (int n = 1; std::getline(f, line); ++n) {
         const auto hash = line.find('#');
@@ -110,6 +127,9 @@ Scenario load_scenario(const std::string &path, Params &params)
             sc.checks[key.substr(6)] = v;
             check_line[key.substr(6)] = n;
         } else {
+            if (key.rfind("scenario.", 0) == 0) {
+                scenario_line[key] = n;
+            }
             try {
                 params.set(key, value);
             } catch (const ParamError &e) {
@@ -119,6 +139,9 @@ Scenario load_scenario(const std::string &path, Params &params)
     }
     if (!sc.kind) {
         throw BadInput{"kind", path + ": no 'kind = ...' line"};
+    }
+    for (const auto &kv : scenario_line) {
+        check_scenario_key(*sc.kind, kv.first, path + ":" + std::to_string(kv.second) + ": ");
     }
     const auto want = sc.kind->check_keys();
     for (const auto &kv : sc.checks) {

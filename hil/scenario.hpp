@@ -63,6 +63,9 @@ public:
     virtual std::string name() const = 0;
     // the check.* keys (without "check.") this kind judges with
     virtual std::vector<std::string> check_keys() const = 0;
+    // the scenario.* keys (without "scenario.") this kind uses; setting another is an error, not a
+    // quantity silently ignored (scenario.kill_at applies to every kind)
+    virtual std::vector<std::string> scenario_keys() const = 0;
     // The action, once the payload has rested on friction alone at rest_x;
     // returns how long the scenario runs from then on (s).
     virtual double act(Host &host, const Params &p, double rest_x) const = 0;
@@ -88,7 +91,10 @@ struct Scenario {
 // Read a scenario file: "key = value" lines; keys are kind, description, any
 // parameter of the schema (set into params), or check.* tolerances. Throws
 // BadInput with file:line for an unknown, repeated or malformed key, a
-// missing or non-finite tolerance, or no kind.
+// missing or non-finite tolerance, a scenario.* quantity the kind does not use, or no kind.
 Scenario load_scenario(const std::string &path, Params &params);
+
+// BadInput (the message starting with where) unless key is not a scenario.* key or one the kind uses
+void check_scenario_key(const Kind &kind, const std::string &key, const std::string &where);
 
 }  // namespace tandem

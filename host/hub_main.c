@@ -16,7 +16,13 @@ int main(int argc, char **argv)
     int port = 29536;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--port") && i + 1 < argc) {
-            port = atoi(argv[++i]);
+            char *end = NULL;
+            const long v = strtol(argv[++i], &end, 10);
+            if (!*argv[i] || *end || v < 0 || v > 65535) {
+                fprintf(stderr, "tandem_hub: --port takes 0-65535 (0: any free port), not '%s'\n", argv[i]);
+                return 2;
+            }
+            port = (int)v;
         } else if (!strcmp(argv[i], "--host") && i + 1 < argc) {
             host = argv[++i];
         } else {

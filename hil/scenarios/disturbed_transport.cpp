@@ -13,6 +13,7 @@ namespace {
 class DisturbedTransport : public Kind {
 public:
     std::string name() const override { return "disturbed-transport"; }
+    std::vector<std::string> scenario_keys() const override { return {"distance", "disturbance", "duration", "transition"}; }
     std::vector<std::string> check_keys() const override
     {
         return {"settle_rel", "settle_filter_samples", "noise_band_factor", "residual_rel", "settle_window_s", "tracking_from_s", "max_tracking_error_m",

@@ -16,6 +16,7 @@ namespace {
 class Drop : public Kind {
 public:
     std::string name() const override { return "drop"; }
+    std::vector<std::string> scenario_keys() const override { return {"mu_drop"}; }
     std::vector<std::string> check_keys() const override { return {}; }
     bool loses_grasp() const override { return true; }
     double act(Host &host, const Params &p, double) const override

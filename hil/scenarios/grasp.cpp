@@ -12,6 +12,7 @@ class Grasp : public Kind {
 public:
     std::string name() const override { return "grasp"; }
     std::vector<std::string> check_keys() const override { return {"internal_force_rel", "creep_m"}; }
+    std::vector<std::string> scenario_keys() const override { return {}; }
     double act(Host &host, const Params &, double) const override
     {
         host.event("scenario", "hold the grasp");

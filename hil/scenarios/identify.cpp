@@ -66,6 +66,7 @@ Event event_at(const Params &p, double base, int n)
 class Identify : public Kind {
 public:
     std::string name() const override { return "identify"; }
+    std::vector<std::string> scenario_keys() const override { return {"excitation", "hold", "squeeze_up"}; }
     std::vector<std::string> check_keys() const override { return {}; }
     double act(Host &host, const Params &p, double) const override
     {

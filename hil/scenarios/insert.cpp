@@ -31,6 +31,7 @@ double slow_duration(const Params &p) { return std::max(0.2, (kGap + press(p)) /
 class Insert : public Kind {
 public:
     std::string name() const override { return "insert"; }
+    std::vector<std::string> scenario_keys() const override { return {"duration", "transition", "force", "hold"}; }
     std::vector<std::string> check_keys() const override { return {"contact_force_rel"}; }
     double act(Host &host, const Params &p, double rest_x) const override
     {

@@ -13,6 +13,7 @@ namespace {
 class StepForce : public Kind {
 public:
     std::string name() const override { return "step-force"; }
+    std::vector<std::string> scenario_keys() const override { return {"force", "hold"}; }
     std::vector<std::string> check_keys() const override { return {"deviation_rel", "deflection_rel"}; }
     double act(Host &host, const Params &p, double) const override
     {

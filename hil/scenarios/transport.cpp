@@ -10,6 +10,7 @@ class Transport : public Kind {
 public:
     std::string name() const override { return "transport"; }
     std::vector<std::string> check_keys() const override { return {"max_tracking_error_m", "internal_force_rel"}; }
+    std::vector<std::string> scenario_keys() const override { return {"distance", "duration", "transition"}; }
     double act(Host &host, const Params &p, double) const override
     {
         host.move(p.get("scenario.distance"), false);

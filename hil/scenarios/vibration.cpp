@@ -13,6 +13,7 @@ class Vibration : public Kind {
 public:
     std::string name() const override { return "vibration"; }
     std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples", "noise_band_factor", "residual_rel"}; }
+    std::vector<std::string> scenario_keys() const override { return {"disturbance"}; }
     double act(Host &host, const Params &p, double) const override
     {
         const double d = p.get("scenario.disturbance");
