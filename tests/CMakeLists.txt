@@ -8,6 +8,12 @@ foreach(numeric float fixed)
   gtest_discover_tests(test_core_${numeric} TEST_PREFIX "${numeric}." DISCOVERY_TIMEOUT 30)
 endforeach()
 
+foreach(numeric float fixed)
+  add_executable(test_app_${numeric} unit/test_app_rails.cpp)
+  target_link_libraries(test_app_${numeric} PRIVATE tandem_app_${numeric} GTest::gtest_main)
+  gtest_discover_tests(test_app_${numeric} TEST_PREFIX "${numeric}." DISCOVERY_TIMEOUT 30)
+endforeach()
+
 add_executable(test_host unit/test_host.cpp)
 target_link_libraries(test_host PRIVATE tandem_host tandem_port_linux tandem_app_float GTest::gtest_main)
 gtest_discover_tests(test_host TEST_PREFIX "host." DISCOVERY_TIMEOUT 30)

@@ -27,6 +27,7 @@ _Static_assert(CTL_FAULT_PAYLOAD_LOST == TANDEM_PROTO_HB_CTRL_FAULT_PAYLOAD_LOST
 _Static_assert(CTL_FAULT_DEFLECTION == TANDEM_PROTO_HB_CTRL_FAULT_DEFLECTION_LIMIT_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_INPUT_TIMEOUT == TANDEM_PROTO_HB_CTRL_FAULT_INPUT_TIMEOUT_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_DRIVE == TANDEM_PROTO_HB_CTRL_FAULT_DRIVE_CHOICE, "DBC fault table");
+_Static_assert(CTL_FAULT_NUMERIC == TANDEM_PROTO_HB_CTRL_FAULT_NUMERIC_CHOICE, "DBC fault table");
 
 /* a wire integer clamped to a signed 16-bit signal */
 static int16_t sat16(int32_t v) { return (int16_t)(v > INT16_MAX ? INT16_MAX : (v < INT16_MIN ? INT16_MIN : v)); }

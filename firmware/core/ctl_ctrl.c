@@ -62,11 +62,17 @@ static void sense(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_
 /* stage 2: the observers start over while the drives are off */
 static void restart_estimates(ctl_ctrl_state_t *st, const ctl_meas_t *m)
 {
-    if (st->mode == CTL_MODE_IDLE || st->mode == CTL_MODE_FAULT || st->cycle == 1) {
+    if (st->mode == CTL_MODE_IDLE || st->mode == CTL_MODE_FAULT || st->cycle == 1 || st->restart) {
         ctl_obs_reset(&st->obs_m, m->xm);
         ctl_obs_reset(&st->obs_arm[0], m->x[0]);
         ctl_obs_reset(&st->obs_arm[1], m->x[1]);
         st->u_prev[0] = st->u_prev[1] = num_zero();
+        if (st->restart && st->mode == CTL_MODE_SAFE_HOLD) {
+            /* the hold taken at the fault came from the estimates that went bad: hold where the encoders are */
+            st->x_hold[0] = m->x[0];
+            st->x_hold[1] = m->x[1];
+        }
+        st->restart = false;
     }
 }
 
@@ -348,6 +354,16 @@ static void servo(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, bool enabl
     for (int i = 0; i < 2; ++i) {
         num_t amps = num_mul(u[i], cfg->inv_force_per_amp);
         num_t lim = cfg->current_limit;
+#if !CTL_FIXED
+        if (!(amps - amps == (num_t)0)) {
+            /* NaN or infinite (float only; the fixed build saturates): clamped, a NaN would become a rail
+             * (full reverse). No current this cycle, and a fault: SAFE_HOLD while holding, on estimates
+             * started over from the next measurement */
+            amps = num_zero();
+            ctl_ctrl_fault(st, CTL_FAULT_NUMERIC);
+            st->restart = true;
+        }
+#endif
         out->saturated[i] = amps > lim || amps < num_neg(lim);
         amps = enable ? num_clamp(amps, num_neg(lim), lim) : num_zero();
         out->current[i] = amps;

@@ -29,6 +29,7 @@ typedef enum {
     CTL_FAULT_DEFLECTION = 2,     /* a tip deflection beyond ctl.fault_defl */
     CTL_FAULT_INPUT_TIMEOUT = 3,  /* incomplete input sets for ctl.sensor_timeout cycles */
     CTL_FAULT_DRIVE = 4,          /* a drive reports a fault or a command timeout */
+    CTL_FAULT_NUMERIC = 5,        /* the float build's command came out NaN or infinite */
 } ctl_fault_t;
 
 /* which limit a refused command would break (the pre-flight check) */
@@ -147,6 +148,7 @@ typedef struct {
     num_t F_last[2];              /* last spring forces measured (rides through a lost sensor frame) */
     num_t x_hold[2];              /* SAFE_HOLD: where each axis holds */
     bool releasing;               /* SAFE_HOLD: RELEASE requested, the squeeze ramps out */
+    bool restart;                 /* a non-finite command: the estimates start over from the next measurement */
     ctl_check_job_t job;          /* a requested move's grasp check, a slice per cycle */
     ctl_ctrl_tel_t tel;
 } ctl_ctrl_state_t;

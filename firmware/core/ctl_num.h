@@ -17,6 +17,24 @@
  *
  * The core code is written once against these helpers; tests hold the fixed
  * build against the float build.
+ *
+ * Each function, fixed build (the float build rounds as IEEE arithmetic does,
+ * to nearest, and does not saturate: its users clamp; costs on a 32-bit MCU):
+ *   function           rounding                 saturation                 cost
+ *   num_add, num_sub   exact                    at NUM_MIN / NUM_MAX       2 compares, 1 add
+ *   num_neg            exact                    INT64_MIN -> NUM_MAX       1 negate
+ *   num_mul            to nearest, once         beyond +-2^31              4 32x32 multiplies
+ *   num_div            toward zero              beyond +-2^31; x/0 = rail  1-4 64-bit divisions
+ *   num_div_int        toward zero              none needed                1 64-bit division
+ *   num_from_int       exact                    INT32_MIN -> NUM_MIN       1 shift
+ *   num_ratio          to nearest               none needed                1 64-bit division
+ *   num_from_decimal   to nearest               beyond +-2^31              1 64-bit division
+ *   num_to_int         halves away from zero    at the int32 rails         1 shift
+ *   num_to_nano        toward zero              at +-9e18                  2 multiplies
+ *   num_to_decimal     halves away from zero    at the int32 rails         1 num_mul
+ *   num_sqrt           from above, last bit     0 for v <= 0               <= 60 num_div (configuration)
+ *   num_exp_neg        16-term series           x in [0, 4]                ~30 num_mul (configuration)
+ * No input makes INT64_MIN: NUM_MIN = -INT64_MAX, so every value negates.
  */
 #ifndef CTL_NUM_H
 #define CTL_NUM_H
@@ -43,6 +61,9 @@ static inline num_t num_sat_(uint64_t mag, bool neg)
     return neg ? -(num_t)mag : (num_t)mag;
 }
 
+/* |a| as an unsigned magnitude, defined for every int64 (INT64_MIN too). */
+static inline uint64_t num_mag_(num_t a) { return a < 0 ? (uint64_t)0 - (uint64_t)a : (uint64_t)a; }
+
 /* a + b, saturating. */
 static inline num_t num_add(num_t a, num_t b)
 {
@@ -55,8 +76,9 @@ static inline num_t num_add(num_t a, num_t b)
     return a + b;
 }
 
-/* -a (saturates INT64_MIN, which never occurs since NUM_MIN = -INT64_MAX). */
-static inline num_t num_neg(num_t a) { return -a; }
+/* -a; INT64_MIN, outside the range (NUM_MIN = -INT64_MAX) and made by no
+ * constructor, would give NUM_MAX. */
+static inline num_t num_neg(num_t a) { return a == INT64_MIN ? NUM_MAX : -a; }
 
 /* a - b, saturating. */
 static inline num_t num_sub(num_t a, num_t b) { return num_add(a, num_neg(b)); }
@@ -66,8 +88,7 @@ static inline num_t num_sub(num_t a, num_t b) { return num_add(a, num_neg(b)); }
 static inline num_t num_mul(num_t a, num_t b)
 {
     bool neg = (a < 0) != (b < 0);
-    uint64_t ua = a < 0 ? (uint64_t)(-a) : (uint64_t)a;
-    uint64_t ub = b < 0 ? (uint64_t)(-b) : (uint64_t)b;
+    uint64_t ua = num_mag_(a), ub = num_mag_(b);
     uint64_t a_hi = ua >> 32, a_lo = ua & 0xFFFFFFFFu;
     uint64_t b_hi = ub >> 32, b_lo = ub & 0xFFFFFFFFu;
     uint64_t ll = a_lo * b_lo;
@@ -96,8 +117,7 @@ static inline num_t num_mul(num_t a, num_t b)
 static inline num_t num_div(num_t a, num_t b)
 {
     bool neg = (a < 0) != (b < 0);
-    uint64_t ua = a < 0 ? (uint64_t)(-a) : (uint64_t)a;
-    uint64_t ub = b < 0 ? (uint64_t)(-b) : (uint64_t)b;
+    uint64_t ua = num_mag_(a), ub = num_mag_(b);
     if (ub == 0) {
         return neg ? NUM_MIN : NUM_MAX;
     }
@@ -121,14 +141,18 @@ static inline num_t num_div(num_t a, num_t b)
 
 /* a / k for an integer k != 0: num_div(a, num_from_int(k)) in one machine
  * division (both truncate toward zero) */
-static inline num_t num_div_int(num_t a, int32_t k) { return a / k; }
+static inline num_t num_div_int(num_t a, int32_t k) { return k == -1 ? num_neg(a) : a / k; }
 
-/* integer n as num. */
-static inline num_t num_from_int(int32_t n) { return (num_t)n * ((num_t)1 << 32); }
+/* integer n as num; exact, except that INT32_MIN (whose product is INT64_MIN,
+ * outside the symmetric range) saturates to NUM_MIN. Cost: a shift. */
+static inline num_t num_from_int(int32_t n) { return n == INT32_MIN ? NUM_MIN : (num_t)n * ((num_t)1 << 32); }
 
 /* n / d, exact to the last bit (d > 0). */
 static inline num_t num_ratio(int32_t n, int32_t d)
 {
+    if (d == -1) {
+        return num_neg(num_from_int(n));
+    }
     int64_t num = (int64_t)n * ((int64_t)1 << 32);
     int64_t q = num / d;
     int64_t rem = num % d;
@@ -151,13 +175,14 @@ static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
             }
             scaled *= 10;
         }
-        return (num_t)scaled * ((num_t)1 << 32);
+        return scaled <= INT32_MIN ? NUM_MIN : (num_t)scaled * ((num_t)1 << 32);
     }
     int64_t den = 1;
     for (int i = 0; i < -exp10 && i < 18; ++i) {
         den *= 10;
     }
-    /* (m << 32) / den, rounded: |m| < 2^31 so m << 32 fits */
+    /* (m << 32) / den, rounded: |m| <= 2^31 so m << 32 fits (INT32_MIN gives INT64_MIN, and den >= 10
+     * brings it inside the range) */
     int64_t num = m * ((int64_t)1 << 32);
     int64_t q = num / den;
     int64_t rem = num % den;
@@ -171,7 +196,7 @@ static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
 static inline int64_t num_to_nano(num_t v)
 {
     bool neg = v < 0;
-    uint64_t u = neg ? (uint64_t)(-v) : (uint64_t)v;
+    uint64_t u = num_mag_(v);
     uint64_t ip = u >> 32, fp = u & 0xFFFFFFFFu;
     if (ip > 9000000000ull) {
         return neg ? -INT64_MAX : INT64_MAX;
@@ -180,10 +205,13 @@ static inline int64_t num_to_nano(num_t v)
     return neg ? -(int64_t)r : (int64_t)r;
 }
 
-/* round(v) as int32, saturating. */
+/* round(v) as int32 (halves away from zero), saturating at the int32 rails:
+ * NUM_MAX gives INT32_MAX (the rounding add used to overflow there). */
 static inline int32_t num_to_int(num_t v)
 {
-    int64_t r = (v >= 0) ? ((v + ((num_t)1 << 31)) >> 32) : -((-v + ((num_t)1 << 31)) >> 32);
+    const uint64_t mag = v >= 0 ? (uint64_t)v : v == INT64_MIN ? (uint64_t)INT64_MAX : (uint64_t)(-v);
+    const int64_t rounded = (int64_t)((mag >> 32) + ((mag >> 31) & 1u)); /* <= 2^31 */
+    const int64_t r = v >= 0 ? rounded : -rounded;
     if (r > INT32_MAX) {
         return INT32_MAX;
     }
@@ -232,6 +260,9 @@ static inline int64_t num_to_nano(num_t v)
 
 static inline int32_t num_to_int(num_t v)
 {
+    if (!(v == v)) {
+        return 0; /* NaN */
+    }
     if (v >= (num_t)2147483647.0) {
         return INT32_MAX;
     }

@@ -162,6 +162,15 @@ bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, n
         follow(st, &plan);
         return true;
     }
+    /* a move whose end lies outside the travel is refused at once: its check would find that only at
+     * the plan's end, after every slice before it */
+    const num_t x_end = num_add(x0, distance);
+    if (x_end < cfg->travel_min || x_end > cfg->travel_max) {
+        const bool low = x_end < cfg->travel_min;
+        *rep = (ctl_grasp_report_t){CTL_LIMIT_TRAVEL, x_end, low ? cfg->travel_min : cfg->travel_max,
+                                    cfg->move_duration};
+        return false;
+    }
     ctl_grasp_check_begin(&st->job, &plan, f_in, extra, false);
     st->job.active = true;
     st->job.insert = insert;

@@ -30,3 +30,46 @@ TEST(Num, fixed_point_saturates_instead_of_wrapping)
     EXPECT_EQ(num_div(num_one(), num_zero()), INT64_MAX);
 }
 #endif
+
+TEST(Num, the_int32_rails_convert_inside_the_range_and_back_in_both_builds)
+{
+    // INT32_MIN as an integer and as a decimal: -2^31, which the fixed build can hold only as NUM_MIN
+    // (INT64_MIN is outside its symmetric range); back to int32 both give INT32_MIN
+    EXPECT_NEAR(D(num_from_int(INT32_MIN)), -2147483648.0, 1e-9 * 2147483648.0);
+    EXPECT_NEAR(D(num_from_decimal(INT32_MIN, 0)), -2147483648.0, 1e-9 * 2147483648.0);
+    EXPECT_EQ(num_to_int(num_from_int(INT32_MIN)), INT32_MIN);
+    EXPECT_EQ(num_to_int(num_from_int(INT32_MAX)), INT32_MAX);
+    EXPECT_EQ(num_to_int(num_neg(num_from_int(INT32_MIN))), INT32_MAX);  // +2^31 saturates
+    // beyond the range: saturated, with the sign (float: the int32 rails of num_to_int)
+    EXPECT_EQ(num_to_int(num_from_decimal(INT32_MIN, 127)), INT32_MIN);
+    EXPECT_EQ(num_to_int(num_from_decimal(INT32_MAX, 127)), INT32_MAX);
+    EXPECT_EQ(num_to_int(num_from_decimal(INT32_MIN, 9)), INT32_MIN);
+    // far below the resolution: zero
+    EXPECT_EQ(num_to_int(num_from_decimal(INT32_MIN, -128)), 0);
+    EXPECT_EQ(num_to_int(num_from_decimal(INT32_MAX, -128)), 0);
+    // -2.147483648 m exactly representable to the format's resolution
+    EXPECT_NEAR(D(num_from_decimal(INT32_MIN, -9)), -2.147483648, CTL_FIXED ? 3e-10 : 3e-7);
+}
+
+#if CTL_FIXED
+TEST(Num, fixed_point_rails_stay_inside_the_symmetric_range)
+{
+    EXPECT_EQ(num_from_int(INT32_MIN), NUM_MIN);
+    EXPECT_EQ(num_from_decimal(INT32_MIN, 0), NUM_MIN);
+    EXPECT_EQ(num_to_int(NUM_MAX), INT32_MAX);  // the rounding add overflowed here: INT32_MIN came back
+    EXPECT_EQ(num_to_int(NUM_MIN), INT32_MIN);
+    EXPECT_EQ(num_neg(INT64_MIN), NUM_MAX);
+    EXPECT_EQ(num_mul(INT64_MIN, num_one()), NUM_MIN);
+    EXPECT_EQ(num_div(INT64_MIN, num_one()), NUM_MIN);
+    EXPECT_EQ(num_div_int(NUM_MIN, -1), NUM_MAX);
+    EXPECT_EQ(num_ratio(INT32_MIN, -1), NUM_MAX);
+}
+#else
+TEST(Num, float_num_to_int_takes_nan_to_zero_and_infinities_to_the_rails)
+{
+    const num_t inf = (num_t)1e30 * (num_t)1e30;
+    EXPECT_EQ(num_to_int(inf), INT32_MAX);
+    EXPECT_EQ(num_to_int(-inf), INT32_MIN);
+    EXPECT_EQ(num_to_int(inf - inf), 0);
+}
+#endif

@@ -185,26 +185,38 @@ TEST(Preflight, refuses_a_grasp_and_a_squeeze_change_that_cannot_hold)
     EXPECT_TRUE(ctl_ctrl_param_allowed(&good.cfg, &st, (uint32_t)ctl_param_find("ctl.f_in"), N(3), &rep));
 }
 
-TEST(SafeHold, a_fault_while_holding_keeps_both_axes_where_they_are_until_released)
+// the inputs of a grasp at rest: hands at +-(width/2) beyond zero deflection, springs at F_in = 8 N
+ctl_inputs_t grasped_at_rest()
 {
-    // the inputs below stand still whatever the controller commands (no plant here):
-    // without the disturbance observer's compensation the commands are then the law's own
-    Testbed s({{"ctl.dob", "0"}, {"ctl.friction_comp", "0"}});
-    ctl_ctrl_state_t st;
-    ctl_ctrl_init(&st);
-    // grasped at rest: hands at +-(width/2) beyond zero deflection, springs at F_in
     ctl_inputs_t in{};
     in.fresh_drive[0] = in.fresh_drive[1] = in.fresh_sensors = in.payload_present = true;
     in.defl[0] = N(8.0 / 800);
     in.defl[1] = N(-8.0 / 1200);
     in.enc[0] = 4096;
     in.enc[1] = -2731;
-    ctl_outputs_t out;
+    return in;
+}
+
+// a fresh controller put in HOLD on those inputs and stepped 300 cycles
+void hold_for_300_cycles(const Testbed &s, ctl_ctrl_state_t &st, const ctl_inputs_t &in, ctl_outputs_t &out)
+{
+    ctl_ctrl_init(&st);
     ctl_ctrl_step(&s.cfg, &st, &in, &out);
     st.mode = CTL_MODE_HOLD;
     for (int k = 0; k < 300; ++k) {
         ctl_ctrl_step(&s.cfg, &st, &in, &out);
     }
+}
+
+TEST(SafeHold, a_fault_while_holding_keeps_both_axes_where_they_are_until_released)
+{
+    // the inputs below stand still whatever the controller commands (no plant here):
+    // without the disturbance observer's compensation the commands are then the law's own
+    Testbed s({{"ctl.dob", "0"}, {"ctl.friction_comp", "0"}});
+    ctl_ctrl_state_t st;
+    ctl_inputs_t in = grasped_at_rest();
+    ctl_outputs_t out;
+    hold_for_300_cycles(s, st, in, out);
     const double x1 = D(st.obs_arm[0].x), x2 = D(st.obs_arm[1].x);
     // a deflection past ctl.fault_defl while holding: SAFE_HOLD, not FAULT, drives on
     in.defl[0] = N(0.019);
@@ -243,6 +255,36 @@ TEST(SafeHold, a_fault_while_holding_keeps_both_axes_where_they_are_until_releas
     EXPECT_LT(D(st.x_hold[0]), x1 - 0.01); /* backed off by the spring's 10 mm and more */
     EXPECT_GT(D(st.x_hold[1]), x2 + 0.0066);
 }
+
+#if !CTL_FIXED
+TEST(SafeHold, a_non_finite_command_gives_no_current_and_a_numeric_fault_then_the_payload_is_held)
+{
+    // the float build only: the fixed build saturates and has no NaN. Before, clamping turned a NaN
+    // command into the negative rail (full reverse) with the saturation flag false.
+    // (no plant here: the inputs stand still, so no disturbance compensation, as above)
+    Testbed s({{"ctl.dob", "0"}, {"ctl.friction_comp", "0"}});
+    ctl_ctrl_state_t st;
+    const ctl_inputs_t in = grasped_at_rest();
+    ctl_outputs_t out;
+    for (const num_t bad : {(num_t)NAN, (num_t)INFINITY, (num_t)-INFINITY}) {
+        hold_for_300_cycles(s, st, in, out);
+        st.obs_arm[0].x = bad;  // an arm's estimate gone bad: the law's command follows it
+        ctl_ctrl_step(&s.cfg, &st, &in, &out);
+        EXPECT_EQ(D(out.current[0]), 0.0) << bad;
+        EXPECT_EQ(st.fault, CTL_FAULT_NUMERIC);
+        EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
+        // the estimates start over from the measurements: the hold is where the encoders are, and it pushes
+        // against the spring again (F = k d = 8 N on axis 1)
+        for (int k = 0; k < 300; ++k) {
+            ctl_ctrl_step(&s.cfg, &st, &in, &out);
+        }
+        EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
+        EXPECT_TRUE(std::isfinite(D(out.current[0])) && out.enable[0]);
+        EXPECT_NEAR(D(out.current[0]) * kFpa, 8.0, 0.5) << bad;
+        EXPECT_NEAR(D(st.x_hold[0]), 4096 * 2.44140625e-6, 1e-9);
+    }
+}
+#endif
 
 TEST(SafeHold, a_fault_with_no_payload_held_turns_the_drives_off)
 {
