@@ -32,28 +32,37 @@ bool is_lcm(const std::string &path)
 int hex(char c) { return socketcand_hex_digit(c); }
 
 // "(1700000000.123456) vcan0 181#0011223344556677"
-bool parse_candump(const std::string &line, Frame &f)
+// a candump -l line: kFrame (into f), kForeign (a sound frame that is none of ours: an extended id, a
+// remote or an error frame, CAN FD), or kUnreadable
+enum LineKind { kFrame, kForeign, kUnreadable };
+
+LineKind parse_candump(const std::string &line, Frame &f)
 {
     double t;
-    char iface[32], rest[64];
-    if (std::sscanf(line.c_str(), " (%lf) %31s %63s", &t, iface, rest) != 3) {
-        return false;
+    char iface[32], rest[160];
+    if (std::sscanf(line.c_str(), " (%lf) %31s %159s", &t, iface, rest) != 3) {
+        return kUnreadable;
     }
     const char *hash = std::strchr(rest, '#');
-    if (!hash || hash == rest || hash - rest > 3 || std::strchr(hash + 1, 'R')) {
-        return false;  // an extended id or a remote frame is none of ours
+    if (!hash || hash == rest) {
+        return kUnreadable;
+    }
+    for (const char *p = rest; p < hash; ++p) {
+        if (hex(*p) < 0) {
+            return kUnreadable;
+        }
+    }
+    if (hash - rest != 3 || hash[1] == 'R' || hash[1] == '#') {
+        return kForeign;  // an extended id (8 digits, error frames among them), a remote frame, CAN FD
     }
     unsigned id = 0;
     for (const char *p = rest; p < hash; ++p) {
-        if (hex(*p) < 0) {
-            return false;
-        }
         id = id * 16 + (unsigned)hex(*p);
     }
     const char *d = hash + 1;
     const size_t n = std::strlen(d);
     if (n % 2 || n > 16) {
-        return false;
+        return kUnreadable;
     }
     f.t = t;
     f.id = id;
@@ -62,11 +71,11 @@ bool parse_candump(const std::string &line, Frame &f)
     for (size_t i = 0; i < n / 2; ++i) {
         const int hi = hex(d[2 * i]), lo = hex(d[2 * i + 1]);
         if (hi < 0 || lo < 0) {
-            return false;
+            return kUnreadable;
         }
         f.data[i] = (uint8_t)(hi * 16 + lo);
     }
-    return true;
+    return kFrame;
 }
 
 Recording read_candump(const std::string &path)
@@ -80,10 +89,10 @@ Recording read_candump(const std::string &path)
             continue;
         }
         Frame f;
-        if (parse_candump(line, f)) {
-            r.frames.push_back(f);
-        } else {
-            ++r.unreadable;
+        switch (parse_candump(line, f)) {
+        case kFrame: r.frames.push_back(f); break;
+        case kForeign: ++r.foreign; break;
+        case kUnreadable: ++r.unreadable; break;
         }
     }
     return r;

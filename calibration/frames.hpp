@@ -28,7 +28,8 @@ struct Recording {
     std::vector<Frame> frames;
     std::map<std::string, double> params;  // from TANDEM_PARAMS, when the log has them
     std::string kind;                      // "candump" or "lcm"
-    long unreadable = 0;                   // lines of a capture that were not frames
+    long unreadable = 0;                   // lines of a capture, or LCM frames, that could not be read
+    long foreign = 0;                      // sound frames that are none of ours (extended ids, remote, error)
     bool truncated = false;                // an LCM log damaged somewhere (cut short, or corrupt)
     std::string damage;                    // ... where first, as one line
 };

@@ -174,9 +174,13 @@ int main(int argc, char **argv)
         }
         char line[256];
         std::snprintf(line, sizeof line, "%zu frames (%s%s), %zu cycles; nominal values from %s", rec.frames.size(),
-                      rec.kind.c_str(), rec.unreadable ? (", " + std::to_string(rec.unreadable) + " unreadable lines").c_str() : "",
+                      rec.kind.c_str(), rec.unreadable ? (", " + std::to_string(rec.unreadable) + " unreadable").c_str() : "",
                       cyc.size(), nominal_from.c_str());
         say(line);
+        if (rec.foreign) {
+            say(std::to_string(rec.foreign) + " frames that are none of Tandem's (extended ids, remote, error frames) "
+                "skipped");
+        }
         so.m_per_count = nom["model.enc_m_per_count"];
         so.force_per_amp = nom["model.force_per_amp"];
         so.contact_defl = nom["ctl.contact_defl"];
@@ -277,8 +281,11 @@ int main(int argc, char **argv)
         }
         if (rec.truncated || rec.unreadable) {
             // the result above stands, but it is not that of the whole recording: say so last, and exit 2
-            std::fprintf(stderr, "tandem_calibrate: '%s' is damaged (%s): the fit used what could be read\n", log.c_str(),
-                         rec.truncated ? rec.damage.c_str() : (std::to_string(rec.unreadable) + " unreadable lines").c_str());
+            const std::string what = rec.truncated ? rec.damage
+                                                   : std::to_string(rec.unreadable) +
+                                                         (rec.kind == "lcm" ? " unreadable frames" : " unreadable lines");
+            std::fprintf(stderr, "tandem_calibrate: '%s' is damaged (%s): the fit used what could be read%s\n",
+                         log.c_str(), what.c_str(), all ? "" : ", and some parameters were not identified (above)");
             return 2;
         }
         return all ? 0 : 3;

@@ -50,7 +50,7 @@ int main(int argc, char **argv)
 {
     std::string path;
     std::set<std::string> keep;
-    long keep_max = 10000;
+    long keep_max = 0;  // 0: every one
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--keep" && i + 1 < argc) {
@@ -64,7 +64,7 @@ int main(int argc, char **argv)
         } else if (a == "-h" || a == "--help") {
             std::printf("tandem_lcm_scan LOG [--keep CHANNEL]... [--keep-max N]: per channel of an LCM log its count,\n"
                         "bytes, first and last time [us], type fingerprint, gaps; where the log is damaged; the byte\n"
-                        "offsets of the first N (10000) messages of each --keep channel. JSON on stdout.\n");
+                        "offsets of the first N (0: all, the default) messages of each --keep channel. JSON on stdout.\n");
             return 0;
         } else if (a.size() > 1 && a[0] == '-') {
             return usage(("unknown option " + a).c_str());
@@ -94,14 +94,18 @@ int main(int argc, char **argv)
                 c->first = e.timestamp;
                 c->fingerprint = fp;
             } else {
+                // the gaps between distinct times: a channel that carries bursts (TANDEM_CAN: several frames
+                // a cycle, one time) has its period between bursts, not the zeros within them
                 const int64_t g = e.timestamp - c->last;
-                c->gaps.push_back(g < 0 ? 0u : g > (int64_t)UINT32_MAX ? UINT32_MAX : (uint32_t)g);
+                if (g > 0) {
+                    c->gaps.push_back(g > (int64_t)UINT32_MAX ? UINT32_MAX : (uint32_t)g);
+                }
                 c->other_types += fp != c->fingerprint;
             }
             c->last = e.timestamp;
             ++c->count;
             c->bytes += e.size;
-            if (keep.count(e.channel) && (long)c->kept.size() < keep_max) {
+            if (keep.count(e.channel) && (keep_max == 0 || (long)c->kept.size() < keep_max)) {
                 c->kept.emplace_back(e.offset + 28 + e.channel.size(), e.size);  // past the header and the name
             }
         }
@@ -142,7 +146,8 @@ int main(int argc, char **argv)
                 o["kept"] = ch.kept;
             }
         }
-        std::printf("%s\n", j.dump().c_str());
+        // a name that is not UTF-8 (the log's path) is shown with replacement characters, not refused
+        std::printf("%s\n", j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
         return 0;
     } catch (const std::exception &e) {
         std::fprintf(stderr, "tandem_lcm_scan: %s\n", e.what());

@@ -26,6 +26,7 @@ import sys
 import time
 from pathlib import Path
 
+import can
 import cantools
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -56,12 +57,16 @@ class Converter:
             self.t0 = msg.timestamp
         utime = round((msg.timestamp - self.t0) * 1e6)
         out = []
+        if msg.is_error_frame:  # the bus's own signalling, not traffic: neither logged nor decoded (as live)
+            return out
         fr = self.types["TANDEM_CAN"]()
         fr.utime, fr.id, fr.dlc = utime, msg.arbitration_id, min(len(msg.data), 8)
         fr.data = bytes(msg.data[:8]).ljust(8, b"\0")
         fr.dir = 1 if msg.arbitration_id in self.ctrl_ids else 0
         out.append(("TANDEM_CAN", utime, fr))
         self.frames += 1
+        if msg.is_extended_id or msg.is_remote_frame:  # none of Tandem's (its ids are standard): raw only
+            return out
         try:
             m = self.db.get_message_by_frame_id(msg.arbitration_id)
             sig = m.decode(bytes(msg.data), decode_choices=False)
@@ -119,6 +124,10 @@ class Converter:
         return [("TANDEM_BUS", c.utime, c)]
 
 
+class WriteFailed(Exception):
+    pass
+
+
 class Sink:
     """an LCM log, or live LCM"""
 
@@ -127,9 +136,12 @@ class Sink:
         self.log = self.lc = None
         if log:
             try:
+                with open(log, "ab") as f:  # what lcm.EventLog finds only at its first write (/dev/full):
+                    f.write(b"\0")       # now, before any frame is taken (the log below starts it afresh)
+                    f.flush()
                 self.log = lcm.EventLog(log, "w", overwrite=True)
             except (IOError, OSError) as e:
-                raise SystemExit(f"can2lcm: cannot write '{log}': {e}")
+                raise SystemExit(f"can2lcm: cannot write '{log}': {getattr(e, 'strerror', None) or e}")
         else:
             try:
                 self.lc = lcm.LCM(url) if url else lcm.LCM()
@@ -137,11 +149,14 @@ class Sink:
                 raise SystemExit(f"can2lcm: cannot open LCM{' at ' + url if url else ''}: {e}")
 
     def put(self, items):
-        for ch, utime, m in items:
-            if self.log:
-                self.log.write_event(utime, ch, m.encode())
-            else:
-                self.lc.publish(ch, m.encode())
+        try:
+            for ch, utime, m in items:
+                if self.log:
+                    self.log.write_event(utime, ch, m.encode())
+                else:
+                    self.lc.publish(ch, m.encode())
+        except OSError as e:  # the disk filled, the file went away
+            raise WriteFailed(f"can2lcm: writing the log failed: {e.strerror or e}")
 
     def close(self):
         if self.log:
@@ -158,8 +173,8 @@ def m_per_count(path):
 def live(a, conv, sink):
     try:
         bus = open_bus(a.bus)
-    except ConnectionError as e:
-        raise SystemExit(f"can2lcm: {e}")
+    except (ConnectionError, OSError, can.CanError) as e:
+        raise SystemExit(f"can2lcm: cannot open {a.bus}: {e}")
     stop = []
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.append(1))
@@ -174,6 +189,8 @@ def live(a, conv, sink):
             if time.monotonic() > t_say and not a.quiet:
                 print(f"can2lcm: {conv.frames} frames, {conv.cycles} cycles", file=sys.stderr)
                 t_say += 5
+    except WriteFailed:
+        raise
     except Exception as e:  # the bus went away under us
         sink.put(conv.flush())
         sink.close()
@@ -200,28 +217,36 @@ def main():
     a = ap.parse_args()
     if a.capture and not a.log:
         ap.error("--capture needs --log FILE")
+    if a.capture and (a.duration is not None or a.lcm_url):
+        ap.error("--duration and --lcm-url are for a live --bus")
+    if a.log and a.lcm_url:
+        ap.error("--lcm-url publishes live instead of --log; give one of them")
     if a.duration is not None and not a.duration > 0:
         ap.error("--duration takes a positive number of seconds")
     conv = Converter(m_per_count(a.params))
     if a.capture:
-        frames, problems = frames_of(a.capture)
+        frames, problems = frames_of(a.capture, "can2lcm")
         if not frames:
             raise SystemExit(f"can2lcm: no frame could be read from '{a.capture}'" +
                              (f" ({problems[0]})" if problems else ""))
     sink = Sink(a.log, a.lcm_url)
-    if a.capture:
-        for msg in frames:
-            sink.put(conv.feed(msg))
-        sink.put(conv.flush())
-        rc = 0
-    else:
-        rc = live(a, conv, sink)
-        problems = []
-    sink.close()
+    try:
+        if a.capture:
+            for msg in frames:
+                sink.put(conv.feed(msg))
+            sink.put(conv.flush())
+            rc = 0
+        else:
+            rc = live(a, conv, sink)
+            problems = []
+    except WriteFailed as e:
+        raise SystemExit(f"{e} after {conv.frames} frames")
+    finally:
+        sink.close()
     print(f"can2lcm: {conv.frames} frames, {conv.cycles} cycles" + (f" to {a.log}" if a.log else " published"),
           file=sys.stderr)
     if problems:
-        print(f"can2lcm: '{a.capture}' is damaged {problems[0]}: the frames before it were converted",
+        print(f"can2lcm: '{a.capture}' is damaged {problems[0]}: the frames that could be read were converted",
               file=sys.stderr)
         return 2
     return rc

@@ -69,27 +69,29 @@ def lcm_frames(path):
     return out, [f"at byte {d.offset}: {d.what}" for d in log.damage]
 
 
-def frames_of(path):
+def frames_of(path, who="can decode"):
     """(messages, problems): a Tandem LCM log, or any capture python-can reads; what could be read, and where it
-    stopped being readable"""
+    stopped being readable. Bad input is a SystemExit naming `who`."""
     p = Path(path)
     if p.is_dir():
-        raise SystemExit(f"can decode: '{path}' is a folder, not a capture")
+        raise SystemExit(f"{who}: '{path}' is a folder, not a capture")
     if not p.exists():
-        raise SystemExit(f"can decode: no file '{path}'")
+        raise SystemExit(f"{who}: no file '{path}'")
+    if p.stat().st_size == 0:
+        raise SystemExit(f"{who}: '{path}' is empty")
     with open(p, "rb") as f:
         head = f.read(4)
     if head == bytes.fromhex("EDA1DA01"):
         try:
             return lcm_frames(p)
         except ValueError as e:
-            raise SystemExit(f"can decode: {e}")
+            raise SystemExit(f"{who}: {e}")
     try:
         reader = can.LogReader(str(p))
     except ValueError as e:  # an extension python-can has no reader for
-        raise SystemExit(f"can decode: {e} (a Tandem LCM log, or a capture: .log (candump -l), .asc, .blf, .csv)")
+        raise SystemExit(f"{who}: {e} (a Tandem LCM log, or a capture: .log (candump -l), .asc, .blf, .csv)")
     except Exception as e:  # a reader that fails on the file's first bytes (an empty .blf, ...)
-        raise SystemExit(f"can decode: '{path}' cannot be read as its extension says: {type(e).__name__}: {e}")
+        raise SystemExit(f"{who}: '{path}' cannot be read as its extension says: {type(e).__name__}: {e}")
     out, problems = [], []
     try:
         for msg in reader:

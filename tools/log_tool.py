@@ -98,7 +98,7 @@ def info(path):
     sc = scan(path)
     if not sc["events"]:
         if sc["damage"] and sc["damage"][0]["offset"] == 0:
-            raise SystemExit(f"log: '{path}' is not an LCM log (no event at its start)")
+            raise SystemExit(f"log: '{path}' " + lcmfile.what_starts(path))
         raise SystemExit(f"log: nothing readable in '{path}'" + (f" ({sc['damage'][0]['what']})" if sc["damage"]
                                                                  else " (the file is empty)"))
     kinds = lcmfile.types()
@@ -196,6 +196,10 @@ def spy(a):
         lcmjava.spy(a.lcm_url)  # does not return
     if not Path(a.log).is_file():
         raise SystemExit(f"log: no file '{a.log}'")
+    sc = scan(a.log)  # the damage, which lcm's Java reader would pass over without a word
+    if not sc["events"]:
+        raise SystemExit(f"log spy: nothing readable in '{a.log}'" +
+                         (f" ({sc['damage'][0]['what']})" if sc["damage"] else " (the file is empty)"))
     lcmjava.build()
     rc, out, err = lcmjava.decode_log(a.log)
     if rc not in (0, 1):
@@ -207,7 +211,10 @@ def spy(a):
             print(f"  {w[1]:<14} {w[2]:>8} {w[3]:>8}  {w[4]}")
         elif w[0] == "total":
             print(f"  {'total':<14} {w[1]:>8} {w[2]:>8}")
-    return rc
+    for d in sc["damage"]:
+        print(f"log spy: {a.log} is damaged at byte {d['offset']}: {d['what']} (lcm-spy's reader stops or skips "
+              "there; the counts above are what it read)", file=sys.stderr)
+    return 2 if sc["damage"] else rc
 
 
 def main():
@@ -229,6 +236,12 @@ def main():
     ap.add_argument("--quiet-exit", type=float, help="watch: stop once nothing has come for this many seconds")
     ap.add_argument("--json-out", help="watch: write {channel: messages heard} here at the end")
     a = ap.parse_args()
+    if a.what == "watch" and (a.log or a.channel):
+        ap.error("watch listens live and takes no LOG (./tandem log info LOG reads a file)")
+    if a.what == "spy" and a.log and a.lcm_url:
+        ap.error("spy LOG decodes a file; --lcm-url is for the live window (spy without a LOG)")
+    if a.what in ("info", "plot", "mcap", "spy") and a.channel:
+        ap.error(f"{a.what} takes no CHANNEL (only show and csv do)")
     if a.what == "spy":
         return spy(a)
     if a.what == "watch":

@@ -87,6 +87,9 @@ def test_bad_input_is_refused_in_one_line(tmp_path):
     cases = [(["--capture", str(tmp_path / "none.log"), "--log", str(tmp_path / "o.lcm")], 2, "no file"),
              (["--capture", str(cut)], 2, "needs --log"),
              (["--capture", str(cut), "--log", "/dev/full/x.lcm"], 2, "cannot write"),
+             (["--capture", str(cut), "--log", "/dev/full"], 2, "cannot write '/dev/full'"),
+             (["--capture", str(cut), "--log", str(tmp_path / "o.lcm"), "--duration", "3"], 2, "live --bus"),
+             (["--bus", "socketcan:nope0", "--log", str(tmp_path / "o.lcm")], 2, "cannot open socketcan:nope0"),
              (["--bus", "hub:127.0.0.1:1", "--log", str(tmp_path / "o.lcm")], 2, "nothing answers"),
              (["--bus", "nonsense", "--log", str(tmp_path / "o.lcm")], 2, "unknown bus"),
              (["--capture", str(cut), "--log", str(tmp_path / "cut.lcm")], 2, "is damaged")]
@@ -96,3 +99,17 @@ def test_bad_input_is_refused_in_one_line(tmp_path):
                                                                                           p.stderr)
     # the cut capture's readable part was still written
     assert len(lcmlog.read(tmp_path / "cut.lcm")[0]["TANDEM_CAN"]) == 2
+
+
+def test_any_heartbeat_value_an_extended_and_an_error_frame_are_taken_as_the_dbc_and_can_say(tmp_path):
+    # HB_CTRL's state and fault are bytes (0-255 in the DBC); an extended id 0x80 is not SYNC (Tandem's ids
+    # are standard); an error frame is the bus's signalling, not traffic
+    cap = tmp_path / "odd.log"
+    cap.write_text("(0.000) vcan0 701#C8FF\n(0.001) vcan0 00000080#07\n(0.002) vcan0 20000080#0000000000000000\n"
+                   "(0.003) vcan0 080#01\n")
+    out = tmp_path / "odd.lcm"
+    p = subprocess.run([*TOOL, "--capture", str(cap), "--log", str(out)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    bus, _ = lcmlog.read(out)
+    assert [(c.counter, c.mode, c.fault) for c in bus["TANDEM_BUS"]] == [(1, 200, 255)]
+    assert [f.id for f in bus["TANDEM_CAN"]] == [0x701, 0x80, 0x080]  # the error frame left out

@@ -62,6 +62,17 @@ def test_an_event_of_no_known_type_is_counted_as_not_decoded_and_exits_1(jdk, tm
     assert p.returncode == 1 and spy_table(p.stdout)["OTHER_TEAM"] == (1, 0, "-"), (p.stdout, p.stderr)
 
 
+def test_a_damaged_log_is_decoded_as_far_as_it_goes_then_the_damage_named_and_exit_2(jdk, tmp_path):
+    r = run_hil(tmp_path, "grasp")
+    blob = bytearray(r.log.read_bytes())
+    blob[len(blob) // 2:len(blob) // 2 + 64] = b"\xff" * 64  # a stretch of noise in the middle
+    bad = tmp_path / "bad.lcm"
+    bad.write_bytes(bytes(blob))
+    p = subprocess.run([*TOOL, "spy", str(bad)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2 and "is damaged at byte" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert spy_table(p.stdout)["total"][1] > 0
+
+
 def test_the_window_is_refused_in_one_line_where_there_is_no_display(jdk):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     p = subprocess.run([*TOOL, "spy"], capture_output=True, text=True, timeout=300, env=env)

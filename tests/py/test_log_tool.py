@@ -142,18 +142,22 @@ def test_a_replay_of_a_damaged_log_is_refused_naming_the_place_instead_of_crashi
 
 
 def test_a_gap_cut_into_a_log_is_found(run, tmp_path):
-    # 50 consecutive events taken out of the middle (at event boundaries: the file stays whole)
+    # 100 ms of events taken out of the middle (at event boundaries: the file stays whole)
     sys.path.insert(0, str(ROOT / "tools"))
     from tandem_tools import lcmfile
     log = lcmfile.read(run.log)
     blob = run.log.read_bytes()
-    k = len(log.events) // 2
-    cut = blob[:log.events[k].offset] + blob[log.events[k + 50].offset:]
+    t_cut = 1_000_000  # us
+    a = next(e for e in log.events if e.timestamp >= t_cut)
+    b = next(e for e in log.events if e.timestamp >= t_cut + 100_000)
     f = tmp_path / "gap.lcm"
-    f.write_bytes(cut)
+    f.write_bytes(blob[:a.offset] + blob[b.offset:])
     res = json.loads(log_tool("info", f, "--json").stdout)
-    assert not res["damage"] and res["channels"]["TANDEM_TRUTH"]["gaps"] == 1
-    assert res["channels"]["TANDEM_TRUTH"]["largest_gap_s"] > 0.003  # more than three 1 ms periods
+    assert not res["damage"]
+    # every cyclic channel, TANDEM_CAN too (several frames share each cycle's time: its period is between them)
+    for ch in ("TANDEM_TRUTH", "TANDEM_CTL", "TANDEM_CAN"):
+        c = res["channels"][ch]
+        assert c["gaps"] == 1 and c["largest_gap_s"] == pytest.approx(0.101, abs=0.0015), (ch, c)
 
 
 def test_what_is_not_a_log_is_refused_in_one_line(tmp_path):
@@ -192,11 +196,14 @@ def test_can_decode_reads_a_tandem_log_and_names_bad_captures_without_a_tracebac
     nonutf.write_bytes(b"\xff\xfe\x00 not text")
     blf = tmp_path / "empty.blf"
     blf.write_bytes(b"")
+    badblf = tmp_path / "bad.blf"
+    badblf.write_bytes(b"not a blf header at all")
     other = tmp_path / "report.json"
     other.write_text("{}")
     half = damaged(tmp_path, run, "halfcan", lambda b: b.__delitem__(slice(len(b) // 2, None)))
     cases = [(cut, 2, "stops being readable after frame 1"), (nonutf, 2, "stops being readable after frame 0"),
-             (half, 2, "stops being readable at byte"), (blf, 2, "cannot be read as its extension says"),
+             (half, 2, "stops being readable at byte"), (blf, 2, "is empty"),
+             (badblf, 2, "cannot be read as its extension says"),
              (other, 2, "unknown log format"), (tmp_path, 2, "is a folder"), (tmp_path / "no.log", 2, "no file")]
     for path, rc, why in cases:
         p = subprocess.run([*tool, str(path)], capture_output=True, text=True, timeout=60)

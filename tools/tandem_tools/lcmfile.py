@@ -80,8 +80,16 @@ def read(path):
         log.events.append(Event(number, stamp, channel, data, at))
         at = start + clen + dlen
     if not log.events and log.size and log.damage and log.damage[0].offset == 0:
-        raise ValueError(f"'{path}' is not an LCM log (no event at its start)")
+        raise ValueError(f"'{path}' " + what_starts(path))
     return log
+
+
+def what_starts(path):
+    """what a file with no readable event at its start is: a log cut short in its first event, or none"""
+    with open(path, "rb") as f:
+        head = f.read(4)
+    return ("is an LCM log cut short inside its first event" if head == struct.pack(">I", SYNC)
+            else "is not an LCM log (no event at its start)")
 
 
 def types():

@@ -2,6 +2,7 @@
 once a second: per channel the messages heard and their rate, the latest
 headline values of the project's types; every TANDEM_EVENT as it comes."""
 import json
+import os
 import select
 import sys
 import time
@@ -52,8 +53,14 @@ def watch(url, duration=None, quiet_exit=None, out_json=None, every=1.0, stream=
 
     lc.subscribe(".*", on)
     if out_json:
-        with open(out_json + ".ready", "w"):  # for a caller that starts a run once this listens
-            pass
+        try:  # the file is written at the end: a path that cannot be is refused now, not after listening
+            with open(out_json, "w") as f:
+                f.write("{}\n")
+                f.flush()
+            with open(out_json + ".ready", "w"):  # for a caller that starts a run once this listens
+                pass
+        except OSError as e:
+            raise SystemExit(f"log watch: cannot write '{out_json}': {e.strerror or e}")
     print(f"log watch: listening on {url or 'LCM default'} (Ctrl-C ends)", file=sys.stderr, flush=True)
     t0 = t_say = time.monotonic()
     try:
@@ -80,7 +87,13 @@ def watch(url, duration=None, quiet_exit=None, out_json=None, every=1.0, stream=
     except KeyboardInterrupt:
         pass
     if out_json:
-        with open(out_json, "w") as f:
-            json.dump(counts, f)
+        try:
+            with open(out_json, "w") as f:
+                json.dump(counts, f)
+                f.write("\n")
+        except OSError as e:
+            raise SystemExit(f"log watch: cannot write '{out_json}': {e.strerror or e}")
+        finally:
+            os.unlink(out_json + ".ready")
     print(f"log watch: {sum(counts.values())} messages on {len(counts)} channels", file=sys.stderr)
     return counts
