@@ -249,15 +249,34 @@ ControllerOutput Runner::bus_in(int cycle)
 {
     ControllerOutput out;
     if (!link_->firmware_gone()) {
-        link_->wait_command(out, o_.cycle_timeout_ms, cycle & 0xF);
+        int timeout_ms = o_.cycle_timeout_ms;
+        if (o_.realtime) {
+            // the drives' deadline: a drive goes on with its last command for plant.cmd_timeout cycles and then
+            // disables itself, so a command later than that is missed, as on a real bus (the wait tolerates the
+            // host's jitter up to it; a stalled controller costs the run that many ms per cycle)
+            timeout_ms = std::max(1, (int)std::lround(p_.get("plant.cmd_timeout") * kPeriod * 1000));
+        }
+        link_->wait_command(out, timeout_ms, cycle & 0xF);
     }
     stale_ += out.stale;
+    if (last_missed_ >= 0 && in_step_from_ >= 0) {
+        stale_after_ += out.stale;
+    }
     for (auto &f : out.frames) {
         log_.frame(utime_, f, 1);
         on_controller_frame(cycle, f);
     }
-    if (!out.command && ++missed_ == 1) {
-        event("fault", "no command from the controller in cycle " + std::to_string(cycle));
+    if (!out.command) {
+        if (++missed_ == 1) {
+            event("fault", "no command from the controller in cycle " + std::to_string(cycle));
+        }
+        first_missed_ = first_missed_ < 0 ? cycle : first_missed_;
+        last_missed_ = cycle;
+        in_step_from_ = -1;
+    } else if (last_missed_ >= 0 && in_step_from_ < 0) {
+        in_step_from_ = cycle;  // this cycle's command answered this cycle's SYNC: in step again
+        event("fault", "in step again from cycle " + std::to_string(cycle) + " (" + std::to_string(missed_) +
+                           " cycles missed so far, " + std::to_string(stale_) + " late commands discarded)");
     }
     return out;
 }

@@ -27,10 +27,28 @@ int Runner::report(double wall_s, int fw_status)
         rep.check(false, e);
     }
     if (missed_ > 0) {
-        rep.check(false, "the controller missed " + std::to_string(missed_) + " cycles" +
+        // the defined outcome of a missed deadline: the run fails (3), saying what happened after it
+        const std::string deadline = o_.realtime ? "the drives' " + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout (--realtime)"
+                                                 : "--cycle-timeout-ms " + std::to_string(o_.cycle_timeout_ms);
+        std::string after = in_step_from_ >= 0
+                                ? "; in step again from cycle " + std::to_string(in_step_from_) +
+                                      (stale_after_ ? ", yet " + std::to_string(stale_after_) + " late commands after it"
+                                                    : ", every command after it answering its own SYNC")
+                                : "; never in step again";
+        // under --realtime a late command is what the drives' timeout is for: it fails the run only if they
+        // timed out; in lock-step any missed deadline does
+        const std::string line = std::string("lock-step: the controller missed its deadline (") + deadline + ") in " +
+                             std::to_string(missed_) + " cycles, " + std::to_string(first_missed_) + " to " +
+                             std::to_string(last_missed_) + "; " + std::to_string(stale_) +
+                             " late commands discarded" + after +
                              (timeout_cycle_ >= 0 ? "; the drives timed out at cycle " + std::to_string(timeout_cycle_) +
                                                         " (" + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout)"
-                                                  : ""));
+                                                  : "");
+        if (missed_fails()) {
+            rep.check(false, line);
+        } else {
+            rep.info(line + "; the drives rode through it");
+        }
     }
     double min_pad = 1e9;
     const int from = std::max(rec_.hold_cycle, 0);
@@ -42,7 +60,7 @@ int Runner::report(double wall_s, int fw_status)
         min_pad = 0;
     }
     const bool dropped = rec_.drop_cycle >= 0;
-    if (stale_ > 0) {
+    if (stale_ > 0 && missed_ == 0) {
         rep.info(std::to_string(stale_) + " commands came a cycle late and were discarded");
     }
     if (!sc_.kind->loses_grasp()) {
@@ -72,6 +90,8 @@ int Runner::report(double wall_s, int fw_status)
     j["refused"] = refused;
     j["refusals"] = rec_.refusals;
     j["stale_commands"] = stale_;
+    j["lockstep"] = {{"missed", missed_}, {"first_missed", first_missed_}, {"last_missed", last_missed_},
+                     {"in_step_from", in_step_from_}, {"late_after_in_step", stale_after_}};
     j["solver_messages"] = plant_.solver_messages();
     j["derived"] = derived;
     j["figures"] = rep.figures();
@@ -94,7 +114,7 @@ int Runner::report(double wall_s, int fw_status)
         std::printf("  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),
                     plant_.first_solver_message().c_str());
     }
-    if (gave_up_ || missed_ > 0) {
+    if (gave_up_ || missed_fails()) {
         return 3;
     }
     if (refused) {
