@@ -1,5 +1,7 @@
 #include "link.hpp"
 
+#include <sys/mman.h>
+
 #include <dlfcn.h>
 #include <fcntl.h>
 #include <poll.h>
@@ -8,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <deque>
@@ -137,7 +140,9 @@ public:
             throw std::runtime_error(err);
         }
         std::string exe = o.firmware_dir + "/tandem_fw_" + o.numeric;
-        std::vector<std::string> args = {exe, "--bus", url, "--params", o.params_path};
+        // --parent: the firmware ends with this process, however it ends (a SIGKILL too)
+        std::vector<std::string> args = {exe, "--bus", url, "--params", o.params_path, "--parent",
+                                         std::to_string(getpid())};
         int fds[2] = {-1, -1};
         if (o.trace) {
             if (pipe(fds) != 0) {
@@ -317,19 +322,24 @@ private:
 
 }  // namespace
 
-std::string write_temp_file(const std::string &prefix, const std::string &text)
+ParamsHandoff::ParamsHandoff(const std::string &name, const std::string &text)
 {
-    const char *tmpdir = getenv("TMPDIR");
-    std::string tpath = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/" + prefix + "_XXXXXX";
-    std::vector<char> tmpl(tpath.begin(), tpath.end());
-    tmpl.push_back(0);
-    int fd = mkstemp(tmpl.data());
-    if (fd < 0) {
-        throw std::runtime_error("cannot create a temporary file in " + tpath.substr(0, tpath.rfind('/')));
+    fd_ = memfd_create(name.c_str(), 0);  // no close-on-exec: the firmware process inherits it
+    if (fd_ < 0 || write(fd_, text.data(), text.size()) != (ssize_t)text.size()) {
+        if (fd_ >= 0) {
+            close(fd_);
+        }
+        throw std::runtime_error("cannot hand the firmware its parameters (memfd_create: " +
+                                 std::string(std::strerror(errno)) + ")");
     }
-    (void)!write(fd, text.data(), text.size());
-    close(fd);
-    return tmpl.data();
+    path_ = "/dev/fd/" + std::to_string(fd_);
+}
+
+ParamsHandoff::~ParamsHandoff()
+{
+    if (fd_ >= 0) {
+        close(fd_);
+    }
 }
 
 std::unique_ptr<Link> open_link(const LinkOptions &o)

@@ -65,6 +65,20 @@ struct LinkOptions {
 std::unique_ptr<Link> open_link(const LinkOptions &o);
 
 // Write text to a new file in $TMPDIR (or /tmp) named PREFIX_XXXXXX; returns its path.
-std::string write_temp_file(const std::string &prefix, const std::string &text);
+// The firmware's parameter text handed over without a file on disk: a memory file (memfd) that the
+// firmware opens as /dev/fd/N (a child process inherits it), gone when the last holder closes it, so
+// nothing is left behind, not even by a run that is killed.
+class ParamsHandoff {
+public:
+    ParamsHandoff(const std::string &name, const std::string &text);
+    ~ParamsHandoff();
+    ParamsHandoff(const ParamsHandoff &) = delete;
+    ParamsHandoff &operator=(const ParamsHandoff &) = delete;
+    const std::string &path() const { return path_; }
+
+private:
+    int fd_ = -1;
+    std::string path_;
+};
 
 }  // namespace tandem

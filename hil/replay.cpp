@@ -27,10 +27,9 @@ namespace tandem {
 // the controller build under test, in this process, with the recorded parameters
 static std::unique_ptr<Link> replay_controller(const ReplayOptions &o, const std::string &params_text)
 {
-    const std::string path = write_temp_file("tandem_replay_params", params_text);
-    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, path};
+    const ParamsHandoff params("tandem_replay_params", params_text);
+    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, params.path()};
     std::unique_ptr<Link> link = open_link(lo);
-    std::remove(path.c_str());
     link->wait_boot(0);
     return link;
 }

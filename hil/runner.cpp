@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -309,19 +310,27 @@ void Runner::record(int cycle, const ControllerOutput &out)
     log_.truth(ut, cycle, t, nodes_.enabled(0), nodes_.enabled(1));
 }
 
+volatile sig_atomic_t g_stop_signal = 0;
+
+namespace {
+void on_stop_signal(int sig) { g_stop_signal = sig; }
+}  // namespace
+
 int Runner::run()
 {
+    struct sigaction sa = {};
+    sa.sa_handler = on_stop_signal;
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
     // the firmware's parameters: the run's ctl.* and model.* values
-    const std::string params_path = write_temp_file("tandem_fw_params", p_.firmware_file_text());
-    LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params_path, o_.trace == 1 || (o_.trace < 0 && (!o_.log.empty() || !o_.lcm_url.empty()))};
-    try {
+    bool booted = false;
+    {
+        const ParamsHandoff params("tandem_fw_params", p_.firmware_file_text());
+        LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params.path(),
+                       o_.trace == 1 || (o_.trace < 0 && (!o_.log.empty() || !o_.lcm_url.empty()))};
         link_ = open_link(lo);
-    } catch (...) {
-        std::remove(params_path.c_str());
-        throw;
+        booted = link_->wait_boot(10000);
     }
-    const bool booted = link_->wait_boot(10000);
-    std::remove(params_path.c_str());
     if (!booted) {
         throw std::runtime_error("the controller did not come up on bus '" + o_.bus + "' within 10 s");
     }
@@ -342,6 +351,12 @@ int Runner::run()
         record(cycle_, out);
         if (timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
             break;  // the drives are off; nothing more to learn
+        }
+        if (g_stop_signal) {  // SIGINT or SIGTERM: the run ends here, its report and log written
+            interrupted_ = g_stop_signal;
+            event("fault", std::string("interrupted by ") + (g_stop_signal == SIGINT ? "SIGINT" : "SIGTERM") +
+                               " at cycle " + std::to_string(cycle_));
+            break;
         }
     }
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();

@@ -93,6 +93,7 @@ private:
     // lock-step after a missed deadline: the missed cycles, then the first cycle answered in step again,
     // and late commands discarded after it (a skew would show here)
     int first_missed_ = -1, last_missed_ = -1, in_step_from_ = -1, stale_after_ = 0;
+    int interrupted_ = 0;  // the signal that ended the run early, or 0
     bool missed_fails() const { return missed_ > 0 && (!o_.realtime || timeout_cycle_ >= 0); }
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
     int stage_ = 0, timer_ = 0, since_action_ = 0;

@@ -1,6 +1,7 @@
 // runner_report.cpp - the end of a run: the kind's verdict on the record,
 // the refusals and faults, the summary on the terminal and the JSON report.
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 
@@ -22,6 +23,10 @@ int Runner::report(double wall_s, int fw_status)
     }
     for (const auto &r : rec_.refusals) {
         rep.check(false, r);
+    }
+    if (interrupted_) {
+        rep.check(false, std::string("interrupted by ") + (interrupted_ == SIGINT ? "SIGINT" : "SIGTERM") +
+                             " after " + std::to_string(rec_.size()) + " cycles: not a whole run");
     }
     for (const auto &e : command_errors_) {
         rep.check(false, e);
@@ -114,7 +119,7 @@ int Runner::report(double wall_s, int fw_status)
         std::printf("  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),
                     plant_.first_solver_message().c_str());
     }
-    if (gave_up_ || missed_fails()) {
+    if (gave_up_ || missed_fails() || interrupted_) {
         return 3;
     }
     if (refused) {

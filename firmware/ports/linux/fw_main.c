@@ -2,6 +2,7 @@
 #include <errno.h>
 #include <stdbool.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -104,6 +105,7 @@ static void usage(FILE *o)
             "  --bus URL       socketcan:IF | hub:HOST:PORT\n"
             "  --params FILE   'name value' lines (ctl.* and model.* of firmware/params/params.csv)\n"
             "  --trace-fd N    write the per-cycle trace (fw_trace_t records) to file descriptor N\n"
+            "  --parent PID    end with process PID (a SIGTERM when it dies, however it dies)\n"
             "  Exits 0 when the bus closes or on SIGTERM/SIGINT, 2 on bad arguments or parameters,\n"
             "  1 when the bus cannot be opened.\n",
             FW_NUMERIC_NAME, FW_NUMERIC_NAME);
@@ -113,6 +115,7 @@ int main(int argc, char **argv)
 {
     const char *url = NULL, *params = NULL;
     int trace_fd = -1;
+    long parent = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--bus") && i + 1 < argc) {
             url = argv[++i];
@@ -120,6 +123,8 @@ int main(int argc, char **argv)
             params = argv[++i];
         } else if (!strcmp(argv[i], "--trace-fd") && i + 1 < argc) {
             trace_fd = atoi(argv[++i]);
+        } else if (!strcmp(argv[i], "--parent") && i + 1 < argc) {
+            parent = strtol(argv[++i], NULL, 10);
         } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
             usage(stdout);
             return 0;
@@ -137,6 +142,14 @@ int main(int argc, char **argv)
     struct sigaction sa = {.sa_handler = on_stop}; /* no SA_RESTART: a blocking wait returns */
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGINT, &sa, NULL);
+    if (parent > 0) {
+        /* the HIL that started us: when it dies (a SIGKILL too) the kernel sends SIGTERM; if it is
+         * already gone (we were reparented before the request took), stop now */
+        prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (getppid() != (pid_t)parent) {
+            return 0;
+        }
+    }
     static ctl_params_t p;
     ctl_params_defaults(&p);
     char err[512];
