@@ -332,7 +332,7 @@ ParamsHandoff::ParamsHandoff(const std::string &name, const std::string &text)
         throw std::runtime_error("cannot hand the firmware its parameters (memfd_create: " +
                                  std::string(std::strerror(errno)) + ")");
     }
-    path_ = "/dev/fd/" + std::to_string(fd_);
+    path_ = "/proc/self/fd/" + std::to_string(fd_);  // (no /dev/fd in a bare devtmpfs, as in the VM)
 }
 
 ParamsHandoff::~ParamsHandoff()

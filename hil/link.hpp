@@ -66,7 +66,7 @@ std::unique_ptr<Link> open_link(const LinkOptions &o);
 
 // Write text to a new file in $TMPDIR (or /tmp) named PREFIX_XXXXXX; returns its path.
 // The firmware's parameter text handed over without a file on disk: a memory file (memfd) that the
-// firmware opens as /dev/fd/N (a child process inherits it), gone when the last holder closes it, so
+// firmware opens as /proc/self/fd/N (a child process inherits it), gone when the last holder closes it, so
 // nothing is left behind, not even by a run that is killed.
 class ParamsHandoff {
 public:
