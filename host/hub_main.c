@@ -45,6 +45,9 @@ int main(int argc, char **argv)
     while (!g_stop) {
         pause();
     }
+    printf("tandem_hub: stopped; %lu frames dropped for clients that did not keep up, %lu malformed elements, "
+           "%lu clients closed for no rawmode in time\n",
+           tandem_hub_dropped(h), tandem_hub_malformed(h), tandem_hub_timed_out(h));
     tandem_hub_stop(h);
     return 0;
 }

@@ -16,8 +16,9 @@
 
 #include "socketcand_text.h"
 
-#define MAX_CLIENTS 32
+#define MAX_CLIENTS 128
 #define OUT_QUEUE (256 * 1024) /* bytes queued for one client before its elements are dropped */
+#define HANDSHAKE_MS 3000      /* a client not in rawmode by then is told so and closed: idle sockets hold no slot */
 
 typedef struct {
     int fd;
@@ -27,6 +28,7 @@ typedef struct {
     char *out;               /* whole elements waiting to be sent: out[head .. head + out_len) */
     size_t head, out_len;
     long hold_until_ms;      /* frames for a client just in rawmode wait until then (see serve) */
+    long since_ms;           /* when it connected (the handshake's deadline runs from here) */
 } client_t;
 
 static long now_ms(void)
@@ -47,7 +49,7 @@ struct tandem_hub {
     pthread_t th;
     client_t c[MAX_CLIENTS];
     int n;
-    unsigned long dropped, malformed;
+    unsigned long dropped, malformed, timed_out;
 };
 
 /* queue a whole element for client c, or drop it (counted) when the client
@@ -158,6 +160,10 @@ static void *run(void *arg)
         int nc = h->n, timeout = -1;
         const long now = now_ms();
         for (int i = 0; i < h->n; ++i) {
+            if (h->c[i].state < 2) {
+                const long left = h->c[i].since_ms + HANDSHAKE_MS - now;
+                timeout = timeout < 0 || left < timeout ? (int)(left > 0 ? left : 0) : timeout;
+            }
             if (h->c[i].hold_until_ms > now) {
                 const int left = (int)(h->c[i].hold_until_ms - now);
                 timeout = timeout < 0 || left < timeout ? left : timeout;
@@ -188,6 +194,14 @@ static void *run(void *arg)
             serve(h, i);
         }
         const long after = now_ms();
+        for (int i = h->n - 1; i >= 0; --i) {
+            if (h->c[i].state < 2 && after >= h->c[i].since_ms + HANDSHAKE_MS) {
+                say(h, &h->c[i], "< error no rawmode within 3 s: closed >");
+                flush(&h->c[i]);
+                h->timed_out++;
+                drop_client(h, i);
+            }
+        }
         for (int i = 0; i < h->n; ++i) {
             if (h->c[i].hold_until_ms <= after) {
                 flush(&h->c[i]);
@@ -198,7 +212,7 @@ static void *run(void *arg)
             if (fd >= 0) {
                 char *out = h->n < MAX_CLIENTS ? malloc(OUT_QUEUE) : NULL;
                 if (!out) {
-                    static const char full[] = "< error the hub serves 32 clients at most >";
+                    static const char full[] = "< error the hub serves 128 clients at most >";
                     (void)!send(fd, full, sizeof full - 1, MSG_NOSIGNAL | MSG_DONTWAIT);
                     close(fd);
                 } else {
@@ -206,7 +220,7 @@ static void *run(void *arg)
                     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
                     int sz = 1 << 20;
                     setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof sz);
-                    h->c[h->n] = (client_t){.fd = fd, .out = out};
+                    h->c[h->n] = (client_t){.fd = fd, .out = out, .since_ms = now_ms()};
                     say(h, &h->c[h->n], "< hi >");
                     flush(&h->c[h->n]);
                     h->n++;
@@ -247,6 +261,7 @@ tandem_hub_t *tandem_hub_start(const char *host, int port, char *err, unsigned l
 int tandem_hub_port(const tandem_hub_t *h) { return h->port; }
 unsigned long tandem_hub_dropped(const tandem_hub_t *h) { return h->dropped; }
 unsigned long tandem_hub_malformed(const tandem_hub_t *h) { return h->malformed; }
+unsigned long tandem_hub_timed_out(const tandem_hub_t *h) { return h->timed_out; }
 
 void tandem_hub_stop(tandem_hub_t *h)
 {

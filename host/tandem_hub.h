@@ -2,7 +2,10 @@
  * rawmode protocol. Every frame a client sends reaches every other client in
  * rawmode, in the order the hub read them; a sender never hears itself (as
  * with SocketCAN's default). A client that does not keep up loses frames
- * (counted) rather than stalling the bus. */
+ * (counted; whole elements only, never a piece of one) rather than stalling
+ * the bus: writes never block, each client has a 256 KiB queue. It serves
+ * 128 clients; one more is told so and closed, and a client not in rawmode
+ * 3 s after connecting is told so and closed (idle sockets hold no slot). */
 #ifndef TANDEM_HUB_H
 #define TANDEM_HUB_H
 
@@ -19,6 +22,8 @@ int tandem_hub_port(const tandem_hub_t *h);
 /* Frames dropped because a client's socket was full; malformed elements. */
 unsigned long tandem_hub_dropped(const tandem_hub_t *h);
 unsigned long tandem_hub_malformed(const tandem_hub_t *h);
+/* Clients closed for not reaching rawmode in time. */
+unsigned long tandem_hub_timed_out(const tandem_hub_t *h);
 /* Stop serving, close every client, free. */
 void tandem_hub_stop(tandem_hub_t *h);
 

@@ -1,0 +1,102 @@
+"""One client cannot freeze the hub for everyone: a client that floods it with
+malformed elements and never reads its replies, and 64 idle connections, leave
+a lock-step HIL run on the same hub with exactly the figures of a run on a hub
+of its own (lock-step runs are deterministic); a slow reader gets whole
+elements only (python-can raises on a spliced one), and an idle socket is
+closed with a reason once its handshake time is over. Loopback only."""
+import re
+import socket
+import threading
+import time
+
+from conftest import run_hil
+
+FRAME = re.compile(rb"< frame [0-9A-F]{3,8} \d+\.\d+ [0-9A-F]* >")
+
+
+def rawmode(port):
+    s = socket.create_connection(("127.0.0.1", port), timeout=5)
+    assert s.recv(64) == b"< hi >"
+    s.sendall(b"< open can0 >")
+    assert s.recv(64) == b"< ok >"
+    s.sendall(b"< rawmode >")
+    assert s.recv(64) == b"< ok >"
+    return s
+
+
+def test_a_flooding_client_and_64_idle_ones_leave_a_run_on_the_hub_unaffected(tmp_path, hub):
+    clean = run_hil(tmp_path, "transport", name="clean")  # on a hub of its own
+    assert clean.rc == 0, clean.out
+    idle = [socket.create_connection(("127.0.0.1", hub), timeout=5) for _ in range(64)]
+    stop = threading.Event()
+    flooder = socket.create_connection(("127.0.0.1", hub), timeout=5)
+    flooder.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # and never reads: its replies pile up
+
+    def flood():
+        junk = b"x>" * 4096
+        while not stop.is_set():
+            try:
+                flooder.sendall(junk)
+            except OSError:
+                return
+
+    th = threading.Thread(target=flood, daemon=True)
+    th.start()
+    try:
+        time.sleep(0.2)
+        busy = run_hil(tmp_path, "transport", "--bus", f"hub:127.0.0.1:{hub}", name="busy")
+    finally:
+        stop.set()
+        flooder.close()
+        for s in idle:
+            s.close()
+    assert busy.rc == 0, busy.out
+    assert busy.report["figures"] == clean.report["figures"]
+    assert busy.report["missed_cycles"] == 0 and busy.report["stale_commands"] == 0
+
+
+def test_a_slow_reader_gets_whole_elements_only(tmp_path, hub):
+    slow = rawmode(hub)
+    slow.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    got = bytearray()
+    done = threading.Event()
+
+    def read_slowly():
+        slow.settimeout(0.5)
+        while True:
+            try:
+                b = slow.recv(97)  # a little, now and then: far slower than a run's 5 000 frames a second
+            except socket.timeout:
+                if done.is_set():
+                    return
+                continue
+            if not b:
+                return
+            got.extend(b)
+            time.sleep(0.002)
+
+    th = threading.Thread(target=read_slowly, daemon=True)
+    th.start()
+    r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}")
+    done.set()
+    th.join(timeout=30)
+    slow.close()
+    assert r.rc == 0, r.out
+    elements = re.findall(rb"<[^<>]*>", bytes(got))
+    assert len(elements) > 100
+    assert all(FRAME.fullmatch(e) for e in elements), [e for e in elements if not FRAME.fullmatch(e)][:3]
+    # nothing between or after the elements: no piece of one anywhere (the hub drops whole ones only)
+    assert b"".join(elements) == bytes(got)
+
+
+def test_an_idle_socket_is_closed_with_a_reason_after_its_handshake_time(hub):
+    s = socket.create_connection(("127.0.0.1", hub), timeout=10)
+    assert s.recv(64) == b"< hi >"
+    t0 = time.monotonic()
+    data = b""
+    while True:
+        b = s.recv(256)
+        if not b:
+            break
+        data += b
+    assert b"< error no rawmode within 3 s: closed >" in data and 2.5 < time.monotonic() - t0 < 6
