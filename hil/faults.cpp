@@ -14,13 +14,28 @@ namespace tandem {
 
 namespace {
 int at_cycle(double s) { return s < 0 ? -1 : (int)std::lround(s / kPeriod); }
+
+std::string proto_name(uint32_t id)
+{
+    switch (id) {
+    case TANDEM_PROTO_SENSORS_FRAME_ID: return "SENSORS";
+    case TANDEM_PROTO_DRIVE1_FB_FRAME_ID: return "DRIVE1_FB";
+    case TANDEM_PROTO_DRIVE2_FB_FRAME_ID: return "DRIVE2_FB";
+    case TANDEM_PROTO_DRIVE_CMD_FRAME_ID: return "DRIVE_CMD";
+    default: return strf("frame 0x%03X", id);
+    }
+}
 }  // namespace
 
 Faults::Faults(const Params &p)
     : sensor_stop_(at_cycle(p.get("fault.sensor_stop_at"))), drive_stop_(at_cycle(p.get("fault.drive_stop_at"))),
       drive_axis_((int)p.get("fault.drive_stop_axis")), push_at_(at_cycle(p.get("fault.push_at"))),
       push_end_(push_at_ < 0 ? -1 : push_at_ + std::max(1, at_cycle(p.get("fault.push_duration")))),
-      push_force_(p.get("fault.push_force"))
+      push_force_(p.get("fault.push_force")), loss_rate_(p.get("fault.loss_rate")),
+      repeat_rate_(p.get("fault.repeat_rate")), corrupt_rate_(p.get("fault.corrupt_rate")),
+      loss_id_((uint32_t)p.get("fault.loss_id")), burst_at_(at_cycle(p.get("fault.burst_at"))),
+      burst_len_((int)p.get("fault.burst_cycles")),
+      rng_((uint64_t)p.get("plant.seed") * 0x9E3779B97F4A7C15ull + 0xFA17)  // its own stream: noise unchanged
 {
 }
 
@@ -40,10 +55,34 @@ void Faults::tick(int cycle, Plant &plant, const std::function<void(const std::s
     if (cycle == push_end_) {
         plant.set_external_force(base_force_);
     }
+    if (cycle == burst_at_) {
+        event(strf("a burst: %s lost for %d cycles (fault.burst_at)",
+                   loss_id_ ? proto_name(loss_id_).c_str() : "every input of the controller", burst_len_));
+    }
 }
 
-bool Faults::filter(int cycle, std::vector<hal_can_frame_t> &frames) const
+bool Faults::command_lost(int cycle, const Note &note)
 {
+    const uint32_t id = TANDEM_PROTO_DRIVE_CMD_FRAME_ID;
+    if ((applies(id) && hit(loss_rate_)) || (loss_id_ == id && in_burst(cycle))) {
+        ++lost_;
+        note("DRIVE_CMD lost: the drives keep the last command");
+        return true;
+    }
+    if (hit(corrupt_rate_)) {
+        ++corrupted_;
+        note("DRIVE_CMD corrupted: the CRC fails, the drives drop it and keep the last command");
+        return true;
+    }
+    return false;
+}
+
+bool Faults::filter(int cycle, std::vector<hal_can_frame_t> &frames, const Note &note)
+{
+    const auto input = [](uint32_t id) {
+        return id == TANDEM_PROTO_SENSORS_FRAME_ID || id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ||
+               id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID;
+    };
     bool withheld = false;
     auto stopped = [&](uint32_t id) {
         if (sensor_stop_ >= 0 && cycle >= sensor_stop_ &&
@@ -59,12 +98,40 @@ bool Faults::filter(int cycle, std::vector<hal_can_frame_t> &frames) const
                                     if (!stopped(f.id)) {
                                         return false;
                                     }
-                                    withheld = withheld || f.id == TANDEM_PROTO_SENSORS_FRAME_ID ||
-                                               f.id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ||
-                                               f.id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID;
+                                    withheld = withheld || input(f.id);
                                     return true;
                                 }),
                  frames.end());
+    // the bus's faults, on the inputs that are sent (drawn in the frames' order: the same seed, the same faults)
+    std::vector<hal_can_frame_t> out;
+    for (const auto &f : frames) {
+        if (!input(f.id)) {
+            out.push_back(f);
+            continue;
+        }
+        const std::string name = proto_name(f.id);
+        const auto prev = last_.find(f.id);
+        const bool had_prev = prev != last_.end();
+        const hal_can_frame_t before = had_prev ? prev->second : f;
+        last_[f.id] = f;
+        if ((applies(f.id) && hit(loss_rate_)) || (applies(f.id) && in_burst(cycle))) {
+            ++lost_;
+            withheld = true;
+            note(name + " lost");
+        } else if (hit(corrupt_rate_)) {
+            ++corrupted_;
+            withheld = true;
+            note(name + " corrupted: the CRC fails, every receiver drops it");
+        } else if (had_prev && hit(repeat_rate_)) {
+            ++repeated_;
+            withheld = true;  // this cycle's own frame does not come
+            out.push_back(before);
+            note(name + " repeated: last cycle's frame again instead of this one's");
+        } else {
+            out.push_back(f);
+        }
+    }
+    frames.swap(out);
     return withheld;
 }
 

@@ -80,7 +80,8 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
 {
     if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
         struct tandem_proto_drive_cmd_t c;
-        if (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0) {
+        if (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0 &&
+            !faults_.command_lost(cycle, [this](const std::string &t) { log_.event(utime_, "inject", t); })) {
             nodes_.command(c);
         }
     } else if (f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
@@ -233,7 +234,7 @@ void Runner::bus_out(int cycle)
     struct tandem_proto_sync_t s {(uint8_t)(cycle & 0xFF)};
     tx.push_back(make_frame(TANDEM_PROTO_SYNC_FRAME_ID, buf, tandem_proto_sync_pack(buf, &s, sizeof buf)));
     std::vector<hal_can_frame_t> fb = nodes_.sample(cycle);
-    const bool withheld = faults_.filter(cycle, fb);
+    const bool withheld = faults_.filter(cycle, fb, [this](const std::string &t) { log_.event(utime_, "inject", t); });
     tx.insert(tx.end(), fb.begin(), fb.end());
     if (withheld) {
         // the lock-step master's deadline: the controller steps with what it has

@@ -184,6 +184,18 @@ static bool dlc_ok(fw_app_t *app, const hal_can_frame_t *f, unsigned len)
     return true;
 }
 
+/* whether a cyclic input (bit 0 drive1, 1 drive2, 2 sensors) is taken: the first of its kind in this
+ * cycle, and fresh: its alive counter is the low 4 bits of this cycle's SYNC (docs/protocol.md), so a
+ * stale copy of an earlier frame, repeated late, moves nothing */
+static bool fresh_input(fw_app_t *app, uint8_t bit, uint8_t alive)
+{
+    if ((app->have & bit) || !app->synced || alive != (app->sync & 0xFu)) {
+        app->repeated++;
+        return false;
+    }
+    return true;
+}
+
 void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
 {
     switch (f->id) {
@@ -216,6 +228,9 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
             return;
         }
         int i = f->id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ? 0 : 1;
+        if (!fresh_input(app, (uint8_t)(1u << i), d.alive)) {
+            return;
+        }
         app->in.enc[i] = d.enc_counts;
         app->in.drive_timeout[i] = d.timeout != 0;
         app->in.drive_fault[i] = d.fault != 0;
@@ -224,7 +239,8 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
     }
     case TANDEM_PROTO_SENSORS_FRAME_ID: {
         struct tandem_proto_sensors_t s;
-        if (!dlc_ok(app, f, TANDEM_PROTO_SENSORS_LENGTH) || tandem_proto_sensors_unpack(&s, f->data, f->dlc) != 0) {
+        if (!dlc_ok(app, f, TANDEM_PROTO_SENSORS_LENGTH) || tandem_proto_sensors_unpack(&s, f->data, f->dlc) != 0 ||
+            !fresh_input(app, 4u, s.alive)) {
             return;
         }
         app->in.defl[0] = num_from_decimal(s.defl1, TANDEM_PROTO_SENSORS_DEFL1_EXP10);

@@ -33,7 +33,8 @@ static void sense(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_
     const bool complete = in->fresh_drive[0] && in->fresh_drive[1] && in->fresh_sensors;
     if (!complete) {
         st->missing_inputs++;
-        if (st->missing_inputs >= cfg->sensor_timeout && st->mode != CTL_MODE_IDLE) {
+        /* up to ctl.sensor_timeout cycles are ridden through (predicted); the one after faults */
+        if (st->missing_inputs > cfg->sensor_timeout && st->mode != CTL_MODE_IDLE) {
             ctl_ctrl_fault(st, CTL_FAULT_INPUT_TIMEOUT);
         }
     } else {

@@ -166,6 +166,41 @@ TEST(FwApp, out_of_range_parameter_write_gets_an_error_reply)
     EXPECT_NEAR((double)app.params.v[ctl_param_find("ctl.kpmd")], 900.0, 1e-9); /* unchanged */
 }
 
+TEST(FwApp, takes_an_input_only_once_a_cycle_and_only_with_its_own_syncs_counter)
+{
+    static fw_app_t app;
+    fw_hooks_t hooks{capture, nullptr, nullptr};
+    fw_app_init(&app, &hooks, nullptr);
+    uint8_t buf[8];
+    struct tandem_proto_sync_t sy = {37};
+    hal_can_frame_t sync{TANDEM_PROTO_SYNC_FRAME_ID, (uint8_t)tandem_proto_sync_pack(buf, &sy, 8), {}};
+    std::memcpy(sync.data, buf, 8);
+    fw_app_on_frame(&app, &sync);
+    auto fb = [](int alive, int32_t counts) {
+        struct tandem_proto_drive1_fb_t d = {};
+        d.enc_counts = counts;
+        d.alive = (uint8_t)alive;
+        hal_can_frame_t f{TANDEM_PROTO_DRIVE1_FB_FRAME_ID, TANDEM_PROTO_DRIVE1_FB_LENGTH, {}};
+        tandem_proto_drive1_fb_pack(f.data, &d, 8);
+        return f;
+    };
+    // a stale copy: last cycle's frame (SYNC 36) sent again is not this cycle's input
+    hal_can_frame_t stale = fb(36 & 0xF, 111);
+    fw_app_on_frame(&app, &stale);
+    EXPECT_EQ(app.repeated, 1u);
+    EXPECT_EQ(app.have & 1u, 0u);
+    // this cycle's (37 & 0xF = 5) is taken
+    hal_can_frame_t fresh = fb(37 & 0xF, 222);
+    fw_app_on_frame(&app, &fresh);
+    EXPECT_EQ(app.have & 1u, 1u);
+    EXPECT_EQ(app.in.enc[0], 222);
+    // a second one in the same cycle changes nothing
+    hal_can_frame_t again = fb(37 & 0xF, 333);
+    fw_app_on_frame(&app, &again);
+    EXPECT_EQ(app.repeated, 2u);
+    EXPECT_EQ(app.in.enc[0], 222);
+}
+
 TEST(LinuxPort, monotonic_time_advances)
 {
     uint32_t a = hal_time_us();

@@ -1,0 +1,82 @@
+"""The bus's faults injected into lock-step runs (fault.* of params.csv, each a
+logged TANDEM_EVENT of kind "inject" with its time), judged from the outside:
+the plant's truth and the controller's heartbeat on the bus. The bounds come
+from the design: a lost input is ridden through by the observers' prediction
+for up to ctl.sensor_timeout = 5 cycles (docs/control-law.md), one more is
+INPUT_TIMEOUT and SAFE_HOLD; a stale or corrupted frame is never taken
+(docs/protocol.md: inputs carry their SYNC's counter, CAN's CRC drops a
+corrupted frame)."""
+import pytest
+
+from conftest import run_hil
+from tandem_tools import lcmlog
+
+HB_CTRL, SAFE_HOLD, INPUT_TIMEOUT = 0x701, 8, 3
+
+
+def injected(log):
+    msgs, _ = lcmlog.read(log)
+    return [e for e in msgs.get("TANDEM_EVENT", []) if e.kind == "inject"], msgs
+
+
+def heartbeats(msgs):
+    return [(f.utime, f.data[0], f.data[1]) for f in msgs["TANDEM_CAN"] if f.id == HB_CTRL and f.dir == 1]
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    r = run_hil(tmp_path_factory.mktemp("clean"), "transport", "--bus", "inproc")
+    assert r.rc == 0, r.out
+    return r
+
+
+@pytest.mark.parametrize("fault,rate,words", [
+    ("fault.loss_rate", 0.01, "lost"),          # every cyclic frame type: feedback, sensors, the drive command
+    ("fault.repeat_rate", 0.05, "repeated"),    # a stale copy of last cycle's input instead of this one's
+    ("fault.corrupt_rate", 0.01, "corrupted"),  # the CRC fails: every receiver drops it
+])
+def test_random_bus_faults_are_logged_ridden_through_and_move_no_arm(clean, tmp_path, fault, rate, words):
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--set", f"{fault}={rate}")
+    assert r.rc == 0 and not r.report["payload_dropped"], r.out
+    ev, msgs = injected(r.log)
+    frames = 4 * r.report["cycles"]  # DRIVE1_FB, DRIVE2_FB, SENSORS, DRIVE_CMD a cycle
+    n = sum(words in e.text for e in ev)
+    # as many as the rate draws: within 4 sigma of the binomial count
+    mean = rate * (frames if fault != "fault.repeat_rate" else 3 * r.report["cycles"])
+    assert abs(n - mean) < 4 * (mean * (1 - rate)) ** 0.5 + 1, (n, mean)
+    assert all(e.utime > 0 for e in ev)  # each with its time
+    # the loop as without them: tracking within twice the fault-free error, the squeeze kept, no fault
+    f, f0 = r.report["figures"], clean.report["figures"]
+    assert f["max_tracking_error_m"] <= 2 * f0["max_tracking_error_m"], (f, f0)
+    assert all(state != SAFE_HOLD for _, state, _ in heartbeats(msgs))
+
+
+def test_a_burst_of_5_lost_cycles_is_ridden_through(clean, tmp_path):
+    # every input of the controller lost for 5 cycles in the middle of the move
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--set", "fault.burst_at=1.5", "--set",
+                "fault.burst_cycles=5")
+    assert r.rc == 0, r.out
+    ev, msgs = injected(r.log)
+    assert sum("lost" in e.text for e in ev) == 3 * 5
+    assert all(state != SAFE_HOLD for _, state, _ in heartbeats(msgs))
+    assert r.report["figures"]["max_tracking_error_m"] <= 2 * clean.report["figures"]["max_tracking_error_m"]
+
+
+@pytest.mark.parametrize("loss_id", [400, 385, 386])
+def test_a_sustained_loss_of_one_input_is_safe_hold_in_the_stated_cycles_and_the_payload_kept(tmp_path, loss_id):
+    # 1000 cycles of SENSORS (or one drive's feedback) lost from 1.5 s on: 5 ridden through, the 6th faults
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--set", "fault.burst_at=1.5", "--set",
+                "fault.burst_cycles=1000", "--set", f"fault.loss_id={loss_id}")
+    assert not r.report["payload_dropped"], r.out
+    _, msgs = injected(r.log)
+    safe = [(t, fault) for t, state, fault in heartbeats(msgs) if state == SAFE_HOLD]
+    assert safe and safe[0][1] == INPUT_TIMEOUT, safe[:1]
+    # the heartbeat goes out on the change: SAFE_HOLD in the 6th cycle without the input (1 ms each)
+    assert 1.5e6 + 5e3 <= safe[0][0] <= 1.5e6 + 7e3, safe[0][0]
+
+
+def test_the_same_seed_injects_the_same_faults(tmp_path):
+    args = ("--bus", "inproc", "--seed", "7", "--set", "fault.loss_rate=0.02", "--set", "fault.repeat_rate=0.02")
+    a = run_hil(tmp_path, "grasp", *args, name="a")
+    b = run_hil(tmp_path, "grasp", *args, name="b")
+    assert a.log.read_bytes() == b.log.read_bytes()
