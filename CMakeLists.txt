@@ -48,7 +48,7 @@ add_custom_command(
   DEPENDS ${DBC} ${CMAKE_SOURCE_DIR}/firmware/proto/gen_proto_meta.py
   COMMENT "Generating CAN scalings and value names from tandem.dbc")
 add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c ${TANDEM_GEN}/tandem_proto_meta.h)
-target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN})
+target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/firmware/proto)
 
 add_subdirectory(host)
 add_subdirectory(firmware)

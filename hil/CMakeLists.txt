@@ -25,7 +25,7 @@ add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 # scenario kinds: one file each, beside their .scn files
 file(GLOB HIL_KINDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.cpp)
 add_executable(tandem_hil main.cpp runner.cpp runner_report.cpp scenario.cpp judge.cpp settle.cpp report.cpp target.cpp nodes.cpp
-               telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp ${HIL_KINDS})
+               telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp foreign.cpp ${HIL_KINDS})
 add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_lcmread tandem_paramfile tandem_cli tandem_port_linux tandem_proto

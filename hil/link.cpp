@@ -1,4 +1,5 @@
 #include "link.hpp"
+#include "foreign.hpp"
 
 #include <sys/mman.h>
 
@@ -23,13 +24,6 @@ extern char **environ;
 namespace tandem {
 
 namespace {
-
-// a DRIVE_CMD answers the cycle whose SYNC counter's low 4 bits it carries
-bool answers(const hal_can_frame_t &f, int alive)
-{
-    struct tandem_proto_drive_cmd_t c;
-    return alive < 0 || (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0 && c.alive == alive);
-}
 
 // The firmware in this process: frames in by call, out by callback.
 class InprocLink : public Link {
@@ -80,16 +74,15 @@ public:
         }
         return got;
     }
-    bool wait_command(ControllerOutput &out, int, int alive) override
+    bool wait_command(ControllerOutput &out, int, int sync) override
     {
         while (!out_.empty()) {
             out.frames.push_back(out_.front());
             if (out_.front().id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
-                if (answers(out_.front(), alive)) {
-                    out.command = true;
-                } else {
-                    ++out.stale;
-                }
+                const Answer a = answers(out_.front(), sync, since(sync));
+                out.command = out.command || a == Answer::kThis;
+                last_sync_ = a == Answer::kThis ? sync : last_sync_;
+                out.stale += a == Answer::kLate;
             }
             out_.pop_front();
         }
@@ -225,7 +218,7 @@ public:
         return false;
     }
 
-    bool wait_command(ControllerOutput &out, int timeout_ms, int alive) override
+    bool wait_command(ControllerOutput &out, int timeout_ms, int sync) override
     {
         using clk = std::chrono::steady_clock;
         auto deadline = clk::now() + std::chrono::milliseconds(timeout_ms);
@@ -246,7 +239,11 @@ public:
                 continue;
             }
             out.frames.push_back(f);
-            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID && !answers(f, alive)) {
+            const Answer a = f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID ? answers(f, sync, since(sync)) : Answer::kThis;
+            if (a == Answer::kForeign) {
+                continue;  // someone else's (the runner reports it): still waiting for the controller's
+            }
+            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID && a == Answer::kLate) {
                 ++out.stale;  // a late step's command: its trace record goes too
                 fw_trace_t discard;
                 if (trace_fd_ >= 0) {
@@ -254,6 +251,7 @@ public:
                 }
             } else if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                 out.command = true;
+                last_sync_ = sync;
                 // the trace of this step was written before the command was sent
                 out.have_trace = trace_fd_ >= 0 && read_trace(out.trace, std::max(left, 200));
                 return true;

@@ -39,9 +39,17 @@ public:
         }
     }
     // Collect frames from the controller until its DRIVE_CMD for this cycle
-    // (alive == the cycle's SYNC counter & 0xF; -1: any) arrives or the
+    // (its alive the low 4 bits of the cycle's SYNC counter `sync`, its crc the end-to-end
+    // check over the whole counter: tandem_e2e.h; -1: any) arrives or the
     // wall-clock timeout passes; returns whether the command came.
-    virtual bool wait_command(ControllerOutput &out, int timeout_ms, int alive = -1) = 0;
+    virtual bool wait_command(ControllerOutput &out, int timeout_ms, int sync = -1) = 0;
+
+protected:
+    // the counters a late command of the controller may answer: those since the last one answered
+    int since(int sync) const { return last_sync_ < 0 || sync < 0 ? 255 : (uint8_t)(sync - last_sync_); }
+    int last_sync_ = -1;
+
+public:
     // Wait until the controller has announced itself (boot-up heartbeat).
     virtual bool wait_boot(int timeout_ms) = 0;
     // The firmware process is known to be gone (never for inproc).

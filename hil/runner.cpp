@@ -47,6 +47,7 @@ void Runner::host_cmd(int opcode, int index, double value)
     c.index = (uint8_t)index;
     c.exp10 = e;
     c.mantissa = m;
+    c.host = (uint8_t)std::lround(p_.get("ctl.host_node"));  // the run's host is the configured host node
     pending_[c.seq] = {opcode, index, cycle_, value, ""};
     uint8_t buf[8];
     const int n = tandem_proto_host_cmd_pack(buf, &c, sizeof buf);
@@ -78,7 +79,10 @@ void Runner::pad_friction(double mu) { plant_.set_pad_friction(mu); }
 // heartbeat tell the HIL what it did
 void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
 {
-    if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
+    const bool command = foreign_.classify(
+        f, (uint8_t)(cycle & 0xFF), [this](const std::string &t) { log_.event(utime_, "foreign", t); },
+        [this](const std::string &t) { event("foreign", t); });
+    if (command) {
         struct tandem_proto_drive_cmd_t c;
         if (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0 &&
             !faults_.command_lost(cycle, [this](const std::string &t) { log_.event(utime_, "inject", t); })) {
@@ -258,12 +262,13 @@ ControllerOutput Runner::bus_in(int cycle)
             // host's jitter up to it; a stalled controller costs the run that many ms per cycle)
             timeout_ms = std::max(1, (int)std::lround(p_.get("plant.cmd_timeout") * kPeriod * 1000));
         }
-        link_->wait_command(out, timeout_ms, cycle & 0xF);
+        link_->wait_command(out, timeout_ms, cycle & 0xFF);
     }
     stale_ += out.stale;
     if (last_missed_ >= 0 && in_step_from_ >= 0) {
         stale_after_ += out.stale;
     }
+    foreign_.cycle_starts();
     for (auto &f : out.frames) {
         log_.frame(utime_, f, 1);
         on_controller_frame(cycle, f);

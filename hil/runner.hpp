@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "faults.hpp"
+#include "foreign.hpp"
 #include "link.hpp"
 #include "nodes.hpp"
 #include "params.hpp"
@@ -82,6 +83,7 @@ private:
     Plant plant_;
     PlantNodes nodes_;
     Faults faults_;
+    ForeignFrames foreign_;
     std::unique_ptr<Link> link_;
     Record rec_;
     std::vector<hal_can_frame_t> outbox_;

@@ -65,6 +65,9 @@ int Runner::report(double wall_s, int fw_status)
         min_pad = 0;
     }
     const bool dropped = rec_.drop_cycle >= 0;
+    for (const auto &kv : foreign_.counts()) {
+        rep.info(std::to_string(kv.second) + " x " + kv.first + ": ignored");
+    }
     if (stale_ > 0 && missed_ == 0) {
         rep.info(std::to_string(stale_) + " commands came a cycle late and were discarded");
     }
@@ -95,6 +98,7 @@ int Runner::report(double wall_s, int fw_status)
     j["refused"] = refused;
     j["refusals"] = rec_.refusals;
     j["stale_commands"] = stale_;
+    j["foreign_frames"] = foreign_.counts();
     j["lockstep"] = {{"missed", missed_}, {"first_missed", first_missed_}, {"last_missed", last_missed_},
                      {"in_step_from", in_step_from_}, {"late_after_in_step", stale_after_}};
     j["solver_messages"] = plant_.solver_messages();

@@ -49,9 +49,15 @@ def decimal_parts(text):
     return m, exp
 
 
+def default_host_node():
+    """params.csv's ctl.host_node: the node id a controller obeys HOST_CMDs from"""
+    return int(paramcsv.defaults()["ctl.host_node"])
+
+
 class Controller:
-    def __init__(self, url, timeout=1.0):
+    def __init__(self, url, timeout=1.0, host_node=None):
         self.bus, self.seq, self.timeout = open_bus(url), 0, timeout
+        self.host = default_host_node() if host_node is None else host_node
 
     def mode(self, wait_s=1.5):
         t0 = time.monotonic()
@@ -64,7 +70,8 @@ class Controller:
     def request(self, opcode, index, mantissa=0, exp10=0):
         self.seq = (self.seq + 1) & 0xF
         import can
-        data = CMD.encode({"opcode": opcode, "seq": self.seq, "index": index, "exp10": exp10, "mantissa": mantissa})
+        data = CMD.encode({"opcode": opcode, "seq": self.seq, "index": index, "exp10": exp10, "mantissa": mantissa,
+                           "host": self.host})
         self.bus.send(can.Message(arbitration_id=CMD.frame_id, data=data, is_extended_id=False))
         t0 = time.monotonic()
         while time.monotonic() - t0 < self.timeout:
@@ -175,7 +182,11 @@ def main():
     ap.add_argument("what", choices=["read", "write"])
     ap.add_argument("file", nargs="?")
     ap.add_argument("--bus", required=True, help="hub:HOST:PORT or socketcan:IF")
+    ap.add_argument("--host-node", type=int, help="the node id to send as (the controller's ctl.host_node; "
+                    "default params.csv's)")
     a = ap.parse_args()
+    if a.host_node is not None and not 1 <= a.host_node <= 255:
+        ap.error("--host-node takes 1-255")
     if a.what == "write" and not a.file:
         ap.error("write needs a FILE")
     sch = schema()
@@ -189,7 +200,7 @@ def main():
             print(f"params: cannot write '{a.file}': {e}", file=sys.stderr)
             return 2
     try:
-        ctl = Controller(a.bus)
+        ctl = Controller(a.bus, host_node=a.host_node)
     except ConnectionError as e:
         print(f"params: {e}", file=sys.stderr)
         return 3

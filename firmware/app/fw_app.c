@@ -3,6 +3,7 @@
 
 #include <stddef.h>
 
+#include "tandem_e2e.h"
 #include "tandem_proto.h"
 #include "tandem_proto_meta.h"
 
@@ -171,6 +172,7 @@ static void run_step(fw_app_t *app)
     };
     n = tandem_proto_drive_cmd_pack(buf, &cmd, sizeof buf);
     if (n > 0) {
+        buf[5] = tandem_e2e_drive_cmd(buf, app->sync); /* the crc signal: byte 5 (tandem_e2e.h) */
         fw_app_send(app, TANDEM_PROTO_DRIVE_CMD_FRAME_ID, buf, n);
     }
 }

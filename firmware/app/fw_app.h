@@ -31,6 +31,7 @@ typedef struct {
     ctl_mode_t hb_mode;      /* state and fault the last heartbeat reported */
     ctl_fault_t hb_fault;
     uint32_t unknown_ids, bad_dlcs;
+    uint32_t foreign_cmds;   /* HOST_CMDs that did not carry ctl.host_node: refused */
     uint32_t repeated;       /* input frames not taken: a second one in a cycle, or one that answers another SYNC */
     uint32_t steps;
     struct tandem_proto_host_cmd_t move_cmd; /* the move whose check is under way (st.job) */

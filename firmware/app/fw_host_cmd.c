@@ -21,6 +21,7 @@ enum {
     ST_OUT_OF_RANGE = TANDEM_PROTO_HOST_REPLY_STATUS_OUT_OF_RANGE_CHOICE,
     ST_WRONG_STATE = TANDEM_PROTO_HOST_REPLY_STATUS_WRONG_STATE_CHOICE,
     ST_UNKNOWN_OP = TANDEM_PROTO_HOST_REPLY_STATUS_UNKNOWN_OPCODE_CHOICE,
+    ST_NOT_HOST = TANDEM_PROTO_HOST_REPLY_STATUS_NOT_HOST_CHOICE,
 };
 
 /* the reply status that names the limit a refused command would break */
@@ -74,6 +75,13 @@ static void refuse(fw_app_t *app, const struct tandem_proto_host_cmd_t *c, const
 
 void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
 {
+    if (c->host != (uint8_t)num_to_int(app->params.v[P_CTL_HOST_NODE])) {
+        /* not from the configured host node: answered, counted, nothing changed (a stray tool, a second
+         * HIL on the bus, someone else's script) */
+        app->foreign_cmds++;
+        reply(app, c->opcode, c->seq, ST_NOT_HOST, c->index, c->host, 0);
+        return;
+    }
     num_t value = num_from_decimal(c->mantissa, c->exp10);
     ctl_grasp_report_t rep;
     bool wrong = false;

@@ -36,13 +36,14 @@ int main(int argc, char **argv)
                                            .defl_ok = (uint8_t)a(argv, 6), .pos_ok = (uint8_t)a(argv, 7),
                                            .alive = (uint8_t)a(argv, 8)};
         n = tandem_proto_sensors_pack(b, &s, sizeof b);
-    } else if (!strcmp(m, "DRIVE_CMD") && argc == 8) {
+    } else if (!strcmp(m, "DRIVE_CMD") && argc == 9) {
         struct tandem_proto_drive_cmd_t s = {(int16_t)a(argv, 2), (int16_t)a(argv, 3), (uint8_t)a(argv, 4),
-                                             (uint8_t)a(argv, 5), (uint8_t)a(argv, 6), (uint8_t)a(argv, 7)};
+                                             (uint8_t)a(argv, 5), (uint8_t)a(argv, 6), (uint8_t)a(argv, 7),
+                                             (uint8_t)a(argv, 8)};
         n = tandem_proto_drive_cmd_pack(b, &s, sizeof b);
-    } else if (!strcmp(m, "HOST_CMD") && argc == 7) {
+    } else if (!strcmp(m, "HOST_CMD") && argc == 8) {
         struct tandem_proto_host_cmd_t s = {(uint8_t)a(argv, 2), (uint8_t)a(argv, 3), (uint8_t)a(argv, 4),
-                                            (int8_t)a(argv, 5), (int32_t)a(argv, 6)};
+                                            (int8_t)a(argv, 5), (int32_t)a(argv, 6), (uint8_t)a(argv, 7)};
         n = tandem_proto_host_cmd_pack(b, &s, sizeof b);
     } else if (!strcmp(m, "TELEMETRY") && argc == 8) {
         struct tandem_proto_telemetry_t s = {(int16_t)a(argv, 2), (int16_t)a(argv, 3), (int16_t)a(argv, 4),

@@ -39,7 +39,7 @@ void fresh(fw_app_t &app, ctl_mode_t m)
 std::vector<tandem_proto_host_reply_t> send(const Case &c, fw_app_t &app)
 {
     g_sent.clear();
-    struct tandem_proto_host_cmd_t cmd = {c.opcode, 5, c.index, c.exp10, c.mantissa};
+    struct tandem_proto_host_cmd_t cmd = {c.opcode, 5, c.index, c.exp10, c.mantissa, 16};  // ctl.host_node
     hal_can_frame_t f{TANDEM_PROTO_HOST_CMD_FRAME_ID, TANDEM_PROTO_HOST_CMD_LENGTH, {}};
     tandem_proto_host_cmd_pack(f.data, &cmd, 8);
     fw_app_on_frame(&app, &f);

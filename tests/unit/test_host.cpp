@@ -8,6 +8,7 @@
 
 extern "C" {
 #include "decimal.h"
+#include "tandem_e2e.h"
 #include "fw_app.h"
 #include "socketcand_text.h"
 #include "tandem_bus.h"
@@ -148,13 +149,15 @@ TEST(FwApp, counts_and_ignores_unknown_ids_and_wrong_lengths)
     EXPECT_EQ(g_sent.size(), 1u); /* only the boot-up heartbeat */
 }
 
+constexpr uint8_t kHostNode = 16;  // params.csv: ctl.host_node
+
 TEST(FwApp, out_of_range_parameter_write_gets_an_error_reply)
 {
     static fw_app_t app;
     fw_hooks_t hooks{capture, nullptr, nullptr};
     g_sent.clear();
     fw_app_init(&app, &hooks, nullptr);
-    struct tandem_proto_host_cmd_t c = {1, 3, (uint8_t)ctl_param_find("ctl.kpmd"), 0, -5};
+    struct tandem_proto_host_cmd_t c = {1, 3, (uint8_t)ctl_param_find("ctl.kpmd"), 0, -5, kHostNode};
     hal_can_frame_t f{TANDEM_PROTO_HOST_CMD_FRAME_ID, TANDEM_PROTO_HOST_CMD_LENGTH, {}};
     tandem_proto_host_cmd_pack(f.data, &c, 8);
     fw_app_on_frame(&app, &f);
@@ -199,6 +202,18 @@ TEST(FwApp, takes_an_input_only_once_a_cycle_and_only_with_its_own_syncs_counter
     fw_app_on_frame(&app, &again);
     EXPECT_EQ(app.repeated, 2u);
     EXPECT_EQ(app.in.enc[0], 222);
+}
+
+TEST(E2e, the_drive_commands_crc_is_sae_j1850_over_the_data_id_the_sync_and_the_payload)
+{
+    // the standard check value of CRC-8/SAE-J1850 (AUTOSAR E2E profile 1's CRC)
+    const uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
+    EXPECT_EQ(tandem_e2e_crc8(check, sizeof check), 0x4B);
+    // over 0x02 0x00 (the data id), the SYNC counter, bytes 0-4: the same as the CRC of the 8 bytes in a row
+    const uint8_t data[5] = {0x10, 0x27, 0xF0, 0xD8, 0x53};
+    const uint8_t row[8] = {0x02, 0x00, 37, 0x10, 0x27, 0xF0, 0xD8, 0x53};
+    EXPECT_EQ(tandem_e2e_drive_cmd(data, 37), tandem_e2e_crc8(row, sizeof row));
+    EXPECT_NE(tandem_e2e_drive_cmd(data, 37), tandem_e2e_drive_cmd(data, 38));  // another cycle's fails
 }
 
 TEST(LinuxPort, monotonic_time_advances)

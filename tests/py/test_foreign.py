@@ -1,0 +1,90 @@
+"""A bus that one client cannot take over: a realtime transport on the hub
+while another client (python-can, as any tool would) sends what the issue
+found to break it before: a ctl.f_in = 0 write during the move, a MODE
+RELEASE while the payload hangs on friction, 300 DRIVE_CMDs at +5 A. The
+controller obeys HOST_CMDs only from its host node (ctl.host_node in the
+frame's host byte), the drives only DRIVE_CMDs that pass their end-to-end
+check (tandem_e2e.h); the HIL reports each frame no node of the run sent, and
+the run passes. The same write from the host node is taken."""
+import json
+import subprocess
+import time
+
+import can
+import cantools
+import pytest
+
+from conftest import BUILD, HIL, ROOT, SCENARIOS
+from can_tool import open_bus
+from params_tool import Controller, default_host_node, schema
+
+DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
+CMD, DRIVE = DBC.get_message_by_name("HOST_CMD"), DBC.get_message_by_name("DRIVE_CMD")
+
+
+def host_cmd(opcode, index, mantissa, host=0):
+    return can.Message(arbitration_id=CMD.frame_id, is_extended_id=False, data=CMD.encode(
+        {"opcode": opcode, "seq": 9, "index": index, "exp10": 0, "mantissa": mantissa, "host": host}))
+
+
+def f_in_zero():
+    yield 1.4, [host_cmd(1, schema()["ctl.f_in"][0], 0)]  # PARAM_WRITE ctl.f_in = 0, in the move
+
+
+def release():
+    yield 2.3, [host_cmd(3, 0, 6)]  # MODE RELEASE, held on friction alone
+
+
+def drive_flood():
+    yield 1.4, [can.Message(arbitration_id=DRIVE.frame_id, is_extended_id=False, data=DRIVE.encode(
+        {"current1": 5, "current2": 5, "enable1": 1, "enable2": 1, "mode": 0, "alive": k & 15, "crc": k & 255}))
+        for k in range(300)]
+
+
+@pytest.mark.parametrize("attack,what", [(f_in_zero, "a HOST_CMD from another host"),
+                                         (release, "a HOST_CMD from another host"),
+                                         (drive_flood, "a DRIVE_CMD failing its end-to-end check")])
+def test_a_foreign_client_is_ignored_and_reported_and_the_run_passes(tmp_path, hub, attack, what):
+    rep = tmp_path / "r.json"
+    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / "transport.scn"), "--bus", f"hub:127.0.0.1:{hub}",
+                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    bus = open_bus(f"hub:127.0.0.1:{hub}")
+    try:
+        t0 = time.monotonic()
+        for at, msgs in attack():
+            time.sleep(max(0.0, at - (time.monotonic() - t0)))
+            for m in msgs:
+                bus.send(m)
+                time.sleep(0.001)
+        out = run.communicate(timeout=60)[0]
+    finally:
+        bus.shutdown()
+    r = json.loads(rep.read_text())
+    assert run.returncode == 0 and r["passed"] and not r["payload_dropped"], out
+    n = {k: v for k, v in r["foreign_frames"].items() if k.startswith(what)}
+    expected = 300 if attack is drive_flood else 1
+    assert sum(n.values()) == expected, r["foreign_frames"]
+    assert f"{what}" in out  # said as it happened, and in the summary
+
+
+def test_the_same_write_from_the_host_node_while_idle_is_taken(tmp_path, hub):
+    fw = subprocess.Popen([str(BUILD / "firmware" / "tandem_fw_float"), "--bus", f"hub:127.0.0.1:{hub}"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.5)
+        ctl = Controller(f"hub:127.0.0.1:{hub}")
+        idx = schema()["ctl.f_in"][0]
+        REPLY = DBC.get_message_by_name("HOST_REPLY")
+        ok = REPLY.get_signal_by_name("status").choices
+        names = {int(k): str(v) for k, v in ok.items()}
+        assert names[ctl.request(1, idx, 6, 0)["status"]] == "OK"
+        assert ctl.request(2, idx)["mantissa"] == 6
+        other = Controller(f"hub:127.0.0.1:{hub}", host_node=default_host_node() + 1)
+        assert names[other.request(1, idx, 0, 0)["status"]] == "NOT_HOST"
+        assert ctl.request(2, idx)["mantissa"] == 6  # unchanged
+        other.bus.shutdown()
+        ctl.bus.shutdown()
+    finally:
+        fw.terminate()
+        fw.wait(timeout=10)
