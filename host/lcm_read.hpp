@@ -28,6 +28,8 @@ class LcmLogReader {
 public:
     // the whole file (mapped, not copied); std::runtime_error when it cannot be read
     explicit LcmLogReader(const std::string &path);
+    // a log in memory, read where it lies (the caller keeps it alive)
+    LcmLogReader(const uint8_t *data, size_t size) : blob_(data), size_(size) {}
     ~LcmLogReader();
     LcmLogReader(const LcmLogReader &) = delete;
     LcmLogReader &operator=(const LcmLogReader &) = delete;

@@ -1,0 +1,58 @@
+#!/usr/bin/env python3
+"""The long fuzzing run: every libFuzzer target of tests/fuzz for N executions
+(default 10^7) from its seed corpus, under ASan and UBSan; prints executions,
+time, rate and whether anything was found. ./tandem test runs the same
+targets for a few seconds each; this is the benchmark-style run.
+
+  python tools/fuzz_long.py [--runs N] [--build DIR]   (DIR: build-fuzz, made by ./tandem test)
+"""
+import argparse
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS = {"frames_float": "frames", "frames_fixed": "frames", "socketcand": "socketcand", "lcm_read": "lcm_read",
+           "recording": "recording"}
+
+
+def run(build, target, corpus, runs, max_len=4096):
+    exe = build / "tests" / "fuzz" / f"fuzz_{target}"
+    if not exe.exists():
+        raise SystemExit(f"fuzz: {exe} is not built (./tandem test builds build-fuzz/)")
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d) / "corpus"
+        shutil.copytree(ROOT / "tests" / "fuzz" / "corpus" / corpus, work)
+        t0 = time.monotonic()
+        p = subprocess.run([str(exe), f"-runs={runs}", f"-max_len={max_len}", "-print_final_stats=1",
+                            f"-artifact_prefix={d}/", str(work)], capture_output=True, text=True)
+        dt = time.monotonic() - t0
+        execs = int(re.search(r"stat::number_of_executed_units:\s*(\d+)", p.stderr).group(1)) \
+            if "number_of_executed_units" in p.stderr else 0
+        found = [line for line in p.stderr.splitlines() if "ERROR:" in line or "SUMMARY:" in line]
+        return {"target": target, "rc": p.returncode, "execs": execs, "seconds": dt, "found": found,
+                "corpus": len(list(work.iterdir()))}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=10_000_000)
+    ap.add_argument("--build", default=str(ROOT / "build-fuzz"))
+    a = ap.parse_args()
+    print("| fuzz target | executions | time | per second | corpus after | found |")
+    print("|---|---|---|---|---|---|")
+    bad = 0
+    for target, corpus in TARGETS.items():
+        r = run(Path(a.build), target, corpus, a.runs)
+        bad += r["rc"] != 0
+        print(f"| `fuzz_{target}` | {r['execs']} | {r['seconds']:.0f} s | {r['execs'] / r['seconds']:.0f} | "
+              f"{r['corpus']} inputs | {'; '.join(r['found']) or 'nothing'} |", flush=True)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
