@@ -252,6 +252,14 @@ static inline num_t num_from_decimal(int32_t mantissa, int8_t exp10)
 
 static inline int64_t num_to_nano(num_t v)
 {
+    /* saturating as the fixed build does (beyond 9e9 units, and infinities); NaN is 0 (found by
+     * fuzz_frames_float: a float-to-int64 conversion out of range is undefined) */
+    if (!(v == v)) {
+        return 0;
+    }
+    if (v >= (num_t)9.0e9 || v <= (num_t)-9.0e9) {
+        return v > (num_t)0 ? INT64_MAX : -INT64_MAX;
+    }
     /* split to keep float's 24-bit mantissa from dropping the small part */
     num_t ip = (num_t)(int64_t)v;
     num_t fp = v - ip;

@@ -65,11 +65,16 @@ TEST(Num, fixed_point_rails_stay_inside_the_symmetric_range)
     EXPECT_EQ(num_ratio(INT32_MIN, -1), NUM_MAX);
 }
 #else
-TEST(Num, float_num_to_int_takes_nan_to_zero_and_infinities_to_the_rails)
+TEST(Num, float_conversions_take_nan_to_zero_and_infinities_to_the_rails)
 {
     const num_t inf = (num_t)1e30 * (num_t)1e30;
     EXPECT_EQ(num_to_int(inf), INT32_MAX);
     EXPECT_EQ(num_to_int(-inf), INT32_MIN);
     EXPECT_EQ(num_to_int(inf - inf), 0);
+    // num_to_nano saturates where the fixed build does (9e9 units), UBSan-clean (fuzz_frames_float found it)
+    EXPECT_EQ(num_to_nano(inf), INT64_MAX);
+    EXPECT_EQ(num_to_nano(-inf), -INT64_MAX);
+    EXPECT_EQ(num_to_nano((num_t)1e12), INT64_MAX);
+    EXPECT_EQ(num_to_nano(inf - inf), 0);
 }
 #endif
