@@ -34,7 +34,9 @@ Faults::Faults(const Params &p)
       push_force_(p.get("fault.push_force")), loss_rate_(p.get("fault.loss_rate")),
       repeat_rate_(p.get("fault.repeat_rate")), corrupt_rate_(p.get("fault.corrupt_rate")),
       loss_id_((uint32_t)p.get("fault.loss_id")), burst_at_(at_cycle(p.get("fault.burst_at"))),
-      burst_len_((int)p.get("fault.burst_cycles")),
+      burst_len_((int)p.get("fault.burst_cycles")), delay_rate_(p.get("fault.delay_rate")),
+      reorder_rate_(p.get("fault.reorder_rate")), sensor_noise_(p.get("fault.sensor_noise")),
+      drive_fault_(at_cycle(p.get("fault.drive_fault_at"))),
       rng_((uint64_t)p.get("plant.seed") * 0x9E3779B97F4A7C15ull + 0xFA17)  // its own stream: noise unchanged
 {
 }
@@ -55,10 +57,27 @@ void Faults::tick(int cycle, Plant &plant, const std::function<void(const std::s
     if (cycle == push_end_) {
         plant.set_external_force(base_force_);
     }
+    if (cycle == drive_fault_) {
+        event(strf("drive %d reports a fault from now on (fault.drive_fault_at)", drive_axis_));
+    }
     if (cycle == burst_at_) {
         event(strf("a burst: %s lost for %d cycles (fault.burst_at)",
                    loss_id_ ? proto_name(loss_id_).c_str() : "every input of the controller", burst_len_));
     }
+}
+
+void Faults::add_noise(hal_can_frame_t &f)
+{
+    struct tandem_proto_sensors_t s;
+    if (tandem_proto_sensors_unpack(&s, f.data, f.dlc) != 0) {
+        return;
+    }
+    std::normal_distribution<double> n(0.0, sensor_noise_ / 1e-6);  // in the frame's 1 um steps
+    auto noisy = [&](long raw, long lo, long hi) { return std::clamp(raw + std::lround(n(rng_)), lo, hi); };
+    s.defl1 = (int16_t)noisy(s.defl1, INT16_MIN, INT16_MAX);
+    s.defl2 = (int16_t)noisy(s.defl2, INT16_MIN, INT16_MAX);
+    s.payload_pos = (int32_t)noisy(s.payload_pos, -(1L << 19), (1L << 19) - 1);
+    tandem_proto_sensors_pack(f.data, &s, 8);
 }
 
 bool Faults::command_lost(int cycle, const Note &note)
@@ -104,16 +123,25 @@ bool Faults::filter(int cycle, std::vector<hal_can_frame_t> &frames, const Note 
                  frames.end());
     // the bus's faults, on the inputs that are sent (drawn in the frames' order: the same seed, the same faults)
     std::vector<hal_can_frame_t> out;
+    out.swap(delayed_);  // last cycle's delayed frames come first, after this cycle's SYNC: stale now
     for (const auto &f : frames) {
         if (!input(f.id)) {
             out.push_back(f);
             continue;
         }
         const std::string name = proto_name(f.id);
+        hal_can_frame_t g = f;
+        if (drive_fault_ >= 0 && cycle >= drive_fault_ &&
+            f.id == (drive_axis_ == 1 ? TANDEM_PROTO_DRIVE1_FB_FRAME_ID : TANDEM_PROTO_DRIVE2_FB_FRAME_ID)) {
+            g.data[6] |= 0x80u;  // the fault bit (DRIVE1_FB/DRIVE2_FB fault: bit 55)
+        }
+        if (sensor_noise_ > 0 && f.id == TANDEM_PROTO_SENSORS_FRAME_ID) {
+            add_noise(g);
+        }
         const auto prev = last_.find(f.id);
         const bool had_prev = prev != last_.end();
         const hal_can_frame_t before = had_prev ? prev->second : f;
-        last_[f.id] = f;
+        last_[f.id] = g;
         if ((applies(f.id) && hit(loss_rate_)) || (applies(f.id) && in_burst(cycle))) {
             ++lost_;
             withheld = true;
@@ -127,9 +155,18 @@ bool Faults::filter(int cycle, std::vector<hal_can_frame_t> &frames, const Note 
             withheld = true;  // this cycle's own frame does not come
             out.push_back(before);
             note(name + " repeated: last cycle's frame again instead of this one's");
+        } else if (hit(delay_rate_)) {
+            ++delayed_count_;
+            withheld = true;
+            delayed_.push_back(g);
+            note(name + " delayed past the cycle's deadline: it comes in the next cycle");
         } else {
-            out.push_back(f);
+            out.push_back(g);
         }
+    }
+    if (hit(reorder_rate_)) {
+        std::reverse(out.begin(), out.end());
+        note("this cycle's inputs in reverse order");
     }
     frames.swap(out);
     return withheld;

@@ -2,7 +2,8 @@
 // node or a drive that stops sending, a bump on the payload, and the bus's
 // own faults: frames lost at random or in a burst (per frame type), a stale
 // frame repeated, a frame corrupted on the wire (on CAN the CRC catches it:
-// every receiver drops it). Every injected fault is an event with its time;
+// every receiver drops it), a frame delayed past its cycle, a cycle's inputs
+// reordered, extra sensor noise, a drive that reports a fault. Every injected fault is an event with its time;
 // the frames a stopped node no longer sends are withheld from the bus.
 #pragma once
 
@@ -48,9 +49,13 @@ private:
     double loss_rate_, repeat_rate_, corrupt_rate_;
     uint32_t loss_id_;
     int burst_at_, burst_len_;
+    double delay_rate_, reorder_rate_, sensor_noise_;
+    int drive_fault_;
+    std::vector<hal_can_frame_t> delayed_;  // frames held past their cycle: they come at the start of the next
     std::mt19937_64 rng_;
     std::map<uint32_t, hal_can_frame_t> last_;  // each input's frame of the cycle before
-    long lost_ = 0, repeated_ = 0, corrupted_ = 0;
+    long lost_ = 0, repeated_ = 0, corrupted_ = 0, delayed_count_ = 0;
+    void add_noise(hal_can_frame_t &f);
 };
 
 }  // namespace tandem

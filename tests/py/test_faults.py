@@ -30,21 +30,23 @@ def clean(tmp_path_factory):
     return r
 
 
-@pytest.mark.parametrize("fault,rate,words", [
-    ("fault.loss_rate", 0.01, "lost"),          # every cyclic frame type: feedback, sensors, the drive command
-    ("fault.repeat_rate", 0.05, "repeated"),    # a stale copy of last cycle's input instead of this one's
-    ("fault.corrupt_rate", 0.01, "corrupted"),  # the CRC fails: every receiver drops it
+@pytest.mark.parametrize("fault,rate,words,per_cycle", [
+    ("fault.loss_rate", 0.01, "lost", 4),            # every cyclic frame type: feedback, sensors, the command
+    ("fault.repeat_rate", 0.05, "repeated", 3),      # a stale copy of last cycle's input instead of this one's
+    ("fault.corrupt_rate", 0.01, "corrupted", 4),    # the CRC fails: every receiver drops it
+    ("fault.delay_rate", 0.01, "delayed", 3),        # past the cycle's deadline: stale when it comes
+    ("fault.reorder_rate", 0.2, "reverse order", 1),  # a cycle's inputs in another order
 ])
-def test_random_bus_faults_are_logged_ridden_through_and_move_no_arm(clean, tmp_path, fault, rate, words):
+def test_random_bus_faults_are_logged_ridden_through_and_move_no_arm(clean, tmp_path, fault, rate, words, per_cycle):
     r = run_hil(tmp_path, "transport", "--bus", "inproc", "--set", f"{fault}={rate}")
     assert r.rc == 0 and not r.report["payload_dropped"], r.out
     ev, msgs = injected(r.log)
-    frames = 4 * r.report["cycles"]  # DRIVE1_FB, DRIVE2_FB, SENSORS, DRIVE_CMD a cycle
+    # as many as the rate draws on the frames it applies to (the inputs DRIVE1_FB, DRIVE2_FB, SENSORS, and for
+    # loss and corruption DRIVE_CMD; per cycle for a reordering): within 4 sigma of the binomial count
     n = sum(words in e.text for e in ev)
-    # as many as the rate draws: within 4 sigma of the binomial count
-    mean = rate * (frames if fault != "fault.repeat_rate" else 3 * r.report["cycles"])
+    mean = rate * per_cycle * r.report["cycles"]
     assert abs(n - mean) < 4 * (mean * (1 - rate)) ** 0.5 + 1, (n, mean)
-    assert all(e.utime > 0 for e in ev)  # each with its time
+    assert all(0 <= e.utime <= 1000 * r.report["cycles"] for e in ev)  # each with its time in the run
     # the loop as without them: tracking within twice the fault-free error, the squeeze kept, no fault
     f, f0 = r.report["figures"], clean.report["figures"]
     assert f["max_tracking_error_m"] <= 2 * f0["max_tracking_error_m"], (f, f0)
@@ -80,3 +82,18 @@ def test_the_same_seed_injects_the_same_faults(tmp_path):
     a = run_hil(tmp_path, "grasp", *args, name="a")
     b = run_hil(tmp_path, "grasp", *args, name="b")
     assert a.log.read_bytes() == b.log.read_bytes()
+
+
+def test_a_drive_that_reports_a_fault_is_safe_hold_at_once_with_the_payload_kept(tmp_path):
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--set", "fault.drive_fault_at=1.5")
+    assert not r.report["payload_dropped"], r.out
+    _, msgs = injected(r.log)
+    safe = [(t, fault) for t, state, fault in heartbeats(msgs) if state == SAFE_HOLD]
+    assert safe and safe[0][1] == 4, safe[:1]  # DRIVE (tandem.dbc's fault table)
+    assert 1.5e6 <= safe[0][0] <= 1.5e6 + 2e3, safe[0][0]  # the cycle it came, or the next
+
+
+def test_extra_sensor_noise_is_ridden_through(clean, tmp_path):
+    # 5 um on each deflection and the payload position (the sensors' own is plant.noise)
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--set", "fault.sensor_noise=5e-6")
+    assert r.rc == 0 and not r.report["payload_dropped"], r.out
