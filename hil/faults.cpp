@@ -89,9 +89,8 @@ bool Faults::command_lost(int cycle, const Note &note)
         return true;
     }
     if (hit(corrupt_rate_)) {
-        ++corrupted_;
-        note("DRIVE_CMD corrupted: the CRC fails, the drives drop it and keep the last command");
-        return true;
+        ++corrupted_;  // CAN's own answer: every receiver's CRC fails, an error frame, the sender sends again
+        note("DRIVE_CMD corrupted on the wire: CRC error, error frame, sent again (the retransmission arrives)");
     }
     return false;
 }
@@ -147,9 +146,9 @@ bool Faults::filter(int cycle, std::vector<hal_can_frame_t> &frames, const Note 
             withheld = true;
             note(name + " lost");
         } else if (hit(corrupt_rate_)) {
-            ++corrupted_;
-            withheld = true;
-            note(name + " corrupted: the CRC fails, every receiver drops it");
+            ++corrupted_;  // every receiver's CRC fails, an error frame, the node sends it again within the cycle
+            out.push_back(g);
+            note(name + " corrupted on the wire: CRC error, error frame, sent again (the retransmission arrives)");
         } else if (had_prev && hit(repeat_rate_)) {
             ++repeated_;
             withheld = true;  // this cycle's own frame does not come

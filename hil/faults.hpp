@@ -1,8 +1,8 @@
 // faults.hpp - the faults the HIL injects (fault.* parameters): a sensor
 // node or a drive that stops sending, a bump on the payload, and the bus's
 // own faults: frames lost at random or in a burst (per frame type), a stale
-// frame repeated, a frame corrupted on the wire (on CAN the CRC catches it:
-// every receiver drops it), a frame delayed past its cycle, a cycle's inputs
+// frame repeated, a frame corrupted on the wire (on CAN every receiver's CRC
+// catches it, an error frame follows and the sender sends it again), a frame delayed past its cycle, a cycle's inputs
 // reordered, extra sensor noise, a drive that reports a fault. Every injected fault is an event with its time;
 // the frames a stopped node no longer sends are withheld from the bus.
 #pragma once

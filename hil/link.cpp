@@ -155,7 +155,14 @@ public:
         if (fds[0] >= 0) {
             posix_spawn_file_actions_addclose(&fa, fds[0]);
         }
-        const int rc = posix_spawn(&pid_, exe.c_str(), &fa, nullptr, argv.data(), environ);
+        // a process group of its own: a terminal's Ctrl-C reaches the HIL alone, which stops the run and then
+        // the firmware (which ends with the HIL in any case: --parent)
+        posix_spawnattr_t attr;
+        posix_spawnattr_init(&attr);
+        posix_spawnattr_setpgroup(&attr, 0);
+        posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+        const int rc = posix_spawn(&pid_, exe.c_str(), &fa, &attr, argv.data(), environ);
+        posix_spawnattr_destroy(&attr);
         posix_spawn_file_actions_destroy(&fa);
         if (fds[1] >= 0) {
             close(fds[1]);
@@ -233,8 +240,8 @@ public:
                 return false;
             }
             if (r == 0) {
-                if (firmware_gone()) {
-                    return false;
+                if (firmware_gone() || g_stop_signal) {
+                    return false;  // (a SIGINT or SIGTERM: the run stops at this cycle)
                 }
                 continue;
             }

@@ -4,6 +4,7 @@
 // along (a pipe, or a callback): it is logged, and no verdict reads it.
 #pragma once
 
+#include <csignal>
 #include <memory>
 #include <string>
 #include <vector>
@@ -65,7 +66,7 @@ struct LinkOptions {
     std::string bus;            // inproc | hub | hub:HOST:PORT | socketcan:IF
     std::string numeric;        // float | fixed
     std::string firmware_dir;   // where tandem_fw_<numeric>[.so] live
-    std::string params_path;    // the firmware's parameter file
+    std::string params_path;    // the firmware's parameters: a ParamsHandoff's path (no file on disk)
     bool trace = false;         // ask the host build for its debug trace
 };
 
@@ -73,6 +74,9 @@ struct LinkOptions {
 std::unique_ptr<Link> open_link(const LinkOptions &o);
 
 // Write text to a new file in $TMPDIR (or /tmp) named PREFIX_XXXXXX; returns its path.
+// The signal (SIGINT, SIGTERM) that asked the run to stop, or 0 (hil/runner.cpp sets it).
+extern volatile sig_atomic_t g_stop_signal;
+
 // The firmware's parameter text handed over without a file on disk: a memory file (memfd) that the
 // firmware opens as /proc/self/fd/N (a child process inherits it), gone when the last holder closes it, so
 // nothing is left behind, not even by a run that is killed.

@@ -3,6 +3,7 @@
 // controller in lock-step (or paced in real time) and judging the run from the
 // outside: the plant's truth, the bus traffic and the parameters.
 #include <signal.h>
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -110,7 +111,8 @@ int replay(int argc, char **argv, const std::string &fw_dir)
 }
 
 // whether a file can be written, trying it without harm: a file that is there is not touched (only
-// its permission asked), a new one is made and removed again, a device (/dev/full) is written a byte
+// its permission asked), a new one is made and removed again, a FIFO is opened without waiting and not
+// written, a device (/dev/full) is written a newline
 bool writable(const std::string &path)
 {
     struct stat st;
@@ -123,7 +125,15 @@ bool writable(const std::string &path)
         if (S_ISREG(st.st_mode)) {
             return access(path.c_str(), W_OK) == 0;
         }
-        std::ofstream f(path, std::ios::app);
+        if (S_ISFIFO(st.st_mode)) {  // not written to (its reader would take it for data), nor waited on
+            const int fd = open(path.c_str(), O_WRONLY | O_NONBLOCK);
+            if (fd < 0) {
+                return errno == ENXIO;  // no reader yet: one may come by the end of the run
+            }
+            close(fd);
+            return true;
+        }
+        std::ofstream f(path, std::ios::app);  // a device: /dev/full is found only by writing
         f << "\n";
         f.flush();
         return (bool)f;

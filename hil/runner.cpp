@@ -93,6 +93,10 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
         if (tandem_proto_host_reply_unpack(&r, f.data, f.dlc) != 0 || !pending_.count(r.seq)) {
             return;
         }
+        if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_NOT_HOST_CHOICE &&
+            r.mantissa != std::lround(p_.get("ctl.host_node"))) {
+            return;  // the answer to another host's command (it carries that host's id): not ours
+        }
         Pending &cmd = pending_[r.seq];
         const char *op = name_or(tandem_proto_host_reply_opcode_name(r.opcode), "?");
         const double value = r.mantissa * std::pow(10.0, r.exp10);
@@ -257,10 +261,12 @@ ControllerOutput Runner::bus_in(int cycle)
     if (!link_->firmware_gone()) {
         int timeout_ms = o_.cycle_timeout_ms;
         if (o_.realtime) {
-            // the drives' deadline: a drive goes on with its last command for plant.cmd_timeout cycles and then
-            // disables itself, so a command later than that is missed, as on a real bus (the wait tolerates the
-            // host's jitter up to it; a stalled controller costs the run that many ms per cycle)
-            timeout_ms = std::max(1, (int)std::lround(p_.get("plant.cmd_timeout") * kPeriod * 1000));
+            // the drives' deadline: the command is due before the next cycle starts on the wall clock; one that
+            // misses it is missed, as on a real bus: the drives go on with their last command (and disable
+            // themselves after plant.cmd_timeout cycles without one), the late one is discarded when it comes
+            const auto due = wall0_ + std::chrono::microseconds(utime_ + kPeriodUs);
+            const auto left = std::chrono::duration_cast<std::chrono::microseconds>(due - std::chrono::steady_clock::now());
+            timeout_ms = std::max(1, (int)((left.count() + 999) / 1000));
         }
         link_->wait_command(out, timeout_ms, cycle & 0xFF);
     }
@@ -273,17 +279,25 @@ ControllerOutput Runner::bus_in(int cycle)
         log_.frame(utime_, f, 1);
         on_controller_frame(cycle, f);
     }
-    if (!out.command) {
-        if (++missed_ == 1) {
-            event("fault", "no command from the controller in cycle " + std::to_string(cycle));
+    if (!out.command && g_stop_signal) {
+        // stopped by a signal while waiting: the run ends at this cycle, no deadline was missed
+    } else if (!out.command) {
+        if (++missed_ == 1 || !o_.realtime) {
+            const std::string text = "no command from the controller in cycle " + std::to_string(cycle);
+            missed_ == 1 ? event("fault", text) : log_.event(utime_, "fault", text);
         }
         first_missed_ = first_missed_ < 0 ? cycle : first_missed_;
         last_missed_ = cycle;
         in_step_from_ = -1;
     } else if (last_missed_ >= 0 && in_step_from_ < 0) {
         in_step_from_ = cycle;  // this cycle's command answered this cycle's SYNC: in step again
-        event("fault", "in step again from cycle " + std::to_string(cycle) + " (" + std::to_string(missed_) +
-                           " cycles missed so far, " + std::to_string(stale_) + " late commands discarded)");
+        const std::string text = "in step again from cycle " + std::to_string(cycle) + " (" + std::to_string(missed_) +
+                                 " cycles missed so far, " + std::to_string(stale_) + " late commands discarded)";
+        if (o_.realtime) {
+            log_.event(utime_, "fault", text);  // ridden through: logged, not said each time (the report sums up)
+        } else {
+            event("fault", text);
+        }
     }
     return out;
 }

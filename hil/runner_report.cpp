@@ -33,7 +33,7 @@ int Runner::report(double wall_s, int fw_status)
     }
     if (missed_ > 0) {
         // the defined outcome of a missed deadline: the run fails (3), saying what happened after it
-        const std::string deadline = o_.realtime ? "the drives' " + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout (--realtime)"
+        const std::string deadline = o_.realtime ? "the end of its 1 ms period (--realtime)"
                                                  : "--cycle-timeout-ms " + std::to_string(o_.cycle_timeout_ms);
         std::string after = in_step_from_ >= 0
                                 ? "; in step again from cycle " + std::to_string(in_step_from_) +

@@ -49,7 +49,7 @@ struct tandem_hub {
     pthread_t th;
     client_t c[MAX_CLIENTS];
     int n;
-    unsigned long dropped, malformed, timed_out;
+    _Atomic unsigned long dropped, malformed, timed_out; /* read by other threads while it serves */
 };
 
 /* queue a whole element for client c, or drop it (counted) when the client

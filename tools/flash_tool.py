@@ -161,9 +161,12 @@ def progress(done, total, t0, last):
     return last
 
 
+HOST_NODE = None  # --host-node: the node id this tool sends as (default params.csv's ctl.host_node)
+
+
 def backup(url, path):
     sch = params_tool.schema()
-    ctl = params_tool.Controller(url)
+    ctl = params_tool.Controller(url, host_node=HOST_NODE)
     try:
         vals = {}
         for name, (idx, row) in sch.items():
@@ -183,14 +186,14 @@ def backup(url, path):
 def restore(url, vals):
     """write back what differs from what the new controller started with; each read back"""
     sch = params_tool.schema()
-    ctl = params_tool.Controller(url)
+    ctl = params_tool.Controller(url, host_node=HOST_NODE)
     written = 0
     try:
         for name, v in vals.items():
             idx = sch[name][0]
             now = ctl.request(params_tool.opcode("PARAM_READ"), idx)
-            if now is not None and Decimal(now["mantissa"]).scaleb(now["exp10"]) == v:
-                continue
+            if (now is not None and Decimal(now["mantissa"]).scaleb(now["exp10"]) == v) or name == "ctl.host_node":
+                continue  # (who may command comes with the new controller's start, never over the bus)
             m, e = params_tool.decimal_parts(f"{v:f}")
             r = ctl.request(params_tool.opcode("PARAM_WRITE"), idx, m, e)
             back = ctl.request(params_tool.opcode("PARAM_READ"), idx)
@@ -203,7 +206,7 @@ def restore(url, vals):
 
 
 def heartbeat(url, wait_s):
-    ctl = params_tool.Controller(url)
+    ctl = params_tool.Controller(url, host_node=HOST_NODE)
     try:
         return ctl.mode(wait_s)
     finally:
@@ -321,10 +324,16 @@ def main():
     ap.add_argument("--backup", help="where the parameters go before flashing (default params-backup-TIME.csv)")
     ap.add_argument("--no-restore", action="store_true", help="neither back up nor restore the parameters")
     ap.add_argument("--json", help="write what was done and measured here")
+    ap.add_argument("--host-node", type=int, help="the node id to send parameter requests as (the controller's "
+                    "ctl.host_node; default params.csv's)")
     ap.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for each answer (2)")
     ap.add_argument("--retries", type=int, default=3, help="times a block is sent again when its answer is lost (3)")
     ap.add_argument("--inject", default="", help="a fault, for the tests: flip-bit:N or stop-after-blocks:N")
     a = ap.parse_args()
+    global HOST_NODE
+    HOST_NODE = a.host_node
+    if a.host_node is not None and not 1 <= a.host_node <= 255:
+        ap.error("--host-node takes 1-255")
     if a.timeout <= 0:
         ap.error(f"--timeout must be positive, got {a.timeout:g}")
     if a.retries < 0:

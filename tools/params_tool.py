@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
 CMD, REPLY, HB = (DBC.get_message_by_name(n) for n in ("HOST_CMD", "HOST_REPLY", "HB_CTRL"))
 MOVING = {"APPROACH", "GRASP", "MOVE", "INSERT", "RELEASE"}
+NOT_HOST = next(int(k) for k, v in REPLY.get_signal_by_name("status").choices.items() if str(v) == "NOT_HOST")
 
 
 def schema():
@@ -78,6 +79,8 @@ class Controller:
             m = self.bus.recv(0.1)
             if m is not None and m.arbitration_id == REPLY.frame_id:
                 r = REPLY.decode(m.data, decode_choices=False)
+                if r["status"] == NOT_HOST and r["mantissa"] != self.host:
+                    continue  # the answer to another host's command (it carries that host's id)
                 if r["seq"] == self.seq:  # the reply to this request, not a stale one
                     return r
         return None
@@ -159,12 +162,24 @@ def cmd_write(a, sch, ctl):
     if mode in MOVING:
         print(f"params: the controller is in {mode}: parameters are written while it holds or idles", file=sys.stderr)
         return 1
+    written = 0
     for name, text in rows:
         m, e = decimal_parts(text)
+        if name == "ctl.host_node":  # who may command comes with the controller's start, never over the bus
+            now = ctl.request(opcode("PARAM_READ"), sch[name][0])
+            if now is not None and Decimal(now["mantissa"]).scaleb(now["exp10"]) != Decimal(m).scaleb(e):
+                print(f"params: {name} = {text} not written: it is set at the controller's start (its parameter "
+                      f"file), not over the bus", file=sys.stderr)
+            continue
         r = ctl.request(opcode("PARAM_WRITE"), sch[name][0], m, e)
         if r is None:
-            print(f"params: no answer writing {name}", file=sys.stderr)
+            print(f"params: no answer writing {name} (is --host-node the controller's ctl.host_node? "
+                  f"sent as {ctl.host})", file=sys.stderr)
             return 3
+        if status_name(r["status"]) == "NOT_HOST":
+            print(f"params: the controller obeys another host node than {ctl.host}: give its ctl.host_node with "
+                  "--host-node", file=sys.stderr)
+            return 1
         if status_name(r["status"]) != "OK":
             print(f"params: the controller refused {name} = {text}: {status_name(r['status'])}", file=sys.stderr)
             return 1
@@ -172,7 +187,8 @@ def cmd_write(a, sch, ctl):
         if back is None or Decimal(back["mantissa"]).scaleb(back["exp10"]) != Decimal(m).scaleb(e):
             print(f"params: {name} reads back other than written", file=sys.stderr)
             return 1
-    print(f"params: {len(rows)} parameters written and read back", file=sys.stderr)
+        written += 1
+    print(f"params: {written} parameters written and read back", file=sys.stderr)
     return 0
 
 

@@ -76,8 +76,8 @@ static void refuse(fw_app_t *app, const struct tandem_proto_host_cmd_t *c, const
 void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
 {
     if (c->host != (uint8_t)num_to_int(app->params.v[P_CTL_HOST_NODE])) {
-        /* not from the configured host node: answered, counted, nothing changed (a stray tool, a second
-         * HIL on the bus, someone else's script) */
+        /* not from the configured host node: answered (the reply carries the sender's id, so that no other
+         * host takes it for its own), counted, nothing changed (a stray tool, a second HIL, a script) */
         app->foreign_cmds++;
         reply(app, c->opcode, c->seq, ST_NOT_HOST, c->index, c->host, 0);
         return;
@@ -87,6 +87,11 @@ void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
     bool wrong = false;
     switch (c->opcode) {
     case OP_PARAM_WRITE: {
+        if (c->index == P_CTL_HOST_NODE) {
+            /* who may command is set with the controller's parameters at start, never over the bus */
+            reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
+            break;
+        }
         if (c->index < CTL_PARAM_COUNT && (app->st.job.active || (c->index != P_CTL_F_IN && ctl_ctrl_moving(app->st.mode)))) {
             /* the model and the gains change only while nothing follows a plan (or is being checked) */
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);

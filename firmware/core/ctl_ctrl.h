@@ -27,7 +27,7 @@ typedef enum {
     CTL_FAULT_NONE = 0,
     CTL_FAULT_PAYLOAD_LOST = 1,   /* the payload sensor no longer sees the payload */
     CTL_FAULT_DEFLECTION = 2,     /* a tip deflection beyond ctl.fault_defl */
-    CTL_FAULT_INPUT_TIMEOUT = 3,  /* incomplete input sets for ctl.sensor_timeout cycles */
+    CTL_FAULT_INPUT_TIMEOUT = 3,  /* incomplete input sets for more than ctl.sensor_timeout cycles */
     CTL_FAULT_DRIVE = 4,          /* a drive reports a fault or a command timeout */
     CTL_FAULT_NUMERIC = 5,        /* the float build's command came out NaN or infinite */
 } ctl_fault_t;

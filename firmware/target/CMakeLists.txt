@@ -51,7 +51,7 @@ add_executable(tandem_fw_${TANDEM_BOARD}
   ${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${TANDEM_GEN}/tandem_proto.c
   ${FW}/ports/cortexm/startup.c ${PORT_SRC})
 set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
-target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${TANDEM_GEN})
+target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${FW}/proto ${TANDEM_GEN})
 target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF})
 target_compile_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
                        -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)

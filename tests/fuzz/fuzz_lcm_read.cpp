@@ -1,6 +1,6 @@
 // libFuzzer target: the LCM log reader (host/lcm_read) on any bytes, from
-// memory: every event it gives lies inside the input, and every byte is
-// either in an event, skipped as damage, or in the one damaged tail.
+// memory: every event it gives lies inside the input (and ASan watches every
+// read of the reader itself).
 #include <cstdint>
 #include <cstdlib>
 

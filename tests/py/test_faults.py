@@ -3,9 +3,9 @@ logged TANDEM_EVENT of kind "inject" with its time), judged from the outside:
 the plant's truth and the controller's heartbeat on the bus. The bounds come
 from the design: a lost input is ridden through by the observers' prediction
 for up to ctl.sensor_timeout = 5 cycles (docs/control-law.md), one more is
-INPUT_TIMEOUT and SAFE_HOLD; a stale or corrupted frame is never taken
-(docs/protocol.md: inputs carry their SYNC's counter, CAN's CRC drops a
-corrupted frame)."""
+INPUT_TIMEOUT and SAFE_HOLD; a stale frame is never taken (docs/protocol.md:
+inputs carry their SYNC's counter); a frame corrupted on the wire fails every
+receiver's CRC and CAN sends it again."""
 import pytest
 
 from conftest import run_hil
@@ -33,7 +33,7 @@ def clean(tmp_path_factory):
 @pytest.mark.parametrize("fault,rate,words,per_cycle", [
     ("fault.loss_rate", 0.01, "lost", 4),            # every cyclic frame type: feedback, sensors, the command
     ("fault.repeat_rate", 0.05, "repeated", 3),      # a stale copy of last cycle's input instead of this one's
-    ("fault.corrupt_rate", 0.01, "corrupted", 4),    # the CRC fails: every receiver drops it
+    ("fault.corrupt_rate", 0.01, "corrupted", 4),    # CRC error, error frame, sent again
     ("fault.delay_rate", 0.01, "delayed", 3),        # past the cycle's deadline: stale when it comes
     ("fault.reorder_rate", 0.2, "reverse order", 1),  # a cycle's inputs in another order
 ])
@@ -73,15 +73,19 @@ def test_a_sustained_loss_of_one_input_is_safe_hold_in_the_stated_cycles_and_the
     _, msgs = injected(r.log)
     safe = [(t, fault) for t, state, fault in heartbeats(msgs) if state == SAFE_HOLD]
     assert safe and safe[0][1] == INPUT_TIMEOUT, safe[:1]
-    # the heartbeat goes out on the change: SAFE_HOLD in the 6th cycle without the input (1 ms each)
-    assert 1.5e6 + 5e3 <= safe[0][0] <= 1.5e6 + 7e3, safe[0][0]
+    # the heartbeat goes out on the change: SAFE_HOLD in the 6th cycle without the input (cycles 1500-1505:
+    # the 6th is cycle 1505, its frames logged at 1.505 s)
+    assert safe[0][0] == 1_505_000, safe[0][0]
 
 
-def test_the_same_seed_injects_the_same_faults(tmp_path):
-    args = ("--bus", "inproc", "--seed", "7", "--set", "fault.loss_rate=0.02", "--set", "fault.repeat_rate=0.02")
-    a = run_hil(tmp_path, "grasp", *args, name="a")
-    b = run_hil(tmp_path, "grasp", *args, name="b")
+def test_the_same_seed_injects_the_same_faults_and_another_seed_others(tmp_path):
+    faults = ("--bus", "inproc", "--set", "fault.loss_rate=0.02", "--set", "fault.repeat_rate=0.02")
+    a = run_hil(tmp_path, "grasp", "--seed", "7", *faults, name="a")
+    b = run_hil(tmp_path, "grasp", "--seed", "7", *faults, name="b")
+    c = run_hil(tmp_path, "grasp", "--seed", "8", *faults, name="c")
     assert a.log.read_bytes() == b.log.read_bytes()
+    ev_a, ev_c = injected(a.log)[0], injected(c.log)[0]
+    assert len(ev_a) > 50 and [(e.utime, e.text) for e in ev_a] != [(e.utime, e.text) for e in ev_c]
 
 
 def test_a_drive_that_reports_a_fault_is_safe_hold_at_once_with_the_payload_kept(tmp_path):

@@ -35,10 +35,26 @@ def release():
     yield 2.3, [host_cmd(3, 0, 6)]  # MODE RELEASE, held on friction alone
 
 
+def crc8(data, crc=0xFF):
+    """CRC-8 SAE J1850 (tandem_e2e.h), written here again from its definition"""
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def failing_drive_cmd(k):
+    """+5 A on both axes, with a crc that fits no SYNC at all (a random one gets through 1 in 4 096)"""
+    raw = DRIVE.encode({"current1": 5, "current2": 5, "enable1": 1, "enable2": 1, "mode": 0, "alive": k & 15,
+                        "crc": 0})
+    fits = {crc8(bytes([0x02, 0x00, s]) + raw[:5]) for s in range(256) if s & 0xF == k & 15}
+    return raw[:5] + bytes([next(c for c in range(256) if c not in fits)])
+
+
 def drive_flood():
-    yield 1.4, [can.Message(arbitration_id=DRIVE.frame_id, is_extended_id=False, data=DRIVE.encode(
-        {"current1": 5, "current2": 5, "enable1": 1, "enable2": 1, "mode": 0, "alive": k & 15, "crc": k & 255}))
-        for k in range(300)]
+    yield 1.4, [can.Message(arbitration_id=DRIVE.frame_id, is_extended_id=False, data=failing_drive_cmd(k))
+                for k in range(300)]
 
 
 @pytest.mark.parametrize("attack,what", [(f_in_zero, "a HOST_CMD from another host"),

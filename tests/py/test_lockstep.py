@@ -31,9 +31,23 @@ def stalled_run(tmp_path, stop_at_s, stall_s, *args):
     assert len(fw) == 1, fw
     os.kill(int(fw[0]), signal.SIGSTOP)
     time.sleep(stall_s)
-    os.kill(int(fw[0]), signal.SIGCONT)
+    try:
+        os.kill(int(fw[0]), signal.SIGCONT)
+    except ProcessLookupError:
+        pass  # the run ended during the stall and took its firmware with it
     out = p.communicate(timeout=120)[0]
     return p.returncode, json.loads(rep.read_text()), log, out
+
+
+def commands(msgs):
+    """[(cycle, whether it carries that cycle's SYNC counter)] for every DRIVE_CMD on the bus"""
+    out, sync, cycle = [], None, None
+    for f in msgs["TANDEM_CAN"]:
+        if f.id == 0x080:
+            sync, cycle = DBC.decode_message(f.id, bytes(f.data[:f.dlc]))["counter"], f.utime // 1000
+        elif f.id == 0x200 and sync is not None:
+            out.append((cycle, DBC.decode_message(f.id, bytes(f.data[:f.dlc]))["alive"] == (sync & 0xF)))
+    return out
 
 
 def test_a_stalled_controller_is_back_in_step_after_the_stall_and_the_report_says_so(tmp_path):
@@ -47,13 +61,7 @@ def test_a_stalled_controller_is_back_in_step_after_the_stall_and_the_report_say
     # no skew: after the cycle that resynchronised (it also took the stalled cycles' late commands), each
     # DRIVE_CMD carries its own cycle's SYNC counter
     msgs, _ = lcmlog.read(log)
-    sync, late = None, 0
-    for f in msgs["TANDEM_CAN"]:
-        if f.id == 0x080:
-            sync = DBC.decode_message(f.id, bytes(f.data[:f.dlc]))["counter"]
-            cycle = f.utime // 1000
-        elif f.id == 0x200 and sync is not None and cycle > ls["in_step_from"]:
-            late += DBC.decode_message(f.id, bytes(f.data[:f.dlc]))["alive"] != (sync & 0xF)
+    late = sum(1 for cycle, own in commands(msgs) if cycle > ls["in_step_from"] and not own)
     assert late == 0
     # and the loop is as before: held, the step-force figures within their tolerances, no current at the limit
     assert not r["payload_dropped"] and r["final_mode"] == "HOLD"
@@ -66,11 +74,12 @@ def test_a_stalled_controller_is_back_in_step_after_the_stall_and_the_report_say
 
 
 def test_under_realtime_a_stall_past_the_drives_timeout_disables_them(tmp_path):
-    rc, r, _, out = stalled_run(tmp_path, 2.0, 1.5, "--set", "scenario.hold=3", "--realtime")
-    ls = r["lockstep"]
+    rc, r, log, out = stalled_run(tmp_path, 2.0, 1.5, "--set", "scenario.hold=3", "--realtime")
     assert rc == 3, out
-    # plant.cmd_timeout = 10 cycles (params.csv): the drives give up within them of the first missed command
-    assert 0 <= r["drive_timeout_cycle"] - ls["first_missed"] <= 10, (r["drive_timeout_cycle"], ls)
+    # plant.cmd_timeout = 10 cycles (params.csv): the drives give up 10 cycles after the last command they had
+    last = max(c for c, own in commands(lcmlog.read(log)[0]) if own and c < r["drive_timeout_cycle"])
+    assert 9 <= r["drive_timeout_cycle"] - last <= 10, (r["drive_timeout_cycle"], last)
     assert "the drives timed out at cycle" in out
-    # the controller saw the drives' timeout on the bus and holds what it can (SAFE_HOLD), it did not let go
-    assert r["final_mode"] == "SAFE_HOLD", out
+    # the deadline is the wall clock's: the run did not wait for the stalled controller (200 cycles after the
+    # drives gave up it ends: nothing more to learn), so it is over well inside the 1.5 s stall
+    assert r["cycles"] <= r["drive_timeout_cycle"] + 202 and r["cycles"] < 2000 + 1500, r["cycles"]
