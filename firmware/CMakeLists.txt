@@ -2,7 +2,7 @@
 # Its targets see only firmware/core and the generated parameter table: no
 # port, HAL or vendor include path, so a stray dependency fails to compile.
 set(CORE_SRC
-  core/ctl_traj.c core/ctl_params.c core/ctl_observer.c core/ctl_coop.c core/ctl_ctrl.c core/ctl_config.c core/ctl_plan.c
+  core/ctl_traj.c core/ctl_params.c core/ctl_observer.c core/ctl_coop.c core/ctl_laws.c core/ctl_ctrl.c core/ctl_config.c core/ctl_plan.c
   core/ctl_preflight.c)
 set(CORE_WARN -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow -Wno-sign-conversion)
 

@@ -24,10 +24,16 @@ add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 
 # scenario kinds: one file each, beside their .scn files
 file(GLOB HIL_KINDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.cpp)
-add_executable(tandem_hil main.cpp runner.cpp runner_report.cpp scenario.cpp judge.cpp settle.cpp report.cpp target.cpp nodes.cpp
-               telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp foreign.cpp ${HIL_KINDS})
-add_dependencies(tandem_hil tandem_lcmtypes tandem_params_gen)
-target_include_directories(tandem_hil PRIVATE ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tandem_hil PRIVATE PkgConfig::ODE lcm tandem_host tandem_lcmread tandem_paramfile tandem_cli tandem_port_linux tandem_proto
-                      tandem_core_double tandem_narm nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+# everything but the command line, as a library (the executable, and the scenario parser's fuzz target)
+add_library(tandem_hil_lib STATIC runner.cpp runner_report.cpp scenario.cpp judge.cpp settle.cpp report.cpp target.cpp
+            nodes.cpp telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp
+            foreign.cpp ${HIL_KINDS})
+add_dependencies(tandem_hil_lib tandem_lcmtypes tandem_params_gen)
+target_include_directories(tandem_hil_lib PUBLIC ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_hil_lib PUBLIC PkgConfig::ODE lcm tandem_host tandem_lcmread tandem_paramfile tandem_cli
+                      tandem_port_linux tandem_proto tandem_core_double tandem_narm nlohmann_json::nlohmann_json
+                      ${CMAKE_DL_LIBS})
+target_compile_options(tandem_hil_lib PRIVATE -Wall -Wextra -Werror)
+add_executable(tandem_hil main.cpp)
+target_link_libraries(tandem_hil PRIVATE tandem_hil_lib)
 target_compile_options(tandem_hil PRIVATE -Wall -Wextra -Werror)

@@ -8,6 +8,7 @@
 
 extern "C" {
 #include "tandem_proto.h"
+#include "tandem_proto_meta.h"
 }
 
 namespace tandem {
@@ -72,11 +73,13 @@ void Faults::add_noise(hal_can_frame_t &f)
     if (tandem_proto_sensors_unpack(&s, f.data, f.dlc) != 0) {
         return;
     }
-    std::normal_distribution<double> n(0.0, sensor_noise_ / 1e-6);  // in the frame's 1 um steps
-    auto noisy = [&](long raw, long lo, long hi) { return std::clamp(raw + std::lround(n(rng_)), lo, hi); };
-    s.defl1 = (int16_t)noisy(s.defl1, INT16_MIN, INT16_MAX);
-    s.defl2 = (int16_t)noisy(s.defl2, INT16_MIN, INT16_MAX);
-    s.payload_pos = (int32_t)noisy(s.payload_pos, -(1L << 19), (1L << 19) - 1);
+    std::normal_distribution<double> n(0.0, sensor_noise_);  // metres, in each signal's steps below
+    auto noisy = [&](long raw, double scale, long lo, long hi) {
+        return std::clamp(raw + std::lround(n(rng_) / scale), lo, hi);
+    };
+    s.defl1 = (int16_t)noisy(s.defl1, TANDEM_PROTO_SENSORS_DEFL1_SCALE, INT16_MIN, INT16_MAX);
+    s.defl2 = (int16_t)noisy(s.defl2, TANDEM_PROTO_SENSORS_DEFL2_SCALE, INT16_MIN, INT16_MAX);
+    s.payload_pos = (int32_t)noisy(s.payload_pos, TANDEM_PROTO_SENSORS_PAYLOAD_POS_SCALE, -(1L << 19), (1L << 19) - 1);
     tandem_proto_sensors_pack(f.data, &s, 8);
 }
 

@@ -45,6 +45,22 @@ void Params::set(const std::string &name, const std::string &value)
             val = "-1";
         }
     }
+    if (name == "ctl.law") {  // the law is chosen by name or by number
+        static const char *const laws[] = {"elastic",         "rigid",
+                                           "virtual-target",  "leader-follower",
+                                           "leader-follower-kim", "leader-follower-traj"};
+        for (size_t i = 0; i < sizeof laws / sizeof laws[0]; ++i) {
+            if (val == laws[i]) {
+                val = std::to_string(i);
+            }
+        }
+        char *end = nullptr;
+        const long n = std::strtol(val.c_str(), &end, 10);
+        if (val.empty() || *end != '\0' || n < 0 || n > 5) {
+            throw ParamError{name, "'ctl.law' is one of elastic, rigid, virtual-target, leader-follower, "
+                                   "leader-follower-kim, leader-follower-traj (or 0-5), got '" + value + "'"};
+        }
+    }
     int32_t m;
     int8_t e;
     if (!decimal_parse(val.c_str(), &m, &e)) {

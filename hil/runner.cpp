@@ -113,8 +113,13 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
         }
         if (r.status >= TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE) {
             const char *why = name_or(tandem_proto_host_reply_status_name(r.status), "REFUSED");
-            cmd.refusal = std::string("refused: ") + op + " " + dec(cmd.value) + ": " + why + ", short by " +
-                          dec(value) + (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE ? " s" : "");
+            cmd.refusal = std::string("refused: ") + op + " " + dec(cmd.value) + ": " + why;
+            if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_LAW_UNSTABLE_CHOICE) {
+                cmd.refusal += " (ctl.law " + dec(p_.get("ctl.law")) + " is unstable on elastic tips: docs/laws.md)";
+            } else {
+                cmd.refusal += ", short by " + dec(value) +
+                               (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE ? " s" : "");
+            }
             return;  // the time follows
         }
         if (r.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {

@@ -12,7 +12,7 @@ static void on_signal(int s) { (void)s; g_stop = 1; }
 
 int main(int argc, char **argv)
 {
-    const char *host = "127.0.0.1";
+    const char *host = "127.0.0.1", *token = NULL;
     int port = 29536;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--port") && i + 1 < argc) {
@@ -25,15 +25,29 @@ int main(int argc, char **argv)
             port = (int)v;
         } else if (!strcmp(argv[i], "--host") && i + 1 < argc) {
             host = argv[++i];
+        } else if (!strcmp(argv[i], "--token") && i + 1 < argc) {
+            token = argv[++i];
+            if (!*token || strlen(token) > 63 || strpbrk(token, " <>")) {
+                fprintf(stderr, "tandem_hub: --token takes 1-63 characters without spaces or angle brackets\n");
+                return 2;
+            }
         } else {
-            fprintf(stdout, "usage: tandem_hub [--host 127.0.0.1] [--port 29536]\n"
+            fprintf(stdout, "usage: tandem_hub [--host 127.0.0.1] [--port 29536] [--token T]\n"
                             "  A CAN bus for processes on this machine, speaking the socketcand protocol\n"
-                            "  (python-can interface=socketcand, channel=can0).\n");
+                            "  (python-can interface=socketcand, channel=can0). Bound to another address than\n"
+                            "  loopback (127.0.0.0/8) it needs --token T, and a client opens the bus by that\n"
+                            "  name (channel=T): anyone who can reach the port could otherwise command the\n"
+                            "  controller and the drives.\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
     }
+    if (strncmp(host, "127.", 4) != 0 && !token) {
+        fprintf(stderr, "tandem_hub: --host %s is not a loopback address: give --token T as well (clients then open "
+                        "the bus T: python-can channel=T)\n", host);
+        return 2;
+    }
     char err[256];
-    tandem_hub_t *h = tandem_hub_start(host, port, err, sizeof err);
+    tandem_hub_t *h = tandem_hub_start_token(host, port, token, err, sizeof err);
     if (!h) {
         fprintf(stderr, "tandem_hub: %s\n", err);
         return 1;

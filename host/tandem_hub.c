@@ -50,6 +50,7 @@ struct tandem_hub {
     client_t c[MAX_CLIENTS];
     int n;
     _Atomic unsigned long dropped, malformed, timed_out; /* read by other threads while it serves */
+    char token[64]; /* non-empty: a client must open the bus by this name (python-can: channel=token) */
 };
 
 /* queue a whole element for client c, or drop it (counted) when the client
@@ -131,8 +132,14 @@ static void serve(tandem_hub_t *h, int i)
         if (c->state == 2 && socketcand_parse_send(s, strlen(s), &f)) {
             broadcast(h, i, &f);
         } else if (strncmp(s, "< open ", 7) == 0) {
-            c->state = 1;
-            say(h, c, "< ok >");
+            const char *name = s + 7;
+            const size_t nl = strcspn(name, " >");
+            if (h->token[0] && (nl != strlen(h->token) || strncmp(name, h->token, nl) != 0)) {
+                say(h, c, "< error this bus opens by its token only >"); /* and rawmode never comes */
+            } else {
+                c->state = 1;
+                say(h, c, "< ok >");
+            }
         } else if (strcmp(s, "< rawmode >") == 0 && c->state >= 1) {
             c->state = 2;
             say(h, c, "< ok >");
@@ -233,7 +240,15 @@ static void *run(void *arg)
 
 tandem_hub_t *tandem_hub_start(const char *host, int port, char *err, unsigned long errlen)
 {
+    return tandem_hub_start_token(host, port, NULL, err, errlen);
+}
+
+tandem_hub_t *tandem_hub_start_token(const char *host, int port, const char *token, char *err, unsigned long errlen)
+{
     tandem_hub_t *h = calloc(1, sizeof *h);
+    if (token) {
+        snprintf(h->token, sizeof h->token, "%s", token);
+    }
     h->lfd = socket(AF_INET, SOCK_STREAM, 0);
     int one = 1;
     setsockopt(h->lfd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);

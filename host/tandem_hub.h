@@ -17,6 +17,10 @@ typedef struct tandem_hub tandem_hub_t;
 
 /* Listen on host:port (port 0 picks a free one) and serve in a thread. */
 tandem_hub_t *tandem_hub_start(const char *host, int port, char *err, unsigned long errlen);
+/* The same, where a client must open the bus by the name token (socketcand's
+ * "< open token >"; python-can: channel=token) or is answered an error and
+ * closed at the handshake deadline; NULL: any name. */
+tandem_hub_t *tandem_hub_start_token(const char *host, int port, const char *token, char *err, unsigned long errlen);
 /* The port it listens on. */
 int tandem_hub_port(const tandem_hub_t *h);
 /* Frames dropped because a client's socket was full; malformed elements. */

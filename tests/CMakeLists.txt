@@ -2,7 +2,7 @@
 find_package(GTest REQUIRED)
 
 foreach(numeric float fixed)
-  add_executable(test_core_${numeric} unit/test_traj.cpp unit/test_law.cpp unit/test_preflight.cpp unit/test_params.cpp
+  add_executable(test_core_${numeric} unit/test_traj.cpp unit/test_law.cpp unit/test_laws.cpp unit/test_preflight.cpp unit/test_params.cpp
                  unit/test_num.cpp)
   target_link_libraries(test_core_${numeric} PRIVATE tandem_core_${numeric} tandem_narm GTest::gtest_main)
   gtest_discover_tests(test_core_${numeric} TEST_PREFIX "${numeric}." DISCOVERY_TIMEOUT 30)

@@ -10,7 +10,9 @@ or from a capture (candump -l, .asc, .blf, .csv, a Tandem log's TANDEM_CAN).
 Channels written:
   TANDEM_CAN    every frame (tandem.can_frame_t; dir 1 where the DBC names the
                 controller as its sender)
-  TANDEM_BUS    one message per control cycle (tandem.bus_cycle_t): the
+  TANDEM_BUS    one message per control cycle (tandem.bus_cycle_t; a command
+                that comes after the next SYNC goes with the cycle its alive
+                field names, so each is written one SYNC late): the
                 sensors' and drives' reports after each SYNC, the controller's
                 DRIVE_CMD in reply, its latest TELEMETRY and heartbeat; scaled
                 as the DBC says, the encoders also in metres
@@ -45,7 +47,7 @@ class Converter:
         self.types = lcmlog.decoders()
         self.m_per_count = m_per_count
         self.t0 = None
-        self.cycle = None
+        self.cycle = self.prev = None
         self.mode, self.fault = -1, -1
         self.tel = (0.0, 0.0, 0.0)
         self.frames = self.cycles = 0
@@ -74,7 +76,10 @@ class Converter:
             return out
         name = m.name
         if name == "SYNC":
-            out += self.flush()
+            # the cycle before last is complete; the last one stays open for a command that comes late
+            out += self.emit(self.prev, utime)
+            self.prev = self.close(self.cycle)
+            self.cycle = None
             c = self.types["TANDEM_BUS"]()
             c.utime, c.counter, c.mode, c.fault = utime, sig["counter"], self.mode, self.fault
             self.cycle = c
@@ -95,7 +100,11 @@ class Converter:
                     else:
                         self.fault = v
         if self.cycle is not None and name in SEEN:
-            self.fill(self.cycle, name, sig)
+            late = (name == "DRIVE_CMD" and self.prev is not None and sig["alive"] != self.cycle.counter & 0xF
+                    and sig["alive"] == self.prev.counter & 0xF and not self.prev.seen & SEEN[name])
+            # a command answers the SYNC its alive field names (DBC): one that comes after the next SYNC
+            # (a controller late, a real-time host) goes with its own cycle, as the HIL's log has it
+            self.fill(self.prev if late else self.cycle, name, sig)
         return out
 
     def fill(self, c, name, sig):
@@ -114,14 +123,24 @@ class Converter:
             c.cmd_i1, c.cmd_i2 = sig["current1"], sig["current2"]
             c.cmd_enable, c.cmd_mode = sig["enable1"] | sig["enable2"] << 1, sig["mode"]
 
-    def flush(self):
-        if self.cycle is None:
+    def close(self, c):
+        if c is not None:
+            c.payload_err, c.f1, c.f2 = self.tel
+            c.mode, c.fault = self.mode, self.fault  # as the heartbeat last said, by the cycle's end
+        return c
+
+    def emit(self, c, utime):
+        if c is None:
             return []
-        c, self.cycle = self.cycle, None
-        c.payload_err, c.f1, c.f2 = self.tel
-        c.mode, c.fault = self.mode, self.fault  # as the heartbeat last said, by the cycle's end
         self.cycles += 1
-        return [("TANDEM_BUS", c.utime, c)]
+        return [("TANDEM_BUS", max(utime, c.utime), c)]
+
+    def flush(self):
+        """the open cycles, at the end"""
+        prev, c = self.prev, self.close(self.cycle)
+        self.prev = self.cycle = None
+        out = self.emit(prev, prev.utime if prev else 0)
+        return out + self.emit(c, c.utime if c else 0)
 
 
 class WriteFailed(Exception):

@@ -4,7 +4,7 @@
 time, rate and whether anything was found. ./tandem test runs the same
 targets for a few seconds each; this is the benchmark-style run.
 
-  python tools/fuzz_long.py [--runs N] [--build DIR]   (DIR: build-fuzz, made by ./tandem test)
+  python tools/fuzz_long.py [--runs N] [--build DIR] [--targets a,b]   (DIR: build-fuzz, made by ./tandem test)
 """
 import argparse
 import re
@@ -17,7 +17,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"frames_float": "frames", "frames_fixed": "frames", "socketcand": "socketcand", "lcm_read": "lcm_read",
-           "recording": "recording"}
+           "recording": "recording", "scenario": "scenario"}
 
 
 def run(build, target, corpus, runs, max_len=4096):
@@ -42,12 +42,17 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=10_000_000)
     ap.add_argument("--build", default=str(ROOT / "build-fuzz"))
+    ap.add_argument("--targets", default=",".join(TARGETS), help="comma-separated (default: every target)")
     a = ap.parse_args()
+    chosen = [t.strip() for t in a.targets.split(",") if t.strip()]
+    unknown = [t for t in chosen if t not in TARGETS]
+    if unknown or not chosen:
+        ap.error(f"unknown target {', '.join(unknown) or '(none)'}; the targets: {', '.join(TARGETS)}")
     print("| fuzz target | executions | time | per second | corpus after | found |")
     print("|---|---|---|---|---|---|")
     bad = 0
-    for target, corpus in TARGETS.items():
-        r = run(Path(a.build), target, corpus, a.runs)
+    for target in chosen:
+        r = run(Path(a.build), target, TARGETS[target], a.runs)
         bad += r["rc"] != 0
         print(f"| `fuzz_{target}` | {r['execs']} | {r['seconds']:.0f} s | {r['execs'] / r['seconds']:.0f} | "
               f"{r['corpus']} inputs | {'; '.join(r['found']) or 'nothing'} |", flush=True)

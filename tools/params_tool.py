@@ -60,9 +60,9 @@ class Controller:
         self.bus, self.seq, self.timeout = open_bus(url), 0, timeout
         self.host = default_host_node() if host_node is None else host_node
 
-    def mode(self, wait_s=1.5):
+    def mode(self, wait_s=3.0):
         t0 = time.monotonic()
-        while time.monotonic() - t0 < wait_s:  # the heartbeat comes every 100 ms
+        while time.monotonic() - t0 < wait_s:  # a heartbeat every 100 ms; a loaded host reads slowly
             m = self.bus.recv(0.2)
             if m is not None and m.arbitration_id == HB.frame_id:
                 return str(HB.decode(m.data)["state"])

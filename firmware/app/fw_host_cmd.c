@@ -42,6 +42,7 @@ static uint8_t refusal_status(ctl_limit_t limit)
         [CTL_LIMIT_SAMPLING] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_TOO_FAST_FOR_PERIOD_CHOICE,
         [CTL_LIMIT_SPRING_STIFF] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_SPRING_TOO_STIFF_CHOICE,
         [CTL_LIMIT_SPRING_VISCOUS] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_SPRING_TOO_VISCOUS_CHOICE,
+        [CTL_LIMIT_LAW_UNSTABLE] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_LAW_UNSTABLE_CHOICE,
     };
     const unsigned i = (unsigned)limit;
     return i < sizeof status && status[i] ? status[i] : TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PLAN_CHOICE;
@@ -90,6 +91,15 @@ void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
         if (c->index == P_CTL_HOST_NODE) {
             /* who may command is set with the controller's parameters at start, never over the bus */
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
+            break;
+        }
+        if (c->index == P_CTL_LAW && !(app->st.mode == CTL_MODE_IDLE || app->st.mode == CTL_MODE_FAULT)) {
+            /* another law takes over only with nothing held: its hand targets differ from this one's */
+            reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
+            break;
+        }
+        if (c->index == P_CTL_LAW && !(num_from_int(num_to_int(value)) == value)) {
+            reply(app, c->opcode, c->seq, ST_OUT_OF_RANGE, c->index, c->mantissa, c->exp10); /* laws are numbered */
             break;
         }
         if (c->index < CTL_PARAM_COUNT && (app->st.job.active || (c->index != P_CTL_F_IN && ctl_ctrl_moving(app->st.mode)))) {

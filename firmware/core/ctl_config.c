@@ -29,7 +29,8 @@ void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *
     c->kpd[1] = P(p, P_CTL_KP2D);
     c->kvd[1] = P(p, P_CTL_KV2D);
     ctl_alloc_shares(P(p, P_CTL_ALLOC), P(p, P_CTL_ALLOC_FB), c->k[0], c->k[1], &c->alpha_ff, &c->alpha_fb);
-    ctl_coop_derive(c);
+    c->law = (ctl_law_t)num_to_int(P(p, P_CTL_LAW)); /* an integer in [0, CTL_LAW_COUNT) by the schema and the write check */
+    ctl_law_derive(c);
 
     /* observer poles: as set, or (0) derived from what they observe: the
      * payload's observer 4x its fastest designed pole and 2x its mode between
@@ -82,6 +83,7 @@ void ctl_ctrl_configure(const ctl_params_t *p, num_t period, ctl_ctrl_config_t *
     cfg->move_transition = P(p, P_CTL_MOVE_TRANSITION);
     cfg->sensor_timeout = (uint32_t)num_to_int(P(p, P_CTL_SENSOR_TIMEOUT));
     cfg->dob = P(p, P_CTL_DOB) > num_ratio(1, 2);
+    cfg->law_check = P(p, P_CTL_LAW_CHECK) > num_ratio(1, 2);
     cfg->defl_limit = num_sub(num_min(cfg->fault_defl, P(p, P_MODEL_SPRING_TRAVEL)), P(p, P_CTL_DEFL_MARGIN));
     cfg->current_plan = num_mul(P(p, P_CTL_CURRENT_HEADROOM), cfg->current_limit);
     cfg->travel_min = P(p, P_CTL_TRAVEL_MIN);

@@ -11,7 +11,19 @@
 #include "ctl_num.h"
 #include "ctl_traj.h"
 
+/* the cooperative law the controller runs (ctl.law; ctl_laws.c, docs/laws.md) */
+typedef enum {
+    CTL_LAW_ELASTIC = 0,              /* 3.6: the thesis's law, hand targets from the springs */
+    CTL_LAW_RIGID = 1,                /* 3.5: the rigid-arm law, the springs ignored */
+    CTL_LAW_VIRTUAL_TARGET = 2,       /* 3.2.2 (1): both arms PD toward targets inside the payload */
+    CTL_LAW_LEADER_FOLLOWER = 3,      /* 3.2.2 (2): arm 1 leads in position, arm 2 follows in force */
+    CTL_LAW_LEADER_FOLLOWER_KIM = 4,  /* (2) with the leader's internal-force offset cancelled */
+    CTL_LAW_LEADER_FOLLOWER_TRAJ = 5, /* 3.4.2 example 2: the follower also on the trajectory */
+    CTL_LAW_COUNT = 6,
+} ctl_law_t;
+
 typedef struct {
+    ctl_law_t law;
     /* model */
     num_t M;                 /* payload + pads [kg] */
     num_t W[2];              /* effective axis masses [kg] */
@@ -27,6 +39,12 @@ typedef struct {
     /* derived by ctl_coop_derive (eq. 3-41) */
     num_t kpm, kvm, kp[2], kv[2], inv_k[2], inv_W[2], inv_M, inv_vel_eps;
     num_t ck[2], g[2], inv_1pg[2], e_gain[2], e3_de[2], e3_e[2]; /* hand-target derivative constants */
+    /* derived by ctl_law_derive for the other laws */
+    num_t kpm_rigid, kvm_rigid;  /* eq. 3-24: (M + W_1 + W_2) K_pmd, ... K_vmd */
+    num_t vt_compliance[2];      /* virtual target: 1/k_i + 1/K_pi, the offset per newton of squeeze */
+    /* what the pre-flight assumes of the law: arm 1's share of the payload's inertial force (and of a
+     * feedback force), and how far the springs may overshoot it (1: the law places the payload's poles) */
+    num_t check_share, check_share_fb, check_gain;
 } ctl_coop_config_t;
 
 typedef struct {
@@ -56,6 +74,13 @@ void ctl_coop_derive(ctl_coop_config_t *cfg);
 
 /* One control step of the elastic cooperative law. */
 void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_coop_out_t *out);
+
+/* Derive the gains of cfg->law (eq. 3-41, and 3-24 for the rigid law);
+ * the leader/follower of 3.4.2 sets the allocation to its extreme first. */
+void ctl_law_derive(ctl_coop_config_t *cfg);
+
+/* One control step of cfg->law (ctl_coop_step for the elastic law). */
+void ctl_law_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_coop_out_t *out);
 
 /* Coulomb compensation: fc * clamp(v * inv_vel_eps, -1, 1). */
 num_t ctl_coulomb(num_t fc, num_t v, num_t inv_vel_eps);

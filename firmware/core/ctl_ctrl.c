@@ -249,7 +249,7 @@ static void cooperate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t 
          * K_vi Lambda_i / (K_i W_i) ~ 0.5, ring at the Nyquist rate. */
         ci.a[i] = st->ad_prev[i];
     }
-    ctl_coop_step(&cfg->coop, &ci, &tel->law);
+    ctl_law_step(&cfg->coop, &ci, &tel->law);
     st->ad_prev[0] = tel->law.ad[0];
     st->ad_prev[1] = tel->law.ad[1];
     tel->target = ci.target;

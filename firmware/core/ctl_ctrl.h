@@ -52,6 +52,7 @@ typedef enum {
     CTL_LIMIT_SAMPLING = 12,      /* a designed pole or observer too fast for the period (pole x period) */
     CTL_LIMIT_SPRING_STIFF = 13,  /* an arm's servo stiffness W K_pid not 5x its tip spring's (N/m) */
     CTL_LIMIT_SPRING_VISCOUS = 14, /* a tip spring's c/k beyond 1.5 of its arm's fastest time constants (c/k x pole) */
+    CTL_LIMIT_LAW_UNSTABLE = 15,  /* the law (ctl.law) is unstable on elastic tips: the rigid law of 3.5 (docs/laws.md) */
 } ctl_limit_t;
 
 typedef struct {
@@ -70,6 +71,7 @@ typedef struct {
     num_t travel_min, travel_max, press_limit;
     uint32_t sensor_timeout;
     bool dob;                     /* disturbance-observer compensation of the arms */
+    bool law_check;               /* refuse a law that is unstable on elastic tips (ctl.law_check) */
 } ctl_ctrl_config_t;
 
 /* one cycle's inputs, in SI units: the app unpacks the frames and converts

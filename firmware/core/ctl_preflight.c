@@ -34,9 +34,10 @@ static void check_point(const ctl_ctrl_config_t *cfg, num_t x, num_t v, num_t a,
                         bool fb_steps, bool travel, num_t t, breach_t *b)
 {
     const ctl_coop_config_t *cc = &cfg->coop;
-    const num_t f_net = num_mul(cc->M, a);
-    const num_t share_ff[2] = {cc->alpha_ff, num_sub(num_one(), cc->alpha_ff)};
-    const num_t share_fb[2] = {num_abs(cc->alpha_fb), num_abs(num_sub(num_one(), cc->alpha_fb))};
+    /* the law's share of the payload's inertial force and its overshoot (ctl_law_derive) */
+    const num_t f_net = num_mul3(cc->check_gain, cc->M, a);
+    const num_t share_ff[2] = {cc->check_share, num_sub(num_one(), cc->check_share)};
+    const num_t share_fb[2] = {num_abs(cc->check_share_fb), num_abs(num_sub(num_one(), cc->check_share_fb))};
     /* each pad pushes inward: N_1 = F_1 = a F + F_in, N_2 = -F_2 = F_in - (1 - a) F */
     num_t n_mid[2] = {num_add(num_mul(share_ff[0], f_net), f_in), num_sub(f_in, num_mul(share_ff[1], f_net))};
     num_t n_min[2], n_max[2];
@@ -169,6 +170,18 @@ bool ctl_check_gains(const ctl_ctrl_config_t *cfg, ctl_grasp_report_t *rep)
         /* the arm observer faster than the arm, the arm well inside the sampling rate */
         limit(&b, CTL_LIMIT_OBSERVER, cfg->obs_arm_pole, num_mul(num_from_int(2), a_fast), true, num_zero());
         limit(&b, CTL_LIMIT_SAMPLING, num_mul(a_fast, cfg->period), num_ratio(1, 4), false, num_zero());
+    }
+    /* the rigid law (3.5) drives each carriage as if it held the payload
+     * rigidly and closes the payload loop through the springs it ignores:
+     * the mode of the carriages against the payload grows (about +20 rad/s
+     * on the default testbed, at 11 Hz; docs/laws.md), and the squeeze mode
+     * has nothing but the springs' own damping. Refused outright, not by a
+     * stability test of the closed loop: with the default gains the mode
+     * grows for every spring stiffness in the schema (its growth is set by
+     * K_vmd and the masses, not by k), and only a slow, light payload
+     * escapes it. */
+    if (cc->law == CTL_LAW_RIGID && cfg->law_check) {
+        limit(&b, CTL_LIMIT_LAW_UNSTABLE, num_one(), num_zero(), false, num_zero());
     }
     return rep->limit == CTL_LIMIT_NONE;
 }

@@ -15,6 +15,10 @@ add_executable(fuzz_lcm_read fuzz_lcm_read.cpp)
 target_link_libraries(fuzz_lcm_read PRIVATE tandem_lcmread)
 target_link_options(fuzz_lcm_read PRIVATE -fsanitize=fuzzer)
 
+add_executable(fuzz_scenario fuzz_scenario.cpp)
+target_link_libraries(fuzz_scenario PRIVATE tandem_hil_lib)
+target_link_options(fuzz_scenario PRIVATE -fsanitize=fuzzer)
+
 add_executable(fuzz_recording fuzz_recording.cpp)
 target_link_libraries(fuzz_recording PRIVATE tandem_calib)
 target_link_options(fuzz_recording PRIVATE -fsanitize=fuzzer)

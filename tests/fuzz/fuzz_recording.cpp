@@ -1,23 +1,19 @@
 // libFuzzer target: the calibration's recording reader (a candump -l capture,
 // or a Tandem LCM log's TANDEM_CAN channel, told by the first bytes) on any
 // file content. Bad input may be refused (InputError), never crash.
-#include <unistd.h>
-
 #include <cstdint>
 #include <cstdio>
 #include <string>
 
+#include "fuzz_file.hpp"
 #include "frames.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    static const std::string path = "/tmp/fuzz_recording_" + std::to_string(getpid());
-    FILE *f = std::fopen(path.c_str(), "wb");
-    if (!f) {
+    const std::string path = fuzz_file(data, size, "fuzz_recording");
+    if (path.empty()) {
         return 0;
     }
-    std::fwrite(data, 1, size, f);
-    std::fclose(f);
     try {
         (void)tandem::calib::read_recording(path);
     } catch (const std::exception &) {

@@ -88,7 +88,9 @@ def test_bad_recordings_are_refused_with_a_message_and_no_crash(tmp_path, identi
     badlen = bytearray(log.read_bytes())
     badlen[24:28] = b"\x7f\xff\xff\xff"
     (tmp_path / "badlen.lcm").write_bytes(bytes(badlen))
-    (tmp_path / "half.lcm").write_bytes(log.read_bytes()[:len(badlen) // 2])
+    whole = log.read_bytes()
+    cut = whole.index(b"\xed\xa1\xda\x01", len(whole) // 2) + 40  # inside an event's data (LCM's sync word)
+    (tmp_path / "half.lcm").write_bytes(whole[:cut])
     (tmp_path / "adir").mkdir()
     for path, words in ((empty, "empty"), (corrupt, "control cycles only"), (text, "no CAN frames"),
                         (report, "no CAN frames"), (cap, "SENSORS"), (tmp_path / "missing.lcm", "cannot read"),

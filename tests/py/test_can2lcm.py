@@ -28,18 +28,28 @@ def cycles_of(frames):
     return out
 
 
-def assert_cycles_equal(bus, ref):
+def assert_cycles_equal(bus, ref, late=0):
+    """every cycle's values as the DBC gives them; up to `late` cycles (those whose command the HIL saw past its
+    deadline) may have their command elsewhere in one view than in the other: both are observers of a real-time
+    bus, and a command later than the next SYNC is placed by its alive field only one cycle back"""
     assert len(bus) == len(ref), (len(bus), len(ref))
+    moved = 0
     for k, (b, r) in enumerate(zip(bus, ref)):
         assert b.counter == r["SYNC"]["counter"], k
-        assert b.seen == 15 and set(r) == {"SYNC", "DRIVE1_FB", "DRIVE2_FB", "SENSORS", "DRIVE_CMD"}, (k, b.seen)
-        s, c = r["SENSORS"], r["DRIVE_CMD"]
+        assert b.seen & 7 == 7 and {"SYNC", "DRIVE1_FB", "DRIVE2_FB", "SENSORS"} <= set(r), (k, b.seen)
+        s = r["SENSORS"]
         assert (b.defl1, b.defl2, b.payload_pos) == (s["defl1"], s["defl2"], s["payload_pos"]), k
-        assert (b.cmd_i1, b.cmd_i2, b.cmd_enable) == (c["current1"], c["current2"], c["enable1"] | c["enable2"] << 1), k
+        if bool(b.seen & 8) != ("DRIVE_CMD" in r):
+            moved += 1
+        elif "DRIVE_CMD" in r:
+            c = r["DRIVE_CMD"]
+            assert (b.cmd_i1, b.cmd_i2, b.cmd_enable) == (c["current1"], c["current2"],
+                                                          c["enable1"] | c["enable2"] << 1), k
         for i in (1, 2):
             fb = r[f"DRIVE{i}_FB"]
             assert getattr(b, f"enc{i}") == fb["enc_counts"] and getattr(b, f"i{i}") == fb["current"], (k, i)
             assert getattr(b, f"x{i}") == pytest.approx(fb["enc_counts"] * M_PER_COUNT, abs=1e-15), (k, i)
+    assert moved <= late, (moved, late)
 
 
 def test_a_capture_converts_to_one_bus_cycle_per_sync_with_the_values_the_dbc_gives(tmp_path):
@@ -78,7 +88,8 @@ def test_can2lcm_live_on_a_hub_run_gives_the_sensor_and_command_values_of_the_hi
     assert c2l.returncode == 0, err
     hil, _ = lcmlog.read(r.log)
     bus, _ = lcmlog.read(out)
-    assert_cycles_equal(bus["TANDEM_BUS"], cycles_of(hil["TANDEM_CAN"]))
+    # the cycles whose command the HIL saw late (past the cycle's 1 ms) bound how many may differ
+    assert_cycles_equal(bus["TANDEM_BUS"], cycles_of(hil["TANDEM_CAN"]), late=r.report["lockstep"]["missed"])
 
 
 def test_bad_input_is_refused_in_one_line(tmp_path):

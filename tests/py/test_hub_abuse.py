@@ -100,3 +100,37 @@ def test_an_idle_socket_is_closed_with_a_reason_after_its_handshake_time(hub):
             break
         data += b
     assert b"< error no rawmode within 3 s: closed >" in data and 2.5 < time.monotonic() - t0 < 6
+
+
+def test_a_hub_off_loopback_needs_a_token_and_a_token_hub_opens_by_that_name_only():
+    """Bound to another address than loopback, anyone who reaches the port could command the controller:
+    the hub refuses to start without --token (no socket is bound). With a token (here on loopback, where it is
+    optional) a client that opens another bus never reaches rawmode; one that opens the token's does."""
+    import subprocess
+    from conftest import BUILD
+    hub_exe = str(BUILD / "host" / "tandem_hub")
+    p = subprocess.run([hub_exe, "--host", "0.0.0.0", "--port", "0"], capture_output=True, text=True, timeout=10)
+    assert p.returncode == 2 and "--token" in p.stderr
+    h = subprocess.Popen([hub_exe, "--port", "0", "--token", "bench7"], stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(re.search(r":(\d+)$", h.stdout.readline().strip()).group(1))
+        s = socket.create_connection(("127.0.0.1", port), timeout=5)
+        assert s.recv(64) == b"< hi >"
+        s.sendall(b"< open can0 >")
+        assert b"error" in s.recv(128)
+        s.sendall(b"< rawmode >")
+        assert b"error" in s.recv(128)  # not opened: no rawmode
+        a = socket.create_connection(("127.0.0.1", port), timeout=5)
+        b = socket.create_connection(("127.0.0.1", port), timeout=5)
+        for c in (a, b):
+            assert c.recv(64) == b"< hi >"
+            c.sendall(b"< open bench7 >")
+            assert c.recv(64) == b"< ok >"
+            c.sendall(b"< rawmode >")
+            assert c.recv(64) == b"< ok >"
+        time.sleep(0.1)  # past the hub's hold after rawmode
+        a.sendall(b"< send 123 1 01 >")
+        assert FRAME.search(b.recv(256))
+    finally:
+        h.terminate()
+        h.wait(timeout=10)

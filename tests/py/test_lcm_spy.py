@@ -65,7 +65,8 @@ def test_an_event_of_no_known_type_is_counted_as_not_decoded_and_exits_1(jdk, tm
 def test_a_damaged_log_is_decoded_as_far_as_it_goes_then_the_damage_named_and_exit_2(jdk, tmp_path):
     r = run_hil(tmp_path, "grasp")
     blob = bytearray(r.log.read_bytes())
-    blob[len(blob) // 2:len(blob) // 2 + 64] = b"\xff" * 64  # a stretch of noise in the middle
+    at = blob.index(b"\xed\xa1\xda\x01", len(blob) // 2)  # an event header in the middle (LCM's sync word)
+    blob[at:at + 64] = b"\xff" * 64  # a stretch of noise over it: noise inside a payload no reader could see
     bad = tmp_path / "bad.lcm"
     bad.write_bytes(bytes(blob))
     p = subprocess.run([*TOOL, "spy", str(bad)], capture_output=True, text=True, timeout=300)

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <vector>
 
+#include "coop_testbed.hpp"
 #include "num_ref.hpp"
 #include "response.hpp"
 extern "C" {
@@ -16,29 +17,7 @@ extern "C" {
 #include "ctl_observer.h"
 }
 
-namespace {
-
-ctl_coop_config_t testbed_config()
-{
-    ctl_coop_config_t c{};
-    c.M = N(0.6);
-    c.W[0] = c.W[1] = N(4.7479);
-    c.k[0] = N(800);
-    c.k[1] = N(1200);
-    c.c[0] = c.c[1] = N(2);
-    c.vel_eps = N(0.002);
-    c.dt = N(0.001);
-    c.friction_comp = false;
-    c.kpmd = N(900);
-    c.kvmd = N(60);
-    c.kpd[0] = c.kpd[1] = N(1e4);
-    c.kvd[0] = c.kvd[1] = N(200);
-    c.alpha_ff = c.alpha_fb = N(0.5);
-    ctl_coop_derive(&c);
-    return c;
-}
-
-}  // namespace
+static ctl_coop_config_t testbed_config() { return coop_testbed(); }
 
 TEST(Law, gains_follow_eq_3_41)
 {

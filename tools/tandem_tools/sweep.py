@@ -207,12 +207,7 @@ def run_one(r, hil=str(HIL), scenarios=str(SCENARIOS)):
         for k, v in r["params"].items():
             cmd += ["--set", f"{k}={fmt(v)}"]
         t0 = time.monotonic()
-        try:
-            p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-            rc, text = p.returncode, p.stdout + p.stderr
-        except subprocess.TimeoutExpired:
-            rc, text = 3, "timed out after 600 s"
-        report = json.loads(rep.read_text()) if rep.exists() else {}
+        rc, text, report = hil_run(cmd, rep)
     row = {k: r[k] for k in ("run", "draw", "scenario", "numeric", "seed")}
     row.update({f"param.{k}": v for k, v in r["params"].items()})
     row["outcome"] = OUTCOMES.get(rc, f"exit {rc}")
@@ -224,6 +219,16 @@ def run_one(r, hil=str(HIL), scenarios=str(SCENARIOS)):
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             row[f"fig.{k}"] = v
     return row
+
+
+def hil_run(cmd, report_path, timeout=600):
+    """one tandem_hil command: its exit status, its output and its JSON report ({} where it wrote none)"""
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        rc, text = p.returncode, p.stdout + p.stderr
+    except subprocess.TimeoutExpired:
+        rc, text = 3, f"timed out after {timeout} s"
+    return rc, text, json.loads(Path(report_path).read_text()) if Path(report_path).exists() else {}
 
 
 def reason(rc, report, text):
