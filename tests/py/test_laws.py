@@ -168,7 +168,8 @@ def test_compare_refuses_an_unknown_law_and_prints_every_table(tmp_path):
     assert (tmp_path / "step-force-laws.png").stat().st_size > 10000
 
 
-@pytest.mark.parametrize("law", ["virtual-target", "leader-follower", "leader-follower-kim", "leader-follower-traj"])
+@pytest.mark.parametrize("law", ["rigid", "virtual-target", "leader-follower", "leader-follower-kim",
+                                 "leader-follower-traj"])
 def test_every_law_on_random_testbeds_holds_the_payload_or_is_refused(law, capsys):
     """The property test of the envelope (examples/sweep/envelope.toml) under each alternative law: every run holds
     the payload to the end (its figures judged against the elastic law's tolerances may fail: the law is what is
@@ -185,6 +186,10 @@ def test_every_law_on_random_testbeds_holds_the_payload_or_is_refused(law, capsy
         print(f"\n{law}: {spec['draws']} draws, draw seed {spec['draw_seed']}")
         print(sweep.summary_text(sweep.summary(rows)))
     assert len(rows) == spec["draws"] * len(spec["scenarios"])
+    if law == "rigid":  # refused up front on every testbed, each time with a name
+        named = ("REFUSED_", "refused (the scenario, on this testbed)")
+        assert all(r["outcome"] == "refused" and any(n in r["reason"] for n in named) for r in rows), rows
+        return
     held = [r for r in rows if r["outcome"] in ("passed", "failed")]
     assert len({r["draw"] for r in held}) >= 3, "some drawn testbeds should run (most are refused for any law)"
     bad = [(r["draw"], r["scenario"], r["outcome"], r["reason"], r["final_mode"]) for r in rows
