@@ -114,6 +114,10 @@ def main():
     import bench_target
     tgt = bench_target.figures()
 
+    print("the cost of each cooperative law on the emulated Cortex-M4 ...", flush=True)
+    import bench_laws
+    laws = bench_laws.figures()
+
     lines = [
         f"Measured {time.strftime('%Y-%m-%d')} on {platform.machine()}, {os.cpu_count()} cores "
         f"(`./tandem bench --repeats {a.repeats}`); medians of interleaved repeats.",
@@ -141,6 +145,8 @@ def main():
         *bench_calibration.table(cal),
         "",
         *bench_target.table(tgt),
+        "",
+        *bench_laws.table(laws),
         "",
         *bench_log.table(lg),
     ]
