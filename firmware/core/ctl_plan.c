@@ -154,6 +154,18 @@ bool ctl_ctrl_request_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, n
         extra = cfg->press_limit;
     }
     num_t f_in = num_min(fin_now(st), st->fin.x_end);
+    if (insert && cfg->coop.law == CTL_LAW_VIRTUAL_TARGET) {
+        /* the virtual target presses by moving its targets on, and no press limit caps it: should the
+         * payload stop at once, the pad behind the motion keeps K_s (d_i - |distance|) = F_in - |distance|
+         * / (1/k_i + 1/K_pi) of its push (ctl_laws.c), which must stay above the grasp margin */
+        const int i = distance > num_zero() ? 1 : 0;
+        const num_t keep = num_sub(f_in, num_div(num_abs(distance), cfg->coop.vt_compliance[i]));
+        if (keep < cfg->grasp_margin) {
+            *rep = (ctl_grasp_report_t){i ? CTL_LIMIT_PAD2_PUSH : CTL_LIMIT_PAD1_PUSH, keep, cfg->grasp_margin,
+                                        num_zero()};
+            return false;
+        }
+    }
     if (step) {
         /* a step is one instant: checked, and taken, at once */
         if (!ctl_grasp_check(cfg, &plan, f_in, extra, true, rep)) {

@@ -196,3 +196,21 @@ def test_every_law_on_random_testbeds_holds_the_payload_or_is_refused(law, capsy
            if r["outcome"] not in ("passed", "failed", "refused") or r["payload_dropped"]
            or r["final_mode"] in ("SAFE_HOLD", "FAULT")]
     assert not bad, bad
+
+
+LIGHT_STIFF = ["--set", "plant.payload_mass=0.15", "--set", "plant.k1=2500", "--set", "plant.k2=4000",
+               "--set", "plant.c1=1", "--set", "plant.c2=3", "--set", "ctl.kpmd=2500", "--set", "ctl.kvmd=100",
+               "--set", "ctl.kp1d=40000", "--set", "ctl.kv1d=400", "--set", "ctl.kp2d=40000", "--set", "ctl.kv2d=400",
+               "--set", "ctl.f_in=4", "--set", "ctl.alloc=0.6"]
+
+
+def test_a_virtual_target_insertion_that_would_unload_the_far_pad_is_refused_before_it_presses(tmp_path):
+    """The virtual target presses by moving its targets on, with no press limit: on stiff springs with a small
+    squeeze its offsets are short (1.0 mm on pad 2 here), and an insertion 4.7 mm on would leave pad 2 with
+    F_in - D / (1/k_2 + 1/K_p2) < 0 N had the payload stopped: refused (it pressed the far pad to 0 N before).
+    On the default testbed (6.8 mm of offset) the same insertion runs and keeps both pads pushing."""
+    run = run_hil(tmp_path, "insert", "--set", "ctl.law=virtual-target", *LIGHT_STIFF, name="stiff")
+    assert run.rc == 4 and "INSERT" in run.report["refusals"][0] and "REFUSED_PAD2_PUSH" in run.report["refusals"][0]
+    assert run.report["min_pad_force_n"] > 3
+    run = run_hil(tmp_path, "insert", "--set", "ctl.law=virtual-target", name="default")
+    assert run.rc in (0, 1) and not run.report["refusals"] and run.report["min_pad_force_n"] > 3, run.out
