@@ -150,6 +150,20 @@ def main(argv=None):
             print(f"compare: --set {s}: needs KEY=VALUE, and the law is what compare varies", file=sys.stderr)
             return 2
 
+    for what, path in (("--plot", a.plot), ("--keep", a.keep)):
+        if path:
+            try:
+                Path(path).mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                print(f"compare: {what} {path}: cannot make that folder ({e.strerror})", file=sys.stderr)
+                return 2
+    if a.json:
+        try:
+            Path(a.json).open("a").close()
+        except OSError as e:
+            print(f"compare: --json {a.json}: cannot write ({e.strerror})", file=sys.stderr)
+            return 2
+
     def progress(n, total, row):
         print(f"  [{n}/{total}] {row['scenario']} {row['law']}: {row['outcome']}", file=sys.stderr, flush=True)
 

@@ -161,6 +161,10 @@ def test_compare_refuses_an_unknown_law_and_prints_every_table(tmp_path):
     p = subprocess.run([str(ROOT / "tandem"), "compare", "transport", "--laws", "elastic,nope"], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 2 and "nope" in p.stderr
+    for args, words in ((["--set", "plant.k1=5"], "plant.k1"), (["--plot", "/dev/full/x"], "cannot make")):
+        p = subprocess.run([str(ROOT / "tandem"), "compare", "transport", "--laws", "elastic", "--no-cost", *args],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2 and words in p.stderr and "Traceback" not in p.stderr, p.stderr
     p = subprocess.run([str(ROOT / "tandem"), "compare", "step-force", "--laws", "elastic,virtual-target", "--no-cost",
                         "--plot", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
