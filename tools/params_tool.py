@@ -56,7 +56,7 @@ def default_host_node():
 
 
 class Controller:
-    def __init__(self, url, timeout=1.0, host_node=None):
+    def __init__(self, url, timeout=3.0, host_node=None):  # a loaded host reads a 1 kHz bus behind
         self.bus, self.seq, self.timeout = open_bus(url), 0, timeout
         self.host = default_host_node() if host_node is None else host_node
 

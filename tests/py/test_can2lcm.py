@@ -17,14 +17,20 @@ M_PER_COUNT = 2.44140625e-6  # params.csv: model.enc_m_per_count
 
 
 def cycles_of(frames):
-    """[{message name: decoded signals}] per SYNC, from a log's TANDEM_CAN frames"""
+    """[{message name: decoded signals}] per SYNC, from a log's TANDEM_CAN frames; a command goes with the SYNC
+    its alive field names (the DBC: the low 4 bits of the counter), the last one or the one before"""
     out = []
     for f in frames:
         if f.id == 0x080:
             out.append({"SYNC": DBC.decode_message(f.id, bytes(f.data[:f.dlc]))})
         elif out and f.id in (0x181, 0x182, 0x190, 0x200):
             m = DBC.get_message_by_frame_id(f.id)
-            out[-1][m.name] = m.decode(bytes(f.data[:f.dlc]), decode_choices=False)
+            sig = m.decode(bytes(f.data[:f.dlc]), decode_choices=False)
+            home = out[-1]
+            if (m.name == "DRIVE_CMD" and len(out) > 1 and sig["alive"] != out[-1]["SYNC"]["counter"] & 0xF
+                    and sig["alive"] == out[-2]["SYNC"]["counter"] & 0xF and "DRIVE_CMD" not in out[-2]):
+                home = out[-2]
+            home[m.name] = sig
     return out
 
 
@@ -39,12 +45,10 @@ def assert_cycles_equal(bus, ref, late=0):
         assert b.seen & 7 == 7 and {"SYNC", "DRIVE1_FB", "DRIVE2_FB", "SENSORS"} <= set(r), (k, b.seen)
         s = r["SENSORS"]
         assert (b.defl1, b.defl2, b.payload_pos) == (s["defl1"], s["defl2"], s["payload_pos"]), k
-        if bool(b.seen & 8) != ("DRIVE_CMD" in r):
-            moved += 1
-        elif "DRIVE_CMD" in r:
-            c = r["DRIVE_CMD"]
-            assert (b.cmd_i1, b.cmd_i2, b.cmd_enable) == (c["current1"], c["current2"],
-                                                          c["enable1"] | c["enable2"] << 1), k
+        c = r.get("DRIVE_CMD")
+        if bool(b.seen & 8) != (c is not None) or (c is not None and (b.cmd_i1, b.cmd_i2, b.cmd_enable) != (
+                c["current1"], c["current2"], c["enable1"] | c["enable2"] << 1)):
+            moved += 1  # a command placed in another cycle by one view than by the other
         for i in (1, 2):
             fb = r[f"DRIVE{i}_FB"]
             assert getattr(b, f"enc{i}") == fb["enc_counts"] and getattr(b, f"i{i}") == fb["current"], (k, i)
