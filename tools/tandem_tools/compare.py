@@ -113,12 +113,12 @@ def default_f_in():
     return float(schema()["ctl.f_in"][1])
 
 
-def cost(log, d):
+def cost(log, d, build=True):
     """instructions per control cycle of the law on the emulated Cortex-M4 (fixed build), from its transport
-    run; None where the image or QEMU cannot run here"""
+    run; None where the image or QEMU cannot run here. build: make the image first (once per compare)"""
     out = Path(d) / (Path(log).stem + ".target.json")
-    p = subprocess.run([str(ROOT / "tandem"), "target-replay", str(log), "--numeric", "fixed", "--json", str(out)],
-                       capture_output=True, text=True, timeout=900)
+    p = subprocess.run([str(ROOT / "tandem"), "target-replay", str(log), "--numeric", "fixed", "--json", str(out),
+                        *([] if build else ["--no-build"])], capture_output=True, text=True, timeout=900)
     if p.returncode != 0 or not out.exists():
         return None
     j = json.loads(out.read_text())
@@ -143,5 +143,5 @@ def compare(scenarios, laws, sets=(), jobs=2, with_cost=True, workdir=None, prog
     if with_cost:
         for l in laws:
             r = next((r for r in rows if r["law"] == l and r["scenario"] == scenarios[0] and r["rc"] in (0, 1)), None)
-            costs[l] = cost(r["log"], d) if r else None
+            costs[l] = cost(r["log"], d, build=not any(costs.values())) if r else None
     return {"rows": rows, "cost": costs, "workdir": d, "tuning": TUNING, "sets": list(sets)}
