@@ -1,4 +1,5 @@
 #include "fit.hpp"
+#include "judge.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -21,52 +22,57 @@ const double kFloor[N_PARAMS] = {0.1, 10, 0.1, 0.1, 0.1, 0.1, 10, 0.1, 0.1, 0.1,
 
 // The residuals are linear in the parameters: each is a row of constant
 // coefficients (its terms by the parameters' scales, whitened) less a
-// target, so the Jacobian is that row, given analytically. Rows go in chunks
-// (a few hundred residuals per Ceres block, not one block per sample: the
-// per-block overhead dominated the solve). The Huber loss is applied per
-// residual inside the chunk, as sqrt(rho(r^2)) with its sign: the same
-// objective, sum rho(r^2), that a HuberLoss on one-residual blocks minimises.
+// target, so the Jacobian is that row, given analytically. Each parameter is
+// its own (scalar) block, so a row's Jacobian holds only the five parameters
+// its equation has, and rows go in chunks (a few thousand residuals per Ceres
+// block, not one block per sample: the per-block overhead dominated the
+// solve), stored column by column so that each column is one pass over
+// contiguous memory. The Huber loss is applied per residual inside the
+// chunk, as sqrt(rho(r^2)) with its sign: the same objective, sum rho(r^2),
+// that a HuberLoss on one-residual blocks minimises.
 constexpr double kHuber = 1.345;  // in units of the channel's sigma
 constexpr int kChunk = 2048;
+constexpr int kTerms = 5;         // the parameters in each channel's equation
 
-class Rows : public ceres::CostFunction {
+class Rows : public ceres::SizedCostFunction<ceres::DYNAMIC, 1, 1, 1, 1, 1> {
 public:
-    Rows(std::vector<int> sizes, const bool *robust) : robust_(robust)
-    {
-        for (int n : sizes) {
-            mutable_parameter_block_sizes()->push_back(n);
-            cols_ += n;
-        }
-    }
+    explicit Rows(const bool *robust) : robust_(robust) {}
     void add(const double *c, double y)
     {
-        c_.insert(c_.end(), c, c + cols_);
+        for (int j = 0; j < kTerms; ++j) {
+            c_[j].push_back(c[j]);
+        }
         y_.push_back(y);
         set_num_residuals((int)y_.size());
     }
     bool full() const { return y_.size() >= (size_t)kChunk; }
     bool Evaluate(double const *const *q, double *r, double **jac) const override
     {
-        const auto &sizes = parameter_block_sizes();
-        for (size_t k = 0; k < y_.size(); ++k) {
-            const double *c = &c_[k * (size_t)cols_];
-            double raw = -y_[k];
-            for (size_t b = 0, off = 0; b < sizes.size(); off += (size_t)sizes[b], ++b) {
-                for (int j = 0; j < sizes[b]; ++j) {
-                    raw += c[off + (size_t)j] * q[b][j];
+        const size_t n = y_.size();
+        for (size_t k = 0; k < n; ++k) {
+            r[k] = -y_[k];
+        }
+        for (int j = 0; j < kTerms; ++j) {
+            const double qj = q[j][0], *c = c_[j].data();
+            for (size_t k = 0; k < n; ++k) {
+                r[k] += c[k] * qj;
+            }
+        }
+        slope_.assign(n, 1.0);  // d r / d raw
+        if (*robust_) {
+            for (size_t k = 0; k < n; ++k) {
+                const double raw = r[k];
+                if (std::fabs(raw) > kHuber) {
+                    const double rt = std::sqrt(2 * kHuber * std::fabs(raw) - kHuber * kHuber);
+                    r[k] = std::copysign(rt, raw);
+                    slope_[k] = kHuber / rt;
                 }
             }
-            double slope = 1;  // d r / d raw
-            r[k] = raw;
-            if (*robust_ && std::fabs(raw) > kHuber) {
-                const double rt = std::sqrt(2 * kHuber * std::fabs(raw) - kHuber * kHuber);
-                r[k] = std::copysign(rt, raw);
-                slope = kHuber / rt;
-            }
-            for (size_t b = 0, off = 0; jac && b < sizes.size(); off += (size_t)sizes[b], ++b) {
-                for (int j = 0; jac[b] && j < sizes[b]; ++j) {
-                    jac[b][k * (size_t)sizes[b] + (size_t)j] = c[off + (size_t)j] * slope;
-                }
+        }
+        for (int j = 0; jac && j < kTerms; ++j) {
+            const double *c = c_[j].data();
+            for (size_t k = 0; jac[j] && k < n; ++k) {
+                jac[j][k] = c[k] * slope_[k];
             }
         }
         return true;
@@ -74,13 +80,16 @@ public:
 
 private:
     const bool *robust_;
-    int cols_ = 0;
-    std::vector<double> c_, y_;
+    std::vector<double> c_[kTerms], y_;
+    mutable std::vector<double> slope_;  // one chunk is evaluated by one thread at a time
 };
+
+// the parameters of each channel's equation, in the order of its coefficients
+const int kTermsOf[3][kTerms] = {{W1, K1, C1, B1, FC1}, {W2, K2, C2, B2, FC2}, {K1, C1, K2, C2, M}};
 
 struct Problem {
     double sc[N_PARAMS];
-    double q[2][5], qm[1];
+    double q[N_PARAMS];  // each parameter over its scale
     bool robust = false;  // the Huber loss on (off: the plain residuals, for the channels' rms)
     ceres::Problem problem;
     std::vector<ceres::ResidualBlockId> blocks[3];
@@ -94,7 +103,11 @@ void build(Problem &P, const Signals &s, const double sigma[3], bool robust)
     const size_t n = s.am.size();
     for (int ch = 0; ch < 3; ++ch) {
         const bool axis = ch < 2;
-        std::vector<double *> params = axis ? std::vector<double *>{P.q[ch]} : std::vector<double *>{P.q[0], P.q[1], P.qm};
+        const int *t = kTermsOf[ch];
+        std::vector<double *> params;
+        for (int j = 0; j < kTerms; ++j) {
+            params.push_back(&P.q[t[j]]);
+        }
         Rows *chunk = nullptr;
         auto flush = [&] {
             if (chunk) {
@@ -108,18 +121,16 @@ void build(Problem &P, const Signals &s, const double sigma[3], bool robust)
                 continue;
             }
             if (!chunk) {
-                chunk = new Rows(axis ? std::vector<int>{5} : std::vector<int>{5, 5, 1}, &P.robust);
+                chunk = new Rows(&P.robust);
             }
+            const double *sc = P.sc;
             if (axis) {
-                const double *sc = P.sc + 5 * ch;
-                const double c[5] = {s.a[ch][k] * sc[0] * w, s.d[ch][k] * sc[1] * w, s.dd[ch][k] * sc[2] * w,
-                                     s.v[ch][k] * sc[3] * w, s.s[ch][k] * sc[4] * w};
+                const double c[kTerms] = {s.a[ch][k] * sc[t[0]] * w, s.d[ch][k] * sc[t[1]] * w, s.dd[ch][k] * sc[t[2]] * w,
+                                          s.v[ch][k] * sc[t[3]] * w, s.s[ch][k] * sc[t[4]] * w};
                 chunk->add(c, s.u[ch][k] * w);
             } else {
-                const double *sc = P.sc;
-                const double c[11] = {0, -s.d[0][k] * sc[K1] * w, -s.dd[0][k] * sc[C1] * w, 0, 0,
-                                      0, -s.d[1][k] * sc[K2] * w, -s.dd[1][k] * sc[C2] * w, 0, 0,
-                                      s.am[k] * sc[M] * w};
+                const double c[kTerms] = {-s.d[0][k] * sc[K1] * w, -s.dd[0][k] * sc[C1] * w, -s.d[1][k] * sc[K2] * w,
+                                          -s.dd[1][k] * sc[C2] * w, s.am[k] * sc[M] * w};
                 chunk->add(c, 0);
             }
             ++P.rows[ch];
@@ -129,14 +140,50 @@ void build(Problem &P, const Signals &s, const double sigma[3], bool robust)
         }
         flush();
     }
-    for (int i = 0; i < 2; ++i) {
-        for (int j = 0; j < 5 && P.problem.HasParameterBlock(P.q[i]); ++j) {
-            P.problem.SetParameterLowerBound(P.q[i], j, 0.0);
+}
+
+// every parameter the problem has bounded below by zero (masses, stiffness,
+// damping and friction are not negative)
+void bound_positive(Problem &P)
+{
+    for (double &q : P.q) {
+        if (P.problem.HasParameterBlock(&q)) {
+            P.problem.SetParameterLowerBound(&q, 0, 0.0);
         }
     }
-    if (P.problem.HasParameterBlock(P.qm)) {
-        P.problem.SetParameterLowerBound(P.qm, 0, 0.0);
+}
+
+// Solves one pass. The objective is convex (linear residuals under a convex
+// loss), so where its unbounded minimum has every parameter >= 0 that is the
+// bounded minimum too; only where it does not is the problem solved again
+// with the bounds, from the pass's (feasible) start. Ceres' bounded trust
+// region evaluates the Jacobian twice per step (its projected line search),
+// so the unbounded solve first costs nothing where a bound matters and saves
+// a third where none does. Returns the iterations, both solves.
+int solve(Problem &P, const double start[N_PARAMS])
+{
+    ceres::Solver::Options so;
+    // scalar blocks, five per row: the normal equations from the sparse rows
+    // cost half the dense ones and skip the zeros
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);  // chunks evaluated in parallel
+    so.jacobi_scaling = false;               // each parameter is fitted over its scale: the columns are O(1) already
+    so.initial_trust_region_radius = 1e10;  // the residuals are linear: a Gauss-Newton step at once
+    so.logging_type = ceres::SILENT;
+    so.max_num_iterations = 100;
+    so.function_tolerance = 1e-9;  // 1e-5 of a value at most, 0.002 sigma (measured)
+    so.parameter_tolerance = 1e-9;
+    so.gradient_tolerance = 1e-10;
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &P.problem, &sum);
+    int iterations = (int)sum.iterations.size();
+    if (std::any_of(P.q, P.q + N_PARAMS, [](double q) { return q < 0; })) {
+        std::copy(start, start + N_PARAMS, P.q);
+        bound_positive(P);
+        ceres::Solve(so, &P.problem, &sum);
+        iterations += (int)sum.iterations.size();
     }
+    return iterations;
 }
 
 // residuals of one channel (unwhitened, N) at the present parameters
@@ -200,12 +247,8 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
 {
     FitResult res{};
     double sigma[3] = {0.1, 0.1, 0.1};  // N: a first guess, measured after the first pass
-    double q0[2][5], qm0 = 1;
-    for (int i = 0; i < 2; ++i) {
-        for (int j = 0; j < 5; ++j) {
-            q0[i][j] = 1;
-        }
-    }
+    double q0[N_PARAMS];
+    std::fill(q0, q0 + N_PARAMS, 1.0);
     double seconds = 0;
     for (int p = 0; p < N_PARAMS; ++p) {
         res.scale[p] = std::max(std::fabs(nominal[p]), kFloor[p]);
@@ -214,8 +257,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     for (int pass = 0; pass < 2; ++pass) {
         P = std::make_unique<Problem>();
         std::copy(res.scale, res.scale + N_PARAMS, P->sc);
-        std::copy(&q0[0][0], &q0[0][0] + 10, &P->q[0][0]);
-        P->qm[0] = qm0;
+        std::copy(q0, q0 + N_PARAMS, P->q);
         build(*P, s, sigma, o.robust && pass == 1);
         for (int ch = 0; ch < 3; ++ch) {
             res.samples[ch] = P->rows[ch];
@@ -223,22 +265,10 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
         if (res.samples[0] + res.samples[1] + res.samples[2] == 0) {
             break;
         }
-        ceres::Solver::Options so;
-        so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-        so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);  // chunks evaluated in parallel
-        so.initial_trust_region_radius = 1e10;  // the residuals are linear: a Gauss-Newton step at once
-        so.logging_type = ceres::SILENT;
-        so.max_num_iterations = 100;
-        so.function_tolerance = 1e-9;  // 1e-5 of a value at most, 0.002 sigma (measured)
-        so.parameter_tolerance = 1e-9;
-        so.gradient_tolerance = 1e-10;
-        ceres::Solver::Summary sum;
         const auto t0 = std::chrono::steady_clock::now();
-        ceres::Solve(so, &P->problem, &sum);
+        res.iterations += solve(*P, q0);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        res.iterations += (int)sum.iterations.size();
-        std::copy(&P->q[0][0], &P->q[0][0] + 10, &q0[0][0]);
-        qm0 = P->qm[0];
+        std::copy(P->q, P->q + N_PARAMS, q0);
         for (int ch = 0; ch < 3; ++ch) {
             const double r = rms(channel_residuals(*P, ch, sigma[ch]));
             sigma[ch] = r > 0 ? r : sigma[ch];
@@ -247,8 +277,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     res.solve_s = seconds;
     for (int p = 0; p < N_PARAMS; ++p) {
         res.nominal[p] = nominal[p];
-        const double q = p == M ? qm0 : q0[p / 5][p % 5];
-        res.value[p] = q * res.scale[p];
+        res.value[p] = q0[p] * res.scale[p];
         res.identified[p] = true;
     }
     for (int ch = 0; ch < 3; ++ch) {
@@ -260,28 +289,22 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     if (P && res.samples[0] + res.samples[1] + res.samples[2] > 0) {
         ceres::CRSMatrix J;
         ceres::Problem::EvaluateOptions eo;
-        std::vector<int> first;  // the columns of each block present
-        for (double *b : {P->q[0], P->q[1], P->qm}) {
-            if (P->problem.HasParameterBlock(b)) {
-                eo.parameter_blocks.push_back(b);
-                first.push_back(b == P->qm ? M : (b == P->q[0] ? W1 : W2));
+        std::vector<int> col_of;  // Jacobian column -> parameter
+        for (int p = 0; p < N_PARAMS; ++p) {
+            if (P->problem.HasParameterBlock(&P->q[p])) {
+                eo.parameter_blocks.push_back(&P->q[p]);
+                col_of.push_back(p);
             }
         }
         P->robust = false;  // the covariance of the whitened residuals (Gaussian noise: Huber's quadratic part)
         P->problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
-        Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(J.num_rows, N_PARAMS);
-        std::vector<int> col_of;  // Jacobian column -> parameter
-        for (size_t b = 0; b < first.size(); ++b) {
-            for (int j = 0; j < (first[b] == M ? 1 : 5); ++j) {
-                col_of.push_back(first[b] + j);
+        for (int r = 0; r < J.num_rows; ++r) {  // J^T J, row by row: each row has its equation's five terms
+            for (int a = J.rows[r]; a < J.rows[r + 1]; ++a) {
+                for (int b = J.rows[r]; b < J.rows[r + 1]; ++b) {
+                    JtJ(col_of[(size_t)J.cols[a]], col_of[(size_t)J.cols[b]]) += J.values[a] * J.values[b];
+                }
             }
         }
-        for (int r = 0; r < J.num_rows; ++r) {
-            for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) {
-                Jd(r, col_of[(size_t)J.cols[k]]) = J.values[k];
-            }
-        }
-        JtJ = Jd.transpose() * Jd;
         for (int ch = 0; ch < 3; ++ch) {
             std::vector<double> r = channel_residuals(*P, ch, 1.0);
             tau = std::max(tau, corr_time(r));
@@ -289,83 +312,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     }
     P.reset();
     res.corr_time = tau;
-    // a parameter nothing depends on
-    std::vector<int> live;
-    for (int p = 0; p < N_PARAMS; ++p) {
-        if (!(JtJ(p, p) > 0)) {
-            res.identified[p] = false;
-            res.why[p] = "no data: nothing recorded depends on it (that motion never happened while holding)";
-        } else {
-            live.push_back(p);
-        }
-    }
-    const int m = (int)live.size();
-    res.correlation.assign(N_PARAMS, std::vector<double>(N_PARAMS, 0.0));
-    if (m == 0) {
-        return res;
-    }
-    Eigen::MatrixXd A(m, m);
-    for (int a = 0; a < m; ++a) {
-        for (int b = 0; b < m; ++b) {
-            A(a, b) = JtJ(live[a], live[b]) / std::sqrt(JtJ(live[a], live[a]) * JtJ(live[b], live[b]));
-        }
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
-    const Eigen::VectorXd ev = es.eigenvalues();
-    const double top = m > 0 ? ev(m - 1) : 1;
-    Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(m, m);
-    for (int e = 0; e < m; ++e) {
-        const Eigen::VectorXd u = es.eigenvectors().col(e);
-        if (ev(e) < 1e-10 * top) {
-            // a direction the data do not see: the parameters along it
-            std::string with;
-            for (int a = 0; a < m; ++a) {
-                if (std::fabs(u(a)) > 0.3) {
-                    with += std::string(with.empty() ? "" : ", ") + kKeys[live[a]];
-                }
-            }
-            for (int a = 0; a < m; ++a) {
-                if (std::fabs(u(a)) > 0.3 && res.identified[live[a]]) {
-                    res.identified[live[a]] = false;
-                    res.why[live[a]] = "rank: the data cannot tell " + with + " apart";
-                }
-            }
-        } else {
-            inv += u * u.transpose() / ev(e);
-        }
-    }
-    for (int a = 0; a < m; ++a) {
-        const int pa = live[a];
-        const double sq = std::sqrt(inv(a, a) * tau / JtJ(pa, pa));
-        res.sigma[pa] = sq * res.scale[pa];
-        for (int b = 0; b < m; ++b) {
-            res.correlation[pa][live[b]] = inv(a, b) / std::sqrt(inv(a, a) * inv(b, b));
-        }
-    }
-    for (int a = 0; a < m; ++a) {
-        const int pa = live[a];
-        if (!res.identified[pa]) {
-            continue;
-        }
-        for (int b = 0; b < m; ++b) {
-            const int pb = live[b];
-            if (pa != pb && std::fabs(res.correlation[pa][pb]) > o.max_correlation) {
-                char t[160];
-                std::snprintf(t, sizeof t, "correlation %.4f with %s: the data cannot tell them apart", res.correlation[pa][pb],
-                              kKeys[pb]);
-                res.identified[pa] = false;
-                res.why[pa] = t;
-            }
-        }
-        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), 1e-12);
-        if (res.identified[pa] && rel > o.max_rel_sigma) {
-            char t[160];
-            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): the excitation does not pin it",
-                          100 * rel, 100 * o.max_rel_sigma);
-            res.identified[pa] = false;
-            res.why[pa] = t;
-        }
-    }
+    judge(res, JtJ, o);
     return res;
 }
 

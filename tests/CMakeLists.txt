@@ -49,3 +49,7 @@ gtest_discover_tests(test_narm TEST_PREFIX "narm." DISCOVERY_TIMEOUT 30)
 add_executable(bench_narm bench/bench_narm.cpp)
 target_link_libraries(bench_narm PRIVATE tandem_narm)
 target_compile_options(bench_narm PRIVATE -O2)
+
+add_executable(test_fit unit/test_fit.cpp)
+target_link_libraries(test_fit PRIVATE tandem_calib GTest::gtest_main)
+gtest_discover_tests(test_fit TEST_PREFIX "calib." DISCOVERY_TIMEOUT 30)

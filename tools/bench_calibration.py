@@ -40,9 +40,12 @@ def design(reg, scale):
     return np.vstack(rows), np.concatenate(ys), np.concatenate(ch)
 
 
-def scipy_fit(reg, scale, exact_jacobian=True):
+def scipy_fit(reg, scale, exact_jacobian=True, method="dogbox"):
     """tandem_calibrate's two passes on scipy: the channels' noise from a plain
-    fit, then whitened with a Huber loss (f_scale 1.345, as Ceres' HuberLoss)"""
+    fit, then whitened with a Huber loss (f_scale 1.345, as Ceres' HuberLoss).
+    dogbox with the exact Jacobian is scipy's fastest here (measured: trf takes
+    4-5x as long, its lsmr solvers 30-100x); trf with finite differences is
+    what least_squares does by default."""
     A, y, ch = design(reg, scale)
     q, sigma = np.ones(11), np.full(3, 0.1)
     for robust in (False, True):
@@ -50,7 +53,7 @@ def scipy_fit(reg, scale, exact_jacobian=True):
         Aw, yw = A * w[:, None], y * w
         # the tolerances tandem_calibrate gives Ceres
         res = least_squares(lambda x: Aw @ x - yw, q, jac=(lambda x: Aw) if exact_jacobian else "2-point",
-                            bounds=(0, np.inf), method="trf", loss="huber" if robust else "linear", f_scale=1.345,
+                            bounds=(0, np.inf), method=method, loss="huber" if robust else "linear", f_scale=1.345,
                             ftol=1e-9, xtol=1e-9, gtol=1e-10)
         q = res.x
         r = A @ q - y
@@ -68,7 +71,7 @@ def measure(build, tmp, repeats):
     subprocess.run([str(build / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / "identify.scn"),
                     "--bus", "inproc", "--set", "scenario.hold=60", *sets(TRUTH), *sets(NOMINAL), "--log", str(log),
                     "--quiet"], check=True, capture_output=True)
-    ceres_fit, ceres_solve, scipy_s, scipy_fd_s, j = [], [], [], [], None
+    ceres_fit, ceres_solve, scipy_s, scipy_trf_s, scipy_fd_s, j = [], [], [], [], [], None
     for _ in range(repeats):
         time.sleep(1.0)  # numpy's BLAS threads spin a while after work: let them rest before Ceres' turn
         p = subprocess.run([str(build / "calibration" / "tandem_calibrate"), str(log), "--json", "-", "--quiet",
@@ -81,7 +84,10 @@ def measure(build, tmp, repeats):
         sp = scipy_fit(data, scale)
         scipy_s.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        sp_fd = scipy_fit(data, scale, exact_jacobian=False)
+        sp_trf = scipy_fit(data, scale, method="trf")
+        scipy_trf_s.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        sp_fd = scipy_fit(data, scale, exact_jacobian=False, method="trf")
         scipy_fd_s.append(time.perf_counter() - t0)
     t = [truth_values()[k] for k in KEYS]
     ceres_v = [j["parameters"][k]["value"] for k in KEYS]
@@ -89,8 +95,9 @@ def measure(build, tmp, repeats):
     diff = max(abs(a / b - 1) for a, b in zip(sp, ceres_v))
     return {"seconds": 60, "samples": sum(j["samples"]), "cycles": int(len(data)),
             "ceres_fit_s": statistics.median(ceres_fit), "ceres_solve_s": statistics.median(ceres_solve),
-            "scipy_s": statistics.median(scipy_s), "scipy_fd_s": statistics.median(scipy_fd_s),
-            "ceres_err": err(ceres_v), "scipy_err": err(sp), "scipy_fd_err": err(sp_fd),
+            "scipy_s": statistics.median(scipy_s), "scipy_trf_s": statistics.median(scipy_trf_s),
+            "scipy_fd_s": statistics.median(scipy_fd_s),
+            "ceres_err": err(ceres_v), "scipy_err": err(sp), "scipy_trf_err": err(sp_trf), "scipy_fd_err": err(sp_fd),
             "ceres_vs_scipy": diff}
 
 
@@ -99,9 +106,11 @@ def table(f):
         f"| calibration fit, 60 s identify log ({f['cycles']} cycles, {f['samples']} residuals) | Ceres "
         f"(`tandem_calibrate`) | scipy `least_squares` (same residuals) | scipy / Ceres |",
         "|---|---|---|---|",
-        f"| solving, both passes (scipy given the exact Jacobian) | {f['ceres_solve_s']:.3f} s | {f['scipy_s']:.3f} s | "
-        f"{f['scipy_s'] / f['ceres_solve_s']:.2f} |",
-        f"| solving, both passes (scipy's default: a finite-difference Jacobian) | | {f['scipy_fd_s']:.3f} s "
+        f"| solving, both passes (scipy at its fastest: dogbox, the exact Jacobian) | {f['ceres_solve_s']:.3f} s | "
+        f"{f['scipy_s']:.3f} s | {f['scipy_s'] / f['ceres_solve_s']:.2f} |",
+        f"| solving, both passes (scipy: trf, the exact Jacobian) | | {f['scipy_trf_s']:.3f} s (largest error "
+        f"{100 * f['scipy_trf_err']:.2f} %) | {f['scipy_trf_s'] / f['ceres_solve_s']:.2f} |",
+        f"| solving, both passes (scipy's default: trf, a finite-difference Jacobian) | | {f['scipy_fd_s']:.3f} s "
         f"(largest error {100 * f['scipy_fd_err']:.2f} %) | {f['scipy_fd_s'] / f['ceres_solve_s']:.2f} |",
         f"| the whole fit (problem built, solved, covariance) | {f['ceres_fit_s']:.3f} s | | |",
         f"| largest error against the truth (11 parameters) | {100 * f['ceres_err']:.2f} % | "

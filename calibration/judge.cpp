@@ -1,0 +1,94 @@
+// judge.cpp - which parameters a fit's data pin, and how well: the 1 sigma
+// of each from the whitened Jacobian's normal matrix (by the residuals'
+// correlation time), the correlations, and for each parameter the data do
+// not pin, why (no data, rank, correlation, relative sigma).
+#include "judge.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace tandem::calib {
+
+void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
+{
+    const double tau = res.corr_time;
+    // a parameter nothing depends on
+    std::vector<int> live;
+    for (int p = 0; p < N_PARAMS; ++p) {
+        if (!(JtJ(p, p) > 0)) {
+            res.identified[p] = false;
+            res.why[p] = "no data: nothing recorded depends on it (that motion never happened while holding)";
+        } else {
+            live.push_back(p);
+        }
+    }
+    const int m = (int)live.size();
+    res.correlation.assign(N_PARAMS, std::vector<double>(N_PARAMS, 0.0));
+    if (m == 0) {
+        return;
+    }
+    Eigen::MatrixXd A(m, m);
+    for (int a = 0; a < m; ++a) {
+        for (int b = 0; b < m; ++b) {
+            A(a, b) = JtJ(live[a], live[b]) / std::sqrt(JtJ(live[a], live[a]) * JtJ(live[b], live[b]));
+        }
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+    const Eigen::VectorXd ev = es.eigenvalues();
+    const double top = m > 0 ? ev(m - 1) : 1;
+    Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(m, m);
+    for (int e = 0; e < m; ++e) {
+        const Eigen::VectorXd u = es.eigenvectors().col(e);
+        if (ev(e) < 1e-10 * top) {
+            // a direction the data do not see: the parameters along it
+            std::string with;
+            for (int a = 0; a < m; ++a) {
+                if (std::fabs(u(a)) > 0.3) {
+                    with += std::string(with.empty() ? "" : ", ") + param_key(live[a]);
+                }
+            }
+            for (int a = 0; a < m; ++a) {
+                if (std::fabs(u(a)) > 0.3 && res.identified[live[a]]) {
+                    res.identified[live[a]] = false;
+                    res.why[live[a]] = "rank: the data cannot tell " + with + " apart";
+                }
+            }
+        } else {
+            inv += u * u.transpose() / ev(e);
+        }
+    }
+    for (int a = 0; a < m; ++a) {
+        const int pa = live[a];
+        const double sq = std::sqrt(inv(a, a) * tau / JtJ(pa, pa));
+        res.sigma[pa] = sq * res.scale[pa];
+        for (int b = 0; b < m; ++b) {
+            res.correlation[pa][live[b]] = inv(a, b) / std::sqrt(inv(a, a) * inv(b, b));
+        }
+    }
+    for (int a = 0; a < m; ++a) {
+        const int pa = live[a];
+        if (!res.identified[pa]) {
+            continue;
+        }
+        for (int b = 0; b < m; ++b) {
+            const int pb = live[b];
+            if (pa != pb && std::fabs(res.correlation[pa][pb]) > o.max_correlation) {
+                char t[160];
+                std::snprintf(t, sizeof t, "correlation %.4f with %s: the data cannot tell them apart", res.correlation[pa][pb],
+                              param_key(pb));
+                res.identified[pa] = false;
+                res.why[pa] = t;
+            }
+        }
+        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), 1e-12);
+        if (res.identified[pa] && rel > o.max_rel_sigma) {
+            char t[160];
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): the excitation does not pin it",
+                          100 * rel, 100 * o.max_rel_sigma);
+            res.identified[pa] = false;
+            res.why[pa] = t;
+        }
+    }
+}
+
+}  // namespace tandem::calib
