@@ -70,24 +70,34 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         if (!res.identified[pa]) {
             continue;
         }
+        // The 1 sigma is the marginal one: it already holds what a correlation
+        // with another parameter costs. A correlation alone refuses nothing the
+        // data pin (a light payload: k1 and k2 correlate at 0.998 through the
+        // payload's equation, yet each is known to 0.004 %); where the 1 sigma
+        // is too large, the reason names the correlation that inflates it.
+        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), 1e-12);
+        if (rel <= o.max_rel_sigma) {
+            continue;
+        }
+        int with = -1;
         for (int b = 0; b < m; ++b) {
             const int pb = live[b];
-            if (pa != pb && std::fabs(res.correlation[pa][pb]) > o.max_correlation) {
-                char t[160];
-                std::snprintf(t, sizeof t, "correlation %.4f with %s: the data cannot tell them apart", res.correlation[pa][pb],
-                              param_key(pb));
-                res.identified[pa] = false;
-                res.why[pa] = t;
+            if (pa != pb && std::fabs(res.correlation[pa][pb]) > o.max_correlation &&
+                (with < 0 || std::fabs(res.correlation[pa][pb]) > std::fabs(res.correlation[pa][with]))) {
+                with = pb;
             }
         }
-        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), 1e-12);
-        if (res.identified[pa] && rel > o.max_rel_sigma) {
-            char t[160];
+        char t[240];
+        if (with >= 0) {
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): correlation %.4f with %s, the data "
+                          "cannot tell them apart", 100 * rel, 100 * o.max_rel_sigma, res.correlation[pa][with],
+                          param_key(with));
+        } else {
             std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): the excitation does not pin it",
                           100 * rel, 100 * o.max_rel_sigma);
-            res.identified[pa] = false;
-            res.why[pa] = t;
         }
+        res.identified[pa] = false;
+        res.why[pa] = t;
     }
 }
 

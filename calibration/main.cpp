@@ -242,6 +242,11 @@ int main(int argc, char **argv)
                     e["why"] = r.why[p];
                 }
             }
+            for (int p = 0; p < N_PARAMS && !r.correlation.empty(); ++p) {  // the correlation matrix, where fitted
+                for (int q = 0; q < N_PARAMS; ++q) {
+                    j["correlation"][param_key(p)][param_key(q)] = r.correlation[(size_t)p][(size_t)q];
+                }
+            }
             if (json == "-") {
                 std::printf("%s\n", j.dump(1).c_str());
             } else {

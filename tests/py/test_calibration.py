@@ -233,3 +233,21 @@ def test_the_readme_flow_on_the_nominal_model_then_calibrated(tmp_path):
     bad = subprocess.run([*CLI, str(r.log), "--out", str(tmp_path / "c2.csv"), "--plot", "/dev/null/p"],
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "cannot write plots" in bad.stderr and not (tmp_path / "c2.csv").exists()
+
+
+def test_a_light_payload_on_the_nominal_model_gives_both_springs_though_they_correlate(tmp_path):
+    """A 0.12 kg payload (M 0.22 kg) under a controller that thinks 0.6 kg: the
+    springs' forces on it nearly cancel, so its equation fixes k1/k2 sharply and
+    the arms' equations their common scale; k1 and k2 correlate at 0.998, yet
+    each is known to well under 0.1 %. They were once refused for that
+    correlation alone; the marginal 1 sigma is what decides."""
+    bed = dict(TRUTH, **{"plant.payload_mass": 0.12})
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
+    assert r.rc == 0, r.out
+    p, j = calibrate(r.log)
+    assert p.returncode == 0, p.stdout + p.stderr
+    for k, t in truth_values(base=bed).items():
+        assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
+    for k in ("model.k1", "model.k2"):
+        assert j["parameters"][k]["sigma"] < 0.001 * j["parameters"][k]["value"], j["parameters"][k]
+    assert abs(j["correlation"]["model.k1"]["model.k2"]) > 0.99
