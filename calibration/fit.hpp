@@ -26,7 +26,7 @@ const char *param_key(int p);   // its model.* name
 const char *param_unit(int p);
 
 struct FitOptions {
-    double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it is not identified
+    double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it (or of its scale) is not identified
     double max_correlation = 0.995;  // a correlation named in the reason where the 1 sigma is too large
     bool robust = true;
 };

@@ -75,7 +75,10 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         // data pin (a light payload: k1 and k2 correlate at 0.998 through the
         // payload's equation, yet each is known to 0.004 %); where the 1 sigma
         // is too large, the reason names the correlation that inflates it.
-        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), 1e-12);
+        // relative to the value, or to the nominal where that is larger: a
+        // parameter the data pin near zero (a rail with no viscous friction,
+        // 0.000 +- 0.002 N*s/m) is a value, not a refusal
+        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), res.scale[pa]);
         if (rel <= o.max_rel_sigma) {
             continue;
         }
@@ -89,11 +92,11 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         }
         char t[240];
         if (with >= 0) {
-            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): correlation %.4f with %s, the data "
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value or nominal (over %.3g %%): correlation %.4f with %s, the data "
                           "cannot tell them apart", 100 * rel, 100 * o.max_rel_sigma, res.correlation[pa][with],
                           param_key(with));
         } else {
-            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): the excitation does not pin it",
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value or nominal (over %.3g %%): the excitation does not pin it",
                           100 * rel, 100 * o.max_rel_sigma);
         }
         res.identified[pa] = false;

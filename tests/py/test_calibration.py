@@ -251,3 +251,20 @@ def test_a_light_payload_on_the_nominal_model_gives_both_springs_though_they_cor
     for k in ("model.k1", "model.k2"):
         assert j["parameters"][k]["sigma"] < 0.001 * j["parameters"][k]["value"], j["parameters"][k]
     assert abs(j["correlation"]["model.k1"]["model.k2"]) > 0.99
+
+
+def test_a_rail_without_viscous_friction_gives_it_near_zero_not_a_refusal(tmp_path):
+    """plant.viscous = 0 under a nominal model of 2 N*s/m: the data pin b_i at
+    zero to a small share of the nominal; that is a value (within 3 sigma of 0,
+    never negative), and the rest still within the issue's bounds."""
+    bed = dict(TRUTH, **{"plant.viscous": 0.0})
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
+    assert r.rc == 0, r.out
+    p, j = calibrate(r.log)
+    assert p.returncode == 0, p.stdout + p.stderr
+    for k, t in truth_values(base=bed).items():
+        e = j["parameters"][k]
+        if k.startswith("model.viscous"):
+            assert 0 <= e["value"] < 3 * e["sigma"] and e["sigma"] < 0.05 * e["nominal"], (k, e)
+        else:
+            assert e["value"] == pytest.approx(t, rel=bound(k)), (k, e, t)

@@ -90,7 +90,7 @@ TEST(Fit, RecoversAKnownModelWithinFourOfItsReportedSigmasAndMeasuresTheNoise)
     }
 }
 
-TEST(Fit, AParameterWhoseTruthIsZeroIsNeverFittedNegative)
+TEST(Fit, AParameterWhoseTruthIsZeroIsGivenNearZeroNeverNegative)
 {
     double truth[N_PARAMS];
     std::copy(kTruth, kTruth + N_PARAMS, truth);
@@ -101,7 +101,9 @@ TEST(Fit, AParameterWhoseTruthIsZeroIsNeverFittedNegative)
         negative_free += unbounded_axis1(s)(3) < 0;
         const FitResult r = fit(s, kTruth, FitOptions{});
         EXPECT_GE(r.value[B1], 0.0) << "seed " << seed;
-        EXPECT_FALSE(r.identified[B1]) << "seed " << seed << ": a zero is not a value the fit can state to 25 %";
+        EXPECT_TRUE(r.identified[B1]) << "seed " << seed << ": a zero the data pin is a value: " << r.why[B1];
+        EXPECT_LT(r.value[B1], 4 * r.sigma[B1]) << "seed " << seed;
+        EXPECT_LT(r.sigma[B1], 0.01 * kTruth[B1]) << "seed " << seed << ": 1 sigma a small share of the nominal";
         for (int p : {W1, K1, C1, FC1, K2, M}) {
             EXPECT_NEAR(r.value[p], truth[p], 4 * r.sigma[p]) << param_key(p) << " seed " << seed;
         }
