@@ -235,6 +235,16 @@ def test_the_readme_flow_on_the_nominal_model_then_calibrated(tmp_path):
     assert bad.returncode == 2 and "cannot write plots" in bad.stderr and not (tmp_path / "c2.csv").exists()
 
 
+def identify_on_nominal_and_fit(tmp_path, bed):
+    """identify on testbed `bed` under the nominal model, then the fit, which
+    must give every parameter (exit 0); its JSON"""
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
+    assert r.rc == 0, r.out
+    p, j = calibrate(r.log)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return j
+
+
 def test_a_light_payload_on_the_nominal_model_gives_both_springs_though_they_correlate(tmp_path):
     """A 0.12 kg payload (M 0.22 kg) under a controller that thinks 0.6 kg: the
     springs' forces on it nearly cancel, so its equation fixes k1/k2 sharply and
@@ -242,10 +252,7 @@ def test_a_light_payload_on_the_nominal_model_gives_both_springs_though_they_cor
     each is known to well under 0.1 %. They were once refused for that
     correlation alone; the marginal 1 sigma is what decides."""
     bed = dict(TRUTH, **{"plant.payload_mass": 0.12})
-    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
-    assert r.rc == 0, r.out
-    p, j = calibrate(r.log)
-    assert p.returncode == 0, p.stdout + p.stderr
+    j = identify_on_nominal_and_fit(tmp_path, bed)
     for k, t in truth_values(base=bed).items():
         assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
     for k in ("model.k1", "model.k2"):
@@ -258,10 +265,7 @@ def test_a_rail_without_viscous_friction_gives_it_near_zero_not_a_refusal(tmp_pa
     zero to a small share of the nominal; that is a value (within 3 sigma of 0,
     never negative), and the rest still within the issue's bounds."""
     bed = dict(TRUTH, **{"plant.viscous": 0.0})
-    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
-    assert r.rc == 0, r.out
-    p, j = calibrate(r.log)
-    assert p.returncode == 0, p.stdout + p.stderr
+    j = identify_on_nominal_and_fit(tmp_path, bed)
     for k, t in truth_values(base=bed).items():
         e = j["parameters"][k]
         if k.startswith("model.viscous"):
