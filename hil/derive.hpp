@@ -21,4 +21,7 @@ struct Derived {
 // `checks` (its .scn tolerances).
 Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::string, double> &checks);
 
+// identify's moves: how far out (and back), 40 mm or a quarter of the travel
+double identify_move(const Params &p);
+
 }  // namespace tandem

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "derive.hpp"
 #include "judge.hpp"
 #include "timing.hpp"
 
@@ -35,8 +36,11 @@ struct Event {
 Event event_at(const Params &p, double base, int n)
 {
     const double a = std::fabs(p.get("scenario.excitation"));
-    const double d = std::min(0.04, 0.25 * std::min(p.get("ctl.travel_max"), -p.get("ctl.travel_min")));
-    static const double speeds[] = {2.0, 1.2, 0.7, 0.45};  // move durations (s) for d out and back
+    const double d = identify_move(p);
+    // move durations (s) for d out and back: the fastest scenario.move_fast
+    // (0.45 s, or slower where the grasp's reserve needs: derived)
+    const double f = p.get("scenario.move_fast") / 0.45;
+    const double speeds[] = {2.0 * f, 1.2 * f, 0.7 * f, 0.45 * f};
     const int squeezes = 6, steps = 16, moves = 8, period = squeezes + steps + moves + 1;
     const int k = n % period;
     uint32_t lfsr = 0xACE1u + 977u * (uint32_t)n;  // a dwell and a sign per event, from its index
@@ -66,12 +70,13 @@ Event event_at(const Params &p, double base, int n)
 class Identify : public Kind {
 public:
     std::string name() const override { return "identify"; }
-    std::vector<std::string> scenario_keys() const override { return {"excitation", "hold", "squeeze_up"}; }
+    std::vector<std::string> scenario_keys() const override { return {"excitation", "hold", "move_fast", "squeeze_up"}; }
     std::vector<std::string> check_keys() const override { return {}; }
     double act(Host &host, const Params &p, double) const override
     {
-        host.event("scenario", strf("identification: squeeze changes, target steps of %.3g mm, moves at four speeds, "
-                                    "for %.3g s", p.get("scenario.excitation") * 1e3, p.get("scenario.hold")));
+        host.event("scenario", strf("identification: squeeze changes, target steps of %.3g mm, moves of %.3g mm at four "
+                                    "speeds (the fastest in %.3g s), for %.3g s", p.get("scenario.excitation") * 1e3,
+                                    identify_move(p) * 1e3, p.get("scenario.move_fast"), p.get("scenario.hold")));
         host.memo() = p.get("ctl.f_in");  // the set squeeze (writes change ctl.f_in)
         return p.get("scenario.hold") + 3.0;
     }
@@ -110,7 +115,7 @@ public:
         }
         rep.figures()["payload_range_m"] = hi - lo;
         rep.figures()["arm_speed_max_m_s"] = vmax;
-        rep.check(hi - lo > 0.5 * std::min(0.04, 0.25 * std::min(r.p.get("ctl.travel_max"), -r.p.get("ctl.travel_min"))),
+        rep.check(hi - lo > 0.5 * identify_move(r.p),
                   strf("the excitation ran: the payload moved over %.1f mm, the arms up to %.3f m/s", (hi - lo) * 1e3,
                        vmax));
     }

@@ -272,3 +272,20 @@ def test_a_rail_without_viscous_friction_gives_it_near_zero_not_a_refusal(tmp_pa
             assert 0 <= e["value"] < 3 * e["sigma"] and e["sigma"] < 0.05 * e["nominal"], (k, e)
         else:
             assert e["value"] == pytest.approx(t, rel=bound(k)), (k, e, t)
+
+
+def test_soft_springs_identify_moves_no_faster_than_the_grasp_allows_and_calibrate(tmp_path):
+    """Springs of 500/600 N/m: identify's fastest move at the default 0.45 s
+    needed more deflection than the springs have, and the controller's
+    pre-flight refused it 19.5 s into the run. The fastest move is now derived
+    from the grasp's reserve (slower here), every command is accepted, and the
+    fit is inside the issue's bounds."""
+    bed = {"plant.k1": 500, "plant.k2": 600}
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed))
+    assert r.rc == 0, r.out
+    fast = [line for line in r.report["derived"] if line.startswith("scenario.move_fast")]
+    assert fast and float(fast[0].split("=")[1].split(":")[0]) > 0.45, r.report["derived"]
+    p, j = calibrate(r.log)
+    assert p.returncode == 0, p.stdout + p.stderr
+    for k, t in truth_values(bed, base={}).items():
+        assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
