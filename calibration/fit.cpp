@@ -159,13 +159,18 @@ void bound_positive(Problem &P)
 // with the bounds, from the pass's (feasible) start. Ceres' bounded trust
 // region evaluates the Jacobian twice per step (its projected line search),
 // so the unbounded solve first costs nothing where a bound matters and saves
-// a third where none does. Returns the iterations, both solves.
-int solve(Problem &P, const double start[N_PARAMS])
+// a third where none does. Returns the iterations, both solves; `free` gets
+// the unbounded minimum, `failure` Ceres' message where a solve gave no usable
+// solution.
+int solve(Problem &P, const double start[N_PARAMS], double free[N_PARAMS], std::string &failure)
 {
     ceres::Solver::Options so;
     // scalar blocks, five per row: the normal equations from the sparse rows
-    // cost half the dense ones and skip the zeros
-    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    // cost half the dense ones and skip the zeros (dense where this Ceres has
+    // no sparse library)
+    so.linear_solver_type = ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type)
+                                ? ceres::SPARSE_NORMAL_CHOLESKY
+                                : ceres::DENSE_NORMAL_CHOLESKY;
     so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);  // chunks evaluated in parallel
     so.jacobi_scaling = false;               // each parameter is fitted over its scale: the columns are O(1) already
     so.initial_trust_region_radius = 1e10;  // the residuals are linear: a Gauss-Newton step at once
@@ -177,11 +182,15 @@ int solve(Problem &P, const double start[N_PARAMS])
     ceres::Solver::Summary sum;
     ceres::Solve(so, &P.problem, &sum);
     int iterations = (int)sum.iterations.size();
-    if (std::any_of(P.q, P.q + N_PARAMS, [](double q) { return q < 0; })) {
+    std::copy(P.q, P.q + N_PARAMS, free);
+    if (sum.IsSolutionUsable() && std::any_of(P.q, P.q + N_PARAMS, [](double q) { return q < 0; })) {
         std::copy(start, start + N_PARAMS, P.q);
         bound_positive(P);
         ceres::Solve(so, &P.problem, &sum);
         iterations += (int)sum.iterations.size();
+    }
+    if (!sum.IsSolutionUsable()) {
+        failure = sum.message;
     }
     return iterations;
 }
@@ -242,6 +251,7 @@ double corr_time(const std::vector<double> &r)
 
 const char *param_key(int p) { return kKeys[p]; }
 const char *param_unit(int p) { return kUnits[p]; }
+double param_floor(int p) { return kFloor[p]; }
 
 FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions &o)
 {
@@ -266,8 +276,21 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
             break;
         }
         const auto t0 = std::chrono::steady_clock::now();
-        res.iterations += solve(*P, q0);
+        double free[N_PARAMS];
+        std::string failure;
+        res.iterations += solve(*P, q0, free, failure);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (!failure.empty()) {  // nothing to give: every parameter named with why
+            for (int p = 0; p < N_PARAMS; ++p) {
+                res.nominal[p] = nominal[p];
+                res.why[p] = "the solver found no usable solution: " + failure;
+            }
+            res.solve_s = seconds;
+            return res;
+        }
+        for (int p = 0; p < N_PARAMS; ++p) {
+            res.free[p] = free[p] * res.scale[p];
+        }
         std::copy(P->q, P->q + N_PARAMS, q0);
         for (int ch = 0; ch < 3; ++ch) {
             const double r = rms(channel_residuals(*P, ch, sigma[ch]));

@@ -24,15 +24,17 @@ namespace tandem::calib {
 enum Param { W1, K1, C1, B1, FC1, W2, K2, C2, B2, FC2, M, N_PARAMS };
 const char *param_key(int p);   // its model.* name
 const char *param_unit(int p);
+double param_floor(int p);      // the smallest magnitude of it that matters (a nominal of 0 is fitted on it)
 
 struct FitOptions {
-    double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it (or of its scale) is not identified
+    double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it (or of its floor) is not identified
     double max_correlation = 0.995;  // a correlation named in the reason where the 1 sigma is too large
     bool robust = true;
 };
 
 struct FitResult {
     double nominal[N_PARAMS], value[N_PARAMS], sigma[N_PARAMS];
+    double free[N_PARAMS];         // the last pass's unbounded minimum (= value where no bound was needed)
     double scale[N_PARAMS];        // what each parameter is fitted over: |nominal|, or a floor where that is ~0
     bool identified[N_PARAMS];
     std::string why[N_PARAMS];     // where not identified

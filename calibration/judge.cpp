@@ -75,10 +75,22 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         // data pin (a light payload: k1 and k2 correlate at 0.998 through the
         // payload's equation, yet each is known to 0.004 %); where the 1 sigma
         // is too large, the reason names the correlation that inflates it.
-        // relative to the value, or to the nominal where that is larger: a
-        // parameter the data pin near zero (a rail with no viscous friction,
-        // 0.000 +- 0.002 N*s/m) is a value, not a refusal
-        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), res.scale[pa]);
+        // relative to the value, or to the smallest magnitude of the parameter
+        // that matters (param_floor) where that is larger: a parameter the data
+        // pin near zero (a rail with no viscous friction, 0.006 +- 0.014 N*s/m)
+        // is a value, not a refusal
+        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), param_floor(pa));
+        // held at its bound while the data ask for a value well below zero:
+        // something the model lacks acts as a negative one; no value for it
+        if (res.value[pa] <= 1e-9 * res.scale[pa] && res.free[pa] < -3 * res.sigma[pa]) {
+            char t[240];
+            std::snprintf(t, sizeof t, "the data ask for %.3g %s, %.1f sigma below zero (held at 0): something the "
+                          "model lacks acts as a negative one", res.free[pa], param_unit(pa),
+                          -res.free[pa] / res.sigma[pa]);
+            res.identified[pa] = false;
+            res.why[pa] = t;
+            continue;
+        }
         if (rel <= o.max_rel_sigma) {
             continue;
         }
@@ -92,11 +104,11 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         }
         char t[240];
         if (with >= 0) {
-            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value or nominal (over %.3g %%): correlation %.4f with %s, the data "
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): correlation %.4f with %s, the data "
                           "cannot tell them apart", 100 * rel, 100 * o.max_rel_sigma, res.correlation[pa][with],
                           param_key(with));
         } else {
-            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value or nominal (over %.3g %%): the excitation does not pin it",
+            std::snprintf(t, sizeof t, "1 sigma is %.3g %% of the value (over %.3g %%): the excitation does not pin it",
                           100 * rel, 100 * o.max_rel_sigma);
         }
         res.identified[pa] = false;

@@ -7,7 +7,7 @@ set(CORE_SRC
 set(CORE_WARN -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow -Wno-sign-conversion)
 
 # host reference build in double precision (the planar reproduction uses its trajectory)
-add_library(tandem_core_double STATIC core/ctl_traj.c core/ctl_coop.c)
+add_library(tandem_core_double STATIC core/ctl_traj.c core/ctl_coop.c core/ctl_laws.c)
 add_dependencies(tandem_core_double tandem_params_gen)
 target_include_directories(tandem_core_double PUBLIC core ${TANDEM_GEN})
 target_compile_definitions(tandem_core_double PUBLIC CTL_FIXED=0 CTL_DOUBLE=1)

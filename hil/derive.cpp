@@ -12,6 +12,7 @@ namespace {
 
 struct Testbed {
     double M, K_pm, f_in, margin, k[2], sh_ff[2], sh_fb[2], defl_limit, noise_defl, noise_pos, resolution = 0;
+    double gain_ff = 1;  // the pre-flight's overshoot factor on the payload's inertial force
 
     explicit Testbed(const Params &p)
         : M(p.get("model.M")), K_pm(p.get("model.M") * p.get("ctl.kpmd")), f_in(p.get("ctl.f_in")),
@@ -29,8 +30,10 @@ struct Testbed {
         const Shares s = allocation(p);
         sh_fb[0] = std::fabs(s.fb);
         sh_fb[1] = std::fabs(1 - s.fb);
-        sh_ff[0] = std::fabs(s.ff);
-        sh_ff[1] = std::fabs(1 - s.ff);
+        const CheckPicture c = check_picture(p);
+        sh_ff[0] = std::fabs(c.share);
+        sh_ff[1] = std::fabs(1 - c.share);
+        gain_ff = c.gain;
     }
     // the largest force along the rail the grasp can take on its feedback
     // share with half of its reserve left: each pad keeps pushing by twice the
@@ -47,8 +50,8 @@ struct Testbed {
         return std::max(f, 0.0);
     }
     // the largest acceleration of the held payload with half of the grasp's
-    // reserve left, as the controller's pre-flight counts it: each pad takes
-    // its feedforward share of M a, keeps pushing by the margin, its spring
+    // reserve left, as the controller's pre-flight counts it for ctl.law: each
+    // pad takes its share of gain M a, keeps pushing by the margin, its spring
     // inside the deflection limit, its drive (W a + pad force + b v + f_c)
     // inside the force the current headroom gives (v: up to v_max)
     double accel_reserve(const Params &p, double force_room, double v_max) const
@@ -58,11 +61,12 @@ struct Testbed {
             const double W = p.get(i == 0 ? "model.W1" : "model.W2");
             const double b = p.get(i == 0 ? "model.viscous1" : "model.viscous2");
             const double fc = p.get(i == 0 ? "model.coulomb1" : "model.coulomb2");
-            if (sh_ff[i] > 1e-9) {
-                a = std::min(a, 0.5 * (f_in - margin) / (sh_ff[i] * M));
-                a = std::min(a, 0.5 * (defl_limit * k[i] - f_in) / (sh_ff[i] * M));
+            const double m = gain_ff * sh_ff[i] * M;  // the pad's force per unit of acceleration
+            if (m > 1e-9) {
+                a = std::min(a, 0.5 * (f_in - margin) / m);
+                a = std::min(a, 0.5 * (defl_limit * k[i] - f_in) / m);
             }
-            a = std::min(a, 0.5 * (force_room - f_in - fc - b * v_max) / (W + sh_ff[i] * M));
+            a = std::min(a, 0.5 * (force_room - f_in - fc - b * v_max) / (W + m));
         }
         return std::max(a, 0.0);
     }
@@ -146,15 +150,24 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
     // grows with the excitation against the sensors' noise), at most 5 mm
     set("scenario.excitation", std::max(std::min(cap, 5e-3), 1e-5),
         "what half of the springs' and currents' headroom allows, at most 5 mm");
-    // identify: its fastest move (scenario.identify_move out, then back, each in
+    // identify: its fastest move (identify_move(p) out, then back, each in
     // scenario.move_fast with blends of a quarter of it: a peak acceleration of
-    // d / (0.75 * 0.125 T^2), ctl_traj.h) inside half of the grasp's reserve
+    // d / (0.75 * 0.125 T^2), ctl_traj.h) inside half of the grasp's reserve.
+    // The speed is bounded by the 0.45 s one's (conservative: slower is less).
+    // Slower than 1.2 s, the moves no longer come at two speeds or more (the
+    // others are 2 s and 1.2 s), and the friction's viscous and Coulomb parts
+    // need them: refused.
     {
-        const double d = identify_move(p), fastest = 0.45;
+        const double d = identify_move(p), fastest = 0.45, slowest_fast = 1.2;
         const double a = t.accel_reserve(p, force_room, d / (0.75 * fastest));
-        const double slowest = p.range("scenario.move_fast").second;
-        const double need = a > 0 ? std::sqrt(d / (0.75 * 0.125 * a)) : slowest;
-        set("scenario.move_fast", std::max(fastest, need),
+        const bool derived = p.get("scenario.move_fast") == 0;
+        const double need = a > 0 ? std::sqrt(d / (0.75 * 0.125 * a)) : INFINITY;
+        if (derived && kind == "identify" && need > slowest_fast) {
+            res.refusal = strf("half of the grasp's reserve takes the payload's inertia on %.3g mm moves no faster "
+                               "than in %.3g s; identify needs moves at two speeds or more, the fastest within %.3g s "
+                               "(the friction's viscous and Coulomb parts)", d * 1e3, need, slowest_fast);
+        }
+        set("scenario.move_fast", std::clamp(need, fastest, slowest_fast),
             "0.45 s, or as slow as half of the grasp's reserve for the payload's inertia needs");
     }
     if (d_derived && (kind == "vibration" || kind == "disturbed-transport") && cap < needed) {

@@ -97,7 +97,8 @@ def main():
     ap.add_argument("--cutoff", type=float, metavar="HZ", help="the low-pass every term goes through (1-200 Hz, "
                     "default 25)")
     ap.add_argument("--max-rel-sigma", type=float, metavar="X", help="a parameter whose 1 sigma exceeds X of its "
-                    "value (or of its nominal, the larger) is not given (1e-6 to 10, default 0.25)")
+                    "value (or of the smallest magnitude of it that matters, the larger) is not given "
+                    "(1e-6 to 10, default 0.25)")
     a = ap.parse_args()
     log = Path(a.log)
     if not log.exists():

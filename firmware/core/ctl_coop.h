@@ -75,6 +75,12 @@ void ctl_coop_derive(ctl_coop_config_t *cfg);
 /* One control step of the elastic cooperative law. */
 void ctl_coop_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_coop_out_t *out);
 
+/* What the pre-flight assumes of a law (check_share, check_share_fb,
+ * check_gain above) from the allocation's shares and the model's springs; the
+ * HIL derives its scenarios' sizes from the same picture. */
+void ctl_law_check_picture(ctl_law_t law, num_t alpha_ff, num_t alpha_fb, num_t k1, num_t k2, num_t *share,
+                           num_t *share_fb, num_t *gain);
+
 /* Derive the gains of cfg->law (eq. 3-41, and 3-24 for the rigid law);
  * the leader/follower of 3.4.2 sets the allocation to its extreme first. */
 void ctl_law_derive(ctl_coop_config_t *cfg);

@@ -159,6 +159,25 @@ void ctl_law_step(const ctl_coop_config_t *cfg, const ctl_coop_in_t *in, ctl_coo
     }
 }
 
+void ctl_law_check_picture(ctl_law_t law, num_t alpha_ff, num_t alpha_fb, num_t k1, num_t k2, num_t *share,
+                           num_t *share_fb, num_t *gain)
+{
+    *share = alpha_ff;
+    *share_fb = alpha_fb;
+    *gain = num_one();
+    if (law == CTL_LAW_LEADER_FOLLOWER_TRAJ) {
+        *share = *share_fb = num_one();  /* the allocation at its extreme (ctl_law_derive) */
+    } else if (law == CTL_LAW_VIRTUAL_TARGET) {
+        *share = *share_fb = num_div(k1, num_add(k1, k2));
+        *gain = num_from_int(2);
+    } else if (law == CTL_LAW_LEADER_FOLLOWER || law == CTL_LAW_LEADER_FOLLOWER_KIM) {
+        *share = *share_fb = num_one();
+        *gain = num_from_int(2);
+    } else if (law == CTL_LAW_RIGID) {
+        *gain = num_from_int(2);
+    }
+}
+
 void ctl_law_derive(ctl_coop_config_t *cfg)
 {
     if (cfg->law == CTL_LAW_LEADER_FOLLOWER_TRAJ) {
@@ -180,18 +199,8 @@ void ctl_law_derive(ctl_coop_config_t *cfg)
      * target by both springs in proportion to their stiffness, the leader
      * alone), and a lightly damped spring driven by a rising force may
      * overshoot it up to twice; the rigid law is refused before that matters */
-    cfg->check_share = cfg->alpha_ff;
-    cfg->check_share_fb = cfg->alpha_fb;
-    cfg->check_gain = num_one();
-    if (cfg->law == CTL_LAW_VIRTUAL_TARGET) {
-        cfg->check_share = cfg->check_share_fb = num_div(cfg->k[0], num_add(cfg->k[0], cfg->k[1]));
-        cfg->check_gain = num_from_int(2);
-    } else if (cfg->law == CTL_LAW_LEADER_FOLLOWER || cfg->law == CTL_LAW_LEADER_FOLLOWER_KIM) {
-        cfg->check_share = cfg->check_share_fb = num_one();
-        cfg->check_gain = num_from_int(2);
-    } else if (cfg->law == CTL_LAW_RIGID) {
-        cfg->check_gain = num_from_int(2);
-    }
+    ctl_law_check_picture(cfg->law, cfg->alpha_ff, cfg->alpha_fb, cfg->k[0], cfg->k[1], &cfg->check_share,
+                          &cfg->check_share_fb, &cfg->check_gain);
     for (int i = 0; i < 2; ++i) {
         /* the spring in series with the servo stiffness (virtual target); a
          * servo no stiffer than its spring is refused by the gains' pre-flight */

@@ -37,10 +37,11 @@ Event event_at(const Params &p, double base, int n)
 {
     const double a = std::fabs(p.get("scenario.excitation"));
     const double d = identify_move(p);
-    // move durations (s) for d out and back: the fastest scenario.move_fast
-    // (0.45 s, or slower where the grasp's reserve needs: derived)
-    const double f = p.get("scenario.move_fast") / 0.45;
-    const double speeds[] = {2.0 * f, 1.2 * f, 0.7 * f, 0.45 * f};
+    // move durations (s) for d out and back, none faster than
+    // scenario.move_fast (0.45 s, or slower where the grasp's reserve needs:
+    // derived); the cycle keeps its length, so each speed runs in the hold
+    const double fast = p.get("scenario.move_fast");
+    const double speeds[] = {std::max(2.0, fast), std::max(1.2, fast), std::max(0.7, fast), std::max(0.45, fast)};
     const int squeezes = 6, steps = 16, moves = 8, period = squeezes + steps + moves + 1;
     const int k = n % period;
     uint32_t lfsr = 0xACE1u + 977u * (uint32_t)n;  // a dwell and a sign per event, from its index

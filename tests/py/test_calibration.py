@@ -278,14 +278,28 @@ def test_soft_springs_identify_moves_no_faster_than_the_grasp_allows_and_calibra
     """Springs of 500/600 N/m: identify's fastest move at the default 0.45 s
     needed more deflection than the springs have, and the controller's
     pre-flight refused it 19.5 s into the run. The fastest move is now derived
-    from the grasp's reserve (slower here), every command is accepted, and the
-    fit is inside the issue's bounds."""
+    from the grasp's reserve (slower here), every command is accepted, the
+    fastest move runs inside the hold, and the fit is inside the issue's
+    bounds."""
     bed = {"plant.k1": 500, "plant.k2": 600}
     r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed))
     assert r.rc == 0, r.out
-    fast = [line for line in r.report["derived"] if line.startswith("scenario.move_fast")]
-    assert fast and float(fast[0].split("=")[1].split(":")[0]) > 0.45, r.report["derived"]
+    fast = [float(line.split("=")[1].split(":")[0]) for line in r.report["derived"]
+            if line.startswith("scenario.move_fast")]
+    assert fast and 0.45 < fast[0] <= 1.2, r.report["derived"]
+    # the fastest move ran inside the hold: its line at 40 mm / (0.75 move_fast) (ctl_traj.h)
+    assert r.figures["arm_speed_max_m_s"] > 0.95 * 0.04 / (0.75 * fast[0]), (r.figures, fast)
     p, j = calibrate(r.log)
     assert p.returncode == 0, p.stdout + p.stderr
     for k, t in truth_values(bed, base={}).items():
         assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
+
+
+def test_springs_too_soft_for_moves_at_two_speeds_refuse_identify_up_front(tmp_path):
+    """k1 = 471 N/m: half of the grasp's reserve takes the payload's inertia on
+    40 mm moves no faster than in about 6 s, and identify needs two speeds
+    within 1.2 s: refused with that reason before the excitation, payload held."""
+    r = run_hil(tmp_path, "identify", "--bus", "inproc", "--set", "plant.k1=471")
+    assert r.rc == 4 and r.report["refused"], r.out
+    assert "grasp's reserve" in r.out and "two speeds" in r.out, r.out
+    assert not r.report["payload_dropped"], r.report

@@ -26,13 +26,13 @@ constexpr size_t kSamples = 20000;
 // the default testbed's values, roughly (W, k, c, b, f_c per axis, then M)
 const double kTruth[N_PARAMS] = {5.06, 1000, 2.6, 2.6, 1.1, 5.07, 900, 1.4, 2.6, 1.1, 0.75};
 
-Signals synth(const double truth[N_PARAMS], unsigned seed)
+Signals synth(const double truth[N_PARAMS], unsigned seed, double axis_noise = kNoise, size_t samples = kSamples)
 {
     std::mt19937 rng(seed);
-    std::normal_distribution<double> noise(0.0, kNoise);
+    std::normal_distribution<double> noise(0.0, kNoise), axis(0.0, axis_noise);
     Signals s;
     const double pi = std::acos(-1.0);
-    for (size_t k = 0; k < kSamples; ++k) {
+    for (size_t k = 0; k < samples; ++k) {
         const double t = (double)k * s.period;
         double f[2] = {0, 0};  // the springs' forces on the payload
         for (int i = 0; i < 2; ++i) {
@@ -44,7 +44,7 @@ Signals synth(const double truth[N_PARAMS], unsigned seed)
             const double *p = truth + 5 * i;
             const double sv = v > 0 ? 1 : -1;
             s.a[i].push_back(a), s.v[i].push_back(v), s.d[i].push_back(d), s.dd[i].push_back(dd), s.s[i].push_back(sv);
-            s.u[i].push_back(p[0] * a + p[1] * d + p[2] * dd + p[3] * v + p[4] * sv + noise(rng));
+            s.u[i].push_back(p[0] * a + p[1] * d + p[2] * dd + p[3] * v + p[4] * sv + axis(rng));
             s.axis_ok[i].push_back(std::fabs(v) > 2e-3);
             f[i] = p[1] * d + p[2] * dd;
         }
@@ -111,7 +111,7 @@ TEST(Fit, AParameterWhoseTruthIsZeroIsGivenNearZeroNeverNegative)
     EXPECT_GE(negative_free, 1) << "no seed tried a free fit below zero";
 }
 
-TEST(Fit, WhereTheDataAskForANegativeValueTheBoundHoldsItAtZero)
+TEST(Fit, WhereTheDataAskForANegativeValueTheBoundHoldsItAtZeroAndGivesNoValue)
 {
     // an axis whose measured force falls with speed (as no friction does, but
     // an unmodelled effect can): its free fit of b1 is 25 sigma below zero
@@ -123,10 +123,31 @@ TEST(Fit, WhereTheDataAskForANegativeValueTheBoundHoldsItAtZero)
     const FitResult r = fit(s, kTruth, FitOptions{});
     EXPECT_GE(r.value[B1], 0.0);
     EXPECT_LT(r.value[B1], 1e-9) << "the bound is active: b1 sits on it";
+    EXPECT_FALSE(r.identified[B1]) << "a zero the data contradict is no value";
+    EXPECT_NE(r.why[B1].find("ask for"), std::string::npos) << r.why[B1];
+    EXPECT_NEAR(r.free[B1], truth[B1], 4 * r.sigma[B1]) << "the unbounded minimum is where the data point";
     for (int p = 0; p < N_PARAMS; ++p) {
         EXPECT_GE(r.value[p], 0.0) << param_key(p);
     }
     for (int p : {K1, K2, C2, B2, FC2, W2, M}) {  // what the bound does not touch still fits
         EXPECT_NEAR(r.value[p], truth[p], 4 * r.sigma[p]) << param_key(p);
     }
+}
+
+TEST(Fit, AParameterFarBelowItsNominalThatTheDataBarelyPinIsRefused)
+{
+    // a little Coulomb friction (0.25 N against a nominal 1.5 N) under 3 N of
+    // noise on 2000 samples: 1 sigma about 0.15 N, far over a quarter of the
+    // value and of the 0.1 N that matters; a share of the nominal would pass it
+    double truth[N_PARAMS];
+    std::copy(kTruth, kTruth + N_PARAMS, truth);
+    truth[FC1] = 0.25;
+    double nominal[N_PARAMS];
+    std::copy(kTruth, kTruth + N_PARAMS, nominal);
+    nominal[FC1] = 1.5;
+    const FitResult r = fit(synth(truth, 5, 3.0, 2000), nominal, FitOptions{});
+    EXPECT_GT(r.sigma[FC1], 0.25 * std::max(r.value[FC1], param_floor(FC1)));
+    EXPECT_LT(r.sigma[FC1], 0.25 * nominal[FC1]);
+    EXPECT_FALSE(r.identified[FC1]) << r.value[FC1] << " +- " << r.sigma[FC1];
+    EXPECT_NE(r.why[FC1].find("1 sigma"), std::string::npos) << r.why[FC1];
 }
