@@ -162,7 +162,9 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
         const double a = t.accel_reserve(p, force_room, d / (0.75 * fastest));
         const bool derived = p.get("scenario.move_fast") == 0;
         const double need = a > 0 ? std::sqrt(d / (0.75 * 0.125 * a)) : INFINITY;
-        if (derived && kind == "identify" && need > slowest_fast) {
+        if (derived && kind == "identify" && !(a > 0)) {
+            res.refusal = "half of the grasp's reserve leaves nothing for the payload's inertia: identify cannot move it";
+        } else if (derived && kind == "identify" && need > slowest_fast) {
             res.refusal = strf("half of the grasp's reserve takes the payload's inertia on %.3g mm moves no faster "
                                "than in %.3g s; identify needs moves at two speeds or more, the fastest within %.3g s "
                                "(the friction's viscous and Coulomb parts)", d * 1e3, need, slowest_fast);
