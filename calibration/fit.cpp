@@ -58,21 +58,21 @@ public:
                 r[k] += c[k] * qj;
             }
         }
-        slope_.assign(n, 1.0);  // d r / d raw
         if (*robust_) {
             for (size_t k = 0; k < n; ++k) {
                 const double raw = r[k];
                 if (std::fabs(raw) > kHuber) {
-                    const double rt = std::sqrt(2 * kHuber * std::fabs(raw) - kHuber * kHuber);
-                    r[k] = std::copysign(rt, raw);
-                    slope_[k] = kHuber / rt;
+                    r[k] = std::copysign(std::sqrt(2 * kHuber * std::fabs(raw) - kHuber * kHuber), raw);
                 }
             }
         }
         for (int j = 0; jac && j < kTerms; ++j) {
             const double *c = c_[j].data();
             for (size_t k = 0; jac[j] && k < n; ++k) {
-                jac[j][k] = c[k] * slope_[k];
+                // d r / d raw: kHuber / |r| where the loss is linear (there
+                // |r| > kHuber, as |raw| > kHuber), 1 where it is quadratic
+                const double slope = *robust_ && std::fabs(r[k]) > kHuber ? kHuber / std::fabs(r[k]) : 1.0;
+                jac[j][k] = c[k] * slope;
             }
         }
         return true;
@@ -81,11 +81,23 @@ public:
 private:
     const bool *robust_;
     std::vector<double> c_[kTerms], y_;
-    mutable std::vector<double> slope_;  // one chunk is evaluated by one thread at a time
 };
 
 // the parameters of each channel's equation, in the order of its coefficients
 const int kTermsOf[3][kTerms] = {{W1, K1, C1, B1, FC1}, {W2, K2, C2, B2, FC2}, {K1, C1, K2, C2, M}};
+
+// channel ch's terms at sample k, in kTermsOf's order (fit.hpp's equations;
+// the payload's with the springs' side moved over: M x''_m - sum(k d + c d') = 0)
+void terms(const Signals &s, int ch, size_t k, double out[kTerms])
+{
+    if (ch < 2) {
+        const double e[kTerms] = {s.a[ch][k], s.d[ch][k], s.dd[ch][k], s.v[ch][k], s.s[ch][k]};
+        std::copy(e, e + kTerms, out);
+    } else {
+        const double e[kTerms] = {-s.d[0][k], -s.dd[0][k], -s.d[1][k], -s.dd[1][k], s.am[k]};
+        std::copy(e, e + kTerms, out);
+    }
+}
 
 struct Problem {
     double sc[N_PARAMS];
@@ -123,16 +135,12 @@ void build(Problem &P, const Signals &s, const double sigma[3], bool robust)
             if (!chunk) {
                 chunk = new Rows(&P.robust);
             }
-            const double *sc = P.sc;
-            if (axis) {
-                const double c[kTerms] = {s.a[ch][k] * sc[t[0]] * w, s.d[ch][k] * sc[t[1]] * w, s.dd[ch][k] * sc[t[2]] * w,
-                                          s.v[ch][k] * sc[t[3]] * w, s.s[ch][k] * sc[t[4]] * w};
-                chunk->add(c, s.u[ch][k] * w);
-            } else {
-                const double c[kTerms] = {-s.d[0][k] * sc[K1] * w, -s.dd[0][k] * sc[C1] * w, -s.d[1][k] * sc[K2] * w,
-                                          -s.dd[1][k] * sc[C2] * w, s.am[k] * sc[M] * w};
-                chunk->add(c, 0);
+            double c[kTerms];  // the equation's terms by their parameters' scales, whitened
+            terms(s, ch, k, c);
+            for (int j = 0; j < kTerms; ++j) {
+                c[j] *= P.sc[t[j]] * w;
             }
+            chunk->add(c, axis ? s.u[ch][k] * w : 0);
             ++P.rows[ch];
             if (chunk->full()) {
                 flush();
@@ -158,8 +166,8 @@ void bound_positive(Problem &P)
 // bounded minimum too; only where it does not is the problem solved again
 // with the bounds, from the pass's (feasible) start. Ceres' bounded trust
 // region evaluates the Jacobian twice per step (its projected line search),
-// so the unbounded solve first costs nothing where a bound matters and saves
-// a third where none does. Returns the iterations, both solves; `free` gets
+// so the unbounded solve first costs one more solve where a bound matters and
+// saves a third where none does. Returns the iterations, both solves; `free` gets
 // the unbounded minimum, `failure` Ceres' message where a solve gave no usable
 // solution.
 int solve(Problem &P, const double start[N_PARAMS], double free[N_PARAMS], std::string &failure)

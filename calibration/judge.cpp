@@ -70,16 +70,6 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         if (!res.identified[pa]) {
             continue;
         }
-        // The 1 sigma is the marginal one: it already holds what a correlation
-        // with another parameter costs. A correlation alone refuses nothing the
-        // data pin (a light payload: k1 and k2 correlate at 0.998 through the
-        // payload's equation, yet each is known to 0.004 %); where the 1 sigma
-        // is too large, the reason names the correlation that inflates it.
-        // relative to the value, or to the smallest magnitude of the parameter
-        // that matters (param_floor) where that is larger: a parameter the data
-        // pin near zero (a rail with no viscous friction, 0.006 +- 0.014 N*s/m)
-        // is a value, not a refusal
-        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), param_floor(pa));
         // held at its bound while the data ask for a value well below zero:
         // something the model lacks acts as a negative one; no value for it
         if (res.value[pa] <= 1e-9 * res.scale[pa] && res.free[pa] < -3 * res.sigma[pa]) {
@@ -91,9 +81,19 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
             res.why[pa] = t;
             continue;
         }
+        // relative to the value, or to the smallest magnitude of the parameter
+        // that matters (param_floor) where that is larger: a parameter the data
+        // pin near zero (a rail with no viscous friction, 0.006 +- 0.014 N*s/m)
+        // is a value, not a refusal
+        const double rel = res.sigma[pa] / std::max(std::fabs(res.value[pa]), param_floor(pa));
         if (rel <= o.max_rel_sigma) {
             continue;
         }
+        // The 1 sigma is the marginal one: it already holds what a correlation
+        // with another parameter costs. A correlation alone refuses nothing the
+        // data pin (a light payload: k1 and k2 correlate at 0.998 through the
+        // payload's equation, yet each is known to 0.004 %); where the 1 sigma
+        // is too large, the reason names the correlation that inflates it.
         int with = -1;
         for (int b = 0; b < m; ++b) {
             const int pb = live[b];

@@ -13,13 +13,18 @@ namespace {
 struct Testbed {
     double M, K_pm, f_in, margin, k[2], sh_ff[2], sh_fb[2], defl_limit, noise_defl, noise_pos, resolution = 0;
     double gain_ff = 1;  // the pre-flight's overshoot factor on the payload's inertial force
+    double W[2], b[2], fc[2];  // each arm's mass, viscous and Coulomb friction (model.*)
+    double force_room;         // the drives' force: the current limit less the headroom kept
 
     explicit Testbed(const Params &p)
         : M(p.get("model.M")), K_pm(p.get("model.M") * p.get("ctl.kpmd")), f_in(p.get("ctl.f_in")),
           margin(p.get("ctl.grasp_margin")), k{p.get("model.k1"), p.get("model.k2")},
           defl_limit(std::min(p.get("ctl.fault_defl"), p.get("model.spring_travel")) - p.get("ctl.defl_margin")),
           noise_defl(std::max(p.get("plant.defl_noise") * p.get("plant.noise"), p.get("plant.defl_res"))),
-          noise_pos(std::max(p.get("plant.pos_noise") * p.get("plant.noise"), p.get("plant.pos_res")))
+          noise_pos(std::max(p.get("plant.pos_noise") * p.get("plant.noise"), p.get("plant.pos_res"))),
+          W{p.get("model.W1"), p.get("model.W2")}, b{p.get("model.viscous1"), p.get("model.viscous2")},
+          fc{p.get("model.coulomb1"), p.get("model.coulomb2")},
+          force_room(p.get("ctl.current_headroom") * p.get("model.current_limit") * p.get("model.force_per_amp"))
     {
         // the payload is placed through the arms: an arm's position, read to
         // an encoder count, moves the spring force by k_i counts, which the
@@ -54,19 +59,16 @@ struct Testbed {
     // pad takes its share of gain M a, keeps pushing by the margin, its spring
     // inside the deflection limit, its drive (W a + pad force + b v + f_c)
     // inside the force the current headroom gives (v: up to v_max)
-    double accel_reserve(const Params &p, double force_room, double v_max) const
+    double accel_reserve(double v_max) const
     {
         double a = 1e9;
         for (int i = 0; i < 2; ++i) {
-            const double W = p.get(i == 0 ? "model.W1" : "model.W2");
-            const double b = p.get(i == 0 ? "model.viscous1" : "model.viscous2");
-            const double fc = p.get(i == 0 ? "model.coulomb1" : "model.coulomb2");
             const double m = gain_ff * sh_ff[i] * M;  // the pad's force per unit of acceleration
             if (m > 1e-9) {
                 a = std::min(a, 0.5 * (f_in - margin) / m);
                 a = std::min(a, 0.5 * (defl_limit * k[i] - f_in) / m);
             }
-            a = std::min(a, 0.5 * (force_room - f_in - fc - b * v_max) / (W + m));
+            a = std::min(a, 0.5 * (force_room - f_in - fc[i] - b[i] * v_max) / (W[i] + m));
         }
         return std::max(a, 0.0);
     }
@@ -116,12 +118,10 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
     }
     // identify: the squeeze goes up by a quarter, or by what half of the
     // springs' and the currents' headroom allows (never below the set one)
-    // the drives' force for the springs (the current limit less the headroom kept)
-    const double force_room = p.get("ctl.current_headroom") * p.get("model.current_limit") * p.get("model.force_per_amp");
     double up = std::min(1.25 * t.f_in, p.range("ctl.f_in").second);
     for (int i = 0; i < 2; ++i) {
-        const double fc = p.get(i == 0 ? "model.coulomb1" : "model.coulomb2");
-        up = std::min({up, t.f_in + 0.5 * (t.defl_limit * t.k[i] - t.f_in), t.f_in + 0.5 * (force_room - fc - t.f_in)});
+        up = std::min({up, t.f_in + 0.5 * (t.defl_limit * t.k[i] - t.f_in),
+                       t.f_in + 0.5 * (t.force_room - t.fc[i] - t.f_in)});
     }
     set("scenario.squeeze_up", std::max(up, t.f_in), "1.25 ctl.f_in, or what the springs' and currents' headroom allows");
     // vibration: the arms' initial errors (their share of K_pm d over k_i)
@@ -134,12 +134,10 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
     double cap = 0.2 * p.get("ctl.travel_max");
     for (int i = 0; i < 2; ++i) {
         if (t.sh_fb[i] > 1e-9) {
-            const double W = p.get(i == 0 ? "model.W1" : "model.W2");
-            const double kp = std::fabs(W * p.get(i == 0 ? "ctl.kp1d" : "ctl.kp2d") - t.k[i]);
-            const double fc = p.get(i == 0 ? "model.coulomb1" : "model.coulomb2");
+            const double kp = std::fabs(t.W[i] * p.get(i == 0 ? "ctl.kp1d" : "ctl.kp2d") - t.k[i]);
             needed = std::max(needed, 20 * t.noise_defl * t.k[i] / (t.sh_fb[i] * t.K_pm));
             cap = std::min(cap, 0.5 * (t.defl_limit * t.k[i] - t.f_in) / (t.sh_fb[i] * t.K_pm));
-            cap = std::min(cap, 0.5 * (force_room - t.f_in - fc) * t.k[i] / (kp * t.sh_fb[i] * t.K_pm));
+            cap = std::min(cap, 0.5 * (t.force_room - t.f_in - t.fc[i]) * t.k[i] / (kp * t.sh_fb[i] * t.K_pm));
         }
     }
     cap = std::min(cap, p.range("scenario.disturbance").second);
@@ -159,7 +157,7 @@ Derived derive_scenario(Params &p, const std::string &kind, const std::map<std::
     // need them: refused.
     {
         const double d = identify_move(p), fastest = 0.45, slowest_fast = 1.2;
-        const double a = t.accel_reserve(p, force_room, d / (0.75 * fastest));
+        const double a = t.accel_reserve(d / (0.75 * fastest));
         const bool derived = p.get("scenario.move_fast") == 0;
         const double need = a > 0 ? std::sqrt(d / (0.75 * 0.125 * a)) : INFINITY;
         if (derived && kind == "identify" && !(a > 0)) {
