@@ -41,7 +41,15 @@ add_custom_command(
   COMMAND ${TANDEM_PYTHON} ${CMAKE_SOURCE_DIR}/firmware/params/gen_params.py ${PARAMS_CSV} ${TANDEM_GEN}
   DEPENDS ${PARAMS_CSV} ${CMAKE_SOURCE_DIR}/firmware/params/gen_params.py
   COMMENT "Generating parameter tables from params.csv")
-add_custom_target(tandem_params_gen DEPENDS ${TANDEM_GEN}/ctl_params_gen.h ${TANDEM_GEN}/tandem_params_all.h)
+# ... and the figures schema -> the judges' names for them
+set(FIGURES_CSV ${CMAKE_SOURCE_DIR}/firmware/params/figures.csv)
+add_custom_command(
+  OUTPUT ${TANDEM_GEN}/tandem_figures_gen.h
+  COMMAND ${TANDEM_PYTHON} ${CMAKE_SOURCE_DIR}/firmware/params/gen_figures.py ${FIGURES_CSV} ${TANDEM_GEN}
+  DEPENDS ${FIGURES_CSV} ${CMAKE_SOURCE_DIR}/firmware/params/gen_figures.py
+  COMMENT "Generating the figures' names from figures.csv")
+add_custom_target(tandem_params_gen DEPENDS ${TANDEM_GEN}/ctl_params_gen.h ${TANDEM_GEN}/tandem_params_all.h
+                  ${TANDEM_GEN}/tandem_figures_gen.h)
 
 # --- DBC -> C pack/unpack (cantools, integer only) --------------------------
 set(DBC ${CMAKE_SOURCE_DIR}/firmware/proto/tandem.dbc)

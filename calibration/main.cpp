@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "tandem_exit.h"
 #include "fit.hpp"
 #include "frames.hpp"
 #include "series.hpp"
@@ -35,14 +36,14 @@ void usage(FILE *o)
                  "  --json FILE         write the result as JSON ('-': on stdout, the table then on stderr)\n"
                  "  --series FILE       write the used samples, measured and modelled, as CSV (for plots)\n"
                  "  --regressors FILE   write every term of the equations at every sample, as CSV (to solve the\n"
-                 "                      same residuals elsewhere: tools/bench_calibration.py)\n"
+                 "                      same residuals elsewhere: tandem_tools/bench/calibration.py)\n"
                  "  --cutoff HZ         the low-pass every term goes through (1-200, default 25)\n"
                  "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value (or of the smallest\n"
                  "                      magnitude of it that matters, the larger) is not given\n"
                  "                      (1e-6 to 10, default 0.25)\n"
                  "  --quiet             no progress lines\n"
-                 "  Exit: 0 every parameter identified; 2 bad input, or a damaged recording (what could be read\n"
-                 "  is fitted and written first); 3 some not identified (named, no value given).\n");
+                 "  Exit: 0 every parameter identified; 1 some not identified (named, no value given); 2 bad\n"
+                 "  input, or a damaged recording (what could be read is fitted and written first).\n");
 }
 
 // a file written whole, or an InputError naming it
@@ -107,7 +108,7 @@ int main(int argc, char **argv)
 {
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
         usage(argc < 2 ? stderr : stdout);
-        return argc < 2 ? 2 : 0;
+        return argc < 2 ? TANDEM_EXIT_BAD_INPUT : TANDEM_EXIT_OK;
     }
     std::string log = argv[1], init, out, json, series, regressors;
     SignalOptions so;
@@ -139,7 +140,7 @@ int main(int argc, char **argv)
         }
     } catch (const tandem::cli::UsageError &e) {
         std::fprintf(stderr, "tandem_calibrate: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
     auto say = [&](const std::string &s) {
         if (!quiet) {
@@ -292,14 +293,14 @@ int main(int argc, char **argv)
                                                          (rec.kind == "lcm" ? " unreadable frames" : " unreadable lines");
             std::fprintf(stderr, "tandem_calibrate: '%s' is damaged (%s): the fit used what could be read%s\n",
                          log.c_str(), what.c_str(), all ? "" : ", and some parameters were not identified (above)");
-            return 2;
+            return TANDEM_EXIT_BAD_INPUT;
         }
-        return all ? 0 : 3;
+        return all ? TANDEM_EXIT_OK : TANDEM_EXIT_FAILED;
     } catch (const InputError &e) {
         std::fprintf(stderr, "tandem_calibrate: %s\n", e.what());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const tandem::cli::UsageError &e) {
         std::fprintf(stderr, "tandem_calibrate: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
 }

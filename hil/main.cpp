@@ -15,6 +15,7 @@
 #include <string>
 
 #include "cli.hpp"
+#include "tandem_exit.h"
 #include "derive.hpp"
 #include "replay.hpp"
 #include "runner.hpp"
@@ -268,7 +269,7 @@ int main(int argc, char **argv)
     signal(SIGPIPE, SIG_IGN);
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
         usage(argc < 2 ? stderr : stdout);
-        return argc < 2 ? 2 : 0;
+        return argc < 2 ? TANDEM_EXIT_BAD_INPUT : TANDEM_EXIT_OK;
     }
     const std::string cmd = argv[1];
     const std::string fw_dir = firmware_dir_default(argv[0]);
@@ -278,29 +279,29 @@ int main(int argc, char **argv)
                 return replay(argc, argv, fw_dir);
             } catch (const std::runtime_error &e) {  // an unreadable log or capture
                 std::fprintf(stderr, "tandem_hil replay: %s\n", e.what());
-                return 2;
+                return TANDEM_EXIT_BAD_INPUT;
             }
         }
         if (cmd == "run" && argc >= 3 && (!std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h"))) {
             usage(stdout);
-            return 0;
+            return TANDEM_EXIT_OK;
         }
         if (cmd == "run" && argc >= 3) {
             return run(argc, argv, fw_dir);
         }
         usage(stderr);
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const cli::UsageError &e) {
         std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const BadInput &e) {
         std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const ParamError &e) {
         std::fprintf(stderr, "tandem_hil: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const std::exception &e) {
         std::fprintf(stderr, "tandem_hil: %s\n", e.what());
-        return 3;
+        return TANDEM_EXIT_BROKE;
     }
 }

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "runner.hpp"
+#include "tandem_exit.h"
 #include "timing.hpp"
 
 extern "C" {
@@ -109,7 +110,7 @@ int Runner::report(double wall_s, int fw_status)
         f << j.dump(1) << "\n";
         if (!f) {
             std::fprintf(stderr, "tandem_hil: cannot write the report '%s'\n", o_.report.c_str());
-            return 3;
+            return TANDEM_EXIT_BROKE;
         }
     }
     std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : refused ? "REFUSED" : "FAILED",
@@ -124,12 +125,12 @@ int Runner::report(double wall_s, int fw_status)
                     plant_.first_solver_message().c_str());
     }
     if (gave_up_ || missed_fails() || interrupted_) {
-        return 3;
+        return TANDEM_EXIT_BROKE;
     }
     if (refused) {
-        return 4;
+        return TANDEM_EXIT_REFUSED;
     }
-    return passed ? 0 : 1;
+    return passed ? TANDEM_EXIT_OK : TANDEM_EXIT_FAILED;
 }
 
 }  // namespace tandem

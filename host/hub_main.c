@@ -31,6 +31,9 @@ int main(int argc, char **argv)
                 fprintf(stderr, "tandem_hub: --token takes 1-63 characters without spaces or angle brackets\n");
                 return 2;
             }
+        } else if (strcmp(argv[i], "--help") && strcmp(argv[i], "-h")) {
+            fprintf(stderr, "tandem_hub: unknown option '%s' or a missing value (--help tells more)\n", argv[i]);
+            return 2;
         } else {
             fprintf(stdout, "usage: tandem_hub [--host 127.0.0.1] [--port 29536] [--token T]\n"
                             "  A CAN bus for processes on this machine, speaking the socketcand protocol\n"
@@ -38,7 +41,7 @@ int main(int argc, char **argv)
                             "  loopback (127.0.0.0/8) it needs --token T, and a client opens the bus by that\n"
                             "  name (channel=T): anyone who can reach the port could otherwise command the\n"
                             "  controller and the drives.\n");
-            return strcmp(argv[i], "--help") ? 2 : 0;
+            return 0;
         }
     }
     if (strncmp(host, "127.", 4) != 0 && !token) {

@@ -1,7 +1,7 @@
 // tandem_lcm_scan - what an LCM log holds, per channel, in one pass over its
 // event headers (no message is decoded): the counts, sizes, first and last
 // times, the fingerprint that tells the type, the gaps, and where the log is
-// damaged. `./tandem log info` is built on it (tools/log_tool.py decodes the
+// damaged. `./tandem log info` is built on it (tandem_tools.commands.log decodes the
 // few messages it summarises: the run's parameters and events, asked for with
 // --keep). JSON on stdout. Exit: 0 read (damaged or not: the damage is in the
 // report); 2 the file cannot be read, or bad usage.

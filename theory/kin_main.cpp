@@ -156,12 +156,13 @@ int main(int argc, char **argv)
 {
     if (argc < 3 || std::string(argv[1]) != "analyze") {
         std::fprintf(argc >= 2 && std::string(argv[1]) == "--help" ? stdout : stderr,
-                     "usage: tandem_kin analyze FILE.json [--json]\n"
-                     "  Chapter-2 analysis of two arms with elastic tips holding one object.\n");
+                     "usage: tandem_kin analyze FILE.json [--json FILE|-]\n"
+                     "  Chapter-2 analysis of two arms with elastic tips holding one object.\n"
+                     "  --json FILE|-  the analysis as JSON into FILE, or on stdout instead of the text (-)\n");
         return argc >= 2 && std::string(argv[1]) == "--help" ? 0 : 2;
     }
     const std::string path = argv[2];
-    bool as_json = false;
+    std::string json_path;  // --json FILE|-
     try {
         tandem::cli::Args a(argc, argv, 3);
         while (!a.done()) {
@@ -169,7 +170,7 @@ int main(int argc, char **argv)
             if (o != "--json") {
                 throw tandem::cli::UsageError{"unknown argument '" + o + "'"};
             }
-            as_json = true;
+            json_path = a.value(o);
         }
     } catch (const tandem::cli::UsageError &e) {
         std::fprintf(stderr, "tandem_kin: %s\n", e.message.c_str());
@@ -267,9 +268,17 @@ int main(int argc, char **argv)
             }
             out["why_not"] = why;
         }
-        if (as_json) {
+        if (json_path == "-") {
             std::cout << out.dump(2) << "\n";
             return 0;
+        }
+        if (!json_path.empty()) {
+            std::ofstream jf(json_path);
+            jf << out.dump(2) << "\n";
+            if (!jf.flush()) {
+                std::fprintf(stderr, "tandem_kin: cannot write '%s'\n", json_path.c_str());
+                return 2;
+            }
         }
         std::printf("task space: %s (%d-D), reference deflection %g\n", D == 3 ? "planar" : "spatial", D, delta);
         for (const Arm *a : {&a1, &a2}) {

@@ -6,7 +6,7 @@
 #   m0plus  a Cortex-M0+ without an FPU (128 KiB flash, 36 KiB RAM): the
 #           fixed-point core's no-floating-point proof
 #   an386   QEMU's mps2-an386 (Cortex-M4F): the node on a recorded input
-#           stream (the target replay, tools/target_replay.py), not a board
+#           stream (the target replay, ./tandem target-replay), not a board
 # g474 also builds the bootloader (tandem_boot_g474: firmware/boot on the
 # board's FDCAN and flash drivers, ports/cortexm/g474_*.c).
 cmake_minimum_required(VERSION 3.20)

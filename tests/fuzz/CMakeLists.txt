@@ -1,6 +1,6 @@
 # libFuzzer targets (clang only: ./tandem test builds them in build-fuzz/ with
 # -DTANDEM_FUZZ=ON and runs each on its seed corpus for a few seconds;
-# tools/fuzz_long.py runs them for 10^7 executions each).
+# ./tandem fuzz runs them for 10^7 executions each).
 
 # fuzz_NAME from SOURCE, linked with LIB and libFuzzer's main
 function(tandem_fuzz_target name source lib)

@@ -3,12 +3,13 @@ controller's nominal model, what each fitted parameter really is, the issue's
 bounds, and a run of tandem_calibrate."""
 import json
 import subprocess
+import sys
 
 from conftest import BUILD, ROOT
 from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values  # noqa: F401  (the tests' testbed)
 
 CAL = BUILD / "calibration" / "tandem_calibrate"
-CLI = [str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "tools" / "calibrate_cli.py")]
+CLI = [sys.executable, "-m", "tandem_tools", "calibrate"]
 
 # the issue's bounds on each parameter's error
 BOUND = {"k": 0.01, "W": 0.03, "M": 0.03, "c": 0.10, "viscous": 0.10, "coulomb": 0.15}

@@ -10,7 +10,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-sys.path.insert(0, str(ROOT / "tools"))
 
 HIL = BUILD / "hil" / "tandem_hil"
 SCENARIOS = ROOT / "hil" / "scenarios"

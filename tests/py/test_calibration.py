@@ -60,7 +60,7 @@ def test_the_written_file_is_a_parameter_file_the_hil_loads(identify_logs, tmp_p
 def test_a_grasp_only_log_names_what_it_cannot_identify_and_gives_no_values(tmp_path):
     r = run_hil(tmp_path, "grasp", "--bus", "inproc")
     p, j = calibrate(r.log)
-    assert p.returncode == 3, p.stdout + p.stderr
+    assert p.returncode == 1, p.stdout + p.stderr  # done, and the verdict is no (host/tandem_exit.h)
     for k, e in j["parameters"].items():
         assert not e["identified"] and "value" not in e and e["why"], (k, e)
     assert "identify" in p.stdout + p.stderr  # it says how to record what it needs (the table goes to stderr with --json -)
@@ -126,7 +126,7 @@ def test_a_vector_asc_capture_calibrates_like_the_log_it_was_taken_from(identify
             w.on_message_received(can.Message(timestamp=fr.utime * 1e-6, arbitration_id=fr.id, is_extended_id=False,
                                               data=bytes(fr.data[:fr.dlc])))
     out = tmp_path / "r.json"
-    p = subprocess.run([*CLI, str(asc), "--json", "--plot", str(tmp_path / "plots")], capture_output=True,
+    p = subprocess.run([*CLI, str(asc), "--json", "-", "--plot", str(tmp_path / "plots")], capture_output=True,
                        text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     j = json.loads(p.stdout)
@@ -220,7 +220,7 @@ def test_the_readme_flow_on_the_nominal_model_then_calibrated(tmp_path):
     r = run_hil(tmp_path, "identify", "--bus", "inproc", "--model", "nominal", *bed)
     assert r.rc == 0, r.out
     cal = tmp_path / "cal.csv"
-    p = subprocess.run([*CLI, str(r.log), "--out", str(cal), "--json"], capture_output=True, text=True, timeout=300)
+    p = subprocess.run([*CLI, str(r.log), "--out", str(cal), "--json", "-"], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     j = json.loads(p.stdout)
     assert j["parameters"]["model.k1"]["nominal"] == 800  # the nominal model, not the truth

@@ -12,7 +12,7 @@ from conftest import ROOT, run_hil
 from tandem_tools import lcmlog
 
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
-TOOL = [sys.executable, str(ROOT / "tools" / "can2lcm.py")]
+TOOL = [sys.executable, "-m", "tandem_tools", "can2lcm"]
 M_PER_COUNT = 2.44140625e-6  # params.csv: model.enc_m_per_count
 
 
@@ -74,7 +74,7 @@ def test_a_capture_converts_to_one_bus_cycle_per_sync_with_the_values_the_dbc_gi
     hil_modes = [e.text for e in hil["TANDEM_EVENT"] if e.kind == "mode"]
     assert [e.text for e in bus["TANDEM_EVENT"] if e.kind == "mode"] == hil_modes
     # and the bench picture is drawn from it
-    p = subprocess.run([sys.executable, str(ROOT / "tools" / "log_tool.py"), "plot", str(out), "--out",
+    p = subprocess.run([sys.executable, "-m", "tandem_tools", "log", "plot", str(out), "--out",
                         str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0 and (tmp_path / "bus.png").stat().st_size > 10000, p.stderr
 

@@ -35,14 +35,14 @@ def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path, h
     assert set(cantools.database.load_file(str(DBC)).decode_message(0x190, sensors.data)) == {
         "defl1", "defl2", "payload_pos", "payload_present", "defl_ok", "pos_ok", "alive"}
     # ./tandem can decode reads python-can's log with the DBC
-    p = subprocess.run([sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode", str(logfile)],
+    p = subprocess.run([sys.executable, "-m", "tandem_tools", "can", "decode", str(logfile)],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert "DRIVE_CMD" in p.stdout and "current1=" in p.stdout and "SENSORS" in p.stdout
 
 
 def test_can_monitor_shows_decoded_live_signals(tmp_path, hub):
-    mon = subprocess.Popen([sys.executable, str(ROOT / "tools" / "can_tool.py"), "monitor", "--bus",
+    mon = subprocess.Popen([sys.executable, "-m", "tandem_tools", "can", "monitor", "--bus",
                             f"hub:127.0.0.1:{hub}", "--seconds", "6"], stdout=subprocess.PIPE, text=True)
     time.sleep(1.0)
     r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")

@@ -1,6 +1,7 @@
-"""Off the defaults: random testbeds across params.csv's ranges, the two sets of
-issue 8, and faults while holding. Every run passes its checks or is refused
-up front with a named reason; a held payload is never let go."""
+"""Off the defaults: random testbeds across params.csv's ranges, the two testbeds
+that once failed (a light payload on stiff springs; a soft spring squeezed
+hard), and faults while holding. Every run passes its checks or is refused up
+front with a named reason; a held payload is never let go."""
 import os
 
 import numpy as np
@@ -54,7 +55,7 @@ SOFT_SQUEEZED = ["--set", "plant.k1=600", "--set", "ctl.f_in=10"]
 @pytest.mark.parametrize("numeric", ["float", "fixed"])
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_a_lighter_payload_on_stiffer_springs_passes_every_scenario(tmp_path, scenario, numeric):
-    # issue 8's first set: it once failed vibration, disturbed-transport, insert and drop
+    # a light payload on stiff springs: it once failed vibration, disturbed-transport, insert and drop
     r = run_hil(tmp_path, scenario, "--bus", "inproc", "--numeric", numeric, *LIGHT_STIFF)
     assert r.rc == 0, r.out
     assert r.report["payload_dropped"] == (scenario == "drop")
@@ -62,7 +63,7 @@ def test_a_lighter_payload_on_stiffer_springs_passes_every_scenario(tmp_path, sc
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_a_softer_spring_with_a_larger_squeeze_passes_or_is_refused_before_it_moves(tmp_path, scenario):
-    # issue 8's second set: 10 N on a 600 N/m spring is a 16.7 mm deflection,
+    # a soft spring squeezed hard: 10 N on a 600 N/m spring is a 16.7 mm deflection,
     # inside the 17 mm limit at rest; a carry accelerating the payload adds to
     # it (the carry to the fixture, the transports) and is refused up front
     r = run_hil(tmp_path, scenario, "--bus", "inproc", *SOFT_SQUEEZED)

@@ -18,7 +18,7 @@ import pytest
 from conftest import BUILD, ROOT, SCENARIOS
 from flashcheck import APP, BASE, SIZE, committed, payload_share
 
-TOOL = [sys.executable, str(ROOT / "tools" / "flash_tool.py")]
+TOOL = [sys.executable, "-m", "tandem_tools", "flash"]
 
 
 @pytest.fixture(scope="module")
@@ -78,8 +78,7 @@ def image_file(t, data, name="app.bin"):
 
 def answers(t):
     """who answers on UDS now: 'application ...' or 'bootloader'"""
-    sys.path.insert(0, str(ROOT / "tools"))
-    from can_tool import open_bus
+    from tandem_tools.bus import open_bus
     from tandem_tools.uds_flash import Session
     bus = open_bus(t.bus)
     s = Session(bus, 0x7E0, 0x7E8, 1.0)
@@ -101,14 +100,13 @@ def test_a_good_image_flashes_verifies_boots_and_gets_the_controllers_parameters
     assert r["after_reset"] == "application CTLX" and "booting" in target.said()
     assert r["bytes"] == len(image) and r["retries"] == 0
     # the bus cost, from the frames both ways at their worst-case stuffing: at least 70 % of classic CAN's
-    # payload limit (8 bytes per 135-bit frame) goes into the image (issue 10's goal; figures in BENCHMARKS.md)
+    # payload limit (8 bytes per 135-bit frame) goes into the image (the goal set for flashing; figures in BENCHMARKS.md)
     dlcs = [int(n) for h in (r["dlc_sent"], r["dlc_received"]) for n, c in h.items() for _ in range(c)]
     assert payload_share(len(image), dlcs) >= 0.70
     # a parameter changed on the running controller survives the next flash (backed up, restored, read back);
     # written with a bare HOST_CMD: the host controller has no cycles (no HIL drives it), so no heartbeat for
     # ./tandem params write to see
-    sys.path.insert(0, str(ROOT / "tools"))
-    import params_tool
+    from tandem_tools import controller as params_tool
     ctl = params_tool.Controller(target.bus)
     try:
         r_k1 = ctl.request(params_tool.opcode("PARAM_WRITE"), params_tool.schema()["model.k1"][0], 9125, -1)
@@ -119,7 +117,7 @@ def test_a_good_image_flashes_verifies_boots_and_gets_the_controllers_parameters
     assert p.returncode == 0, p.stderr
     assert "model.k1,N/m,912.5," in (target.tmp / "backup.csv").read_text()
     assert r["restored"] == 1
-    rd = subprocess.run([sys.executable, str(ROOT / "tools" / "params_tool.py"), "read", "--bus", target.bus],
+    rd = subprocess.run([sys.executable, "-m", "tandem_tools", "params", "read", "--bus", target.bus],
                         capture_output=True, text=True, timeout=60)
     assert "model.k1,N/m,912.5," in rd.stdout
     # power off and on: the checked image boots by itself
@@ -192,8 +190,7 @@ def test_a_power_cut_between_any_two_frames_never_leaves_the_target_without_a_bo
 
 def test_a_controller_holding_the_payload_is_not_flashed_and_nothing_is_sent(tmp_path, hub, image):
     bus = f"hub:127.0.0.1:{hub}"
-    sys.path.insert(0, str(ROOT / "tools"))
-    from can_tool import open_bus
+    from tandem_tools.bus import open_bus
     run = subprocess.Popen([str(BUILD / "hil" / "tandem_hil"), "run", str(SCENARIOS / "step-force.scn"), "--bus", bus,
                             "--realtime", "--set", "scenario.hold=6", "--report", str(tmp_path / "r.json")],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -15,8 +15,8 @@ import cantools
 import pytest
 
 from conftest import BUILD, HIL, ROOT, SCENARIOS
-from can_tool import open_bus
-from params_tool import Controller, default_host_node, schema
+from tandem_tools.bus import open_bus
+from tandem_tools.controller import Controller, default_host_node, schema
 
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"))
 CMD, DRIVE = DBC.get_message_by_name("HOST_CMD"), DBC.get_message_by_name("DRIVE_CMD")

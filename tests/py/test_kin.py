@@ -12,7 +12,7 @@ EX = ROOT / "examples" / "kin"
 
 
 def analyze(path):
-    return subprocess.run([str(KIN), "analyze", str(path), "--json"], capture_output=True, text=True, timeout=30)
+    return subprocess.run([str(KIN), "analyze", str(path), "--json", "-"], capture_output=True, text=True, timeout=30)
 
 
 def test_two_six_dof_arms_with_six_d_springs_have_twelve_dof():

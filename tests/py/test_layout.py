@@ -67,17 +67,20 @@ def test_comments_and_docs_point_only_inside_the_repository():
         if p.suffix in (".png", ".lcm") or not p.is_file():
             continue
         text = p.read_text(errors="replace")
-        for pat in (r"\.\./shared", r"design section \d", r"ARCHITECTURE\.md", r"STYLE\.md"):
+        for pat in (r"\.\./shared", r"design section \d", r"ARCHITECTURE\.md", r"STYLE\.md", r"\b[Ii]ssue \d+"):
             if re.search(pat, text) and f != "tests/py/test_layout.py":
                 bad.append(f"{f}: {pat}")
     assert not bad, bad
 
 
-def test_tandem_help_names_every_command_the_script_dispatches():
+def test_tandem_help_names_the_scripts_commands_and_every_verb_of_the_tools():
     script = (ROOT / "tandem").read_text()
     dispatch = script[script.index('case "${1:-help}" in'):]
-    commands = {c for group in re.findall(r"^  ([a-z|-]+)\)", dispatch, re.M) for c in group.split("|")}
-    commands -= {"-h", "--help"}
-    shown = subprocess.run([str(ROOT / "tandem"), "help"], capture_output=True, text=True, timeout=30).stdout
-    missing = sorted(c for c in commands if not re.search(rf"\./tandem {re.escape(c)}\b", shown))
-    assert len(commands) >= 15 and not missing, missing
+    own = {c for group in re.findall(r"^  ([a-z|-]+)\)", dispatch, re.M) for c in group.split("|")} - {"-h", "--help"}
+    shown = subprocess.run([str(ROOT / "tandem"), "help"], capture_output=True, text=True, timeout=60).stdout
+    assert own == {"test", "build", "setup", "help"}, own  # the rest goes to the tools
+    missing = sorted(c for c in own if not re.search(rf"\./tandem {re.escape(c)}\b", shown))
+    from tandem_tools import commands
+    verbs = {m.__name__.rsplit(".", 1)[1].replace("_", "-") for m in commands.modules()}
+    missing += sorted(v for v in verbs if not re.search(rf"^    {re.escape(v)}\b", shown, re.M))
+    assert len(verbs) >= 15 and not missing, missing

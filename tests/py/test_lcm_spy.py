@@ -11,11 +11,11 @@ import sys
 import lcm
 import pytest
 
-from bench_log import plain_eventlog
+from tandem_tools.bench.log import plain_eventlog
 from conftest import ROOT, run_hil
 from tandem_tools import lcmjava
 
-TOOL = [sys.executable, str(ROOT / "tools" / "log_tool.py")]
+TOOL = [sys.executable, "-m", "tandem_tools", "log"]
 N_TYPES = len(list((ROOT / "lcmtypes").glob("*.lcm")))
 
 

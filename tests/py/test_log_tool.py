@@ -1,7 +1,7 @@
 """./tandem log on a HIL run's log: what info counts agrees with the run's own
 report and with LCM's own reader (lcm.EventLog), csv carries every sample
 with its unit in the header, and damaged or foreign input is named with its
-place instead of a crash (the cases issue 11 lists: an event length set to
+place instead of a crash (the damage a log meets: an event length set to
 0x7fffffff, a log cut in half, a stretch of zeros, a folder, text)."""
 import csv
 import io
@@ -14,10 +14,10 @@ import sys
 import lcm
 import pytest
 
-from bench_log import plain_eventlog as lcm_counts  # events per channel by LCM's own reader
+from tandem_tools.bench.log import plain_eventlog as lcm_counts  # events per channel by LCM's own reader
 from conftest import ROOT
 
-TOOL = [sys.executable, str(ROOT / "tools" / "log_tool.py")]
+TOOL = [sys.executable, "-m", "tandem_tools", "log"]
 
 
 def log_tool(*args, timeout=60):
@@ -34,7 +34,7 @@ def run(tmp_path_factory):
 
 
 def test_info_counts_every_channel_as_lcm_reads_them_at_the_rates_of_the_run(run):
-    p = log_tool("info", run.log, "--json")
+    p = log_tool("info", run.log, "--json", "-")
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout)
     counts = lcm_counts(run.log)
@@ -54,7 +54,7 @@ def test_info_on_every_scenarios_log_gives_the_counts_and_rates_of_its_run(scena
     from conftest import run_hil
     r = run_hil(tmp_path, scenario)
     assert r.report is not None, r.out
-    p = log_tool("info", r.log, "--json")
+    p = log_tool("info", r.log, "--json", "-")
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout)
     assert {ch: c["count"] for ch, c in res["channels"].items()} == lcm_counts(r.log)
@@ -74,7 +74,6 @@ def test_csv_holds_every_sample_with_units_in_its_header(run, tmp_path):
     assert head[0] == "t [s]" and "x_m [m]" in head and "f1 [N]" in head and "i1 [A]" in head
     assert len(rows) - 1 == run.report["cycles"]
     # the values are LCM's: the last payload position as the lcm package decodes it
-    sys.path.insert(0, str(ROOT / "tools"))
     from tandem_tools import lcmlog
     msgs, _ = lcmlog.read(run.log)
     last = msgs["TANDEM_TRUTH"][-1]
@@ -106,20 +105,20 @@ def test_a_damaged_log_is_read_as_far_as_it_goes_and_each_damage_named_with_its_
     total = sum(lcm_counts(run.log).values())
     # the length of the first event's data set to 0x7fffffff (bytes 24..27 of its header)
     f = damaged(tmp_path, run, "length", lambda b: b.__setitem__(slice(24, 28), struct.pack(">I", 0x7FFFFFFF)))
-    p = log_tool("info", f, "--json")
+    p = log_tool("info", f, "--json", "-")
     res = json.loads(p.stdout)
     assert p.returncode == 0 and res["damage"][0]["offset"] == 0 and "0x7fffffff" not in p.stderr
     assert "2147483647 data bytes" in res["damage"][0]["what"] and res["events"] == total - 1
     # cut in half: everything before the cut, the cut named
     f = damaged(tmp_path, run, "half", lambda b: b.__delitem__(slice(len(b) // 2, None)))
-    p = log_tool("info", f, "--json")
+    p = log_tool("info", f, "--json", "-")
     res = json.loads(p.stdout)
     assert p.returncode == 0 and len(res["damage"]) == 1 and 0 < res["events"] < total
     assert res["damage"][0]["offset"] > f.stat().st_size - 2000
     # 4 KiB of zeros in the middle: read on after it, at the next event
     mid = len(run.log.read_bytes()) // 2
     f = damaged(tmp_path, run, "zeros", lambda b: b.__setitem__(slice(mid, mid + 4096), bytes(4096)))
-    p = log_tool("info", f, "--json")
+    p = log_tool("info", f, "--json", "-")
     res = json.loads(p.stdout)
     assert p.returncode == 0 and res["events"] > total - 200 and "skipped to the next event" in res["damage"][0]["what"]
     # show and csv still give what is there, then say where it broke and exit 2
@@ -145,7 +144,6 @@ def test_a_replay_of_a_damaged_log_is_refused_naming_the_place_instead_of_crashi
 
 def test_a_gap_cut_into_a_log_is_found(run, tmp_path):
     # 100 ms of events taken out of the middle (at event boundaries: the file stays whole)
-    sys.path.insert(0, str(ROOT / "tools"))
     from tandem_tools import lcmfile
     log = lcmfile.read(run.log)
     blob = run.log.read_bytes()
@@ -154,7 +152,7 @@ def test_a_gap_cut_into_a_log_is_found(run, tmp_path):
     b = next(e for e in log.events if e.timestamp >= t_cut + 100_000)
     f = tmp_path / "gap.lcm"
     f.write_bytes(blob[:a.offset] + blob[b.offset:])
-    res = json.loads(log_tool("info", f, "--json").stdout)
+    res = json.loads(log_tool("info", f, "--json", "-").stdout)
     assert not res["damage"]
     # every cyclic channel, TANDEM_CAN too (several frames share each cycle's time: its period is between them)
     for ch in ("TANDEM_TRUTH", "TANDEM_CTL", "TANDEM_CAN"):
@@ -180,14 +178,14 @@ def test_a_foreign_channel_is_listed_as_unknown(tmp_path):
     for k in range(3):
         log.write_event(1000 * k, "OTHER_TEAM", b"\x01\x02\x03\x04\x05\x06\x07\x08payload")
     log.close()
-    p = log_tool("info", f, "--json")
+    p = log_tool("info", f, "--json", "-")
     res = json.loads(p.stdout)
     assert p.returncode == 0 and res["channels"]["OTHER_TEAM"] == {**res["channels"]["OTHER_TEAM"],
                                                                   "type": "unknown", "count": 3}
 
 
 def test_can_decode_reads_a_tandem_log_and_names_bad_captures_without_a_traceback(run, tmp_path):
-    tool = [sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode"]
+    tool = [sys.executable, "-m", "tandem_tools", "can", "decode"]
     p = subprocess.run([*tool, str(run.log)], capture_output=True, text=True, timeout=120)
     # every TANDEM_CAN frame of the log, decoded with the DBC (before: "No read support for unknown log format")
     assert p.returncode == 0 and f"# {lcm_counts(run.log)['TANDEM_CAN']} frames" in p.stderr, p.stderr
@@ -229,7 +227,6 @@ def test_mcap_holds_every_channel_with_a_schema_and_the_same_messages(run, tmp_p
     for sch, ch, msg in reader.iter_messages(topics=["TANDEM_TRUTH"]):
         last = (msg.log_time, json.loads(msg.data))
     ev = [e for e in lcm.EventLog(str(run.log), "r") if e.channel == "TANDEM_TRUTH"][-1]
-    sys.path.insert(0, str(ROOT / "tools"))
     from tandem_tools import lcmlog
     truth = lcmlog.decoders()["TANDEM_TRUTH"].decode(ev.data)
     assert last[0] == ev.timestamp * 1000 and last[1]["x_m"] == truth.x_m and last[1]["cycle"] == truth.cycle
@@ -240,7 +237,6 @@ def test_plot_draws_the_run_with_the_controllers_modes_from_its_heartbeat(run, t
     png = tmp_path / "plots" / (run.log.stem + ".png")
     assert p.returncode == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 30000, p.stderr
     # the mode bands come from HB_CTRL on the bus: the run's own mode events, in order, at their times
-    sys.path.insert(0, str(ROOT / "tools"))
     import cantools
     from tandem_tools import lcmlog, runplot
     msgs, _ = lcmlog.read(run.log)
@@ -272,7 +268,7 @@ def test_a_hil_run_with_plot_leaves_its_log_and_its_picture_and_keeps_its_exit_c
 
 
 def test_can_decode_names_states_by_the_dbc_and_writes_real_csv(run):
-    tool = [sys.executable, str(ROOT / "tools" / "can_tool.py"), "decode", str(run.log)]
+    tool = [sys.executable, "-m", "tandem_tools", "can", "decode", str(run.log)]
     p = subprocess.run(tool, capture_output=True, text=True, timeout=120)
     assert "HB_CTRL     state=HOLD fault=NONE" in p.stdout  # the DBC's value tables, not numbers
     p = subprocess.run([*tool, "--csv"], capture_output=True, text=True, timeout=120)
@@ -295,7 +291,7 @@ def test_a_realtime_run_publishes_its_log_live_on_lcm_udpm_over_loopback(tmp_pat
     url = "udpm://239.255.76.67:7667?ttl=0"
     heard, log = tmp_path / "heard.json", tmp_path / "run.lcm"
     script = (f"ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
-              f"{sys.executable} {ROOT / 'tools' / 'log_tool.py'} watch --lcm-url '{url}' --json-out {heard} "
+              f"{sys.executable} -m tandem_tools log watch --lcm-url '{url}' --json {heard} "
               f"--quiet-exit 2 --duration 60 > {tmp_path / 'watch.txt'} & "
               f"while [ ! -e {heard}.ready ]; do sleep 0.05; done; "
               f"{HIL} run {SCENARIOS / 'grasp.scn'} --bus inproc --realtime --quiet --lcm-url '{url}' --log {log}; "

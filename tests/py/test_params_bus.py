@@ -7,7 +7,7 @@ import time
 
 from conftest import BUILD, ROOT, SCENARIOS
 
-TOOL = [sys.executable, str(ROOT / "tools" / "params_tool.py")]
+TOOL = [sys.executable, "-m", "tandem_tools", "params"]
 
 
 def params(*args):

@@ -10,7 +10,7 @@ import pytest
 from conftest import BUILD, ROOT
 
 PY = sys.executable
-CLI = [PY, str(ROOT / "tools" / "sweep_cli.py")]
+CLI = [PY, "-m", "tandem_tools", "sweep"]
 DASK = str(ROOT / ".venv" / "bin" / "dask") if (ROOT / ".venv" / "bin" / "dask").exists() else "dask"
 
 SPEC_100 = """

@@ -12,7 +12,7 @@ import pytest
 
 from conftest import ROOT
 
-TOOL = [sys.executable, str(ROOT / "tools" / "target_replay.py")]
+TOOL = [sys.executable, "-m", "tandem_tools", "target-replay"]
 # a stiffer, lighter testbed with other gains and squeeze (the off-nominal set every scenario is run on)
 OTHER = {"plant.payload_mass": 0.15, "plant.k1": 2500, "plant.k2": 4000, "plant.c1": 1, "plant.c2": 3,
          "ctl.kpmd": 2500, "ctl.kvmd": 100, "ctl.kp1d": 40000, "ctl.kv1d": 400, "ctl.kp2d": 40000, "ctl.kv2d": 400,
@@ -51,7 +51,7 @@ def test_the_fixed_point_core_on_the_cortex_m4_matches_the_host_bit_for_bit_over
     # the move's grasp check (1001 instants of a 1 s move) spans ceil(1001 / 16) = 63 cycles, a slice each
     assert res["checking"]["n"] == 63
     assert res["control"]["n"] + res["checking"]["n"] == r.report["cycles"]
-    # issue 10's goal at 170 MHz and CPI 1.5: every step under 10 % of the 1 ms period; and no cycle of the
+    # the target's goal at 170 MHz and CPI 1.5: every step under 10 % of the 1 ms period; and no cycle of the
     # run, a slice of the check or a request on top, takes half of it
     assert res["control"]["max"] * 1.5 / 170e6 < 0.1e-3
     assert res["cycle_max"] * 1.5 / 170e6 < 0.5e-3
@@ -64,7 +64,7 @@ def test_the_float_core_on_the_fpu_stays_within_the_replay_tolerance_of_the_host
     assert p.returncode == 0 and res["ok"], p.stdout + p.stderr
     assert res["cycles"] == res["target_cycles"] == r.report["cycles"]
     assert res["max_current_diff_pct"] <= 0.5
-    # issue 10's goal holds for the float build in every cycle, the move's check slices and requests included:
+    # the target's goal holds for the float build in every cycle, the move's check slices and requests included:
     # under 10 % of the 1 ms period at 170 MHz and CPI 1.5
     assert res["checking"]["n"] == 63 and res["cycle_max"] * 1.5 / 170e6 < 0.1e-3
 

@@ -17,7 +17,6 @@ from conftest import BUILD, HIL, ROOT, run_hil
 from flashcheck import committed, payload_share
 
 DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
-VM = ROOT / "tools" / "vcan_vm.py"
 SEED = 5
 SCENARIOS = ["transport", "step-force", "drop"]
 
@@ -34,7 +33,7 @@ def kernel_has_vcan():
 def test_vcan_up_here_says_the_kernel_lacks_vcan_and_points_to_the_vm():
     if kernel_has_vcan():
         pytest.skip("this kernel has vcan: the VM path is not needed here")
-    p = subprocess.run([sys.executable, str(VM), "up", "vcan0"], capture_output=True, text=True, timeout=60)
+    p = subprocess.run([sys.executable, "-m", "tandem_tools", "vcan", "up", "vcan0"], capture_output=True, text=True, timeout=60)
     assert p.returncode != 0
     assert "lacks vcan" in p.stderr and "vcan-vm" in p.stderr
 
@@ -64,7 +63,7 @@ def guest_runs(request):
         progress(request, "booting the vcan VM (Debian's kernel under qemu, TCG) for the SocketCAN runs, about 2 min")
         if not shutil.which("qemu-system-x86_64"):
             pytest.fail("qemu-system-x86_64 is missing: ./tandem installs qemu-system-x86")
-        p = subprocess.run([sys.executable, str(VM), "run", "--work", str(out), "--timeout", "600", "--",
+        p = subprocess.run([sys.executable, "-m", "tandem_tools", "vcan-vm", "--work", str(out), "--timeout", "600", "--",
                             "sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=700,
                            cwd=str(ROOT))
         where = "vm"

@@ -113,7 +113,7 @@ TEST(Laws, follower_on_the_trajectory_is_the_elastic_law_with_all_of_the_net_for
 
 // Which model values each law reads: a 10 % change of one it does not list
 // leaves its command as it was, one it lists changes it. The same lists are
-// the "model values from calibration" of ./tandem compare (tools/tandem_tools/compare.py).
+// the "model values from calibration" of ./tandem compare (tandem_tools.compare).
 TEST(Laws, each_law_reads_the_model_values_it_lists_and_no_other)
 {
     struct Case {

@@ -10,7 +10,7 @@ ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 HIL="$ROOT/build/hil/tandem_hil"
 PY="${TANDEM_VENV:-$ROOT/.venv}/bin/python"
 [ -x "$PY" ] || PY=python3
-"$PY" "$ROOT/tools/vcan_vm.py" up vcan0 > "$OUT/vcan_up.txt" 2>&1; echo $? > "$OUT/vcan_up.rc"
+"$PY" -m tandem_tools vcan up vcan0 > "$OUT/vcan_up.txt" 2>&1; echo $? > "$OUT/vcan_up.rc"
 # a large receive buffer: a loaded machine must not lose frames to the capture
 candump -r 8388608 -L vcan0 > "$OUT/transport.candump.log" &
 CD=$!
@@ -47,7 +47,7 @@ sleep 1
 kill -INT $LG; sleep 1
 # canplayer feeds the transport capture's plant-side frames to a fresh firmware
 # process on vcan0; candump records the commands it answers with
-PYTHONPATH="$ROOT/tools" "$PY" -m tandem_tools.fwparams "$OUT/transport.lcm" > "$OUT/fw.params"
+"$PY" -m tandem_tools log params "$OUT/transport.lcm" > "$OUT/fw.params"
 "$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" &
 FW=$!
 candump -r 8388608 -L vcan0,200:7FF > "$OUT/replay.cmds.log" &
@@ -62,7 +62,7 @@ kill $CD $FW
 # SocketCAN (the kernel's ISO-TP socket where the guest has it); candump records every UDS frame
 IMG="$ROOT/build-g474-float/tandem_fw_g474.bin"
 BOOT="$ROOT/build/firmware/tandem_boot"
-FLASH="$PY $ROOT/tools/flash_tool.py"
+FLASH="$PY -m tandem_tools flash"
 boot_on() {  # $1: log name, then extra bootloader options
   log="$1"; shift
   "$BOOT" --flash "$OUT/flash.bin" --bus socketcan:vcan0 "$@" --app "$ROOT/build/firmware/tandem_fw_fixed" \

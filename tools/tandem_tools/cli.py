@@ -1,19 +1,93 @@
-"""What every command-line front end does at its end."""
+"""What every verb shares: one argument parser whose errors are one line
+(exit 2), one end (a SystemExit with a message is bad input: exit 2, the
+message on stderr, never a traceback), and the --json FILE|- convention."""
+import argparse
+import json
 import os
 import sys
+from pathlib import Path
+
+from tandem_tools import exits
 
 
-def run(main):
+class Parser(argparse.ArgumentParser):
+    """argparse, whose usage errors are one line naming the verb (exit 2)"""
+
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: {message} (--help tells more)\n")
+        sys.exit(exits.BAD_INPUT)
+
+
+def prog(verb=""):
+    """how the user called the tool: ./tandem VERB, or python -m tandem_tools VERB"""
+    base = os.environ.get("TANDEM_PROG", "python -m tandem_tools")
+    return f"{base} {verb}".strip()
+
+
+def add_parser(sub, verb, doc, **kw):
+    """a verb's parser from its module's docstring: the first paragraph is the
+    one-line help and the description, the rest the epilog"""
+    head, _, rest = doc.strip().partition("\n\n")
+    return sub.add_parser(verb, help=" ".join(head.split()), description=head,
+                          epilog=rest or None, formatter_class=argparse.RawDescriptionHelpFormatter, **kw)
+
+
+def add_json(parser, what="the result"):
+    parser.add_argument("--json", metavar="FILE|-", help=f"write {what} as JSON to FILE (- for stdout, instead of "
+                        "the text)")
+
+
+def writable(path, option):
+    """refuse an unwritable output before the work starts (its folder is made)"""
+    if path in (None, "-"):
+        return
+    p = Path(path)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if p.is_dir():
+            raise IsADirectoryError(21, "is a folder")
+        existed = p.exists()
+        with open(p, "a"):
+            pass
+        if not existed:
+            p.unlink()  # nothing is left where nothing will be written (the work may still fail)
+    except OSError as e:
+        raise SystemExit(f"{option} {path}: cannot write there ({e.strerror})")
+
+
+def write_json(path, obj, who):
+    """--json FILE|-: the object as JSON; a write that fails is one line (exit 2), nothing half-said"""
+    text = json.dumps(obj, indent=1) + "\n"
+    if path == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    try:
+        with open(path, "w") as f:
+            f.write(text)
+    except OSError as e:
+        raise SystemExit(f"{who}: cannot write '{path}' ({e.strerror})")
+
+
+def text_out(json_path):
+    """where the verb's text goes: stdout, unless the JSON does (--json -)"""
+    return sys.stderr if json_path == "-" else sys.stdout
+
+
+def run(main, argv=None):
     """exit with main()'s code; a SystemExit carrying a message (bad input, said
     as one line) exits 2 with the message on stderr, never a traceback"""
     try:
-        sys.exit(main())
+        sys.exit(main(argv))
     except BrokenPipeError:
         # the reader went away (| head): what it took was right, the rest is not wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        sys.exit(0)
+        sys.exit(exits.OK)
+    except KeyboardInterrupt:
+        print(f"{prog()}: interrupted", file=sys.stderr)
+        sys.exit(130)
     except SystemExit as e:
         if isinstance(e.code, str):
             print(e.code, file=sys.stderr)
-            sys.exit(2)
+            sys.exit(exits.BAD_INPUT)
         raise

@@ -2,11 +2,12 @@
 the same testbed, the same seeds, judged from the outside (the HIL's report
 and the plant's truth in the run's log), and the cost of each law on the
 fixed-point build (instructions per control cycle on the emulated
-Cortex-M4, tools/target_replay.py). docs/laws.md says what each law is and
+Cortex-M4, target-replay). docs/laws.md says what each law is and
 how they are tuned."""
 import json
 import os
 import subprocess
+import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -14,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from tandem_tools import lcmlog
-from tandem_tools.sweep import HIL, OUTCOMES, ROOT, SCENARIOS, hil_run, reason
+from tandem_tools import paths
+from tandem_tools.sweep import HIL, OUTCOMES, SCENARIOS, hil_run, reason
 
 # name, ctl.law, what it is, the model.* values it reads (what calibration must give it)
 LAWS = [
@@ -117,8 +119,9 @@ def cost(log, d, build=True):
     """instructions per control cycle of the law on the emulated Cortex-M4 (fixed build), from its transport
     run; None where the image or QEMU cannot run here. build: make the image first (once per compare)"""
     out = Path(d) / (Path(log).stem + ".target.json")
-    p = subprocess.run([str(ROOT / "tandem"), "target-replay", str(log), "--numeric", "fixed", "--json", str(out),
-                        *([] if build else ["--no-build"])], capture_output=True, text=True, timeout=900)
+    p = subprocess.run([sys.executable, "-m", "tandem_tools", "target-replay", str(log), "--numeric", "fixed",
+                        "--json", str(out), *([] if build else ["--no-build"])], capture_output=True, text=True,
+                       timeout=900)
     if p.returncode != 0 or not out.exists():
         return None
     j = json.loads(out.read_text())

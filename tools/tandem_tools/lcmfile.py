@@ -10,10 +10,11 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tandem_tools import paths
+
 SYNC = 0xEDA1DA01
 HEADER = struct.Struct(">IqqII")
 MAX_CHANNEL = 256  # LCM's own limit on a channel name
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -103,7 +104,7 @@ def units():
     bracketed units, in order, belong to the fields declared on it (one unit
     for all of them when there is one)"""
     out = {}
-    for f in sorted((ROOT / "lcmtypes").glob("*.lcm")):
+    for f in sorted(paths.LCMTYPES.glob("*.lcm")):
         text = f.read_text()
         name = re.search(r"struct\s+(\w+)", text).group(1)
         for line in text.splitlines():

@@ -11,9 +11,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-OUT = BUILD / "gen" / "java"
+from tandem_tools import paths
+
+OUT = paths.BUILD / "gen" / "java"
 JAR = OUT / "tandem_lcmtypes.jar"
 TOOLS = OUT / "tools"
 
@@ -66,7 +66,7 @@ def build():
         raise SystemExit(f"log spy: {why}")
     share = share_java()
     lcm_jar = share / "lcm.jar"
-    types = sorted((ROOT / "lcmtypes").glob("*.lcm"))
+    types = sorted(paths.LCMTYPES.glob("*.lcm"))
     if _stale(JAR, types):
         src, cls = OUT / "src", OUT / "classes"
         for d in (src, cls):
@@ -75,7 +75,7 @@ def build():
         _run([lcm_gen(), "--java", "--jpath", src, *types], "lcm-gen --java")
         _run(["javac", "-nowarn", "-cp", lcm_jar, "-d", cls, *sorted(src.rglob("*.java"))], "javac (the types)")
         _run(["jar", "cf", JAR, "-C", cls, "."], "jar")
-    decoder = ROOT / "tools" / "java" / "TandemSpyDecode.java"
+    decoder = paths.ROOT / "tools" / "java" / "TandemSpyDecode.java"
     if _stale(TOOLS / "TandemSpyDecode.class", [decoder]):
         TOOLS.mkdir(parents=True, exist_ok=True)
         _run(["javac", "-nowarn", "-cp", lcm_jar, "-d", TOOLS, decoder], "javac (TandemSpyDecode)")

@@ -1,31 +1,34 @@
 """Read a Tandem LCM log into numpy arrays, one table per channel."""
-import os
+import importlib.util
 import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+from tandem_tools import paths
+
+# the project's channels and the lcmtypes/ type each carries
+CHANNELS = {"TANDEM_CTL": "ctl_state_t", "TANDEM_TRUTH": "truth_t", "TANDEM_CAN": "can_frame_t",
+            "TANDEM_EVENT": "event_t", "TANDEM_PARAMS": "params_t", "TANDEM_BUS": "bus_cycle_t"}
 
 
-def _types_path():
-    build = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-    p = build / "gen" / "python"
-    if str(p) not in sys.path:
-        sys.path.insert(0, str(p))
+def types_package():
+    """the Python package lcm-gen made of lcmtypes/ (build/gen/python/tandem), imported by its path"""
+    if "tandem" in sys.modules:
+        return sys.modules["tandem"]
+    pkg = paths.BUILD / "gen" / "python" / "tandem"
+    if not (pkg / "__init__.py").is_file():
+        raise SystemExit(f"the LCM types are not built ({pkg}; ./tandem build makes them)")
+    spec = importlib.util.spec_from_file_location("tandem", pkg / "__init__.py", submodule_search_locations=[str(pkg)])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["tandem"] = mod
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def decoders():
-    _types_path()
-    from tandem import ctl_state_t, truth_t, can_frame_t, event_t, params_t, bus_cycle_t  # noqa: E402
-    return {
-        "TANDEM_CTL": ctl_state_t,
-        "TANDEM_TRUTH": truth_t,
-        "TANDEM_CAN": can_frame_t,
-        "TANDEM_EVENT": event_t,
-        "TANDEM_PARAMS": params_t,
-        "TANDEM_BUS": bus_cycle_t,
-    }
+    """{channel: its generated type}"""
+    pkg = types_package()
+    return {ch: getattr(pkg, t) for ch, t in CHANNELS.items()}
 
 
 def read(path):

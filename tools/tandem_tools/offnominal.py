@@ -3,9 +3,6 @@ params.csv's nominal values, the controller's nominal model, and what each
 parameter the calibration fits really is on it (from plant.*). Used by the
 calibration tests and the calibration benchmark."""
 import math
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[2]
 
 # the testbed as it really is, 10-40 % off params.csv's nominal values ...
 TRUTH = {"plant.k1": 1000, "plant.k2": 900, "plant.c1": 2.6, "plant.c2": 1.4, "plant.carriage_mass": 1.12,

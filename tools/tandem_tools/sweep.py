@@ -41,11 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-HIL = BUILD / "hil" / "tandem_hil"
-SCENARIOS = ROOT / "hil" / "scenarios"
-OUTCOMES = {0: "passed", 1: "failed", 2: "bad-input", 3: "broke", 4: "refused"}
+from tandem_tools import exits, paths
+
+HIL, SCENARIOS = paths.HIL, paths.SCENARIOS
+OUTCOMES = {exits.OK: "passed", exits.FAILED: "failed", exits.BAD_INPUT: "bad-input", exits.BROKE: "broke",
+            exits.REFUSED: "refused"}
 
 
 class SpecError(Exception):
@@ -55,7 +55,7 @@ class SpecError(Exception):
 def schema():
     """{name: (unit, default, min, max)} from params.csv."""
     rows = {}
-    with open(ROOT / "firmware" / "params" / "params.csv", newline="") as f:
+    with open(paths.PARAMS_CSV, newline="") as f:
         lines = [l for l in f if l.strip() and not l.lstrip().startswith("#")]
     for r in csv.DictReader(lines):
         rows[r["name"]] = (r["unit"], float(r["default"]), float(r["min"]), float(r["max"]))

@@ -1,19 +1,13 @@
-#!/usr/bin/env python3
 """The cost of each cooperative law (ctl.law) for BENCHMARKS.md: its
 instructions per control cycle in the fixed-point build on the emulated
-Cortex-M4 (QEMU -icount, tools/target_replay.py) over a `transport` run of
+Cortex-M4 (QEMU -icount, target-replay) over a `transport` run of
 that law, and the model values it needs from calibration. Instruction counts
 do not depend on the machine's load; the laws run one after another in one
-call (tools/tandem_tools/compare.py).
-
-  bench_laws.py          print the table
+call (tandem_tools.compare).
 """
-import sys
 import tempfile
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tandem_tools import compare  # noqa: E402
+from tandem_tools import compare
 
 
 def figures():

@@ -1,21 +1,11 @@
-#!/usr/bin/env python3
-"""SocketCAN where the kernel has none: vcan in a throwaway qemu guest.
-
-  vcan_vm.py up [IF]                 create and bring up a vcan interface here
-  vcan_vm.py run [--timeout S] [--work DIR] -- COMMAND...
-                                     run COMMAND inside a qemu guest booted from
-                                     Debian's kernel with this machine's root
-                                     shared read-only (9p), DIR (default: the
-                                     current folder) shared back writable at the
-                                     same path, and vcan0 up; prints COMMAND's
-                                     output and returns its exit code
+"""SocketCAN where the kernel has none: vcan in a throwaway qemu guest, and
+vcan on this machine where its kernel has it.
 
 The kernel package comes from Debian's archive (apt-get download) and is kept
 in build/vm. The guest runs an initramfs of busybox and the kernel's own
 modules (virtio, 9p, can, can-raw, can-dev, vcan, in the order modprobe
 resolves), mounts the host root, and chroots into it.
 """
-import argparse
 import os
 import shlex
 import shutil
@@ -26,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-CACHE = BUILD / "vm"
+from tandem_tools import paths
+
+CACHE = paths.BUILD / "vm"
 MODULES = ["virtio_pci", "virtio_net", "netfs", "fscache", "9pnet", "9pnet_virtio", "9p", "can", "can_raw",
            "can_dev", "vcan", "can_isotp"]
 
@@ -224,30 +214,3 @@ def up(ifname):
     subprocess.run(["ip", "link", "set", "up", ifname], check=True)
     print(f"{ifname} is up")
     return 0
-
-
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = ap.add_subparsers(dest="what", required=True)
-    u = sub.add_parser("up", help="create and bring up a vcan interface here")
-    u.add_argument("ifname", nargs="?", default="vcan0")
-    r = sub.add_parser("run", help="run a command inside the VM with vcan0 up")
-    r.add_argument("--timeout", type=float, default=900, help="seconds before the guest is killed (default 900)")
-    r.add_argument("--work", default=".", help="folder shared back writable (default: the current one)")
-    r.add_argument("--quiet", action="store_true")
-    r.add_argument("cmd", nargs=argparse.REMAINDER)
-    a = ap.parse_args()
-    if a.what == "up":
-        return up(a.ifname)
-    cmd = a.cmd[1:] if a.cmd[:1] == ["--"] else a.cmd
-    if not cmd:
-        ap.error("no command given (vcan_vm.py run -- COMMAND ...)")
-    try:
-        return run(cmd, a.work, a.timeout, a.quiet)
-    except VmError as e:
-        say(str(e))
-        return 3
-
-
-if __name__ == "__main__":
-    sys.exit(main())

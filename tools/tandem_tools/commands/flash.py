@@ -1,13 +1,11 @@
-#!/usr/bin/env python3
-"""./tandem flash: put a controller image on a board over the CAN bus it sits
-on, through its bootloader (UDS over ISO-TP, docs/bootloader.md).
+"""Put an image on a board through its bootloader (UDS over CAN).
 
-  ./tandem flash IMAGE --bus URL [--backup FILE] [--no-restore] [--json FILE]
-                 [--timeout S] [--retries N] [--inject FAULT]
+Put a controller image on a board over the CAN bus it sits on, through its
+bootloader (UDS over ISO-TP, docs/bootloader.md).
 
 IMAGE: the application's .bin (or .elf / .hex, converted with objcopy), linked
-for the application region (./tandem build --target g474). URL: hub:HOST:PORT
-or socketcan:IF. What it does, saying each step:
+for the application region (./tandem build --target g474). What it does,
+saying each step:
   1. reads the controller's heartbeat: a controller that is not IDLE (holding
      a payload, moving, in a fault) is not flashed and nothing is sent;
   2. backs up the controller's parameters (HOST_CMD PARAM_READ) to FILE
@@ -26,29 +24,23 @@ input; 3 nothing answers; 4 refused: the controller is busy (nothing written).
 --inject is for the tests: flip-bit:N sends the image with bit N inverted
 (the CRC of the true image), stop-after-blocks:N stops as if the link died.
 """
-import argparse
-import json
 import re
 import subprocess
 import sys
 import time
 import zlib
-from decimal import Decimal
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import params_tool  # noqa: E402
-from can_tool import open_bus  # noqa: E402
+from tandem_tools import bus as canbus
+from tandem_tools import cli, exits, paths
+from tandem_tools import controller as ctlbus
 
-ROOT = Path(__file__).resolve().parents[1]
-UDS = {n: params_tool.DBC.get_message_by_name(n).frame_id for n in ("UDS_REQUEST", "UDS_RESPONSE")}
-# a controller that runs sends HB_CTRL at the DBC's cycle time: five periods without one mean none runs
-HB_WAIT_S = 5 * params_tool.HB.cycle_time / 1000.0
+UDS = {n: ctlbus.DB.get_message_by_name(n).frame_id for n in ("UDS_REQUEST", "UDS_RESPONSE")}
 
 
 def layout():
     """the flash layout, from the bootloader's own header (one definition)"""
-    text = (ROOT / "firmware" / "boot" / "boot.h").read_text()
+    text = (paths.ROOT / "firmware" / "boot" / "boot.h").read_text()
     vals = {}
     for name, expr in re.findall(r"#define BOOT_G474_(\w+) \(?([^/\n]+?)\)?\s*(?:/\*.*)?$", text, re.M):
         expr = re.sub(r"(0x[0-9A-Fa-f]+|\d+)u", r"\1", expr).replace("BOOT_G474_BASE", str(vals.get("BASE", 0)))
@@ -161,19 +153,16 @@ def progress(done, total, t0, last):
     return last
 
 
-HOST_NODE = None  # --host-node: the node id this tool sends as (default params.csv's ctl.host_node)
-
-
-def backup(url, path):
-    sch = params_tool.schema()
-    ctl = params_tool.Controller(url, host_node=HOST_NODE)
+def backup(url, path, host_node):
+    sch = ctlbus.schema()
+    ctl = ctlbus.Controller(url, host_node=host_node)
     try:
         vals = {}
         for name, (idx, row) in sch.items():
-            r = ctl.request(params_tool.opcode("PARAM_READ"), idx)
-            if r is None:
+            v = ctl.read(idx)
+            if v is None:
                 raise SystemExit(f"flash: no answer reading {name} for the backup; nothing was written")
-            vals[name] = Decimal(r["mantissa"]).scaleb(r["exp10"]).normalize()
+            vals[name] = v.normalize()
     finally:
         ctl.close()
     lines = ["name,unit,default,min,max,description"] + [
@@ -183,21 +172,20 @@ def backup(url, path):
     return vals
 
 
-def restore(url, vals):
+def restore(url, vals, host_node):
     """write back what differs from what the new controller started with; each read back"""
-    sch = params_tool.schema()
-    ctl = params_tool.Controller(url, host_node=HOST_NODE)
+    from decimal import Decimal
+    sch = ctlbus.schema()
+    ctl = ctlbus.Controller(url, host_node=host_node)
     written = 0
     try:
         for name, v in vals.items():
             idx = sch[name][0]
-            now = ctl.request(params_tool.opcode("PARAM_READ"), idx)
-            if (now is not None and Decimal(now["mantissa"]).scaleb(now["exp10"]) == v) or name == "ctl.host_node":
+            if ctl.read(idx) == v or name == "ctl.host_node":
                 continue  # (who may command comes with the new controller's start, never over the bus)
-            m, e = params_tool.decimal_parts(f"{v:f}")
-            r = ctl.request(params_tool.opcode("PARAM_WRITE"), idx, m, e)
-            back = ctl.request(params_tool.opcode("PARAM_READ"), idx)
-            if r is None or back is None or Decimal(back["mantissa"]).scaleb(back["exp10"]) != Decimal(m).scaleb(e):
+            m, e = ctlbus.decimal_parts(f"{v:f}")
+            r = ctl.request(ctlbus.opcode("PARAM_WRITE"), idx, m, e)
+            if r is None or ctl.read(idx) != Decimal(m).scaleb(e):
                 return None, name
             written += 1
     finally:
@@ -205,8 +193,8 @@ def restore(url, vals):
     return written, None
 
 
-def heartbeat(url, wait_s):
-    ctl = params_tool.Controller(url, host_node=HOST_NODE)
+def heartbeat(url, wait_s, host_node):
+    ctl = ctlbus.Controller(url, host_node=host_node)
     try:
         return ctl.mode(wait_s)
     finally:
@@ -218,20 +206,20 @@ def flash(a, data, lay):
     res = {"image": a.image, "bytes": len(data), "crc32": f"0x{zlib.crc32(data):08X}", "retries": 0}
     say(f"{a.image}: {len(data)} bytes, CRC-32 0x{zlib.crc32(data):08X}, for 0x{lay['app_start']:08X}")
     try:
-        mode = heartbeat(a.bus, HB_WAIT_S)
+        mode = heartbeat(a.bus, ctlbus.HB_WAIT_S, a.host_node)
     except (ConnectionError, OSError) as e:
         say(f"cannot open the bus {a.bus}: {e}" if not isinstance(e, ConnectionError) else str(e))
         if a.bus.startswith("socketcan:") and getattr(e, "errno", None) == 97:
             say("this kernel has no SocketCAN: use a hub (--bus hub:HOST:PORT) or ./tandem vcan-vm")
-        return 3, res
+        return exits.BROKE, res
     vals = None
     if mode is not None and mode != "IDLE":
         say(f"the controller is in {mode}: it is holding, moving or faulted, and flashing would take its drives "
             "away; bring it to IDLE first. Nothing was sent.")
-        return 4, dict(res, refused=mode)
+        return exits.REFUSED, dict(res, refused=mode)
     # on SocketCAN the kernel's ISO-TP where it has one; else ISO-TP in Python on python-can, counting frames
     kernel = a.bus.split(":", 1)[1] if a.bus.startswith("socketcan:") and kernel_isotp() else None
-    bus = None if kernel else Counted(open_bus(a.bus))
+    bus = None if kernel else Counted(canbus.open_bus(a.bus))
     s = Session(bus and bus.bus, UDS["UDS_REQUEST"], UDS["UDS_RESPONSE"], a.timeout, kernel_iface=kernel)
     res["transport"] = s.transport
     data_sent = data
@@ -244,11 +232,11 @@ def flash(a, data, lay):
         who = s.who()
         if who is None:
             say("nothing answers: no controller heartbeat and no UDS server on the bus")
-            return 3, res
+            return exits.BROKE, res
         say(f"the target: the {who}" + (f", {mode}" if mode else ""))
         if who.startswith("application") and not a.no_restore:
             path = a.backup or time.strftime("params-backup-%Y%m%d-%H%M%S.csv")
-            vals = backup(a.bus, path)
+            vals = backup(a.bus, path, a.host_node)
             say(f"its {len(vals)} parameters are backed up in {path}")
             res["backup"] = path
         t0 = time.monotonic()
@@ -261,7 +249,7 @@ def flash(a, data, lay):
         for seq, at in enumerate(range(0, len(data), block), start=1):
             if stop_after is not None and seq > stop_after:
                 say(f"stopped after {stop_after} blocks (--inject): the target stays in its bootloader")
-                return 1, res
+                return exits.FAILED, res
             res["retries"] += s.transfer(seq, bytes(data_sent[at:at + block]), a.retries)
             done = min(len(data), at + block)
             last = progress(done, len(data), t0, last)
@@ -269,7 +257,7 @@ def flash(a, data, lay):
         if not s.check_crc(zlib.crc32(data)):
             say("the image read back from flash does not match its CRC: not bootable; the target stays in its "
                 "bootloader, flash again")
-            return 1, res
+            return exits.FAILED, res
         t_dl = time.monotonic() - t0
         res.update(seconds=t_dl, rate_bytes_per_s=len(data) / t_dl)
         if not kernel:
@@ -289,10 +277,10 @@ def flash(a, data, lay):
     except Refused as e:
         say(f"refused: {e}; the target stays in its bootloader" if "session" not in str(e)
             else f"refused: {e}: the controller would not hand over (not IDLE?); nothing was written")
-        return (4 if "session" in str(e) else 1), res
+        return (exits.REFUSED if "session" in str(e) else exits.FAILED), res
     except Lost as e:
         say(f"{e}: the target is in its bootloader or gone; flash again")
-        return 1, res
+        return exits.FAILED, res
     finally:
         s.close()
         if bus:
@@ -300,46 +288,30 @@ def flash(a, data, lay):
     if not (res["after_reset"] or "").startswith("application"):
         say(f"the image is on the target and checked, but after the reset the {res['after_reset'] or 'nobody'} "
             "answers, not the application")
-        return 1, res
-    mode = heartbeat(a.bus, HB_WAIT_S)
+        return exits.FAILED, res
+    mode = heartbeat(a.bus, ctlbus.HB_WAIT_S, a.host_node)
     say(f"booted: the {res['after_reset']} answers" + (f"; its heartbeat says {mode}" if mode else
                                                         " (no heartbeat: nothing drives its cycles)"))
     res["booted"] = mode or "no heartbeat"
     if vals:
-        written, bad = restore(a.bus, vals)
+        written, bad = restore(a.bus, vals, a.host_node)
         if bad:
             say(f"the parameter {bad} did not read back as written; the backup is in {res['backup']}")
-            return 1, res
+            return exits.FAILED, res
         say(f"parameters restored: {written} written and read back (the rest were already so)")
         res["restored"] = written
-    return 0, res
+    return exits.OK, res
 
 
-def main():
-    ap = argparse.ArgumentParser(prog="./tandem flash", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("image")
-    ap.add_argument("--bus", required=True, help="hub:HOST:PORT or socketcan:IF")
-    ap.add_argument("--backup", help="where the parameters go before flashing (default params-backup-TIME.csv)")
-    ap.add_argument("--no-restore", action="store_true", help="neither back up nor restore the parameters")
-    ap.add_argument("--json", help="write what was done and measured here")
-    ap.add_argument("--host-node", type=int, help="the node id to send parameter requests as (the controller's "
-                    "ctl.host_node; default params.csv's)")
-    ap.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for each answer (2)")
-    ap.add_argument("--retries", type=int, default=3, help="times a block is sent again when its answer is lost (3)")
-    ap.add_argument("--inject", default="", help="a fault, for the tests: flip-bit:N or stop-after-blocks:N")
-    a = ap.parse_args()
-    global HOST_NODE
-    HOST_NODE = a.host_node
-    if a.host_node is not None and not 1 <= a.host_node <= 255:
-        ap.error("--host-node takes 1-255")
+def run(a):
+    ctlbus.check_host_node(a.host_node)
     if a.timeout <= 0:
-        ap.error(f"--timeout must be positive, got {a.timeout:g}")
+        raise SystemExit(f"flash: --timeout must be positive, got {a.timeout:g}")
     if a.retries < 0:
-        ap.error(f"--retries must be 0 or more, got {a.retries}")
+        raise SystemExit(f"flash: --retries must be 0 or more, got {a.retries}")
     if a.inject and not re.fullmatch(r"(flip-bit|stop-after-blocks):\d+", a.inject):
-        ap.error(f"--inject is flip-bit:N or stop-after-blocks:N, not '{a.inject}'")
+        raise SystemExit(f"flash: --inject is flip-bit:N or stop-after-blocks:N, not '{a.inject}'")
+    cli.writable(a.json, "--json")
     lay = layout()
     data = load_image(a.image, lay)
     rc, res = flash(a, data, lay)
@@ -347,10 +319,20 @@ def main():
     if rc:
         res["message"] = LAST["said"]
     if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=2) + "\n")
+        cli.write_json(a.json, res, "flash")
     return rc
 
 
-if __name__ == "__main__":
-    from tandem_tools import cli
-    cli.run(main)
+def add_parser(sub):
+    p = cli.add_parser(sub, "flash", __doc__)
+    p.add_argument("image", help="the application image: .bin, .elf or .hex")
+    canbus.add_bus(p)
+    p.add_argument("--backup", metavar="FILE", help="where the parameters go before flashing "
+                   "(default params-backup-TIME.csv)")
+    p.add_argument("--no-restore", action="store_true", help="neither back up nor restore the parameters")
+    cli.add_json(p, "what was done and measured")
+    ctlbus.add_host_node(p, "parameter requests")
+    p.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for each answer (2)")
+    p.add_argument("--retries", type=int, default=3, help="times a block is sent again when its answer is lost (3)")
+    p.add_argument("--inject", default="", help="a fault, for the tests: flip-bit:N or stop-after-blocks:N")
+    p.set_defaults(func=run)

@@ -1,21 +1,21 @@
-#!/usr/bin/env python3
-"""The long fuzzing run: every libFuzzer target of tests/fuzz for N executions
-(default 10^7) from its seed corpus, under ASan and UBSan; prints executions,
-time, rate and whether anything was found. ./tandem test runs the same
-targets for a few seconds each; this is the benchmark-style run.
+"""The long fuzzing run: every libFuzzer target for 10^7 executions.
 
-  python tools/fuzz_long.py [--runs N] [--build DIR] [--targets a,b]   (DIR: build-fuzz, made by ./tandem test)
+The long fuzzing run: every libFuzzer target of tests/fuzz for N
+executions (default 10^7) from its seed corpus, under ASan and UBSan.
+
+Prints executions, time, rate and whether anything was found, as a table for
+BENCHMARKS.md. ./tandem test runs the same targets for a few seconds each
+(and builds build-fuzz/, which this uses); this is the benchmark-style run.
 """
-import argparse
 import re
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from tandem_tools import cli, paths
+
 TARGETS = {"frames_float": "frames", "frames_fixed": "frames", "socketcand": "socketcand", "lcm_read": "lcm_read",
            "recording": "recording", "scenario": "scenario"}
 
@@ -26,7 +26,7 @@ def run(build, target, corpus, runs, max_len=4096):
         raise SystemExit(f"fuzz: {exe} is not built (./tandem test builds build-fuzz/)")
     with tempfile.TemporaryDirectory() as d:
         work = Path(d) / "corpus"
-        shutil.copytree(ROOT / "tests" / "fuzz" / "corpus" / corpus, work)
+        shutil.copytree(paths.ROOT / "tests" / "fuzz" / "corpus" / corpus, work)
         t0 = time.monotonic()
         p = subprocess.run([str(exe), f"-runs={runs}", f"-max_len={max_len}", "-print_final_stats=1",
                             f"-artifact_prefix={d}/", str(work)], capture_output=True, text=True)
@@ -38,16 +38,13 @@ def run(build, target, corpus, runs, max_len=4096):
                 "corpus": len(list(work.iterdir()))}
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--runs", type=int, default=10_000_000)
-    ap.add_argument("--build", default=str(ROOT / "build-fuzz"))
-    ap.add_argument("--targets", default=",".join(TARGETS), help="comma-separated (default: every target)")
-    a = ap.parse_args()
+def run_all(a):
+    if a.runs < 1:
+        raise SystemExit(f"fuzz: --runs takes 1 or more, not {a.runs}")
     chosen = [t.strip() for t in a.targets.split(",") if t.strip()]
     unknown = [t for t in chosen if t not in TARGETS]
     if unknown or not chosen:
-        ap.error(f"unknown target {', '.join(unknown) or '(none)'}; the targets: {', '.join(TARGETS)}")
+        raise SystemExit(f"fuzz: unknown target {', '.join(unknown) or '(none)'}; the targets: {', '.join(TARGETS)}")
     print("| fuzz target | executions | time | per second | corpus after | found |")
     print("|---|---|---|---|---|---|")
     bad = 0
@@ -59,5 +56,10 @@ def main():
     return 1 if bad else 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def add_parser(sub):
+    p = cli.add_parser(sub, "fuzz", __doc__)
+    p.add_argument("--runs", type=int, default=10_000_000, help="executions per target (10^7)")
+    p.add_argument("--build", default=str(paths.ROOT / "build-fuzz"), metavar="DIR",
+                   help="the fuzz build (default build-fuzz, made by ./tandem test)")
+    p.add_argument("--targets", default=",".join(TARGETS), help="comma-separated (default: every target)")
+    p.set_defaults(func=run_all)

@@ -1,9 +1,7 @@
-#!/usr/bin/env python3
-"""./tandem can2lcm: a board's CAN traffic as Tandem LCM messages, so that a
-bench run gives the logs and plots a HIL run gives.
+"""A board's CAN traffic as Tandem LCM (live, or a capture into a log).
 
-  ./tandem can2lcm --bus URL [--log FILE] [--lcm-url URL] [--duration S]
-  ./tandem can2lcm --capture FILE --log FILE
+A board's CAN traffic as Tandem LCM messages, so that a bench run gives the
+logs and plots a HIL run gives.
 
 Live from a bus (hub:HOST:PORT, socketcan:IF) until Ctrl-C (or --duration),
 or from a capture (candump -l, .asc, .blf, .csv, a Tandem log's TANDEM_CAN).
@@ -22,18 +20,12 @@ are published live on LCM (--lcm-url, else LCM's default). Exit: 0 done;
 2 bad input (a capture is converted as far as it can be read, then its damage
 in one line); 3 the bus failed.
 """
-import argparse
 import signal
 import sys
 import time
-from pathlib import Path
 
-import can
-import cantools
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from can_tool import DBC, frames_of, open_bus  # noqa: E402
-from tandem_tools import lcmlog, paramcsv  # noqa: E402
+from tandem_tools import bus as canbus
+from tandem_tools import canlog, cli, exits, lcmlog, paramcsv
 
 FEEDBACK = {"DRIVE1_FB": 1, "DRIVE2_FB": 2}
 SEEN = {"DRIVE1_FB": 1, "DRIVE2_FB": 2, "SENSORS": 4, "DRIVE_CMD": 8}
@@ -43,7 +35,7 @@ class Converter:
     """frames in, (channel, utime, message) out; one cycle is complete when the next SYNC comes (or at the end)"""
 
     def __init__(self, m_per_count):
-        self.db = cantools.database.load_file(str(DBC))
+        self.db = canlog.dbc()
         self.types = lcmlog.decoders()
         self.m_per_count = m_per_count
         self.t0 = None
@@ -190,8 +182,9 @@ def m_per_count(path):
 
 
 def live(a, conv, sink):
+    import can
     try:
-        bus = open_bus(a.bus)
+        bus = canbus.open_bus(a.bus)
     except (ConnectionError, OSError, can.CanError) as e:
         raise SystemExit(f"can2lcm: cannot open {a.bus}: {e}")
     stop = []
@@ -214,37 +207,25 @@ def live(a, conv, sink):
         sink.put(conv.flush())
         sink.close()
         print(f"can2lcm: the bus failed after {conv.frames} frames: {type(e).__name__}: {e}", file=sys.stderr)
-        return 3
+        return exits.BROKE
     finally:
         bus.shutdown()
     sink.put(conv.flush())
     return 0
 
 
-def main():
-    ap = argparse.ArgumentParser(prog="./tandem can2lcm", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog=__doc__.split("\n\n", 1)[1])
-    src = ap.add_mutually_exclusive_group(required=True)
-    src.add_argument("--bus", help="a live bus: hub:HOST:PORT or socketcan:IF")
-    src.add_argument("--capture", help="a capture file instead of a bus")
-    ap.add_argument("--log", help="write an LCM log (else publish live on LCM)")
-    ap.add_argument("--lcm-url", help="publish here (without --log; default: LCM's own)")
-    ap.add_argument("--duration", type=float, help="live: stop after this many seconds")
-    ap.add_argument("--params", help="a parameter file for model.enc_m_per_count (default: params.csv's)")
-    ap.add_argument("--quiet", action="store_true", help="no progress lines")
-    a = ap.parse_args()
+def run(a):
     if a.capture and not a.log:
-        ap.error("--capture needs --log FILE")
+        raise SystemExit("can2lcm: --capture needs --log FILE")
     if a.capture and (a.duration is not None or a.lcm_url):
-        ap.error("--duration and --lcm-url are for a live --bus")
+        raise SystemExit("can2lcm: --duration and --lcm-url are for a live --bus")
     if a.log and a.lcm_url:
-        ap.error("--lcm-url publishes live instead of --log; give one of them")
+        raise SystemExit("can2lcm: --lcm-url publishes live instead of --log; give one of them")
     if a.duration is not None and not a.duration > 0:
-        ap.error("--duration takes a positive number of seconds")
+        raise SystemExit("can2lcm: --duration takes a positive number of seconds")
     conv = Converter(m_per_count(a.params))
     if a.capture:
-        frames, problems = frames_of(a.capture, "can2lcm")
+        frames, problems = canlog.frames_of(a.capture, "can2lcm")
         if not frames:
             raise SystemExit(f"can2lcm: no frame could be read from '{a.capture}'" +
                              (f" ({problems[0]})" if problems else ""))
@@ -267,10 +248,20 @@ def main():
     if problems:
         print(f"can2lcm: '{a.capture}' is damaged {problems[0]}: the frames that could be read were converted",
               file=sys.stderr)
-        return 2
+        return exits.BAD_INPUT
     return rc
 
 
-if __name__ == "__main__":
-    from tandem_tools import cli
-    cli.run(main)
+
+def add_parser(sub):
+    p = cli.add_parser(sub, "can2lcm", __doc__)
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--bus", metavar="URL", help=f"a live bus: {canbus.URLS}")
+    src.add_argument("--capture", metavar="FILE", help="a capture file instead of a bus")
+    p.add_argument("--log", metavar="FILE", help="write an LCM log (else publish live on LCM)")
+    p.add_argument("--lcm-url", metavar="URL", help="publish here (without --log; default: LCM's own)")
+    p.add_argument("--duration", type=float, metavar="S", help="live: stop after this many seconds")
+    p.add_argument("--params", metavar="FILE", help="a parameter file for model.enc_m_per_count "
+                   "(default: params.csv's)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run)

@@ -1,32 +1,28 @@
-#!/usr/bin/env python3
-"""./tandem compare [SCENARIO ...] [--laws L,L,...] [--set K=V ...] [--jobs N] [--no-cost]
-                  [--plot DIR] [--json FILE] [--keep DIR]
+"""Every cooperative law side by side on one testbed (Table 3.1 measured).
 
-Table 3.1 of the thesis measured: every cooperative law (ctl.law: elastic,
-rigid, virtual-target, leader-follower, leader-follower-kim,
-leader-follower-traj; docs/laws.md) runs each scenario (default: transport,
-disturbed-transport, step-force, insert) on the same testbed with the same
-seed, in the fixed-point build. One table per scenario: tracking error (max,
-RMS, against the target the HIL commanded), the internal force's deviation
-from the set squeeze (max, RMS; (F_1 - F_2)/2 from the plant's truth after
-the scenario acts), residual vibration, settling, compliance against the
-designed value, contact force, peak current, the lowest pad force, and what
-became of the run (passed the thesis's tolerances, failed them, refused up
-front, lost the grasp). Then the cost of each law: the model values it needs
-from calibration and its instructions per control cycle on the emulated
-Cortex-M4 (from its first scenario's run; --no-cost skips this, about 15 s
-per law). --set applies to every run (another testbed, other gains).
---plot DIR draws, per scenario, the payload error and the internal force of
-every law over time. Exit 0 when every run ran (whatever its verdict), 2 for
-bad input, 3 when a run broke.
+Table 3.1 of the thesis measured: every cooperative law side by side on one
+testbed, one bus, one firmware, the same seeds.
+
+Every cooperative law (ctl.law: elastic, rigid, virtual-target,
+leader-follower, leader-follower-kim, leader-follower-traj; docs/laws.md)
+runs each scenario (default: transport, disturbed-transport, step-force,
+insert) in the fixed-point build. One table per scenario: tracking error
+(max, RMS, against the target the HIL commanded), the internal force's
+deviation from the set squeeze (max, RMS; (F_1 - F_2)/2 from the plant's
+truth after the scenario acts), residual vibration, settling, compliance
+against the designed value, contact force, peak current, the lowest pad
+force, and what became of the run (passed the thesis's tolerances, failed
+them, refused up front, lost the grasp). Then the cost of each law: the model
+values it needs from calibration and its instructions per control cycle on
+the emulated Cortex-M4 (from its first scenario's run; --no-cost skips this,
+about 15 s per law). --set applies to every run (another testbed, other
+gains). Exit 0 when every run ran (whatever its verdict), 2 for bad input,
+3 when a run broke.
 """
-import argparse
-import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tandem_tools import compare  # noqa: E402
+from tandem_tools import cli, compare, exits
 
 # (row key, header, scale, format); a column shows only where some row has it
 COLUMNS = [
@@ -123,46 +119,28 @@ def plot(res, out_dir):
     return written
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="./tandem compare", description=__doc__.split("\n\n")[1],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scenarios", nargs="*", default=compare.SCENARIO_SET, metavar="SCENARIO")
-    ap.add_argument("--laws", default=",".join(compare.LAW_NAMES), help="comma-separated (default: all six)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="for every run")
-    ap.add_argument("--jobs", type=int, default=2, help="runs at once (default 2)")
-    ap.add_argument("--no-cost", action="store_true", help="skip the Cortex-M4 instruction counts")
-    ap.add_argument("--plot", metavar="DIR")
-    ap.add_argument("--json", metavar="FILE")
-    ap.add_argument("--keep", metavar="DIR", help="keep the runs' logs and reports here")
-    a = ap.parse_args(argv)
+def run(a):
     laws = [l.strip() for l in a.laws.split(",") if l.strip()]
     bad = [l for l in laws if l not in compare.LAW_NAMES]
     if bad or not laws:
-        print(f"compare: unknown law {', '.join(bad) or '(none given)'}; the laws: {', '.join(compare.LAW_NAMES)}",
-              file=sys.stderr)
-        return 2
+        raise SystemExit(f"compare: unknown law {', '.join(bad) or '(none given)'}; the laws: "
+                         f"{', '.join(compare.LAW_NAMES)}")
     for s in a.scenarios:
         if not (compare.SCENARIOS / f"{s}.scn").exists():
-            print(f"compare: no scenario '{s}' in hil/scenarios", file=sys.stderr)
-            return 2
+            raise SystemExit(f"compare: no scenario '{s}' in hil/scenarios")
     for s in a.set:
         if "=" not in s or s.startswith("ctl.law="):
-            print(f"compare: --set {s}: needs KEY=VALUE, and the law is what compare varies", file=sys.stderr)
-            return 2
-
+            raise SystemExit(f"compare: --set {s}: needs KEY=VALUE, and the law is what compare varies")
+    if a.jobs < 1:
+        raise SystemExit(f"compare: --jobs takes 1 or more, not {a.jobs}")
     for what, path in (("--plot", a.plot), ("--keep", a.keep)):
         if path:
             try:
                 Path(path).mkdir(parents=True, exist_ok=True)
             except OSError as e:
-                print(f"compare: {what} {path}: cannot make that folder ({e.strerror})", file=sys.stderr)
-                return 2
-    if a.json:
-        try:
-            Path(a.json).open("a").close()
-        except OSError as e:
-            print(f"compare: --json {a.json}: cannot write ({e.strerror})", file=sys.stderr)
-            return 2
+                raise SystemExit(f"compare: {what} {path}: cannot make that folder ({e.strerror})")
+    cli.writable(a.json, "--json")
+    out = cli.text_out(a.json)
 
     def progress(n, total, row):
         print(f"  [{n}/{total}] {row['scenario']} {row['law']}: {row['outcome']}", file=sys.stderr, flush=True)
@@ -170,25 +148,34 @@ def main(argv=None):
     print(f"compare: {len(a.scenarios)} scenarios x {len(laws)} laws, fixed-point build", file=sys.stderr)
     res = compare.compare(a.scenarios, laws, a.set, jobs=a.jobs, with_cost=not a.no_cost, workdir=a.keep,
                           progress=progress)
-    bad_input = [r for r in res["rows"] if r["rc"] == 2]
+    bad_input = [r for r in res["rows"] if r["rc"] == exits.BAD_INPUT]
     if bad_input:
-        print(f"compare: {bad_input[0]['reason']}", file=sys.stderr)
-        return 2
+        raise SystemExit(f"compare: {bad_input[0]['reason']}")
     for r in res["rows"]:
         derived(r)
     for s in a.scenarios:
-        print(table(res["rows"], s))
-        print()
+        print(table(res["rows"], s), file=out)
+        print(file=out)
     if not a.no_cost:
-        print(cost_table(res))
-    print(f"tuning: {res['tuning']}")
+        print(cost_table(res), file=out)
+    print(f"tuning: {res['tuning']}", file=out)
     if a.plot:
         for p in plot(res, a.plot):
-            print(f"plot: {p}")
+            print(f"plot: {p}", file=out)
     if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=1))
-    return 3 if any(r["rc"] == 3 for r in res["rows"]) else 0
+        cli.write_json(a.json, res, "compare")
+    return exits.BROKE if any(r["rc"] == exits.BROKE for r in res["rows"]) else exits.OK
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def add_parser(sub):
+    p = cli.add_parser(sub, "compare", __doc__)
+    p.add_argument("scenarios", nargs="*", default=compare.SCENARIO_SET, metavar="SCENARIO",
+                   help=f"(default: {' '.join(compare.SCENARIO_SET)})")
+    p.add_argument("--laws", default=",".join(compare.LAW_NAMES), help="comma-separated (default: all six)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="for every run")
+    p.add_argument("--jobs", type=int, default=2, help="runs at once (default 2)")
+    p.add_argument("--no-cost", action="store_true", help="skip the Cortex-M4 instruction counts")
+    p.add_argument("--plot", metavar="DIR", help="per scenario, every law's payload error and internal force")
+    cli.add_json(p, "every run's figures and each law's cost")
+    p.add_argument("--keep", metavar="DIR", help="keep the runs' logs and reports here")
+    p.set_defaults(func=run)

@@ -1,9 +1,7 @@
-#!/usr/bin/env python3
-"""The controller core on an emulated Cortex-M4 (QEMU's mps2-an386), on the
-inputs a HIL run recorded, against the host build of the same numeric type.
+"""The core on an emulated Cortex-M4 on a run's inputs, against the host.
 
-  ./tandem target-replay LOG.lcm [--numeric fixed|float] [--json FILE] [--cpi C]
-                   [--mhz F] [--tolerance-pct P] [--keep DIR] [--no-build]
+The controller core on an emulated Cortex-M4 (QEMU's mps2-an386), on the
+inputs a HIL run recorded, against the host build of the same numeric type.
 
 The run's controller inputs (its TANDEM_CAN frames to the controller and its
 TANDEM_PARAMS) become one stream (`tandem_hil replay LOG --export`); the same
@@ -22,9 +20,7 @@ The image is built first (./tandem build --target an386 --numeric N) unless
 --no-build. Exit 0: outputs agree; 1: they do not; 2: bad input or a missing
 build.
 """
-import argparse
 import json
-import os
 import shutil
 import struct
 import subprocess
@@ -32,15 +28,17 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
+from tandem_tools import cli, exits, paths
+
 PERIOD_US = 1000.0  # the control period (docs/protocol.md)
 QEMU_TIMEOUT_S = 600
 
 
-def fail(msg, code=2):
-    print(f"target_replay: {msg}", file=sys.stderr)
+def fail(msg, code=exits.BAD_INPUT):
+    """the end of a replay that cannot go on: bad input (2, one line) or a failed step (1)"""
+    if code == exits.BAD_INPUT:
+        raise SystemExit(f"target-replay: {msg}")
+    print(f"target-replay: {msg}", file=sys.stderr)
     sys.exit(code)
 
 
@@ -92,9 +90,9 @@ def run(cmd, what, cwd=None, timeout=300):
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout)
     except subprocess.TimeoutExpired:
-        fail(f"{what} did not finish in {timeout} s", 1)
+        fail(f"{what} did not finish in {timeout} s", exits.FAILED)
     if p.returncode != 0:
-        fail(f"{what} failed (rc {p.returncode}): {(p.stdout + p.stderr).strip()}", 2 if p.returncode == 2 else 1)
+        fail(f"{what} failed (rc {p.returncode}): {(p.stdout + p.stderr).strip()}", exits.BAD_INPUT if p.returncode == exits.BAD_INPUT else exits.FAILED)
     return p
 
 
@@ -106,29 +104,19 @@ def summary(vals):
             "max": vals[-1]}
 
 
-def main():
-    ap = argparse.ArgumentParser(prog="./tandem target-replay", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("log", help="a HIL run's LCM log (tandem_hil run ... --log FILE)")
-    ap.add_argument("--numeric", choices=["fixed", "float"], default="fixed")
-    ap.add_argument("--json", help="write the figures here")
-    ap.add_argument("--cpi", type=float, default=1.5, help="cycles per instruction assumed for the time (1.5)")
-    ap.add_argument("--mhz", type=float, default=170.0, help="the board's core clock (170 MHz, STM32G474)")
-    ap.add_argument("--tolerance-pct", type=float, default=0.5,
-                    help="float build: largest current difference, %% of the current limit (0.5)")
-    ap.add_argument("--keep", help="keep the stream and the outputs in this folder")
-    ap.add_argument("--no-build", action="store_true", help="use the image as it is (default: build it first)")
-    a = ap.parse_args()
+def replay(a):
     if not Path(a.log).is_file():
         fail(f"no log at '{a.log}'")
     if a.cpi <= 0 or a.mhz <= 0 or a.tolerance_pct < 0:
         fail("--cpi and --mhz must be positive, --tolerance-pct not negative")
+    cli.writable(a.json, "--json")
+    out = cli.text_out(a.json)
     if not a.no_build:
-        print(f"target_replay: building the an386 image ({a.numeric}) ...", file=sys.stderr)
-        run([str(ROOT / "tandem"), "build", "--target", "an386", "--numeric", a.numeric], "building the image",
+        print(f"target-replay: building the an386 image ({a.numeric}) ...", file=sys.stderr)
+        run([str(paths.TANDEM), "build", "--target", "an386", "--numeric", a.numeric], "building the image",
             timeout=900)
-    image = ROOT / f"build-an386-{a.numeric}" / "tandem_fw_an386.elf"
-    host = BUILD / "firmware" / f"tandem_fw_replay_{a.numeric}"
+    image = paths.target_build("an386", a.numeric) / "tandem_fw_an386.elf"
+    host = paths.BUILD / "firmware" / f"tandem_fw_replay_{a.numeric}"
     for p, how in ((image, f"./tandem build --target an386 --numeric {a.numeric}"), (host, "./tandem build")):
         if not p.is_file():
             fail(f"{p} is missing: {how} builds it")
@@ -140,11 +128,11 @@ def main():
     work.mkdir(parents=True, exist_ok=True)
     try:
         stream = work / "replay.in"
-        export = [str(BUILD / "hil" / "tandem_hil"), "replay", a.log, "--export", str(stream)]
+        export = [str(paths.HIL), "replay", a.log, "--export", str(stream)]
         run(export + (["--export-applied"] if a.numeric == "float" else []), "exporting the log's inputs")
-        print(f"target_replay: replaying {a.log} ({a.numeric}) on the host ...", file=sys.stderr)
+        print(f"target-replay: replaying {a.log} ({a.numeric}) on the host ...", file=sys.stderr)
         run([str(host), str(stream), str(work / "host.frames")], "the host replay")
-        print("target_replay: ... and on the emulated Cortex-M4 (qemu mps2-an386)", file=sys.stderr)
+        print("target-replay: ... and on the emulated Cortex-M4 (qemu mps2-an386)", file=sys.stderr)
         run([qemu, "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
              "-semihosting-config", "enable=on,target=native", "-icount", "shift=0", "-kernel", str(image)],
             "the emulated board's replay", cwd=work, timeout=QEMU_TIMEOUT_S)
@@ -160,7 +148,7 @@ def main():
     res["identical_cycles"] = sum(same)
     res["first_difference"] = next((k for k, s in enumerate(same) if not s), None)
     import cantools
-    db = cantools.database.load_file(str(DBC))
+    db = cantools.database.load_file(str(paths.DBC))
     diffs = [max(abs(x[0] - y[0]), abs(x[1] - y[1])) for x, y in zip(currents(mine, db), currents(theirs, db))
              if x and y]
     res["max_current_diff_a"] = max(diffs, default=0.0)
@@ -190,22 +178,33 @@ def main():
                    f"({res['max_current_diff_pct']:.3f} % of {limit:g} A; tolerance {a.tolerance_pct} %)")
     res["ok"] = ok
     print(f"target replay of {a.log}, {a.numeric} build, Cortex-M4 (qemu) against the host: "
-          f"{'AGREE' if ok else 'DIFFER'}: {verdict}")
+          f"{'AGREE' if ok else 'DIFFER'}: {verdict}", file=out)
     c = res["control"]
     print(f"  instructions per cycle (input frames, the step among them): mean {c['mean']:.0f}, p99 {c['p99']:.0f}, "
           f"max {c['max']:.0f} -> {res['control_mean_us']:.1f} us mean, {res['control_max_us']:.1f} us max "
           f"({100 * res['control_max_us'] / PERIOD_US:.1f} % of the {PERIOD_US:.0f} us period) "
-          f"at {a.mhz:g} MHz, CPI {a.cpi:g} assumed")
+          f"at {a.mhz:g} MHz, CPI {a.cpi:g} assumed", file=out)
     if sliced:
         k = res["checking"]
         print(f"  cycles with a slice of a move's grasp check: {k['n']}, max {k['max']:.0f} instructions -> "
-              f"{k['max'] * us:.1f} us")
+              f"{k['max'] * us:.1f} us", file=out)
     print(f"  the busiest cycle: {res['cycle_max']:.0f} instructions -> {res['cycle_max_us']:.1f} us "
-          f"({100 * res['cycle_max_us'] / PERIOD_US:.1f} % of the period)")
+          f"({100 * res['cycle_max_us'] / PERIOD_US:.1f} % of the period)", file=out)
     if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=2) + "\n")
+        cli.write_json(a.json, res, "target-replay")
     return 0 if ok else 1
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+
+def add_parser(sub):
+    p = cli.add_parser(sub, "target-replay", __doc__)
+    p.add_argument("log", help="a HIL run's LCM log (./tandem hil run ... --log FILE)")
+    p.add_argument("--numeric", choices=["fixed", "float"], default="fixed")
+    cli.add_json(p, "the figures")
+    p.add_argument("--cpi", type=float, default=1.5, help="cycles per instruction assumed for the time (1.5)")
+    p.add_argument("--mhz", type=float, default=170.0, help="the board's core clock (170 MHz, STM32G474)")
+    p.add_argument("--tolerance-pct", type=float, default=0.5,
+                   help="float build: largest current difference, %% of the current limit (0.5)")
+    p.add_argument("--keep", metavar="DIR", help="keep the stream and the outputs in this folder")
+    p.add_argument("--no-build", action="store_true", help="use the image as it is (default: build it first)")
+    p.set_defaults(func=replay)

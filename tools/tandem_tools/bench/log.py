@@ -1,13 +1,8 @@
-#!/usr/bin/env python3
 """`./tandem log info` on a 1 GiB log, side by side with a plain loop over
 lcm.EventLog (lcm's own reader, in C) that counts the events per channel,
 the least any summary of a log must do. The log is a transport run's, repeated
 with its times shifted so that it reads as one long run.
-
-  python tools/bench_log.py [--gib X] [--repeats N]    (also part of ./tandem bench)
 """
-import argparse
-import os
 import statistics
 import subprocess
 import sys
@@ -17,17 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-sys.path.insert(0, str(ROOT / "tools"))
-from tandem_tools import lcmfile  # noqa: E402
+from tandem_tools import lcmfile, paths
 
 
 def make_log(path, target_bytes):
     """a log of about target_bytes: one transport run, copied with its times (and event numbers) moved on"""
     with tempfile.TemporaryDirectory() as d:
         one = Path(d) / "one.lcm"
-        subprocess.run([str(BUILD / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / "transport.scn"),
+        subprocess.run([str(paths.HIL), "run", str(paths.SCENARIOS / "transport.scn"),
                         "--quiet", "--log", str(one)], check=True, capture_output=True)
         log = lcmfile.read(one)
         blob = np.frombuffer(one.read_bytes(), dtype=np.uint8)
@@ -65,7 +57,7 @@ def figures(repeats=3, gib=1.0):
         big = Path(d) / "big.lcm"
         events = make_log(big, int(gib * (1 << 30)))
         size = big.stat().st_size
-        info_cmd = [sys.executable, str(ROOT / "tools" / "log_tool.py"), "info", str(big), "--json"]
+        info_cmd = [sys.executable, "-m", "tandem_tools", "log", "info", str(big), "--json", "-"]
         t_info, t_plain = [], []
         for _ in range(repeats):  # interleaved; the file is in the page cache for both after the first read
             subprocess.run(["cat", str(big)], stdout=subprocess.DEVNULL, check=True)
@@ -81,21 +73,9 @@ def table(f):
     return [
         f"| reading a {f['bytes'] / (1 << 30):.2f} GiB log ({f['events']} events) | wall clock | events per second |",
         "|---|---|---|",
-        f"| `./tandem log info LOG --json` (the whole summary, Python start included) | {f['info_s']:.2f} s | "
+        f"| `./tandem log info LOG --json -` (the whole summary, Python start included) | {f['info_s']:.2f} s | "
         f"{f['events'] / f['info_s'] / 1e6:.1f} M |",
         f"| a plain loop over `lcm.EventLog` counting the events per channel | {f['plain_s']:.2f} s | "
         f"{f['events'] / f['plain_s'] / 1e6:.1f} M |",
         f"| ratio (plain loop / `log info`) | {f['plain_s'] / f['info_s']:.1f}x | |",
     ]
-
-
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--gib", type=float, default=1.0)
-    ap.add_argument("--repeats", type=int, default=3)
-    a = ap.parse_args()
-    print("\n".join(table(figures(a.repeats, a.gib))))
-
-
-if __name__ == "__main__":
-    main()

@@ -1,76 +1,29 @@
-#!/usr/bin/env python3
-"""Tandem benchmarks: prints the figures (and, with --write, puts them into
-BENCHMARKS.md). Each comparison is measured side by side in one run,
-interleaved, median of several repeats; instruction counts come from callgrind
-and do not depend on the machine's load.
+"""Benchmarks: print the figures, or put them into BENCHMARKS.md.
 
-  ./tandem bench [--repeats N] [--write]
+Benchmarks: prints the figures (and, with --write, puts them into
+BENCHMARKS.md).
+
+Each comparison is measured side by side in one run, interleaved, median of
+several repeats; instruction counts come from callgrind and QEMU's -icount and
+do not depend on the machine's load. Takes tens of minutes.
 """
-import argparse
 import json
 import os
 import platform
-import re
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
+from tandem_tools import cli, paths
 
 
-def step_ns(numeric, n=200000):
-    exe = "bench_narm" if numeric == "narm" else f"bench_step_{numeric}"
-    out = subprocess.run([str(BUILD / "tests" / exe), str(n)], capture_output=True, text=True, check=True).stdout
-    return float(re.search(r"([\d.]+) ns/step", out).group(1))
-
-
-def callgrind_instr(numeric, n):
-    exe = "bench_narm" if numeric == "narm" else f"bench_step_{numeric}"
-    with tempfile.TemporaryDirectory() as d:
-        outf = Path(d) / "cg.out"
-        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={outf}",
-                        str(BUILD / "tests" / exe), str(n)],
-                       capture_output=True, text=True, check=True)
-        for line in outf.read_text().splitlines():
-            if line.startswith("summary:") or line.startswith("totals:"):
-                return int(line.split()[1])
-    raise RuntimeError("no callgrind summary")
-
-
-def hil_report(bus, scenario="transport"):
-    with tempfile.TemporaryDirectory() as d:
-        rep = Path(d) / "r.json"
-        subprocess.run([str(BUILD / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / f"{scenario}.scn"),
-                        "--bus", bus, "--quiet", "--report", str(rep)], capture_output=True, text=True, check=True)
-        return rep.read_text()
-
-
-def hil_rate(bus, scenario="transport"):
-    r = json.loads(hil_report(bus, scenario))
-    return r["cycles"] / r["wall_s"], r["sim_s"] / r["wall_s"]
-
-
-def sweep_rate(workers, draws=8):
-    """runs per wall-second of the envelope spec (every scenario on `draws`
-    drawn testbeds) on a local Dask cluster of `workers` processes"""
-    sys.path.insert(0, str(ROOT / "tools"))
-    from tandem_tools import sweep
-    spec = sweep.load_spec(ROOT / "examples" / "sweep" / "envelope.toml")
-    spec["draws"] = draws
-    t0 = time.monotonic()
-    rows = sweep.run_spec(spec, workers=workers)
-    return len(rows) / (time.monotonic() - t0), len(rows)
-
-
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--write", action="store_true", help="write the results into BENCHMARKS.md")
-    a = ap.parse_args()
+def run(a):
+    if a.repeats < 1:
+        raise SystemExit(f"bench: --repeats takes 1 or more, not {a.repeats}")
+    from tandem_tools.bench import calibration as bench_calibration
+    from tandem_tools.bench import laws as bench_laws
+    from tandem_tools.bench import log as bench_log
+    from tandem_tools.bench import target as bench_target
+    from tandem_tools.bench.core import callgrind_instr, hil_rate, hil_report, step_ns, sweep_rate
 
     print(f"controller step, float vs fixed ({a.repeats} interleaved repeats of 200000 steps)...", flush=True)
     ns = {"float": [], "fixed": [], "narm": []}
@@ -103,19 +56,15 @@ def main():
 
     print(f"calibration, Ceres vs scipy least_squares on a 60 s identify log ({a.repeats} interleaved repeats)...",
           flush=True)
-    import bench_calibration
-    cal = bench_calibration.figures(BUILD, a.repeats)
+    cal = bench_calibration.figures(paths.BUILD, a.repeats)
 
     print(f"log info on a 1 GiB log vs a plain lcm.EventLog loop ({a.repeats} interleaved repeats)...", flush=True)
-    import bench_log
     lg = bench_log.figures(a.repeats)
 
     print("target images and the core on the emulated Cortex-M4 (QEMU -icount)...", flush=True)
-    import bench_target
     tgt = bench_target.figures()
 
     print("the cost of each cooperative law on the emulated Cortex-M4 ...", flush=True)
-    import bench_laws
     laws = bench_laws.figures()
 
     lines = [
@@ -154,11 +103,15 @@ def main():
     print()
     print(text)
     if a.write:
-        path = ROOT / "BENCHMARKS.md"
+        path = paths.ROOT / "BENCHMARKS.md"
         head = path.read_text().split("<!-- results -->")[0] if path.exists() else ""
         path.write_text(head + "<!-- results -->\n" + text + "\n")
         print(f"\nwritten to {path}")
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+
+def add_parser(sub):
+    p = cli.add_parser(sub, "bench", __doc__)
+    p.add_argument("--repeats", type=int, default=5, help="interleaved repeats of each comparison (5)")
+    p.add_argument("--write", action="store_true", help="write the results into BENCHMARKS.md")
+    p.set_defaults(func=run)

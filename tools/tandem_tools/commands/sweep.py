@@ -1,23 +1,20 @@
-#!/usr/bin/env python3
-"""./tandem sweep SPEC [--scheduler ADDRESS] [--workers N] [--out FILE.csv|FILE.parquet]
-                  [--plot DIR] [--json]
+"""Many runs on Dask over parameter sets, seeds, builds: one table.
 
-Runs every scenario run a sweep spec names (parameter sets, seeds, numeric
-builds) on Dask: a local cluster of N worker processes by default (N = the
-cores), or a running scheduler (`dask scheduler`, with `dask worker ADDRESS`
-on the machines that share this checkout). Prints a progress line, then the
-summary per scenario: passed, refused up front (with the reasons), failed
-(with the figure). The spec format is in tools/tandem_tools/sweep.py and the
-README. Exit 0 when no run failed or broke (refusals are answers, not
-failures), 1 otherwise, 2 for a bad spec.
+Many runs on Dask, one table: every scenario run a sweep spec names
+(parameter sets, seeds, numeric builds).
+
+On a local cluster of N worker processes by default (N = the cores), or a
+running scheduler (`dask scheduler`, with `dask worker ADDRESS` on the
+machines that share this checkout). Prints a progress line, then the summary
+per scenario: passed, refused up front (with the reasons), failed (with the
+figure). The spec format is in tools/tandem_tools/sweep.py and the README.
+Exit 0 when no run failed or broke (refusals are answers, not failures), 1
+otherwise, 2 for a bad spec.
 """
-import argparse
-import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tandem_tools import sweep  # noqa: E402
+from tandem_tools import cli, exits, sweep
 
 
 def progress(done, total, elapsed):
@@ -90,47 +87,47 @@ def plot(rows, out):
         plt.close(f)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("spec")
-    ap.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
-    ap.add_argument("--workers", type=int, default=0, help="local cluster size (default: the cores)")
-    ap.add_argument("--out", default="sweep.csv", help="the table: .csv or .parquet (default sweep.csv)")
-    ap.add_argument("--plot", metavar="DIR", help="PNGs of the figures over the parameters, one per scenario")
-    ap.add_argument("--json", action="store_true", help="print the summary as JSON")
-    a = ap.parse_args()
+def run(a):
     try:
         spec = sweep.load_spec(a.spec)
     except sweep.SpecError as e:
-        print(f"sweep: {e}", file=sys.stderr)
-        return 2
+        raise SystemExit(f"sweep: {e}")
     if not sweep.HIL.exists():
-        print(f"sweep: {sweep.HIL} is not built (./tandem setup)", file=sys.stderr)
-        return 2
+        raise SystemExit(f"sweep: {sweep.HIL} is not built (./tandem setup)")
     if not a.out.endswith((".csv", ".parquet")):
-        print("sweep: --out must end in .csv or .parquet", file=sys.stderr)
-        return 2
+        raise SystemExit("sweep: --out must end in .csv or .parquet")
+    if a.workers < 0:
+        raise SystemExit(f"sweep: --workers takes 0 (the cores) or more, not {a.workers}")
+    cli.writable(a.out, "--out")
+    cli.writable(a.json, "--json")
     n = len(sweep.runs(spec))
     where = a.scheduler or f"a local cluster of {a.workers or 'all the'} cores"
     print(f"sweep: {n} runs on {where}", file=sys.stderr)
     try:
         rows = sweep.run_spec(spec, a.scheduler, a.workers, progress)
     except OSError as e:
-        print(f"sweep: cannot reach the scheduler {a.scheduler}: {e}", file=sys.stderr)
-        return 2
+        raise SystemExit(f"sweep: cannot reach the scheduler {a.scheduler}: {e}")
     sweep.write_table(rows, a.out)
     s = sweep.summary(rows)
+    out = cli.text_out(a.json)
     if a.json:
-        print(json.dumps(s, indent=1))
-    else:
-        print(sweep.summary_text(s))
-        print(f"table: {a.out}")
+        cli.write_json(a.json, s, "sweep")
+    print(sweep.summary_text(s), file=out)
+    print(f"table: {a.out}", file=out)
     if a.plot:
         plot(rows, a.plot)
-        print(f"plots: {a.plot}/")
+        print(f"plots: {a.plot}/", file=out)
     bad = sum(c["failed"] + c["other"] for c in s.values())
-    return 1 if bad else 0
+    return exits.FAILED if bad else exits.OK
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def add_parser(sub):
+    p = cli.add_parser(sub, "sweep", __doc__)
+    p.add_argument("spec", metavar="SPEC", help="a sweep spec (TOML; examples/sweep/)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler (tcp://HOST:PORT)")
+    p.add_argument("--workers", type=int, default=0, help="local cluster size (default: the cores)")
+    p.add_argument("--out", default="sweep.csv", metavar="FILE", help="the table: .csv or .parquet "
+                   "(default sweep.csv)")
+    p.add_argument("--plot", metavar="DIR", help="PNGs of the figures over the parameters, one per scenario")
+    cli.add_json(p, "the summary per scenario")
+    p.set_defaults(func=run)

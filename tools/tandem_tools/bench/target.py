@@ -1,32 +1,24 @@
-#!/usr/bin/env python3
 """Target figures for BENCHMARKS.md: the images' sizes (./tandem build
 --target) and the control core's instructions per cycle on the emulated
-Cortex-M4 (tools/target_replay.py on a `transport` run of each numeric
-build). Instruction counts come from QEMU's -icount and do not depend on the
+Cortex-M4 (target-replay on a `transport` run of each numeric build). Instruction counts come from QEMU's -icount and do not depend on the
 machine's load; the time at 170 MHz rests on the CPI stated in the table.
-
-  bench_target.py          print the table
 """
 import json
-import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-sys.path.insert(0, str(ROOT / "tools"))
-import target_report  # noqa: E402
+from tandem_tools import image, paths
 
 IMAGES = [("g474", "float"), ("g474", "fixed"), ("m0plus", "fixed")]
 
 
 def build(board, numeric):
-    subprocess.run([str(ROOT / "tandem"), "build", "--target", board, "--numeric", numeric], check=True,
+    subprocess.run([str(paths.TANDEM), "build", "--target", board, "--numeric", numeric], check=True,
                    capture_output=True, text=True)
-    return ROOT / f"build-{board}-{numeric}"
+    return paths.target_build(board, numeric)
 
 
 def frame_bits(dlc):
@@ -35,18 +27,18 @@ def frame_bits(dlc):
     return 47 + 8 * dlc + (33 + 8 * dlc) // 4
 
 
-def flash_over_hub(image, d):
-    """one ./tandem flash of image onto a host bootloader on a hub: the tool's JSON"""
-    hub = subprocess.Popen([str(BUILD / "host" / "tandem_hub"), "--port", "0"], stdout=subprocess.PIPE, text=True)
+def flash_over_hub(img, d):
+    """one ./tandem flash of img onto a host bootloader on a hub: the tool's JSON"""
+    hub = subprocess.Popen([str(paths.HUB), "--port", "0"], stdout=subprocess.PIPE, text=True)
     port = hub.stdout.readline().strip().rsplit(":", 1)[1]
     bus = f"hub:127.0.0.1:{port}"
-    boot = subprocess.Popen([str(BUILD / "firmware" / "tandem_boot"), "--flash", str(Path(d) / "flash.bin"), "--bus",
-                             bus, "--app", str(BUILD / "firmware" / "tandem_fw_fixed"), "--bus", bus],
+    boot = subprocess.Popen([str(paths.BUILD / "firmware" / "tandem_boot"), "--flash", str(Path(d) / "flash.bin"), "--bus",
+                             bus, "--app", str(paths.BUILD / "firmware" / "tandem_fw_fixed"), "--bus", bus],
                             stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.3)
         out = Path(d) / "flash.json"
-        subprocess.run([sys.executable, str(ROOT / "tools" / "flash_tool.py"), str(image), "--bus", bus, "--json",
+        subprocess.run([sys.executable, "-m", "tandem_tools", "flash", str(img), "--bus", bus, "--json",
                         str(out), "--no-restore"], check=True, capture_output=True)
         return json.loads(out.read_text())
     finally:
@@ -57,18 +49,18 @@ def flash_over_hub(image, d):
 
 
 def figures():
-    sizes = {f"{b} {n}": target_report.report(build(b, n), b) for b, n in IMAGES}
-    g474 = ROOT / "build-g474-float"
-    sizes["g474 bootloader"] = target_report.report(g474, "g474", g474 / "tandem_boot_g474.elf", "boot_g474")
+    sizes = {f"{b} {n}": image.report(build(b, n), b) for b, n in IMAGES}
+    g474 = paths.target_build("g474", "float")
+    sizes["g474 bootloader"] = image.report(g474, "g474", g474 / "tandem_boot_g474.elf", "boot_g474")
     replay = {}
     with tempfile.TemporaryDirectory() as d:
         for numeric in ("fixed", "float"):
             build("an386", numeric)
             log, out = Path(d) / f"{numeric}.lcm", Path(d) / f"{numeric}.json"
-            subprocess.run([str(BUILD / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / "transport.scn"),
+            subprocess.run([str(paths.HIL), "run", str(paths.SCENARIOS / "transport.scn"),
                             "--numeric", numeric, "--bus", "inproc", "--quiet", "--log", str(log)], check=True,
                            capture_output=True)
-            subprocess.run([sys.executable, str(ROOT / "tools" / "target_replay.py"), str(log), "--no-build",
+            subprocess.run([sys.executable, "-m", "tandem_tools", "target-replay", str(log), "--no-build",
                             "--numeric", numeric, "--json", str(out)], check=True, capture_output=True)
             replay[numeric] = json.loads(out.read_text())
         fl = flash_over_hub(build("g474", "float") / "tandem_fw_g474.bin", d)
@@ -112,7 +104,7 @@ def table(f):
              f"{100 * fl['bytes_per_bus_second'] / fl['payload_limit']:.1f} % of the classic-CAN payload limit "
              f"({fl['payload_limit'] / 1024:.1f} KiB/s: 8 bytes per {frame_bits(8)} bits) |",
              f"| wall clock over the hub (loopback TCP, ISO-TP in Python) | {fl['rate_bytes_per_s'] / 1024:.1f} KiB/s |"]
-    vm = BUILD / "vmtest" / "flash_good.json"  # the VM suite's flash on vcan0 (tests/vm/guest_suite.sh)
+    vm = paths.BUILD / "vmtest" / "flash_good.json"  # the VM suite's flash on vcan0 (tests/vm/guest_suite.sh)
     if vm.exists():
         v = json.loads(vm.read_text())
         when = time.strftime("%Y-%m-%d", time.localtime(vm.stat().st_mtime))

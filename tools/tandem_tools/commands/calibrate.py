@@ -1,18 +1,19 @@
-#!/usr/bin/env python3
-"""./tandem calibrate LOG: fit the model.* parameters (springs, axes' masses and
-rail friction, payload mass) from a recording of the bus, on Ceres.
+"""Fit model.* (springs, axes, rail friction, payload) from a bus recording.
+
+Fit the model.* parameters (springs, axes' masses and rail friction,
+payload mass) from a recording of the bus, on Ceres.
 
 LOG is a Tandem LCM log (its TANDEM_CAN channel), a candump -l capture, or a
 python-can capture (.log, .asc, .blf: converted to candump text first). The
 plant's truth in a log is never read. Record an excitation with
 `./tandem hil run identify --log id.lcm` (or the same on a bench).
 
-  ./tandem calibrate id.lcm --out cal.csv       then: ./tandem hil run vibration --params cal.csv
-  ./tandem calibrate capture.asc --plot plots/ --json
+  calibrate id.lcm --out cal.csv       then: ./tandem hil run vibration --params cal.csv
+  calibrate capture.asc --plot plots/ --json cal.json
 
-Exit: 0 every parameter identified, 2 bad input, 3 some not identified (named, no value given).
+Exit: 0 every parameter identified, 1 some not identified (named, no value
+given), 2 bad input.
 """
-import argparse
 import json
 import os
 import subprocess
@@ -20,9 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
-EXE = BUILD / "calibration" / "tandem_calibrate"
+from tandem_tools import cli, exits, paths
 
 
 def to_candump(path, out):
@@ -85,36 +84,20 @@ def plot(series_csv, out_dir, result):
     return out / "calibration.png"
 
 
-def main():
-    ap = argparse.ArgumentParser(prog="./tandem calibrate", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("log", help="an LCM log, a candump -l capture or a python-can .log/.asc/.blf")
-    ap.add_argument("--out", help="write the identified model.* values as a parameter file (for --params)")
-    ap.add_argument("--plot", metavar="DIR", help="measured against model per channel, and the residuals (PNG)")
-    ap.add_argument("--json", action="store_true", help="print the result as JSON")
-    ap.add_argument("--init", metavar="FILE", help="nominal values (a parameter file; its rows win); the rest from "
-                    "the log's TANDEM_PARAMS, else params.csv's defaults")
-    ap.add_argument("--cutoff", type=float, metavar="HZ", help="the low-pass every term goes through (1-200 Hz, "
-                    "default 25)")
-    ap.add_argument("--max-rel-sigma", type=float, metavar="X", help="a parameter whose 1 sigma exceeds X of its "
-                    "value (or of the smallest magnitude of it that matters, the larger) is not given "
-                    "(1e-6 to 10, default 0.25)")
-    a = ap.parse_args()
+def run(a):
     log = Path(a.log)
     if not log.exists():
-        print(f"calibrate: no file '{log}'", file=sys.stderr)
-        return 2
-    if not EXE.exists():
-        print(f"calibrate: {EXE} is not built (./tandem setup)", file=sys.stderr)
-        return 2
+        raise SystemExit(f"calibrate: no file '{log}'")
+    if not paths.CALIBRATE.exists():
+        raise SystemExit(f"calibrate: {paths.CALIBRATE} is not built (./tandem setup)")
     if a.plot:  # a plot that cannot be written is said before the fit, not after --out is written
         try:
             Path(a.plot).mkdir(parents=True, exist_ok=True)
             if not os.access(a.plot, os.W_OK):
                 raise OSError(f"'{a.plot}' is not writable")
         except OSError as e:
-            print(f"calibrate: cannot write plots to '{a.plot}': {e}", file=sys.stderr)
-            return 2
+            raise SystemExit(f"calibrate: cannot write plots to '{a.plot}': {e}")
+    cli.writable(a.json, "--json")
     with tempfile.TemporaryDirectory() as d:
         src = log
         if log.suffix.lower() in (".asc", ".blf"):
@@ -122,15 +105,12 @@ def main():
             try:
                 n = to_candump(log, src)
             except ValueError as e:
-                print(f"calibrate: {e}", file=sys.stderr)
-                return 2
+                raise SystemExit(f"calibrate: {e}")
             if n == 0:
-                print(f"calibrate: '{log}' holds no CAN frames python-can can read", file=sys.stderr)
-                return 2
+                raise SystemExit(f"calibrate: '{log}' holds no CAN frames python-can can read")
             print(f"calibrate: {log.name}: {n} frames converted to candump text", file=sys.stderr)
-        cmd = [str(EXE), str(src)]
         res_json = Path(d) / "r.json"
-        cmd += ["--json", str(res_json)]
+        cmd = [str(paths.CALIBRATE), str(src), "--json", str(res_json)]
         for opt, v in (("--out", a.out), ("--init", a.init), ("--cutoff", a.cutoff), ("--max-rel-sigma", a.max_rel_sigma)):
             if v is not None:
                 cmd += [opt, str(v)]
@@ -141,14 +121,30 @@ def main():
         p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE if src != log else None, text=True)
         if p.stderr:
             print(p.stderr.replace(str(src), str(log)), end="", file=sys.stderr)
-        if p.returncode == 2 or not res_json.exists():
-            return p.returncode or 2
+        if p.returncode == exits.BAD_INPUT or not res_json.exists():
+            return p.returncode or exits.BAD_INPUT
         result = json.loads(res_json.read_text())
-        print(json.dumps(result, indent=1) if a.json else p.stdout, end="" if not a.json else "\n")
+        if a.json:
+            cli.write_json(a.json, result, "calibrate")
+        if a.json != "-":
+            print(p.stdout, end="")
         if a.plot:
             print(f"calibrate: plot {plot(series, a.plot, result)}", file=sys.stderr)
         return p.returncode
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def add_parser(sub):
+    p = cli.add_parser(sub, "calibrate", __doc__)
+    p.add_argument("log", help="an LCM log, a candump -l capture or a python-can .log/.asc/.blf")
+    p.add_argument("--out", metavar="FILE", help="write the identified model.* values as a parameter file "
+                   "(for --params)")
+    p.add_argument("--plot", metavar="DIR", help="measured against model per channel, and the residuals (PNG)")
+    cli.add_json(p, "the whole result (values, sigmas, correlations, residuals)")
+    p.add_argument("--init", metavar="FILE", help="nominal values (a parameter file; its rows win); the rest from "
+                   "the log's TANDEM_PARAMS, else params.csv's defaults")
+    p.add_argument("--cutoff", type=float, metavar="HZ", help="the low-pass every term goes through (1-200 Hz, "
+                   "default 25)")
+    p.add_argument("--max-rel-sigma", type=float, metavar="X", help="a parameter whose 1 sigma exceeds X of its "
+                   "value (or of the smallest magnitude of it that matters, the larger) is not given "
+                   "(1e-6 to 10, default 0.25)")
+    p.set_defaults(func=run)

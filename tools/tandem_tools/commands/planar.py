@@ -1,24 +1,27 @@
-#!/usr/bin/env python3
-"""Plots of the planar reproduction in the manner of the thesis's Figs 3.20-3.30.
+"""The thesis's planar two-arm simulation (Sim I-IV), with its plots.
 
-  planar_plot.py SIM CSV_DIR OUT_DIR
+The thesis's planar two-arm simulation (3.7): Sim I vibration, II
+transport, III disturbed transport, IV step force; figures against the
+designed error system, and plots in the manner of its Figs 3.20-3.30.
+
+  planar run sim1 --plot out/       the run, its figures, and the plots in out/
+  planar run sim2 --report r.json   the figures as JSON
 """
-import sys
+import subprocess
 from pathlib import Path
 
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from tandem_tools import cli, exits, paths
 
 DIRS = [("x", "m"), ("y", "m"), ("phi", "rad")]
 
 
 def load(path):
+    import numpy as np
     return np.genfromtxt(path, delimiter=",", names=True)
 
 
 def errors(d, out, title, fig):
+    plt = pyplot()
     f, ax = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
     for k, (n, u) in enumerate(DIRS):
         # Fig. 3.20 plots the arms' displacement from their targets, x_i - x_id
@@ -38,6 +41,7 @@ def errors(d, out, title, fig):
 
 
 def tracking(d, out, title, fig):
+    plt = pyplot()
     f, ax = plt.subplots(1, 3, figsize=(12, 3.5))
     for k, (n, u) in enumerate(DIRS):
         ax[k].plot(d["t"], d[f"{n}md"], label="target")
@@ -52,7 +56,9 @@ def tracking(d, out, title, fig):
     plt.close(f)
 
 
-def main(sim, src, dst):
+def plots(sim, src, dst):
+    """the PNGs of a run from its CSV files in src, into dst; their paths"""
+    plt = pyplot()
     src, dst = Path(src), Path(dst)
     dst.mkdir(parents=True, exist_ok=True)
     made = []
@@ -80,12 +86,42 @@ def main(sim, src, dst):
         f.savefig(dst / "sim4_step.png")
         plt.close(f)
         made.append("sim4_step.png")
-    for m in made:
-        print(f"plot: {dst / m}")
+    return [dst / m for m in made]
 
 
-if __name__ == "__main__":
-    if len(sys.argv) != 4:
-        print(__doc__)
-        sys.exit(2)
-    main(*sys.argv[1:])
+
+def pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+SIMS = ["sim1", "sim2", "sim3", "sim4"]
+
+
+def run(a):
+    cmd = [str(paths.PLANAR), "run", a.sim] + (["--report", a.report] if a.report else [])
+    if not a.plot:
+        return subprocess.call(cmd)
+    try:
+        Path(a.plot).mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SystemExit(f"planar: --plot {a.plot}: cannot make that folder ({e.strerror})")
+    rc = subprocess.call(cmd + ["--csv", a.plot])
+    if rc == exits.BAD_INPUT:
+        return rc
+    for png in plots(a.sim, a.plot, a.plot):
+        print(f"plot: {png}")
+    return rc
+
+
+def add_parser(sub):
+    p = cli.add_parser(sub, "planar", __doc__)
+    verbs = p.add_subparsers(dest="what", metavar="WHAT", required=True)
+    r = verbs.add_parser("run", help="one of the thesis's planar simulations, with its figures")
+    r.add_argument("sim", choices=SIMS, help="sim1 vibration, sim2 transport, sim3 disturbed transport, "
+                   "sim4 step force")
+    r.add_argument("--report", metavar="FILE", help="the figures as JSON")
+    r.add_argument("--plot", metavar="DIR", help="the plots (PNG) and the runs' CSV")
+    r.set_defaults(func=run)

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from tandem_tools import paths
 from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values
 
-ROOT = Path(__file__).resolve().parents[1]
 KEYS = ["model.W1", "model.k1", "model.c1", "model.viscous1", "model.coulomb1",
         "model.W2", "model.k2", "model.c2", "model.viscous2", "model.coulomb2", "model.M"]
 def design(reg, scale):
@@ -68,7 +68,7 @@ def figures(build, repeats=3):
 
 def measure(build, tmp, repeats):
     log, reg = tmp / "id60.lcm", tmp / "reg.csv"
-    subprocess.run([str(build / "hil" / "tandem_hil"), "run", str(ROOT / "hil" / "scenarios" / "identify.scn"),
+    subprocess.run([str(build / "hil" / "tandem_hil"), "run", str(paths.SCENARIOS / "identify.scn"),
                     "--bus", "inproc", "--set", "scenario.hold=60", *sets(TRUTH), *sets(NOMINAL), "--log", str(log),
                     "--quiet"], check=True, capture_output=True)
     ceres_fit, ceres_solve, scipy_s, scipy_trf_s, scipy_fd_s, j = [], [], [], [], [], None
@@ -116,9 +116,3 @@ def table(f):
         f"| largest error against the truth (11 parameters) | {100 * f['ceres_err']:.2f} % | "
         f"{100 * f['scipy_err']:.2f} % | largest difference {100 * f['ceres_vs_scipy']:.3f} % |",
     ]
-
-
-if __name__ == "__main__":
-    import os
-    fig = figures(Path(os.environ.get("TANDEM_BUILD", ROOT / "build")))
-    print("\n".join(table(fig)))

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The size report of a target image (./tandem build --target BOARD): flash,
 RAM, and a stack bound from GCC's call graph (-fcallgraph-info=su): the
 deepest chain of frames from main, plus the deepest of the interrupt
@@ -7,16 +6,12 @@ they do not nest on each other), plus the stacked exception frames. An
 indirect call (the node's send hook) is counted as the largest frame of any
 function it could be. Every image of the build: the node, and on the g474
 its bootloader, each against its own linker script.
-
-  target_report.py BUILD_DIR BOARD [--json]
 """
-import json
 import re
 import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from tandem_tools import paths
 # what runs: the thread (main) and the handlers that can interrupt it (the
 # node's tick and CAN interrupt share one priority: one of them at a time)
 ROOTS = {"thread": ["main"], "interrupts": ["SysTick_Handler", "FDCAN1_IT0_IRQHandler"]}
@@ -52,7 +47,7 @@ def deepest(fn, frames, edges, seen=()):
 
 def memory(board):
     """{FLASH: bytes, RAM: bytes} from the board's linker script (the one place they are given)"""
-    text = (ROOT / "firmware" / "ports" / "cortexm" / f"{board}.ld").read_text()
+    text = (paths.ROOT / "firmware" / "ports" / "cortexm" / f"{board}.ld").read_text()
     unit = {"": 1, "K": 1024, "M": 1024 * 1024}
     return {m.group(1): int(m.group(2)) * unit[m.group(3)]
             for m in re.finditer(r"^\s*(\w+)\s*\([rwx]+\)\s*:.*LENGTH\s*=\s*(\d+)([KM]?)", text, re.M)}
@@ -84,26 +79,14 @@ def report(build, board, elf=None, ld=None):
             "ram_left_for_stack": mem["RAM"] - ram}
 
 
-def main():
-    if len(sys.argv) < 3:
-        print(__doc__, file=sys.stderr)
-        return 2
-    reps = [report(sys.argv[1], sys.argv[2], elf, ld) for elf, ld in images(sys.argv[1], sys.argv[2])]
-    if "--json" in sys.argv:
-        print(json.dumps(reps, indent=1))
-        return 0
-    return max(show(r) for r in reps)
-
-
-def show(r):
-    print(f"{r['elf']}")
-    print(f"  flash  {r['flash_bytes']:7d} of {r['flash_total']} bytes ({100 * r['flash_bytes'] / r['flash_total']:.1f} %)")
-    print(f"  RAM    {r['ram_bytes']:7d} of {r['ram_total']} bytes (.data, .bss, .noinit; {r['ram_left_for_stack']} left)")
+def show(r, out):
+    """the report as lines; False where the stack bound does not fit the RAM left"""
+    print(f"{r['elf']}", file=out)
+    print(f"  flash  {r['flash_bytes']:7d} of {r['flash_total']} bytes "
+          f"({100 * r['flash_bytes'] / r['flash_total']:.1f} %)", file=out)
+    print(f"  RAM    {r['ram_bytes']:7d} of {r['ram_total']} bytes (.data, .bss, .noinit; "
+          f"{r['ram_left_for_stack']} left)", file=out)
     isr = " or ".join(f"{k} {v}" for k, v in r["stack_isr_bytes"].items()) or "nothing"
     print(f"  stack  {r['stack_bound_bytes']:7d} bytes at most (main {r['stack_thread_bytes']}, nested on it: {isr}; "
-          f"from -fcallgraph-info)")
-    return 0 if r["stack_bound_bytes"] < r["ram_left_for_stack"] else 1
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+          f"from -fcallgraph-info)", file=out)
+    return r["stack_bound_bytes"] < r["ram_left_for_stack"]

@@ -1,33 +1,8 @@
-#!/usr/bin/env python3
-"""./tandem log: what is in a Tandem LCM log (a HIL run's --log, or a bench's).
+"""What a Tandem LCM log holds: channels, tables, CSV, pictures, MCAP.
 
-  ./tandem log info LOG [--json]
-        channels, their types (the project's, told by fingerprint; others
-        named unknown), counts, rates, first and last time, gaps, sizes; the
-        run's parameters and events; damage, with its offset
-  ./tandem log show LOG CHANNEL [--fields a,b] [--from T] [--to T] [--limit N]
-        the channel's messages as a table (T in seconds of the log's time)
-  ./tandem log csv LOG CHANNEL [-o FILE] [--fields a,b] [--from T] [--to T]
-        the same as CSV, a header row with the units (to stdout without -o)
-  ./tandem log plot LOG [--out DIR]
-        the picture of the run (DIR/LOG-name.png, default beside the log):
-        payload and target, tracking error, forces and the squeeze, pad
-        normal forces against friction's need, currents against the limit,
-        the controller's modes as bands
-  ./tandem log spy [--lcm-url URL]
-        lcm-spy (a window) with the project's types, so it decodes Tandem's
-        channels live (a run's --lcm-url, can2lcm); the Java types are built
-        on first use, and a JDK installed where none is
-  ./tandem log spy LOG
-        headless: every event of LOG decoded through lcm-spy's own type
-        database, counted per channel (exit 1 if any did not decode)
-  ./tandem log watch [--lcm-url URL] [--duration S] [--quiet-exit S] [--json-out F]
-        live LCM once a second: per channel the messages and their rate, the
-        latest values that say where the run is; every event as it comes
-  ./tandem log mcap LOG [-o FILE]
-        every channel as MCAP (JSON messages, a JSON Schema per type with the
-        units as descriptions), which Foxglove and PlotJuggler open; the log's
-        time as the messages' time (default LOG with .mcap)
+What is in a Tandem LCM log (a HIL run's --log, a bench's can2lcm), or on
+LCM live: its channels, a channel as a table or CSV, the run's picture, MCAP,
+lcm-spy's decoding.
 
 A damaged log is read as far as it can be: each damaged place is named with
 its byte offset, and reading resumes at the next event. Exit: 0 done (info
@@ -35,17 +10,14 @@ also on a damaged log: the damage is what it reports); 2 bad input, a log
 with nothing readable, or (show, csv, plot, mcap) a damaged one: what could
 be read is given, then the damage in one line.
 """
-import argparse
 import csv
 import io
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tandem_tools import lcmfile  # noqa: E402
+from tandem_tools import cli, lcmfile, paths
 
 US = 1e-6
 
@@ -68,7 +40,7 @@ def decoded(log):
 
 def scan(path):
     """the header scan of build/host/tandem_lcm_scan (one pass in C++, nothing decoded), as a dict"""
-    exe = Path(os.environ.get("TANDEM_BUILD", lcmfile.ROOT / "build")) / "host" / "tandem_lcm_scan"
+    exe = paths.BUILD / "host" / "tandem_lcm_scan"
     if not exe.exists():
         raise SystemExit(f"log: {exe} is not built (./tandem build)")
     p = subprocess.run([str(exe), path, "--keep", "TANDEM_PARAMS", "--keep", "TANDEM_EVENT"], capture_output=True,
@@ -217,101 +189,99 @@ def spy(a):
     return 2 if sc["damage"] else rc
 
 
-def main():
-    ap = argparse.ArgumentParser(prog="./tandem log", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("what", choices=["info", "show", "csv", "plot", "mcap", "spy", "watch"])
-    ap.add_argument("log", nargs="?")
-    ap.add_argument("channel", nargs="?")
-    ap.add_argument("--json", action="store_true", help="info: as JSON")
-    ap.add_argument("--fields", help="show, csv: these fields only (comma-separated)")
-    ap.add_argument("--from", dest="t_from", type=float, help="show, csv: from this time [s]")
-    ap.add_argument("--to", dest="t_to", type=float, help="show, csv: up to this time [s]")
-    ap.add_argument("--limit", type=int, default=50, help="show: at most this many rows (50; 0: all)")
-    ap.add_argument("-o", "--out", help="csv: write here instead of stdout; mcap: the file (LOG with .mcap); "
-                    "plot: the folder (the log's)")
-    ap.add_argument("--lcm-url", help="spy, watch: listen here (default: LCM's own)")
-    ap.add_argument("--duration", type=float, help="watch: stop after this many seconds")
-    ap.add_argument("--quiet-exit", type=float, help="watch: stop once nothing has come for this many seconds")
-    ap.add_argument("--json-out", help="watch: write {channel: messages heard} here at the end")
-    a = ap.parse_args()
-    if a.what == "watch" and (a.log or a.channel):
-        ap.error("watch listens live and takes no LOG (./tandem log info LOG reads a file)")
-    if a.what == "spy" and a.log and a.lcm_url:
-        ap.error("spy LOG decodes a file; --lcm-url is for the live window (spy without a LOG)")
-    if a.what in ("info", "plot", "mcap", "spy") and a.channel:
-        ap.error(f"{a.what} takes no CHANNEL (only show and csv do)")
-    if a.what == "spy":
-        return spy(a)
-    if a.what == "watch":
-        from tandem_tools import lcmwatch
-        for opt in ("duration", "quiet_exit"):
-            if getattr(a, opt) is not None and not getattr(a, opt) > 0:
-                ap.error(f"--{opt.replace('_', '-')} takes a positive number of seconds")
-        lcmwatch.watch(a.lcm_url, a.duration, a.quiet_exit, a.json_out)
-        return 0
-    if not a.log:
-        ap.error(f"{a.what} needs a LOG")
-    if a.what in ("show", "csv") and not a.channel:
-        ap.error(f"{a.what} needs a CHANNEL (./tandem log info LOG lists them)")
+def need_file(a):
     if not Path(a.log).exists():
         raise SystemExit(f"log: no file '{a.log}'")
-    if a.what == "info":  # from the headers alone (a GiB log in seconds); the few summarised messages decoded
-        res = info(a.log)
-        print(json.dumps(res, indent=2)) if a.json else print_info(res)
-        return 0
+
+
+def cmd_info(a):
+    """from the headers alone (a GiB log in seconds); the few summarised messages decoded"""
+    need_file(a)
+    cli.writable(a.json, "--json")
+    res = info(a.log)
+    if a.json:
+        cli.write_json(a.json, res, "log info")
+    if a.json != "-":
+        print_info(res)
+    return 0
+
+
+def read_rows(a):
+    """the log's events decoded, and 2 where it is damaged (what could be read is still given)"""
+    need_file(a)
     try:
         log = lcmfile.read(a.log)
     except (ValueError, OSError) as e:
         raise SystemExit(f"log: {e}")
-    rows = decoded(log)
     if not log.events:
         raise SystemExit(f"log: nothing readable in '{a.log}'" + (f" ({log.damage[0].what})" if log.damage else ""))
-    damaged = 2 if log.damage else 0
-    if a.what == "plot":
-        from tandem_tools import runplot
-        folder = Path(a.out) if a.out else Path(a.log).resolve().parent
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            png = runplot.plot(a.log, str(folder / (Path(a.log).stem + ".png")))
-        except ValueError as e:
-            raise SystemExit(f"log: {e}")
-        except OSError as e:
-            raise SystemExit(f"log: cannot write into '{folder}': {e.strerror}")
-        print(f"log: {png}", file=sys.stderr)
-        return damaged
-    if a.what == "mcap":
-        from tandem_tools import mcapout
-        out = a.out or str(Path(a.log).with_suffix(".mcap"))
-        try:
-            counts = mcapout.write(out, rows, lcmfile.units())
-        except OSError as e:
-            raise SystemExit(f"log: cannot write '{out}': {e.strerror}")
-        for d in log.damage:
-            print(f"log: {a.log} is damaged at byte {d.offset}: {d.what}", file=sys.stderr)
-        print(f"log: {sum(counts.values())} messages on {len(counts)} channels to {out}", file=sys.stderr)
-        return damaged
-    fields = [f.strip() for f in a.fields.split(",")] if a.fields else None
-    head, data = table(rows, a.channel, fields, a.t_from, a.t_to)
+    return log, decoded(log), 2 if log.damage else 0
+
+
+def say_damage(a, log):
     for d in log.damage:
         print(f"log: {a.log} is damaged at byte {d.offset}: {d.what}", file=sys.stderr)
-    if a.what == "csv":
-        if a.out:
-            try:
-                f = open(a.out, "w", newline="")
-            except OSError as e:
-                raise SystemExit(f"log: cannot write '{a.out}': {e.strerror}")
-        else:
-            f = io.TextIOWrapper(sys.stdout.buffer, newline="", write_through=True)
-        w = csv.writer(f)
-        w.writerow(head)
-        w.writerows([[fmt(v) for v in r] for r in data])
-        f.flush()
-        if a.out:
-            f.close()
-            print(f"log: {len(data)} rows of {a.channel} to {a.out}", file=sys.stderr)
-        return damaged
+
+
+def cmd_plot(a):
+    from tandem_tools import runplot
+    log, _, damaged = read_rows(a)
+    folder = Path(a.out) if a.out else Path(a.log).resolve().parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        png = runplot.plot(a.log, str(folder / (Path(a.log).stem + ".png")))
+    except ValueError as e:
+        raise SystemExit(f"log: {e}")
+    except OSError as e:
+        raise SystemExit(f"log: cannot write into '{folder}': {e.strerror}")
+    print(f"log: {png}", file=sys.stderr)
+    return damaged
+
+
+def cmd_mcap(a):
+    from tandem_tools import mcapout
+    log, rows, damaged = read_rows(a)
+    out = a.out or str(Path(a.log).with_suffix(".mcap"))
+    try:
+        counts = mcapout.write(out, rows, lcmfile.units())
+    except OSError as e:
+        raise SystemExit(f"log: cannot write '{out}': {e.strerror}")
+    say_damage(a, log)
+    print(f"log: {sum(counts.values())} messages on {len(counts)} channels to {out}", file=sys.stderr)
+    return damaged
+
+
+def selected(a):
+    log, rows, damaged = read_rows(a)
+    fields = [f.strip() for f in a.fields.split(",")] if a.fields else None
+    head, data = table(rows, a.channel, fields, a.t_from, a.t_to)
+    say_damage(a, log)
+    return head, data, damaged
+
+
+def cmd_csv(a):
+    head, data, damaged = selected(a)
+    if a.out:
+        try:
+            f = open(a.out, "w", newline="")
+        except OSError as e:
+            raise SystemExit(f"log: cannot write '{a.out}': {e.strerror}")
+    else:
+        f = io.TextIOWrapper(sys.stdout.buffer, newline="", write_through=True)
+    w = csv.writer(f)
+    w.writerow(head)
+    w.writerows([[fmt(v) for v in r] for r in data])
+    f.flush()
+    if a.out:
+        f.close()
+        print(f"log: {len(data)} rows of {a.channel} to {a.out}", file=sys.stderr)
+    return damaged
+
+
+def cmd_show(a):
+    if a.limit < 0:
+        raise SystemExit(f"log show: --limit takes 0 (all) or more, not {a.limit}")
+    head, data, damaged = selected(a)
     shown = data if a.limit == 0 else data[:a.limit]
     widths = [max(len(h), *(len(fmt(r[k])) for r in shown)) if shown else len(h) for k, h in enumerate(head)]
     print("  ".join(h.rjust(wd) for h, wd in zip(head, widths)))
@@ -322,6 +292,80 @@ def main():
     return damaged
 
 
-if __name__ == "__main__":
-    from tandem_tools import cli
-    cli.run(main)
+def cmd_spy(a):
+    if a.log and a.lcm_url:
+        raise SystemExit("log spy: LOG decodes a file; --lcm-url is for the live window (spy without a LOG)")
+    return spy(a)
+
+
+def cmd_watch(a):
+    from tandem_tools import lcmwatch
+    for opt in ("duration", "quiet_exit"):
+        if getattr(a, opt) is not None and not getattr(a, opt) > 0:
+            raise SystemExit(f"log watch: --{opt.replace('_', '-')} takes a positive number of seconds")
+    counts = lcmwatch.watch(a.lcm_url, a.duration, a.quiet_exit, None if a.json == "-" else a.json,
+                            stream=cli.text_out(a.json))
+    if a.json == "-":
+        cli.write_json("-", counts, "log watch")
+    return 0
+
+
+def cmd_params(a):
+    """the controller's parameter file a run used (ctl.* and model.*, as the firmware reads it)"""
+    from tandem_tools import lcmlog
+    need_file(a)
+    msgs, _ = lcmlog.read(a.log)
+    if "TANDEM_PARAMS" not in msgs:
+        raise SystemExit(f"log params: '{a.log}' holds no TANDEM_PARAMS")
+    p = msgs["TANDEM_PARAMS"][0]
+    for name, value in zip(p.names, p.values):
+        if name.startswith(("ctl.", "model.")):
+            print(f"{name} {value!r}")
+    return 0
+
+
+def add_parser(sub):
+    p = cli.add_parser(sub, "log", __doc__)
+    verbs = p.add_subparsers(dest="what", metavar="WHAT", required=True)
+
+    def verb(name, func, help_, log=True):
+        v = verbs.add_parser(name, help=help_, description=help_)
+        if log:
+            v.add_argument("log", metavar="LOG", help="an LCM log")
+        v.set_defaults(func=func)
+        return v
+
+    def window(v):
+        v.add_argument("channel", metavar="CHANNEL", help="a channel of the log (log info lists them)")
+        v.add_argument("--fields", help="these fields only (comma-separated)")
+        v.add_argument("--from", dest="t_from", type=float, metavar="T", help="from this time [s of the log]")
+        v.add_argument("--to", dest="t_to", type=float, metavar="T", help="up to this time [s of the log]")
+
+    v = verb("info", cmd_info, "channels, their types (told by fingerprint), counts, rates, first and last time, "
+             "gaps, sizes; the run's parameters and events; damage, with its offset")
+    cli.add_json(v, "what the log holds")
+    v = verb("show", cmd_show, "a channel's messages as a table")
+    window(v)
+    v.add_argument("--limit", type=int, default=50, help="at most this many rows (50; 0: all)")
+    v = verb("csv", cmd_csv, "a channel's messages as CSV, a header row with the units")
+    window(v)
+    v.add_argument("-o", "--out", metavar="FILE", help="write here (default: stdout)")
+    v = verb("plot", cmd_plot, "the picture of the run: payload and target, tracking error, forces and the "
+             "squeeze, pad normal forces against friction's need, currents against the limit, the modes as bands")
+    v.add_argument("-o", "--out", metavar="DIR", help="the folder for LOG-name.png (default: the log's)")
+    v = verb("mcap", cmd_mcap, "every channel as MCAP (JSON messages, a JSON Schema per type with the units), "
+             "which Foxglove and PlotJuggler open")
+    v.add_argument("-o", "--out", metavar="FILE", help="the MCAP file (default: LOG with .mcap)")
+    verb("params", cmd_params, "the controller's parameters a run used (ctl.* and model.*), as the firmware's "
+         "--params file (tandem_fw_float --params FILE)")
+    v = verb("spy", cmd_spy, "lcm-spy with the project's types: live (a window; a JDK is installed where none is), "
+             "or, given a LOG, every event decoded through lcm-spy's type database, counted per channel "
+             "(exit 1 if any did not decode)", log=False)
+    v.add_argument("log", nargs="?", metavar="LOG", help="decode this file headless instead of a live window")
+    v.add_argument("--lcm-url", metavar="URL", help="listen here (default: LCM's own)")
+    v = verb("watch", cmd_watch, "live LCM once a second: per channel the messages and their rate, the latest "
+             "values that say where the run is; every event as it comes", log=False)
+    v.add_argument("--lcm-url", metavar="URL", help="listen here (default: LCM's own)")
+    v.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds")
+    v.add_argument("--quiet-exit", type=float, metavar="S", help="stop once nothing has come for this many seconds")
+    cli.add_json(v, "{channel: messages heard}, at the end,")
