@@ -1,13 +1,13 @@
 # The pure control core, built twice: float and Q31.32 fixed point.
 # Its targets see only firmware/core and the generated parameter table: no
 # port, HAL or vendor include path, so a stray dependency fails to compile.
-set(CORE_SRC
-  core/ctl_traj.c core/ctl_params.c core/ctl_observer.c core/ctl_coop.c core/ctl_laws.c core/ctl_ctrl.c core/ctl_config.c core/ctl_plan.c
-  core/ctl_preflight.c)
+include(core/sources.cmake)
+list(TRANSFORM TANDEM_CORE_SOURCES PREPEND core/ OUTPUT_VARIABLE CORE_SRC)
 set(CORE_WARN -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow -Wno-sign-conversion)
 
 # host reference build in double precision (the planar reproduction uses its trajectory)
-add_library(tandem_core_double STATIC core/ctl_traj.c core/ctl_coop.c core/ctl_laws.c)
+# (the HIL sizes its scenarios by the configuration and the pre-flight themselves: the whole core)
+add_library(tandem_core_double STATIC ${CORE_SRC})
 add_dependencies(tandem_core_double tandem_params_gen)
 target_include_directories(tandem_core_double PUBLIC core ${TANDEM_GEN})
 target_compile_definitions(tandem_core_double PUBLIC CTL_FIXED=0 CTL_DOUBLE=1)

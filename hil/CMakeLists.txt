@@ -22,18 +22,32 @@ add_custom_command(
   COMMENT "Generating LCM types (C++, Python)")
 add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 
-# scenario kinds: one file each, beside their .scn files
-file(GLOB HIL_KINDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.cpp)
-# everything but the command line, as a library (the executable, and the scenario parser's fuzz target)
+# everything but the command line and the scenario kinds, as a library (the executable, the scenario
+# parser's fuzz target, the kinds' registration test)
 add_library(tandem_hil_lib STATIC runner.cpp runner_report.cpp scenario.cpp judge.cpp settle.cpp report.cpp target.cpp
             nodes.cpp telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp
-            foreign.cpp ${HIL_KINDS})
+            foreign.cpp)
 add_dependencies(tandem_hil_lib tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil_lib PUBLIC ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_hil_lib PUBLIC PkgConfig::ODE lcm tandem_host tandem_lcmread tandem_paramfile tandem_cli
                       tandem_port_linux tandem_proto tandem_core_double tandem_narm nlohmann_json::nlohmann_json
                       ${CMAKE_DL_LIBS})
 target_compile_options(tandem_hil_lib PRIVATE -Wall -Wextra -Werror)
+# The scenario kinds: every .cpp of the folders given (hil/scenarios by default) goes into `target`
+# itself, so that each kind's TANDEM_KIND registers it at start-up (a static library would drop a file
+# nothing names). A new kind is a .cpp and a .scn in hil/scenarios; nothing else names it.
+function(tandem_hil_kinds target)
+  set(dirs ${ARGN})
+  if(NOT dirs)
+    set(dirs ${CMAKE_SOURCE_DIR}/hil/scenarios)
+  endif()
+  foreach(dir ${dirs})
+    file(GLOB kinds CONFIGURE_DEPENDS ${dir}/*.cpp)
+    target_sources(${target} PRIVATE ${kinds})
+  endforeach()
+  target_link_libraries(${target} PRIVATE tandem_hil_lib)
+endfunction()
+
 add_executable(tandem_hil main.cpp)
-target_link_libraries(tandem_hil PRIVATE tandem_hil_lib)
+tandem_hil_kinds(tandem_hil)
 target_compile_options(tandem_hil PRIVATE -Wall -Wextra -Werror)

@@ -99,24 +99,23 @@ void judge_tracking(const Record &r, const Checks &c, Report &rep, int from, con
 {
     const Params &p = r.p;
     const int a = r.action_cycle + 1;
-    const int move_end = a + (int)std::lround(p.get("scenario.duration") / kPeriod);
+    const int move_end = a + cycles(p.get("scenario.duration")), end = move_end + cycles(kTrackingAfterMove);
     const double f_in = p.get("ctl.f_in");
-    auto err = r.slice(from, move_end + 500, [&](const Sample &, int k) { return -payload_error(r, k); });
-    auto fin = r.slice(a, move_end + 500, [&](const Sample &s, int) { return internal_force(p, s); });
+    auto err = r.slice(from, end, [&](const Sample &, int k) { return -payload_error(r, k); });
+    auto fin = r.slice(a, end, [&](const Sample &s, int) { return internal_force(p, s); });
     double dev = 0;
     for (double x : fin) {
         dev = std::max(dev, std::fabs(x - f_in));
     }
-    auto resid = r.slice(move_end + 100, move_end + 500, [&](const Sample &, int k) { return -payload_error(r, k); });
+    auto resid = r.slice(move_end + cycles(kSettledAfterMove), end, [&](const Sample &, int k) { return -payload_error(r, k); });
     const double mx = max_abs(err);
-    auto &f = rep.figures();
-    f["max_tracking_error_m"] = mx;
-    f["rms_tracking_error_m"] = rms(err);
-    f["internal_force_max_dev_n"] = dev;
-    f["residual_vibration_m"] = max_abs(resid);
-    f["final_position_m"] = r.samples.back().truth.x_m;
-    f["final_target_m"] = r.target.final_x();
-    f["start_position_m"] = r.rest_x;
+    rep.figure(fig::max_tracking_error_m, mx);
+    rep.figure(fig::rms_tracking_error_m, rms(err));
+    rep.figure(fig::internal_force_max_dev_n, dev);
+    rep.figure(fig::residual_vibration_m, max_abs(resid));
+    rep.figure(fig::final_position_m, r.samples.back().truth.x_m);
+    rep.figure(fig::final_target_m, r.target.final_x());
+    rep.figure(fig::start_position_m, r.rest_x);
     const double tol = c["max_tracking_error_m"], rel = c["internal_force_rel"];
     rep.check(mx <= tol, strf("max tracking error %.1f um (<= %.0f um)%s", mx * 1e6, tol * 1e6, note));
     rep.check(dev <= rel * f_in,

@@ -12,6 +12,14 @@
 
 namespace tandem {
 
+// The windows the judges read (s): a transport's tracking is judged up to
+// kTrackingAfterMove after the move, its residual vibration from
+// kSettledAfterMove on; a steady state (a displacement, a contact force) is
+// the mean of the run's last kSteadyWindow.
+constexpr double kTrackingAfterMove = 0.5;
+constexpr double kSettledAfterMove = 0.1;
+constexpr double kSteadyWindow = 0.5;
+
 // arm 1's share of the net force: feedforward and feedback (3.4, eq. 3-12/3-13)
 struct Shares {
     double ff, fb;

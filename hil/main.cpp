@@ -51,9 +51,9 @@ void usage(FILE *o)
                  "  --firmware-dir DIR     where tandem_fw_<numeric> lives (default: beside this program)\n"
                  "  --cycle-timeout-ms N   how long a cycle waits for the controller's command (default 1000)\n"
                  "  --quiet                no event lines\n"
-                 "  Scenario quantities left at 0 (scenario.force, .distance, .disturbance, .excitation,\n"
-                 "  .squeeze_up, .mu_drop, fault.push_force) are derived from the testbed's parameters; the\n"
-                 "  report lists them.\n"
+                 "  Scenario quantities left at 0 that the scenario's kind uses (scenario.force, .distance,\n"
+                 "  .disturbance, .excitation, .squeeze_up, .move_fast, .mu_drop; fault.push_force) are\n"
+                 "  derived from the testbed's parameters; the report lists them.\n"
                  "  Exit: 0 passed, 1 figures out of tolerance, 2 bad input, 3 the run broke (missed\n"
                  "        cycles, no grasp), 4 refused up front: by the controller (the limit named) or\n"
                  "        by the scenario, which cannot be judged on this testbed (the reason given).\n");
@@ -255,7 +255,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
     }
     params.resolve_model(o.model_nominal);
     check_run_options(o);
-    const Derived derived = derive_scenario(params, sc.kind->name(), sc.checks);
+    const Derived derived = derive_scenario(params, *sc.kind, sc.checks);
     Runner r(o, params, sc);
     r.derived = derived.lines;
     r.scenario_refusal = derived.refusal;

@@ -7,15 +7,18 @@
 #include <string>
 #include <vector>
 
+#include "tandem_figures_gen.h"
+
 namespace tandem {
 
 class Report {
 public:
     // A judged figure: ok or not, with the line that says so.
     void check(bool ok, const std::string &line);
-    // A figure reported and not judged.
+    // A line reported and not judged.
     void info(const std::string &line);
-    nlohmann::json &figures() { return figures_; }
+    // A figure, by its name in the schema (fig::NAME, firmware/params/figures.csv).
+    void figure(const char *name, nlohmann::json value) { figures_[name] = std::move(value); }
     const nlohmann::json &figures() const { return figures_; }
     bool passed() const { return passed_; }
     const std::vector<std::string> &lines() const { return lines_; }

@@ -172,11 +172,11 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
 bool Runner::at_rest(int cycle) const
 {
     double lo = 1e9, hi = -1e9;
-    for (int k = std::max(0, cycle - 100); k < cycle && k < rec_.size(); ++k) {
+    for (int k = std::max(0, cycle - cycles(kRestWindow)); k < cycle && k < rec_.size(); ++k) {
         lo = std::min(lo, rec_.samples[k].truth.x_m);
         hi = std::max(hi, rec_.samples[k].truth.x_m);
     }
-    return hi - lo <= 10e-6;
+    return hi - lo <= kRestBand;
 }
 
 bool Runner::host_phase(int cycle)
@@ -191,28 +191,28 @@ bool Runner::host_phase(int cycle)
         event("fault", "firmware process killed (scenario.kill_at)");
     }
     faults_.tick(cycle, plant_, [this](const std::string &t) { event("fault", t); });
-    if (cycle == 10) {
+    if (cycle == cycles(kGraspAt)) {
         host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_MODE_CHOICE, 0, TANDEM_PROTO_HB_CTRL_STATE_GRASP_CHOICE);
         event("scenario", "grasp requested");
     }
-    if (refused_cycle_ >= 0 && cycle >= refused_cycle_ + 50) {
+    if (refused_cycle_ >= 0 && cycle >= refused_cycle_ + cycles(kAfterRefusal)) {
         return false;  // refused up front: nothing more will happen
     }
     const int hold = rec_.hold_cycle;
-    if (hold >= 0 && !stand_removed_ && cycle >= hold + 200) {
+    if (hold >= 0 && !stand_removed_ && cycle >= hold + cycles(kStandAfterHold)) {
         plant_.remove_stand();
         stand_removed_ = true;
         event("scenario", "stand removed: friction alone holds the payload");
     }
-    // the action: 300 ms after the stand went and once the payload rests (its
-    // position within 10 um over 100 ms; a slow payload loop takes longer),
-    // at the latest 5 s after HOLD
-    if (hold >= 0 && rec_.action_cycle < 0 && cycle >= hold + 500 && (at_rest(cycle) || cycle >= hold + 5000)) {
+    // the action: once the stand has gone for a while and the payload rests
+    // (a slow payload loop takes longer), at the latest kActLatest after HOLD
+    if (hold >= 0 && rec_.action_cycle < 0 && cycle >= hold + cycles(kActAfterHold) &&
+        (at_rest(cycle) || cycle >= hold + cycles(kActLatest))) {
         if (!at_rest(cycle)) {
-            event("scenario", "the payload has not come to rest 5 s after the grasp; acting anyway");
+            event("scenario", strf("the payload has not come to rest %g s after the grasp; acting anyway", kActLatest));
         }
         // the reference every commanded move starts from: where the payload rests
-        auto xs = rec_.slice(cycle - 100, cycle, [](const Sample &s, int) { return s.truth.x_m; });
+        auto xs = rec_.slice(cycle - cycles(kRestWindow), cycle, [](const Sample &s, int) { return s.truth.x_m; });
         double sum = 0;
         for (double x : xs) {
             sum += x;
@@ -226,13 +226,14 @@ bool Runner::host_phase(int cycle)
             refused_cycle_ = cycle;
             return false;
         }
-        end_cycle_ = cycle + (int)std::lround(sc_.kind->act(*this, p_, rec_.rest_x) / kPeriod);
+        action_ = sc_.kind->act(*this, p_, rec_.rest_x);
+        end_cycle_ = cycle + cycles(action_->duration_s());
     } else if (rec_.action_cycle >= 0) {
         since_action_ = cycle - rec_.action_cycle;
-        sc_.kind->tick(*this, p_);
+        action_->tick(*this, p_);
     }
-    if (hold < 0 && cycle > 4000 && refused_cycle_ < 0) {
-        event("fault", "the grasp did not reach HOLD within 4 s");
+    if (hold < 0 && cycle > cycles(kHoldDeadline) && refused_cycle_ < 0) {
+        event("fault", strf("the grasp did not reach HOLD within %g s", kHoldDeadline));
         gave_up_ = true;
         return false;
     }

@@ -55,10 +55,16 @@ public:
     void pad_friction(double mu) override;
     void event(const std::string &kind, const std::string &text) override;
     int mode() const override { return mode_; }
-    int &stage() override { return stage_; }
-    int &timer() override { return timer_; }
-    double &memo() override { return memo_; }
     int since_action() const override { return since_action_; }
+
+    // The run's sequence before the action, the same for every kind (s): GRASP
+    // is asked for kGraspAt into the run; the stand goes kStandAfterHold after
+    // the heartbeat says HOLD; the kind acts from kActAfterHold after HOLD, once
+    // the payload rests (within kRestBand over kRestWindow), at the latest
+    // kActLatest after HOLD. A run with no HOLD by kHoldDeadline gave up; one
+    // refused ends kAfterRefusal later.
+    static constexpr double kGraspAt = 0.01, kStandAfterHold = 0.2, kActAfterHold = 0.5, kActLatest = 5.0;
+    static constexpr double kRestWindow = 0.1, kRestBand = 10e-6, kHoldDeadline = 4.0, kAfterRefusal = 0.05;
 
 private:
     struct Pending {
@@ -98,8 +104,8 @@ private:
     int interrupted_ = 0;  // the signal that ended the run early, or 0
     bool missed_fails() const { return missed_ > 0 && (!o_.realtime || timeout_cycle_ >= 0); }
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
-    int stage_ = 0, timer_ = 0, since_action_ = 0;
-    double memo_ = 0;
+    int since_action_ = 0;
+    std::unique_ptr<Action> action_;  // the kind's run from its action on
     bool stand_removed_ = false, killed_ = false, gave_up_ = false;
     std::chrono::steady_clock::time_point wall0_;
 };

@@ -2,45 +2,40 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <memory>
 
 namespace tandem {
 
-// one factory per file in hil/scenarios/
-const Kind &grasp_kind();
-const Kind &vibration_kind();
-const Kind &transport_kind();
-const Kind &disturbed_transport_kind();
-const Kind &step_force_kind();
-const Kind &insert_kind();
-const Kind &drop_kind();
-const Kind &identify_kind();
-
-static const std::vector<const Kind *> &kinds()
+// every kind, by name: filled at start-up by each kind's TANDEM_KIND
+static std::map<std::string, std::unique_ptr<Kind>> &kinds()
 {
-    static const std::vector<const Kind *> k = {&grasp_kind(),      &vibration_kind(), &transport_kind(),
-                                                &disturbed_transport_kind(), &step_force_kind(),
-                                                &insert_kind(),     &drop_kind(),      &identify_kind()};
+    static std::map<std::string, std::unique_ptr<Kind>> k;
     return k;
+}
+
+KindRegistration::KindRegistration(std::unique_ptr<Kind> kind)
+{
+    const std::string name = kind->name();
+    if (!kinds().emplace(name, std::move(kind)).second) {
+        std::fprintf(stderr, "tandem: two scenario kinds are called '%s' (hil/scenarios/)\n", name.c_str());
+        std::abort();
+    }
 }
 
 const Kind *find_kind(const std::string &name)
 {
-    for (const Kind *k : kinds()) {
-        if (k->name() == name) {
-            return k;
-        }
-    }
-    return nullptr;
+    const auto it = kinds().find(name);
+    return it == kinds().end() ? nullptr : it->second.get();
 }
 
 std::vector<std::string> kind_names()
 {
     std::vector<std::string> n;
-    for (const Kind *k : kinds()) {
-        n.push_back(k->name());
+    for (const auto &kv : kinds()) {
+        n.push_back(kv.first);
     }
     return n;
 }

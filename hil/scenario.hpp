@@ -1,10 +1,13 @@
 // scenario.hpp - scenario files and scenario kinds. A .scn file names a kind,
 // overrides parameters and gives the kind's tolerances (check.*: every one
-// the kind judges with, no others). A kind is one file in hil/scenarios/ that
-// says what it does once the grasp has settled and how the run is judged.
+// the kind judges with, no others). A kind is one file in hil/scenarios/
+// that says what it derives from the testbed, what it does once the grasp
+// has settled (and keeps meanwhile), and how the run is judged; it ends with
+// TANDEM_KIND(ClassName), and the build takes every file of the folder.
 #pragma once
 
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -38,14 +41,26 @@ public:
     virtual void event(const std::string &kind, const std::string &text) = 0;
     // The controller's mode, as its heartbeat last said.
     virtual int mode() const = 0;
-    // Numbers the kind keeps between calls (0 at the action): a stage, a time (cycles).
-    virtual int &stage() = 0;
-    virtual int &timer() = 0;
-    // A value the kind keeps between calls (0 at the action).
-    virtual double &memo() = 0;
     // Cycles since the action.
     virtual int since_action() const = 0;
 };
+
+// What a kind does from its action on, and the state it keeps meanwhile:
+// one object per run, made by Kind::act.
+class Action {
+public:
+    explicit Action(double duration_s) : duration_s_(duration_s) {}
+    virtual ~Action() = default;
+    // how long the run goes on from the action (s)
+    double duration_s() const { return duration_s_; }
+    // every cycle after the action, for kinds that act in stages
+    virtual void tick(Host &, const Params &) {}
+
+private:
+    double duration_s_;
+};
+
+class Derivation;
 
 // The tolerances of one scenario file.
 class Checks {
@@ -66,11 +81,13 @@ public:
     // the scenario.* keys (without "scenario.") this kind uses; setting another is an error, not a
     // quantity silently ignored (scenario.kill_at applies to every kind)
     virtual std::vector<std::string> scenario_keys() const = 0;
-    // The action, once the payload has rested on friction alone at rest_x;
-    // returns how long the scenario runs from then on (s).
-    virtual double act(Host &host, const Params &p, double rest_x) const = 0;
-    // Every cycle after the action, for kinds that act in stages.
-    virtual void tick(Host &, const Params &) const {}
+    // The scenario.* quantities this kind uses and leaves to the testbed
+    // (derive.hpp: each left at 0 is derived, with its reason), and why the
+    // kind cannot be judged on this testbed where it cannot.
+    virtual void derive(Derivation &) const {}
+    // The action, once the payload has rested on friction alone at rest_x:
+    // its first commands, and the run from then on.
+    virtual std::unique_ptr<Action> act(Host &host, const Params &p, double rest_x) const = 0;
     // The figures and checks of a finished run.
     virtual void judge(const Record &r, const Checks &c, Report &rep) const = 0;
     // This kind loses the grasp on purpose (the generic "never dropped" and
@@ -78,9 +95,16 @@ public:
     virtual bool loses_grasp() const { return false; }
 };
 
-// Every kind, by name.
+// Every kind, by name (their names in order).
 const Kind *find_kind(const std::string &name);
 std::vector<std::string> kind_names();
+
+// A kind's registration, at start-up: TANDEM_KIND(ClassName) at the end of its
+// file (two kinds of one name are refused when the program starts).
+struct KindRegistration {
+    explicit KindRegistration(std::unique_ptr<Kind> kind);
+};
+#define TANDEM_KIND(Class) static const ::tandem::KindRegistration tandem_kind_registration_{std::make_unique<Class>()}
 
 struct Scenario {
     std::string name, description;

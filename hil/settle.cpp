@@ -202,26 +202,25 @@ void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool a
             return strf("band %.1f um: 2 %% of the peak", s.band * 1e6);
         }
     };
-    auto &f = rep.figures();
-    f["settle_filter_ms"] = w * kPeriod * 1e3;
-    f["payload_settle_s"] = pay.t;
-    f["expected_payload_settle_s"] = pay.t_exp;
-    f["expected_payload_settle_lo_s"] = pay.t_lo;
-    f["expected_payload_settle_hi_s"] = pay.t_hi;
-    f["arm_settle_s"] = arm.t;
-    f["expected_arm_settle_s"] = arm.t_exp;
-    f["expected_arm_settle_lo_s"] = arm.t_lo;
-    f["expected_arm_settle_hi_s"] = arm.t_hi;
-    f["payload_settle_band_m"] = pay.band;
-    f["payload_settle_band_by_noise"] = pay.by == BandBy::Noise;
-    f["payload_settle_band_by_residual"] = pay.by == BandBy::Residual;
-    f["payload_residual_m"] = pay.residual;
-    f["arm_settle_band_m"] = arm.band;
-    f["arm_settle_band_by_noise"] = arm.by == BandBy::Noise;
-    f["arm_settle_band_by_residual"] = arm.by == BandBy::Residual;
-    f["arm_residual_m"] = arm.residual;  // it widens the arms' band; noise-driven jitter, not judged
-    f["initial_payload_error_m"] = em[0];
-    f["initial_arm_error_m"] = std::max(std::fabs(ea[0][0]), std::fabs(ea[1][0]));
+    rep.figure(fig::settle_filter_ms, w * kPeriod * 1e3);
+    rep.figure(fig::payload_settle_s, pay.t);
+    rep.figure(fig::expected_payload_settle_s, pay.t_exp);
+    rep.figure(fig::expected_payload_settle_lo_s, pay.t_lo);
+    rep.figure(fig::expected_payload_settle_hi_s, pay.t_hi);
+    rep.figure(fig::arm_settle_s, arm.t);
+    rep.figure(fig::expected_arm_settle_s, arm.t_exp);
+    rep.figure(fig::expected_arm_settle_lo_s, arm.t_lo);
+    rep.figure(fig::expected_arm_settle_hi_s, arm.t_hi);
+    rep.figure(fig::payload_settle_band_m, pay.band);
+    rep.figure(fig::payload_settle_band_by_noise, pay.by == BandBy::Noise);
+    rep.figure(fig::payload_settle_band_by_residual, pay.by == BandBy::Residual);
+    rep.figure(fig::payload_residual_m, pay.residual);
+    rep.figure(fig::arm_settle_band_m, arm.band);
+    rep.figure(fig::arm_settle_band_by_noise, arm.by == BandBy::Noise);
+    rep.figure(fig::arm_settle_band_by_residual, arm.by == BandBy::Residual);
+    rep.figure(fig::arm_residual_m, arm.residual);  // it widens the arms' band; noise-driven jitter, not judged
+    rep.figure(fig::initial_payload_error_m, em[0]);
+    rep.figure(fig::initial_arm_error_m, std::max(std::fabs(ea[0][0]), std::fabs(ea[1][0])));
     // within settle_rel of the designed times for the band give or take
     // kBandSlack, with the filter's and the loop's slack
     auto ok = [&](const Settled &s) {
@@ -232,7 +231,7 @@ void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool a
                     what, s.t * 1e3, s.t_exp * 1e3, s.t_lo * 1e3, s.t_hi * 1e3, kBandSlack * 100, tol * 100,
                     band_text(s).c_str());
     };
-    f["payload_settled_at_m"] = pay.centre;
+    rep.figure(fig::payload_settled_at_m, pay.centre);
     if (!at_rest) {
         // a moving target: the move's own tracking error, which the designed
         // error system leaves out, builds up under the settling and shifts

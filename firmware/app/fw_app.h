@@ -5,6 +5,7 @@
 #define FW_APP_H
 
 #include "ctl_ctrl.h"
+#include "ctl_request.h"
 #include "fw_trace.h"
 #include "hal_can.h"
 #include "tandem_proto.h"

@@ -27,7 +27,7 @@ enum {
 /* the reply status that names the limit a refused command would break */
 static uint8_t refusal_status(ctl_limit_t limit)
 {
-    /* by the core's limit number (ctl_ctrl.h), the DBC's status */
+    /* by the core's limit number (ctl_preflight.h), the DBC's status */
     static const uint8_t status[] = {
         [CTL_LIMIT_PAD1_PUSH] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD1_PUSH_CHOICE,
         [CTL_LIMIT_PAD2_PUSH] = TANDEM_PROTO_HOST_REPLY_STATUS_REFUSED_PAD2_PUSH_CHOICE,
@@ -93,7 +93,7 @@ void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
             break;
         }
-        if (c->index == P_CTL_LAW && !(app->st.mode == CTL_MODE_IDLE || app->st.mode == CTL_MODE_FAULT)) {
+        if (c->index == P_CTL_LAW && !ctl_mode_props(app->st.mode)->law_writable) {
             /* another law takes over only with nothing held: its hand targets differ from this one's */
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
             break;
@@ -102,7 +102,8 @@ void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
             reply(app, c->opcode, c->seq, ST_OUT_OF_RANGE, c->index, c->mantissa, c->exp10); /* laws are numbered */
             break;
         }
-        if (c->index < CTL_PARAM_COUNT && (app->st.job.active || (c->index != P_CTL_F_IN && ctl_ctrl_moving(app->st.mode)))) {
+        if (c->index < CTL_PARAM_COUNT &&
+            (app->st.job.active || (c->index != P_CTL_F_IN && ctl_mode_props(app->st.mode)->follows_plan))) {
             /* the model and the gains change only while nothing follows a plan (or is being checked) */
             reply(app, c->opcode, c->seq, ST_WRONG_STATE, c->index, c->mantissa, c->exp10);
             break;

@@ -1,7 +1,8 @@
 /* The controller's configuration from its parameters: the law's gains
  * (eq. 3-41), the allocation, the observers, the limits the pre-flight
  * checks against. */
-#include "ctl_ctrl.h"
+#include "ctl_config.h"
+#include "ctl_preflight.h"
 
 static num_t P(const ctl_params_t *p, ctl_param_id_t id) { return p->v[id]; }
 

@@ -2,8 +2,6 @@
 
 #include <stddef.h>
 
-#include "ctl_ctrl_priv.h"
-
 void ctl_ctrl_init(ctl_ctrl_state_t *st)
 {
     *st = (ctl_ctrl_state_t){0};
@@ -34,8 +32,8 @@ static void sense(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_
     if (!complete) {
         st->missing_inputs++;
         /* up to ctl.sensor_timeout cycles are ridden through (predicted); the one after faults */
-        if (st->missing_inputs > cfg->sensor_timeout && st->mode != CTL_MODE_IDLE) {
-            ctl_ctrl_fault(st, CTL_FAULT_INPUT_TIMEOUT);
+        if (st->missing_inputs > cfg->sensor_timeout && ctl_mode_props(st->mode)->drives_on) {
+            ctl_mode_fault(st, CTL_FAULT_INPUT_TIMEOUT);
         }
     } else {
         st->missing_inputs = 0;
@@ -63,7 +61,7 @@ static void sense(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_
 /* stage 2: the observers start over while the drives are off */
 static void restart_estimates(ctl_ctrl_state_t *st, const ctl_meas_t *m)
 {
-    if (st->mode == CTL_MODE_IDLE || st->mode == CTL_MODE_FAULT || st->cycle == 1 || st->restart) {
+    if (!ctl_mode_props(st->mode)->drives_on || st->cycle == 1 || st->restart) {
         ctl_obs_reset(&st->obs_m, m->xm);
         ctl_obs_reset(&st->obs_arm[0], m->x[0]);
         ctl_obs_reset(&st->obs_arm[1], m->x[1]);
@@ -81,17 +79,17 @@ static void restart_estimates(ctl_ctrl_state_t *st, const ctl_meas_t *m)
 static void supervise(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in,
                       const ctl_meas_t *m)
 {
-    if (ctl_ctrl_holding(st->mode) && in->fresh_sensors) {
+    if (ctl_mode_props(st->mode)->holding && in->fresh_sensors) {
         if (!in->payload_present) {
-            ctl_ctrl_fault(st, CTL_FAULT_PAYLOAD_LOST);
+            ctl_mode_fault(st, CTL_FAULT_PAYLOAD_LOST);
         } else if (num_abs(m->d[0]) > cfg->fault_defl || num_abs(m->d[1]) > cfg->fault_defl) {
-            ctl_ctrl_fault(st, CTL_FAULT_DEFLECTION);
+            ctl_mode_fault(st, CTL_FAULT_DEFLECTION);
         }
     }
     for (int i = 0; i < 2; ++i) {
-        if (st->mode != CTL_MODE_IDLE && st->mode != CTL_MODE_FAULT && st->mode != CTL_MODE_SAFE_HOLD &&
-            in->fresh_drive[i] && (in->drive_timeout[i] || in->drive_fault[i])) {
-            ctl_ctrl_fault(st, CTL_FAULT_DRIVE);
+        /* (in FAULT and SAFE_HOLD a fault changes nothing: ctl_mode_fault) */
+        if (ctl_mode_props(st->mode)->drives_on && in->fresh_drive[i] && (in->drive_timeout[i] || in->drive_fault[i])) {
+            ctl_mode_fault(st, CTL_FAULT_DRIVE);
         }
     }
 }
@@ -115,7 +113,7 @@ static num_t push_only(int i, num_t F) { return i == 0 ? num_max(F, num_zero()) 
 static void estimate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_inputs_t *in, ctl_meas_t *m)
 {
     const ctl_coop_config_t *cc = &cfg->coop;
-    const bool grasped = ctl_ctrl_holding(st->mode);
+    const bool grasped = ctl_mode_props(st->mode)->holding;
     /* measured spring forces on the payload (from the deflection sensors) */
     for (int i = 0; i < 2; ++i) {
         if (in->fresh_sensors) {
@@ -211,8 +209,8 @@ static void approach(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const c
         /* present internal force: F_in = (1 - a) F_1 - a F_2 */
         num_t a = cc->alpha_ff;
         num_t f0 = num_sub(num_mul(num_sub(num_one(), a), m->F[0]), num_mul(a, m->F[1]));
-        ctl_ctrl_ramp_fin(cfg, st, f0, cfg->f_in);
-        ctl_ctrl_enter(st, CTL_MODE_GRASP);
+        ctl_mode_ramp_squeeze(cfg, st, f0, cfg->f_in);
+        ctl_mode_enter(st, CTL_MODE_GRASP);
     }
 }
 
@@ -261,11 +259,11 @@ static void cooperate(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t 
      * builds must change mode in the same cycle */
     const num_t half = num_mul(cfg->period, num_ratio(1, 2));
     if (st->mode == CTL_MODE_GRASP && !(num_add(st->t_fin, half) < st->fin.t_end)) {
-        ctl_ctrl_enter(st, CTL_MODE_HOLD);
+        ctl_mode_enter(st, CTL_MODE_HOLD);
     } else if (st->mode == CTL_MODE_MOVE && !(num_add(st->t_traj, half) < st->traj.t_end)) {
-        ctl_ctrl_enter(st, CTL_MODE_HOLD);
+        ctl_mode_enter(st, CTL_MODE_HOLD);
     } else if (st->mode == CTL_MODE_RELEASE && !(num_add(st->t_fin, half) < st->fin.t_end)) {
-        ctl_ctrl_enter(st, CTL_MODE_IDLE);
+        ctl_mode_enter(st, CTL_MODE_IDLE);
     }
 }
 
@@ -297,7 +295,7 @@ static void safe_hold(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const 
     if (st->releasing && backed_off) {
         st->releasing = false;
         st->fault = CTL_FAULT_NONE;
-        ctl_ctrl_enter(st, CTL_MODE_IDLE);
+        ctl_mode_enter(st, CTL_MODE_IDLE);
     }
 }
 
@@ -307,25 +305,20 @@ static bool act(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, const ctl_me
 {
     u[0] = u[1] = num_zero();
     st->t_mode = num_add(st->t_mode, cfg->period);
-    switch (st->mode) {
-    case CTL_MODE_IDLE:
-    case CTL_MODE_FAULT:
+    const ctl_mode_props_t *mp = ctl_mode_props(st->mode);
+    if (!mp->drives_on) {
         return false;
-    case CTL_MODE_SAFE_HOLD:
+    }
+    if (st->mode == CTL_MODE_SAFE_HOLD) {
         safe_hold(cfg, st, m, u);
         return st->mode == CTL_MODE_SAFE_HOLD;
-    case CTL_MODE_APPROACH:
-        approach(cfg, st, m, u);
-        return true;
-    case CTL_MODE_GRASP:
-    case CTL_MODE_HOLD:
-    case CTL_MODE_MOVE:
-    case CTL_MODE_INSERT:
-    case CTL_MODE_RELEASE:
-        cooperate(cfg, st, u);
-        return true;
     }
-    return false;
+    if (mp->holding) {
+        cooperate(cfg, st, u);
+    } else {
+        approach(cfg, st, m, u);
+    }
+    return true;
 }
 
 /* stage 6: the trajectory clocks count cycles (a time summed period by period
@@ -361,7 +354,7 @@ static void servo(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, bool enabl
              * (full reverse). No current this cycle, and a fault: SAFE_HOLD while holding, on estimates
              * started over from the next measurement */
             amps = num_zero();
-            ctl_ctrl_fault(st, CTL_FAULT_NUMERIC);
+            ctl_mode_fault(st, CTL_FAULT_NUMERIC);
             st->restart = true;
         }
 #endif

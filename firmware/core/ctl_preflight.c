@@ -4,7 +4,7 @@
  * shortfall and when) before anything moves. docs/control-law.md. */
 #include <stddef.h>
 
-#include "ctl_ctrl.h"
+#include "ctl_preflight.h"
 
 /* the worst breach so far, by its shortfall relative to what the limit asks
  * (short / scale, compared by cross products: no division per sample) */
@@ -123,6 +123,28 @@ bool ctl_check_squeeze(const ctl_ctrl_config_t *cfg, num_t f_in, ctl_grasp_repor
     clear(rep);
     check_point(cfg, num_zero(), num_zero(), num_zero(), f_in, num_zero(), false, false, num_zero(), &b);
     return rep->limit == CTL_LIMIT_NONE;
+}
+
+num_t ctl_accel_room(const ctl_ctrl_config_t *cfg, num_t f_in, num_t v)
+{
+    /* check_point with fb = 0 at an acceleration of either sign: pad i's force is f_in +- m_i |a|, m_i its
+     * share of the law's inertial force per unit of acceleration; pad i's push and spring bound |a| by
+     * (f_in - margin) / m_i and (defl_limit k_i - f_in) / m_i, its axis by its force room less the pad's
+     * force, the friction and the viscous force at v, over W_i + m_i (its own mass and the pad's share) */
+    const ctl_coop_config_t *cc = &cfg->coop;
+    const num_t share[2] = {num_abs(cc->check_share), num_abs(num_sub(num_one(), cc->check_share))};
+    const num_t force_room = num_mul(cfg->current_plan, cfg->force_per_amp);
+    num_t a = num_from_int(1000000);
+    for (int i = 0; i < 2; ++i) {
+        const num_t m = num_mul3(cc->check_gain, share[i], cc->M);
+        if (m > num_ratio(1, 1000000)) {
+            a = num_min(a, num_div(num_sub(f_in, cfg->grasp_margin), m));
+            a = num_min(a, num_div(num_sub(num_mul(cfg->defl_limit, cc->k[i]), f_in), m));
+        }
+        const num_t drive = num_sub(num_sub(num_sub(force_room, f_in), cc->fc[i]), num_abs(num_mul(cc->b[i], v)));
+        a = num_min(a, num_div(drive, num_add(cc->W[i], m)));
+    }
+    return num_max(a, num_zero());
 }
 
 void ctl_poles(num_t kp, num_t kv, num_t *slow, num_t *fast)

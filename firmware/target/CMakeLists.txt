@@ -45,9 +45,10 @@ else()
   message(FATAL_ERROR "TANDEM_NUMERIC is float or fixed, not '${TANDEM_NUMERIC}'")
 endif()
 
+include(${FW}/core/sources.cmake)
+list(TRANSFORM TANDEM_CORE_SOURCES PREPEND ${FW}/core/ OUTPUT_VARIABLE CORE_SRC)
 add_executable(tandem_fw_${TANDEM_BOARD}
-  ${FW}/core/ctl_traj.c ${FW}/core/ctl_params.c ${FW}/core/ctl_observer.c ${FW}/core/ctl_coop.c ${FW}/core/ctl_laws.c
-  ${FW}/core/ctl_ctrl.c ${FW}/core/ctl_config.c ${FW}/core/ctl_plan.c ${FW}/core/ctl_preflight.c
+  ${CORE_SRC}
   ${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${TANDEM_GEN}/tandem_proto.c
   ${FW}/ports/cortexm/startup.c ${PORT_SRC})
 set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "judge.hpp"
+#include "timing.hpp"
 
 namespace tandem {
 namespace {
@@ -13,10 +14,10 @@ public:
     std::string name() const override { return "grasp"; }
     std::vector<std::string> check_keys() const override { return {"internal_force_rel", "creep_m"}; }
     std::vector<std::string> scenario_keys() const override { return {}; }
-    double act(Host &host, const Params &, double) const override
+    std::unique_ptr<Action> act(Host &host, const Params &, double) const override
     {
         host.event("scenario", "hold the grasp");
-        return 1.0;
+        return std::make_unique<Action>(1.0);
     }
     void judge(const Record &r, const Checks &c, Report &rep) const override
     {
@@ -28,23 +29,18 @@ public:
             dev = std::max(dev, std::fabs(x - f_in));
         }
         const double creep = r.samples[b - 1].truth.z_m - r.samples[a].truth.z_m;
-        rep.figures()["internal_force_n"] = mean_tail(fin, 200);
-        rep.figures()["internal_force_max_dev_n"] = dev;
-        rep.figures()["payload_creep_m"] = creep;
+        rep.figure(fig::internal_force_n, mean_tail(fin, cycles(0.2)));
+        rep.figure(fig::internal_force_max_dev_n, dev);
+        rep.figure(fig::payload_creep_m, creep);
         const double rel = c["internal_force_rel"];
         rep.check(dev <= rel * f_in, strf("internal force %.3f N (target %.3f N), max deviation %.3f N <= %.0f %%",
-                                          mean_tail(fin, 200), f_in, dev, 100 * rel));
+                                          mean_tail(fin, cycles(0.2)), f_in, dev, 100 * rel));
         rep.check(std::fabs(creep) <= c["creep_m"],
                   strf("payload creep %.2e m over the hold (<= %.0e m)", creep, c["creep_m"]));
     }
 };
 
+TANDEM_KIND(Grasp);
+
 }  // namespace
-
-const Kind &grasp_kind()
-{
-    static const Grasp k;
-    return k;
-}
-
 }  // namespace tandem

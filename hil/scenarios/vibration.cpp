@@ -4,6 +4,7 @@
 // system (eq. 3-39/3-40) does from the same initial errors.
 #include <algorithm>
 
+#include "derive.hpp"
 #include "judge.hpp"
 
 namespace tandem {
@@ -14,13 +15,14 @@ public:
     std::string name() const override { return "vibration"; }
     std::vector<std::string> check_keys() const override { return {"settle_rel", "settle_filter_samples", "noise_band_factor", "residual_rel"}; }
     std::vector<std::string> scenario_keys() const override { return {"disturbance"}; }
-    double act(Host &host, const Params &p, double) const override
+    void derive(Derivation &d) const override { derive_disturbance(d); }
+    std::unique_ptr<Action> act(Host &host, const Params &p, double) const override
     {
         const double d = p.get("scenario.disturbance");
         host.step(-d);
         host.event("scenario", strf("payload disturbed %g mm from its target", d * 1e3));
         // long enough to see it settle and then what it keeps at rest
-        return std::max(1.0, 4 * designed_decay_time(p, d, 0.02 * d));
+        return std::make_unique<Action>(std::max(1.0, 4 * designed_decay_time(p, d, 0.02 * d)));
     }
     void judge(const Record &r, const Checks &c, Report &rep) const override
     {
@@ -28,12 +30,7 @@ public:
     }
 };
 
+TANDEM_KIND(Vibration);
+
 }  // namespace
-
-const Kind &vibration_kind()
-{
-    static const Vibration k;
-    return k;
-}
-
 }  // namespace tandem

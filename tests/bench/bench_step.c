@@ -7,6 +7,7 @@
 #include <time.h>
 
 #include "ctl_ctrl.h"
+#include "ctl_request.h"
 
 int main(int argc, char **argv)
 {

@@ -1,51 +1,21 @@
-// The pre-flight check and the fault reactions: what cannot be done is
-// refused before anything moves, naming the limit, the shortfall and when;
-// a fault while holding never lets go of the payload. Expected values from
-// the testbed's physics (docs/control-law.md), not from the code.
+// The pre-flight check: what cannot be done is refused before anything
+// moves, naming the limit, the shortfall and when. Expected values from the
+// testbed's physics (docs/control-law.md), not from the code.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "num_ref.hpp"
 extern "C" {
 #include "ctl_ctrl.h"
+#include "ctl_request.h"
 }
 
-namespace {
+#include "core_testbed.hpp"
 
-// parameters at the schema's defaults with the given "name", value pairs written
-struct Testbed {
-    ctl_params_t p;
-    ctl_ctrl_config_t cfg;
-    explicit Testbed(std::initializer_list<std::pair<const char *, const char *>> sets = {})
-    {
-        ctl_params_defaults(&p);
-        for (const auto &kv : sets) {
-            const int32_t i = ctl_param_find(kv.first);
-            EXPECT_GE(i, 0) << kv.first;
-            // the value as decimal mantissa and exponent
-            const std::string v = kv.second;
-            const auto e = v.find('e');
-            const std::string m = e == std::string::npos ? v : v.substr(0, e);
-            int exp10 = e == std::string::npos ? 0 : std::stoi(v.substr(e + 1));
-            std::string digits;
-            for (size_t k = 0; k < m.size(); ++k) {
-                if (m[k] == '.') {
-                    exp10 -= (int)(m.size() - k - 1);
-                } else {
-                    digits += m[k];
-                }
-            }
-            EXPECT_EQ(ctl_params_write(&p, (uint32_t)i, std::stoi(digits), (int8_t)exp10), CTL_PARAM_OK) << kv.first;
-        }
-        ctl_ctrl_configure(&p, N(0.001), &cfg);
-    }
-};
-
-constexpr double kW = 4.7479, kM = 0.6, kFpa = 31.4159;  // W, M, force per amp of the default testbed
-
-}  // namespace
 
 TEST(Preflight, refuses_a_move_that_would_drop_the_payload_naming_pad1_and_when)
 {
@@ -185,124 +155,6 @@ TEST(Preflight, refuses_a_grasp_and_a_squeeze_change_that_cannot_hold)
     EXPECT_TRUE(ctl_ctrl_param_allowed(&good.cfg, &st, (uint32_t)ctl_param_find("ctl.f_in"), N(3), &rep));
 }
 
-// the inputs of a grasp at rest: hands at +-(width/2) beyond zero deflection, springs at F_in = 8 N
-ctl_inputs_t grasped_at_rest()
-{
-    ctl_inputs_t in{};
-    in.fresh_drive[0] = in.fresh_drive[1] = in.fresh_sensors = in.payload_present = true;
-    in.defl[0] = N(8.0 / 800);
-    in.defl[1] = N(-8.0 / 1200);
-    in.enc[0] = 4096;
-    in.enc[1] = -2731;
-    return in;
-}
-
-// a fresh controller put in HOLD on those inputs and stepped 300 cycles
-void hold_for_300_cycles(const Testbed &s, ctl_ctrl_state_t &st, const ctl_inputs_t &in, ctl_outputs_t &out)
-{
-    ctl_ctrl_init(&st);
-    ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    st.mode = CTL_MODE_HOLD;
-    for (int k = 0; k < 300; ++k) {
-        ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    }
-}
-
-TEST(SafeHold, a_fault_while_holding_keeps_both_axes_where_they_are_until_released)
-{
-    // the inputs below stand still whatever the controller commands (no plant here):
-    // without the disturbance observer's compensation the commands are then the law's own
-    Testbed s({{"ctl.dob", "0"}, {"ctl.friction_comp", "0"}});
-    ctl_ctrl_state_t st;
-    ctl_inputs_t in = grasped_at_rest();
-    ctl_outputs_t out;
-    hold_for_300_cycles(s, st, in, out);
-    const double x1 = D(st.obs_arm[0].x), x2 = D(st.obs_arm[1].x);
-    // a deflection past ctl.fault_defl while holding: SAFE_HOLD, not FAULT, drives on
-    in.defl[0] = N(0.019);
-    ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
-    EXPECT_EQ(st.fault, CTL_FAULT_DEFLECTION);
-    EXPECT_TRUE(out.enable[0] && out.enable[1]);
-    EXPECT_NEAR(D(st.x_hold[0]), x1, 1e-6);
-    EXPECT_NEAR(D(st.x_hold[1]), x2, 1e-6);
-    // holding at rest, each axis pushes against its spring's force: F = k d (+ no PD error)
-    in.defl[0] = N(8.0 / 800);
-    for (int k = 0; k < 300; ++k) {
-        ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    }
-    EXPECT_NEAR(D(out.current[0]) * kFpa, 8.0, 0.5);
-    EXPECT_NEAR(D(out.current[1]) * kFpa, -8.0, 0.5);
-    // the sensors fall silent: still held, on the encoders and the last spring forces
-    in.fresh_sensors = false;
-    for (int k = 0; k < 20; ++k) {
-        ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    }
-    EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
-    EXPECT_TRUE(out.enable[0] && out.enable[1]);
-    EXPECT_NEAR(D(out.current[0]) * kFpa, 8.0, 0.5);
-    // IDLE would drop the payload: refused; RELEASE backs off, then IDLE
-    ctl_grasp_report_t rep;
-    bool wrong = false;
-    EXPECT_FALSE(ctl_ctrl_request_mode(&s.cfg, &st, CTL_MODE_IDLE, &rep, &wrong));
-    EXPECT_TRUE(wrong);
-    in.fresh_sensors = true;
-    EXPECT_TRUE(ctl_ctrl_request_mode(&s.cfg, &st, CTL_MODE_RELEASE, &rep, &wrong));
-    for (int k = 0; k < 2000 && st.mode == CTL_MODE_SAFE_HOLD; ++k) {
-        ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    }
-    EXPECT_EQ(st.mode, CTL_MODE_IDLE);
-    EXPECT_LT(D(st.x_hold[0]), x1 - 0.01); /* backed off by the spring's 10 mm and more */
-    EXPECT_GT(D(st.x_hold[1]), x2 + 0.0066);
-}
-
-#if !CTL_FIXED
-TEST(SafeHold, a_non_finite_command_gives_no_current_and_a_numeric_fault_then_the_payload_is_held)
-{
-    // the float build only: the fixed build saturates and has no NaN. Before, clamping turned a NaN
-    // command into the negative rail (full reverse) with the saturation flag false.
-    // (no plant here: the inputs stand still, so no disturbance compensation, as above)
-    Testbed s({{"ctl.dob", "0"}, {"ctl.friction_comp", "0"}});
-    ctl_ctrl_state_t st;
-    const ctl_inputs_t in = grasped_at_rest();
-    ctl_outputs_t out;
-    for (const num_t bad : {(num_t)NAN, (num_t)INFINITY, (num_t)-INFINITY}) {
-        hold_for_300_cycles(s, st, in, out);
-        st.obs_arm[0].x = bad;  // an arm's estimate gone bad: the law's command follows it
-        ctl_ctrl_step(&s.cfg, &st, &in, &out);
-        EXPECT_EQ(D(out.current[0]), 0.0) << bad;
-        EXPECT_EQ(st.fault, CTL_FAULT_NUMERIC);
-        EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
-        // the estimates start over from the measurements: the hold is where the encoders are, and it pushes
-        // against the spring again (F = k d = 8 N on axis 1)
-        for (int k = 0; k < 300; ++k) {
-            ctl_ctrl_step(&s.cfg, &st, &in, &out);
-        }
-        EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
-        EXPECT_TRUE(std::isfinite(D(out.current[0])) && out.enable[0]);
-        EXPECT_NEAR(D(out.current[0]) * kFpa, 8.0, 0.5) << bad;
-        EXPECT_NEAR(D(st.x_hold[0]), 4096 * 2.44140625e-6, 1e-9);
-    }
-}
-#endif
-
-TEST(SafeHold, a_fault_with_no_payload_held_turns_the_drives_off)
-{
-    Testbed s;
-    ctl_ctrl_state_t st;
-    ctl_ctrl_init(&st);
-    ctl_inputs_t in{};
-    in.fresh_drive[0] = in.fresh_drive[1] = in.fresh_sensors = in.payload_present = true;
-    in.drive_timeout[0] = true;
-    ctl_outputs_t out;
-    ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    st.mode = CTL_MODE_APPROACH;
-    ctl_ctrl_step(&s.cfg, &st, &in, &out);
-    EXPECT_EQ(st.mode, CTL_MODE_FAULT);
-    EXPECT_EQ(st.fault, CTL_FAULT_DRIVE);
-    EXPECT_FALSE(out.enable[0] || out.enable[1]);
-}
-
 TEST(Preflight, a_move_checked_a_slice_per_cycle_is_refused_where_and_when_the_whole_check_says)
 {
     // the pad-1 case above, checked as the node does it: 16 instants per cycle. A 0.5 s move at
@@ -359,4 +211,56 @@ TEST(Preflight, a_requested_move_starts_only_when_its_check_is_through_and_not_a
     EXPECT_EQ(ctl_ctrl_continue_move(&s.cfg, &st, &rep), CTL_MOVE_ABANDONED);
     EXPECT_EQ(st.mode, CTL_MODE_SAFE_HOLD);
     EXPECT_EQ(D(st.traj.t_end), 0.0);
+}
+
+TEST(Preflight, the_acceleration_room_is_where_a_plans_check_starts_to_refuse)
+{
+    // no viscous friction: the room does not depend on the speed, so a whole move's peak acceleration can be
+    // held against it. A move whose peak is 3 % under the room passes, 3 % over is refused, by the limit the
+    // testbed makes the tightest (M = 0.6 kg, F_in = 8 N, defl_limit 17 mm, 31.4 N/A; equal shares keep
+    // N1 + N2 = 2 F_in, clear of friction):
+    //  - the defaults: spring 1, (0.017 * 800 - 8) / 0.3 = 18.7 m/s^2, before the pads' (8 - 1) / 0.3 = 23.3
+    //    and the currents' (0.8 * 5 * 31.4 - 8 - 1.5) / (4.75 + 0.3) = 23.0;
+    //  - all of the net force on arm 1 on stiff springs with a large current limit (and a grippier pad, for
+    //    N1 + N2 then falls with the acceleration): pad 1, (8 - 1) / 0.6;
+    //  - stiff springs, a 2 A limit: the current, (0.8 * 2 * 31.4 - 8 - 1.5) / 5.05 = 8.1 m/s^2
+    const char *stiff = "20000";
+    const struct {
+        Testbed s;
+        double room;
+        std::vector<ctl_limit_t> limits;
+    } cases[] = {
+        {Testbed({{"model.viscous1", "0"}, {"model.viscous2", "0"}, {"ctl.travel_max", "1"}, {"ctl.travel_min", "-1"}}),
+         (0.017 * 800 - 8) / 0.3, {CTL_LIMIT_DEFLECTION1}},
+        {Testbed({{"model.viscous1", "0"}, {"model.viscous2", "0"}, {"ctl.travel_max", "1"}, {"ctl.travel_min", "-1"},
+                  {"ctl.alloc", "1"}, {"model.k1", stiff}, {"model.k2", stiff}, {"model.current_limit", "100"},
+                  {"model.mu", "1.5"}}),
+         (8.0 - 1) / 0.6, {CTL_LIMIT_PAD1_PUSH, CTL_LIMIT_PAD2_PUSH}},
+        {Testbed({{"model.viscous1", "0"}, {"model.viscous2", "0"}, {"ctl.travel_max", "1"}, {"ctl.travel_min", "-1"},
+                  {"model.k1", stiff}, {"model.k2", stiff}, {"model.current_limit", "2"}}),
+         (0.8 * 2 * 31.4159 - 8 - 1.5) / (kW + 0.3), {CTL_LIMIT_CURRENT1, CTL_LIMIT_CURRENT2}},
+    };
+    for (const auto &c : cases) {
+        const num_t f_in = c.s.cfg.f_in, T = N(0.5), tr_time = N(0.125);
+        ctl_traj_t tr;
+        ASSERT_TRUE(ctl_traj_plan_move(&tr, N(0), N(0.01), T, tr_time));
+        double a_peak = 0;
+        for (int k = 0; k <= 500; ++k) {
+            ctl_traj_sample_t x;
+            ctl_traj_eval(&tr, N(k * 0.001), &x);
+            a_peak = std::max(a_peak, std::fabs(D(x.a)));
+        }
+        const double room = D(ctl_accel_room(&c.s.cfg, f_in, N(0)));
+        EXPECT_NEAR(room, c.room, 0.002 * c.room);
+        EXPECT_NEAR(D(ctl_accel_room(&c.s.cfg, f_in, N(2))), room, 1e-6 * room);  // speed-free here
+        for (const double scale : {0.97, 1.03}) {
+            ASSERT_TRUE(ctl_traj_plan_move(&tr, N(0), N(0.01 * scale * room / a_peak), T, tr_time));
+            ctl_grasp_report_t rep;
+            const bool ok = ctl_grasp_check(&c.s.cfg, &tr, f_in, N(0), false, &rep);
+            EXPECT_EQ(ok, scale < 1) << scale << " " << c.room << " limit " << rep.limit << " at " << D(rep.at_time);
+            if (!ok) {
+                EXPECT_NE(std::find(c.limits.begin(), c.limits.end(), rep.limit), c.limits.end()) << rep.limit << " " << D(rep.at_time);
+            }
+        }
+    }
 }

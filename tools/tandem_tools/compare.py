@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tandem_tools import lcmlog
+from tandem_tools import figures, lcmlog
 from tandem_tools import paths
 from tandem_tools.sweep import HIL, OUTCOMES, SCENARIOS, hil_run, reason
 
@@ -58,6 +58,12 @@ def action_start(events):
     return t_stand
 
 
+# the report's figures a row carries (figures.csv); the rest of a row compare measures on the log itself
+REPORTED = [figures.name(n) for n in ("max_tracking_error_m", "rms_tracking_error_m", "residual_vibration_m",
+                                      "payload_settle_s", "expected_payload_settle_s", "steady_deviation_m",
+                                      "expected_deviation_m", "contact_force_n", "expected_contact_force_n")]
+
+
 def truth_figures(log, f_in):
     """figures from the plant's truth after the scenario acts: the internal force (F_1 - F_2) / 2 against the
     set squeeze (one definition for every law, whatever its allocation), the peak motor current, the lowest
@@ -97,9 +103,7 @@ def run_one(scenario, law, sets, d, numeric="fixed", seed=1):
            "reason": reason(rc, report, text), "payload_dropped": bool(report.get("payload_dropped", False)),
            "final_mode": report.get("final_mode", ""), "log": str(log)}
     fig = report.get("figures") or {}
-    for k in ("max_tracking_error_m", "rms_tracking_error_m", "residual_vibration_m", "payload_settle_s",
-              "expected_payload_settle_s", "steady_deviation_m", "expected_deviation_m", "contact_force_n",
-              "expected_contact_force_n"):
+    for k in REPORTED:
         if isinstance(fig.get(k), (int, float)):
             row[k] = fig[k]
     if rc in (0, 1) and log.exists():

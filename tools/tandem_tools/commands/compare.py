@@ -22,16 +22,18 @@ gains). Exit 0 when every run ran (whatever its verdict), 2 for bad input,
 import sys
 from pathlib import Path
 
-from tandem_tools import cli, compare, exits
+from tandem_tools import cli, compare, exits, figures
 
-# (row key, header, scale, format); a column shows only where some row has it
+# (row key, header, scale, format); a column shows only where some row has it. The report's figures by
+# their schema names (figures.csv); the rest compare measures on the log (tandem_tools.compare)
+F = figures.name
 COLUMNS = [
-    ("max_tracking_error_m", "max err um", 1e6, "{:.1f}"),
-    ("rms_tracking_error_m", "rms err um", 1e6, "{:.1f}"),
+    (F("max_tracking_error_m"), "max err um", 1e6, "{:.1f}"),
+    (F("rms_tracking_error_m"), "rms err um", 1e6, "{:.1f}"),
     ("internal_force_max_dev_n", "Fin dev max N", 1, "{:.3f}"),
     ("internal_force_rms_dev_n", "Fin dev rms N", 1, "{:.3f}"),
-    ("residual_vibration_m", "resid vib um", 1e6, "{:.1f}"),
-    ("payload_settle_s", "settle s", 1, "{:.3f}"),
+    (F("residual_vibration_m"), "resid vib um", 1e6, "{:.1f}"),
+    (F("payload_settle_s"), "settle s", 1, "{:.3f}"),
     ("compliance_ratio", "compliance x", 1, "{:.2f}"),
     ("contact_ratio", "contact x", 1, "{:.2f}"),
     ("peak_current_a", "peak A", 1, "{:.2f}"),
@@ -42,10 +44,10 @@ THESIS = {"virtual-target": ("x", "x", "o"), "leader-follower": ("^", "^", "^"),
 
 
 def derived(row):
-    if row.get("expected_deviation_m"):
-        row["compliance_ratio"] = row["steady_deviation_m"] / row["expected_deviation_m"]
-    if row.get("expected_contact_force_n"):
-        row["contact_ratio"] = row["contact_force_n"] / row["expected_contact_force_n"]
+    if row.get(F("expected_deviation_m")):
+        row["compliance_ratio"] = row[F("steady_deviation_m")] / row[F("expected_deviation_m")]
+    if row.get(F("expected_contact_force_n")):
+        row["contact_ratio"] = row[F("contact_force_n")] / row[F("expected_contact_force_n")]
     return row
 
 

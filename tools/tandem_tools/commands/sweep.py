@@ -14,7 +14,7 @@ otherwise, 2 for a bad spec.
 import sys
 from pathlib import Path
 
-from tandem_tools import cli, exits, sweep
+from tandem_tools import cli, exits, figures, sweep
 
 
 def progress(done, total, elapsed):
@@ -29,15 +29,30 @@ def progress(done, total, elapsed):
         print(f"  {done}/{total} runs, {rate:.1f} runs/s, {eta:.0f} s left", file=sys.stderr, flush=True)
 
 
+def col(name):
+    """a table's column of a report figure (a name of figures.csv)"""
+    return "fig." + figures.name(name)
+
+
+def ratio(a, b):
+    a, b = col(a), col(b)
+    return lambda r: r[a] / r[b]
+
+
+def scaled(a, k):
+    a = col(a)
+    return lambda r: abs(r[a]) * k
+
+
 # each scenario's headline figure: (label, the value from a row)
 HEADLINE = {
-    "vibration": ("payload settling / designed", lambda r: r["fig.payload_settle_s"] / r["fig.expected_payload_settle_s"]),
-    "transport": ("max tracking error (um)", lambda r: r["fig.max_tracking_error_m"] * 1e6),
-    "disturbed-transport": ("max tracking error (um)", lambda r: r["fig.max_tracking_error_m"] * 1e6),
-    "step-force": ("steady deviation / F/(M K_pmd)", lambda r: r["fig.steady_deviation_m"] / r["fig.expected_deviation_m"]),
-    "insert": ("contact force / set compliance's", lambda r: r["fig.contact_force_n"] / r["fig.expected_contact_force_n"]),
-    "grasp": ("payload creep (um)", lambda r: abs(r["fig.payload_creep_m"]) * 1e6),
-    "drop": ("detection delay (ms)", lambda r: r["fig.detection_delay_s"] * 1e3),
+    "vibration": ("payload settling / designed", ratio("payload_settle_s", "expected_payload_settle_s")),
+    "transport": ("max tracking error (um)", scaled("max_tracking_error_m", 1e6)),
+    "disturbed-transport": ("max tracking error (um)", scaled("max_tracking_error_m", 1e6)),
+    "step-force": ("steady deviation / F/(M K_pmd)", ratio("steady_deviation_m", "expected_deviation_m")),
+    "insert": ("contact force / set compliance's", ratio("contact_force_n", "expected_contact_force_n")),
+    "grasp": ("payload creep (um)", scaled("payload_creep_m", 1e6)),
+    "drop": ("detection delay (ms)", scaled("detection_delay_s", 1e3)),
 }
 
 

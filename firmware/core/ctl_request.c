@@ -1,55 +1,9 @@
-/* The host's requests to the controller: mode changes, moves (checked against
- * the grasp limits along the whole move before anything moves), parameter
- * changes that need a reaction. */
+/* The host's requests to the controller (ctl_request.h): mode changes, moves
+ * (checked against the grasp limits along the whole move before anything
+ * moves), parameter changes that need a reaction. */
+#include "ctl_request.h"
+
 #include <stddef.h>
-
-#include "ctl_ctrl.h"
-#include "ctl_ctrl_priv.h"
-
-void ctl_ctrl_enter(ctl_ctrl_state_t *st, ctl_mode_t m)
-{
-    st->mode = m;
-    st->t_mode = num_zero();
-}
-
-void ctl_ctrl_fault(ctl_ctrl_state_t *st, ctl_fault_t f)
-{
-    if (st->mode == CTL_MODE_FAULT || st->mode == CTL_MODE_SAFE_HOLD) {
-        return;
-    }
-    st->fault = f;
-    if (ctl_ctrl_holding(st->mode)) {
-        /* a held payload is never let go by a fault: both axes hold where they are */
-        st->x_hold[0] = st->obs_arm[0].x;
-        st->x_hold[1] = st->obs_arm[1].x;
-        st->releasing = false;
-        ctl_ctrl_enter(st, CTL_MODE_SAFE_HOLD);
-    } else {
-        ctl_ctrl_enter(st, CTL_MODE_FAULT);
-    }
-}
-
-bool ctl_ctrl_moving(ctl_mode_t m)
-{
-    return m == CTL_MODE_APPROACH || m == CTL_MODE_GRASP || m == CTL_MODE_MOVE || m == CTL_MODE_INSERT ||
-           m == CTL_MODE_RELEASE;
-}
-
-bool ctl_ctrl_holding(ctl_mode_t m)
-{
-    return m == CTL_MODE_GRASP || m == CTL_MODE_HOLD || m == CTL_MODE_MOVE || m == CTL_MODE_INSERT ||
-           m == CTL_MODE_RELEASE;
-}
-
-void ctl_ctrl_ramp_fin(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, num_t from, num_t to)
-{
-    if (!ctl_traj_plan_move(&st->fin, from, num_sub(to, from), cfg->squeeze_ramp,
-                            num_mul(cfg->squeeze_ramp, num_ratio(1, 2)))) {
-        ctl_traj_hold(&st->fin, to);
-    }
-    st->t_fin = num_zero();
-    st->n_fin = 0;
-}
 
 static num_t fin_now(const ctl_ctrl_state_t *st)
 {
@@ -79,7 +33,7 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
         if (!ctl_check_gains(cfg, rep) || !ctl_check_squeeze(cfg, cfg->f_in, rep)) {
             return false;
         }
-        ctl_ctrl_enter(st, CTL_MODE_APPROACH);
+        ctl_mode_enter(st, CTL_MODE_APPROACH);
         st->contact[0] = st->contact[1] = false;
         st->contact_n[0] = st->contact_n[1] = 0;
         st->approach_ref[0] = st->obs_arm[0].x;
@@ -98,21 +52,21 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
             st->releasing = true;
             return true;
         }
-        if (!(st->mode == CTL_MODE_HOLD || st->mode == CTL_MODE_INSERT || st->mode == CTL_MODE_GRASP)) {
+        if (!ctl_mode_props(st->mode)->may_release) {
             *wrong_state = true;
             return false;
         }
-        ctl_ctrl_ramp_fin(cfg, st, fin_now(st), num_zero());
-        ctl_ctrl_enter(st, CTL_MODE_RELEASE);
+        ctl_mode_ramp_squeeze(cfg, st, fin_now(st), num_zero());
+        ctl_mode_enter(st, CTL_MODE_RELEASE);
         return true;
     case CTL_MODE_IDLE:
-        if (st->mode == CTL_MODE_SAFE_HOLD || ctl_ctrl_holding(st->mode)) {
+        if (ctl_mode_props(st->mode)->squeezed) {
             /* the drives would let go of the payload: RELEASE first */
             *wrong_state = true;
             return false;
         }
         st->fault = CTL_FAULT_NONE;
-        ctl_ctrl_enter(st, CTL_MODE_IDLE);
+        ctl_mode_enter(st, CTL_MODE_IDLE);
         return true;
     default:
         *wrong_state = true;
@@ -210,7 +164,7 @@ ctl_move_status_t ctl_ctrl_continue_move(const ctl_ctrl_config_t *cfg, ctl_ctrl_
     }
     follow(st, &j->plan);
     if (!j->step) {
-        ctl_ctrl_enter(st, j->insert ? CTL_MODE_INSERT : CTL_MODE_MOVE);
+        ctl_mode_enter(st, j->insert ? CTL_MODE_INSERT : CTL_MODE_MOVE);
     }
     return CTL_MOVE_STARTED;
 }
@@ -219,7 +173,7 @@ bool ctl_ctrl_param_allowed(const ctl_ctrl_config_t *cfg, const ctl_ctrl_state_t
                             ctl_grasp_report_t *rep)
 {
     rep->limit = CTL_LIMIT_NONE;
-    if (index == P_CTL_F_IN && (ctl_ctrl_holding(st->mode) || st->mode == CTL_MODE_SAFE_HOLD)) {
+    if (index == P_CTL_F_IN && ctl_mode_props(st->mode)->squeezed) {
         return ctl_check_squeeze(cfg, v, rep);
     }
     return true;
@@ -227,8 +181,7 @@ bool ctl_ctrl_param_allowed(const ctl_ctrl_config_t *cfg, const ctl_ctrl_state_t
 
 void ctl_ctrl_param_changed(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, uint32_t index)
 {
-    if (index == P_CTL_F_IN && (st->mode == CTL_MODE_HOLD || st->mode == CTL_MODE_MOVE ||
-                                st->mode == CTL_MODE_INSERT || st->mode == CTL_MODE_GRASP)) {
-        ctl_ctrl_ramp_fin(cfg, st, fin_now(st), cfg->f_in);
+    if (index == P_CTL_F_IN && ctl_mode_props(st->mode)->squeeze_ramps) {
+        ctl_mode_ramp_squeeze(cfg, st, fin_now(st), cfg->f_in);
     }
 }
