@@ -11,6 +11,8 @@
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
 
+#include "stats.hpp"
+
 namespace tandem::calib {
 namespace {
 
@@ -218,15 +220,6 @@ std::vector<double> channel_residuals(Problem &P, int ch, double sigma)
         r *= sigma;
     }
     return out;
-}
-
-double rms(const std::vector<double> &r)
-{
-    double s = 0;
-    for (double x : r) {
-        s += x * x;
-    }
-    return r.empty() ? 0 : std::sqrt(s / (double)r.size());
 }
 
 // integrated autocorrelation time of a residual sequence (samples)

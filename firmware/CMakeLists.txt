@@ -50,12 +50,11 @@ foreach(numeric float fixed)
                         -Wl,-Bsymbolic)
 endforeach()
 
-# the Linux port's numeric-free pieces (the parameter file loader is built per
-# numeric build with each executable: the table it fills holds num_t)
-add_library(tandem_port_linux STATIC ports/linux/time_linux.c)
-target_include_directories(tandem_port_linux PUBLIC ports/linux hal app)
-target_link_libraries(tandem_port_linux PUBLIC tandem_host)
-target_compile_options(tandem_port_linux PRIVATE -Wall -Wextra -Werror)
+# the Linux port's include paths and the transports it runs on (its sources are built per numeric
+# build with each executable: the parameter table they fill holds num_t)
+add_library(tandem_port_linux INTERFACE)
+target_include_directories(tandem_port_linux INTERFACE ports/linux hal app)
+target_link_libraries(tandem_port_linux INTERFACE tandem_host)
 
 # the bootloader (UDS over ISO-TP) and its host build on a file-backed flash
 add_library(tandem_boot_core STATIC boot/boot_uds.c boot/boot_image.c)
@@ -63,5 +62,6 @@ target_include_directories(tandem_boot_core PUBLIC boot hal ${TANDEM_GEN})
 add_dependencies(tandem_boot_core tandem_proto)
 target_compile_options(tandem_boot_core PRIVATE ${CORE_WARN} -ffreestanding)
 add_executable(tandem_boot ports/linux/boot_main.c)
+target_include_directories(tandem_boot PRIVATE ports/cortexm)  # g474_layout.h: the board it stands in for
 target_link_libraries(tandem_boot PRIVATE tandem_boot_core tandem_host)
 target_compile_options(tandem_boot PRIVATE -Wall -Wextra -Werror)

@@ -61,40 +61,6 @@ std::array<double, 2> arm_errors(const Record &r, int k)
     return out;
 }
 
-double max_abs(const std::vector<double> &v)
-{
-    double m = 0;
-    for (double x : v) {
-        m = std::max(m, std::fabs(x));
-    }
-    return m;
-}
-
-double rms(const std::vector<double> &v)
-{
-    if (v.empty()) {
-        return 0;
-    }
-    double s = 0;
-    for (double x : v) {
-        s += x * x;
-    }
-    return std::sqrt(s / v.size());
-}
-
-double mean_tail(const std::vector<double> &v, int n)
-{
-    if (v.empty()) {
-        return 0;
-    }
-    const int m = std::min<int>(n, (int)v.size());
-    double s = 0;
-    for (int i = (int)v.size() - m; i < (int)v.size(); ++i) {
-        s += v[i];
-    }
-    return s / m;
-}
-
 void judge_tracking(const Record &r, const Checks &c, Report &rep, int from, const char *note)
 {
     const Params &p = r.p;

@@ -9,6 +9,7 @@
 #include "record.hpp"
 #include "report.hpp"
 #include "scenario.hpp"
+#include "stats.hpp"
 
 namespace tandem {
 
@@ -55,9 +56,6 @@ double payload_error(const Record &r, int k);
 // the internal force.
 std::array<double, 2> arm_errors(const Record &r, int k);
 
-double max_abs(const std::vector<double> &v);
-double rms(const std::vector<double> &v);
-double mean_tail(const std::vector<double> &v, int n);
 
 // The payload (and arm) errors over n samples from the action on settle as the
 // designed error system (eq. 3-39/3-40) does from the same initial errors.

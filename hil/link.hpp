@@ -73,7 +73,6 @@ struct LinkOptions {
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.
 std::unique_ptr<Link> open_link(const LinkOptions &o);
 
-// Write text to a new file in $TMPDIR (or /tmp) named PREFIX_XXXXXX; returns its path.
 // The signal (SIGINT, SIGTERM) that asked the run to stop, or 0 (hil/runner.cpp sets it).
 extern volatile sig_atomic_t g_stop_signal;
 

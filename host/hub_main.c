@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "tandem_hub.h"
+#include "tandem_exit.h"
 
 static volatile sig_atomic_t g_stop;
 static void on_signal(int s) { (void)s; g_stop = 1; }
@@ -20,7 +21,7 @@ int main(int argc, char **argv)
             const long v = strtol(argv[++i], &end, 10);
             if (!*argv[i] || *end || v < 0 || v > 65535) {
                 fprintf(stderr, "tandem_hub: --port takes 0-65535 (0: any free port), not '%s'\n", argv[i]);
-                return 2;
+                return TANDEM_EXIT_BAD_INPUT;
             }
             port = (int)v;
         } else if (!strcmp(argv[i], "--host") && i + 1 < argc) {
@@ -29,11 +30,11 @@ int main(int argc, char **argv)
             token = argv[++i];
             if (!*token || strlen(token) > 63 || strpbrk(token, " <>")) {
                 fprintf(stderr, "tandem_hub: --token takes 1-63 characters without spaces or angle brackets\n");
-                return 2;
+                return TANDEM_EXIT_BAD_INPUT;
             }
         } else if (strcmp(argv[i], "--help") && strcmp(argv[i], "-h")) {
             fprintf(stderr, "tandem_hub: unknown option '%s' or a missing value (--help tells more)\n", argv[i]);
-            return 2;
+            return TANDEM_EXIT_BAD_INPUT;
         } else {
             fprintf(stdout, "usage: tandem_hub [--host 127.0.0.1] [--port 29536] [--token T]\n"
                             "  A CAN bus for processes on this machine, speaking the socketcand protocol\n"
@@ -41,19 +42,19 @@ int main(int argc, char **argv)
                             "  loopback (127.0.0.0/8) it needs --token T, and a client opens the bus by that\n"
                             "  name (channel=T): anyone who can reach the port could otherwise command the\n"
                             "  controller and the drives.\n");
-            return 0;
+            return TANDEM_EXIT_OK;
         }
     }
     if (strncmp(host, "127.", 4) != 0 && !token) {
         fprintf(stderr, "tandem_hub: --host %s is not a loopback address: give --token T as well (clients then open "
                         "the bus T: python-can channel=T)\n", host);
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
     char err[256];
     tandem_hub_t *h = tandem_hub_start_token(host, port, token, err, sizeof err);
     if (!h) {
         fprintf(stderr, "tandem_hub: %s\n", err);
-        return 1;
+        return TANDEM_EXIT_FAILED;
     }
     printf("tandem_hub: listening on %s:%d\n", host, tandem_hub_port(h));
     fflush(stdout);
@@ -66,5 +67,5 @@ int main(int argc, char **argv)
            "%lu clients closed for no rawmode in time\n",
            tandem_hub_dropped(h), tandem_hub_malformed(h), tandem_hub_timed_out(h));
     tandem_hub_stop(h);
-    return 0;
+    return TANDEM_EXIT_OK;
 }

@@ -30,6 +30,7 @@ tandem_unit_test(test_lcm_read host unit/test_lcm_read.cpp)
 target_link_libraries(test_lcm_read PRIVATE tandem_lcmread)
 
 tandem_unit_test(test_boot boot unit/test_boot.cpp)
+target_include_directories(test_boot PRIVATE ${CMAKE_SOURCE_DIR}/firmware/ports/cortexm)
 target_link_libraries(test_boot PRIVATE tandem_boot_core)
 
 # the ODE testbed alone (its sources; the HIL is one executable)

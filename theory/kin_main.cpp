@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "tandem_exit.h"
 
 #include <cmath>
 #include <cstdio>
@@ -159,7 +160,7 @@ int main(int argc, char **argv)
                      "usage: tandem_kin analyze FILE.json [--json FILE|-]\n"
                      "  Chapter-2 analysis of two arms with elastic tips holding one object.\n"
                      "  --json FILE|-  the analysis as JSON into FILE, or on stdout instead of the text (-)\n");
-        return argc >= 2 && std::string(argv[1]) == "--help" ? 0 : 2;
+        return argc >= 2 && std::string(argv[1]) == "--help" ? TANDEM_EXIT_OK : TANDEM_EXIT_BAD_INPUT;
     }
     const std::string path = argv[2];
     std::string json_path;  // --json FILE|-
@@ -174,24 +175,24 @@ int main(int argc, char **argv)
         }
     } catch (const tandem::cli::UsageError &e) {
         std::fprintf(stderr, "tandem_kin: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
     json in;
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec)) {
         std::fprintf(stderr, "tandem_kin: '%s' is a folder: give a JSON file (examples/kin/)\n", path.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
     try {
         std::ifstream f(path);
         if (!f) {
             std::fprintf(stderr, "tandem_kin: cannot read '%s'\n", path.c_str());
-            return 2;
+            return TANDEM_EXIT_BAD_INPUT;
         }
         in = json::parse(f);
     } catch (const json::exception &e) {
         std::fprintf(stderr, "tandem_kin: '%s' is not JSON: %s\n", path.c_str(), e.what());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
     try {
         const json &task = need(in, "task", "");
@@ -270,14 +271,14 @@ int main(int argc, char **argv)
         }
         if (json_path == "-") {
             std::cout << out.dump(2) << "\n";
-            return 0;
+            return TANDEM_EXIT_OK;
         }
         if (!json_path.empty()) {
             std::ofstream jf(json_path);
             jf << out.dump(2) << "\n";
             if (!jf.flush()) {
                 std::fprintf(stderr, "tandem_kin: cannot write '%s'\n", json_path.c_str());
-                return 2;
+                return TANDEM_EXIT_BAD_INPUT;
             }
         }
         std::printf("task space: %s (%d-D), reference deflection %g\n", D == 3 ? "planar" : "spatial", D, delta);
@@ -307,15 +308,15 @@ int main(int argc, char **argv)
                     "   equivalent joints; here %s has %d and %s %d%s)\n",
                     D, a1.name.c_str(), c.m + c.me, a2.name.c_str(), c.n + c.ne,
                     minimal ? "" : ", so the rank above decides");
-        return 0;
+        return TANDEM_EXIT_OK;
     } catch (const Bad &b) {
         std::fprintf(stderr, "tandem_kin: %s: %s: %s\n", path.c_str(), b.field.c_str(), b.why.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const json::exception &e) {
         std::fprintf(stderr, "tandem_kin: %s: %s\n", path.c_str(), e.what());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     } catch (const std::exception &e) {
         std::fprintf(stderr, "tandem_kin: %s: %s\n", path.c_str(), e.what());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "tandem_exit.h"
 #include "planar_sim.hpp"
 #include "response.hpp"
 
@@ -195,12 +196,12 @@ int main(int argc, char **argv)
 {
     if (argc >= 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
         usage(stdout);
-        return 0;
+        return TANDEM_EXIT_OK;
     }
     try {
         if (argc < 3 || std::string(argv[1]) != "run") {
             usage(stderr);
-            return 2;
+            return TANDEM_EXIT_BAD_INPUT;
         }
         const std::string sim = argv[2];
         std::string report, csv;
@@ -227,12 +228,12 @@ int main(int argc, char **argv)
             f << json{{"simulation", sim}, {"directions", dirs}, {"passed", passed}}.dump(1) << "\n";
             if (!f) {
                 std::fprintf(stderr, "tandem_planar: cannot write the report '%s'\n", report.c_str());
-                return 2;
+                return TANDEM_EXIT_BAD_INPUT;
             }
         }
         return passed ? 0 : 1;
     } catch (const tandem::cli::UsageError &e) {
         std::fprintf(stderr, "tandem_planar: %s\n", e.message.c_str());
-        return 2;
+        return TANDEM_EXIT_BAD_INPUT;
     }
 }

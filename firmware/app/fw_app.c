@@ -29,6 +29,11 @@ _Static_assert(CTL_FAULT_DEFLECTION == TANDEM_PROTO_HB_CTRL_FAULT_DEFLECTION_LIM
 _Static_assert(CTL_FAULT_INPUT_TIMEOUT == TANDEM_PROTO_HB_CTRL_FAULT_INPUT_TIMEOUT_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_DRIVE == TANDEM_PROTO_HB_CTRL_FAULT_DRIVE_CHOICE, "DBC fault table");
 _Static_assert(CTL_FAULT_NUMERIC == TANDEM_PROTO_HB_CTRL_FAULT_NUMERIC_CHOICE, "DBC fault table");
+/* DRIVE2_FB is decoded with DRIVE1_FB's unpack: the DBC gives both one layout (tests/py/test_proto.py holds
+ * every signal's place and scaling equal; here the lengths and the struct) */
+_Static_assert(TANDEM_PROTO_DRIVE1_FB_LENGTH == TANDEM_PROTO_DRIVE2_FB_LENGTH, "DRIVE1_FB and DRIVE2_FB: one layout");
+_Static_assert(sizeof(struct tandem_proto_drive1_fb_t) == sizeof(struct tandem_proto_drive2_fb_t),
+               "DRIVE1_FB and DRIVE2_FB: one layout");
 
 /* a wire integer clamped to a signed 16-bit signal */
 static int16_t sat16(int32_t v) { return (int16_t)(v > INT16_MAX ? INT16_MAX : (v < INT16_MIN ? INT16_MIN : v)); }

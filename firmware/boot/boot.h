@@ -30,12 +30,6 @@ typedef struct {
     void *ctx;
 } boot_flash_t;
 
-/* the STM32G474's 512 KiB in 2 KiB pages; the bootloader in the first 32 KiB */
-#define BOOT_G474_BASE 0x08000000u
-#define BOOT_G474_SIZE (512u * 1024u)
-#define BOOT_G474_SECTOR 2048u
-#define BOOT_G474_APP_START (BOOT_G474_BASE + 32u * 1024u)
-
 #define BOOT_DESC_MAGIC 0x544E4442u /* "BDNT" */
 /* the application's word to its bootloader across a reset: stay and answer
  * the programming session (the first word of RAM, .noinit, in both images) */

@@ -284,7 +284,6 @@ static inline int32_t num_to_int(num_t v)
 /* helpers common to both builds */
 static inline num_t num_zero(void) { return num_from_int(0); }
 static inline num_t num_one(void) { return num_from_int(1); }
-static inline bool num_lt(num_t a, num_t b) { return a < b; }
 static inline num_t num_abs(num_t a) { return a < num_zero() ? num_neg(a) : a; }
 static inline num_t num_min(num_t a, num_t b) { return a < b ? a : b; }
 static inline num_t num_max(num_t a, num_t b) { return a > b ? a : b; }
@@ -305,15 +304,16 @@ static inline int32_t num_to_decimal(num_t v, int8_t exp10)
     return num_to_int(num_mul(v, num_from_int(scale)));
 }
 
-/* sqrt(v) (0 for v <= 0) by Newton's method from above, to the last bit
- * the iteration can resolve; configuration time only. It starts at the power
- * of two just above the root (half the bits of v), from where it takes a
+/* sqrt(v) (0 for v <= 0 or NaN) by Newton's method from above, to the last
+ * bit the iteration can resolve; configuration time only. It starts at a
+ * power of two above the root and below twice it, from where it takes a
  * handful of steps (a start at v itself took dozens on large gains). */
 static inline num_t num_sqrt(num_t v)
 {
     if (!(v > num_zero())) {
         return num_zero();
     }
+#if CTL_FIXED
     /* v = raw / 2^32 < 2^(b - 32), b the bit length of raw (1..63): sqrt(v) < 2^e, e = ceil((b - 32) / 2) */
     int b = 0;
     for (uint64_t raw = (uint64_t)v; raw; raw >>= 1) {
@@ -322,6 +322,17 @@ static inline num_t num_sqrt(num_t v)
     const int x = b - 32;
     const int e = x >= 0 ? (x + 1) / 2 : -((-x) / 2); /* -15..16 */
     num_t r = (num_t)((uint64_t)1 << (32 + e));
+#else
+    /* up from 1 until r^2 >= v, then down while r^2 > 4 v: sqrt(v) <= r <= 2 sqrt(v) (an infinite v gives the
+     * largest finite power of two whose square overflows) */
+    num_t r = num_one();
+    while (r * r < v) {
+        r += r;
+    }
+    while (r * r > 4 * v) {
+        r *= (num_t)0.5;
+    }
+#endif
     for (int k = 0; k < 60; ++k) {
         num_t next = num_mul(num_add(r, num_div(v, r)), num_ratio(1, 2));
         if (!(next < r)) {

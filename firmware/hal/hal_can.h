@@ -1,7 +1,7 @@
-/* hal_can.h - the classic CAN frame every layer passes around, and the port's
- * clock. How frames reach the controller node is fw_app.h's seam: the port
- * calls fw_app_on_frame for each received frame and sends what the node hands
- * to its send hook. */
+/* hal_can.h - the classic CAN frame every layer passes around. How frames
+ * reach the controller node is port.h's contract: the port calls
+ * fw_app_on_frame for each received frame and sends what the node hands to
+ * its send hook. */
 #ifndef HAL_CAN_H
 #define HAL_CAN_H
 
@@ -13,8 +13,5 @@ typedef struct {
     uint8_t dlc;      /* 0..8 */
     uint8_t data[8];
 } hal_can_frame_t;
-
-/* Microseconds since boot (wraps). */
-uint32_t hal_time_us(void);
 
 #endif

@@ -56,9 +56,27 @@ target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/ap
 target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF})
 target_compile_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
                        -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
+# a board's linker script: NAME.ld as it is, or NAME.ld.in through the C preprocessor (its layout header,
+# g474_layout.h, is the one definition of where the images live) into this build as NAME.ld
+function(tandem_linker_script target name)
+  set(src ${FW}/ports/cortexm/${name}.ld)
+  if(EXISTS ${src}.in)
+    set(src ${CMAKE_BINARY_DIR}/${name}.ld)
+    add_custom_command(OUTPUT ${src}
+      COMMAND ${CMAKE_C_COMPILER} -E -P -x c -undef -DTANDEM_LINKER_SCRIPT -I${FW}/ports/cortexm
+              ${FW}/ports/cortexm/${name}.ld.in -o ${src}
+      DEPENDS ${FW}/ports/cortexm/${name}.ld.in ${FW}/ports/cortexm/g474_layout.h
+      COMMENT "Linker script ${name}.ld from its layout")
+    add_custom_target(${target}_ld DEPENDS ${src})
+    add_dependencies(${target} ${target}_ld)
+  endif()
+  set_target_properties(${target} PROPERTIES LINK_DEPENDS ${src})
+  target_link_options(${target} PRIVATE -L${FW}/ports/cortexm -T${src})
+endfunction()
+
 target_link_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs
-                    -Wl,--gc-sections -Wl,-Map=tandem_fw_${TANDEM_BOARD}.map
-                    -L${FW}/ports/cortexm -T${FW}/ports/cortexm/${TANDEM_BOARD}.ld)
+                    -Wl,--gc-sections -Wl,-Map=tandem_fw_${TANDEM_BOARD}.map)
+tandem_linker_script(tandem_fw_${TANDEM_BOARD} ${TANDEM_BOARD})
 add_custom_command(TARGET tandem_fw_${TANDEM_BOARD} POST_BUILD
   COMMAND arm-none-eabi-objcopy -O binary tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.bin
   COMMAND arm-none-eabi-objcopy -O ihex tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.hex
@@ -69,12 +87,12 @@ if(TANDEM_BOARD STREQUAL "g474")
   add_executable(tandem_boot_g474 ${FW}/boot/boot_uds.c ${FW}/boot/boot_image.c ${FW}/ports/cortexm/boot_g474.c
     ${FW}/ports/cortexm/g474_board.c ${FW}/ports/cortexm/g474_flash.c ${FW}/ports/cortexm/startup.c)
   set_target_properties(tandem_boot_g474 PROPERTIES SUFFIX ".elf")
-  target_include_directories(tandem_boot_g474 PRIVATE ${FW}/boot ${FW}/hal ${TANDEM_GEN})
+  target_include_directories(tandem_boot_g474 PRIVATE ${FW}/boot ${FW}/hal ${FW}/ports/cortexm ${TANDEM_GEN})
   target_compile_options(tandem_boot_g474 PRIVATE ${CPU} -Os -g -ffreestanding -ffunction-sections -fdata-sections
                          -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
   target_link_options(tandem_boot_g474 PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs
-                      -Wl,--gc-sections -Wl,-Map=tandem_boot_g474.map -L${FW}/ports/cortexm
-                      -T${FW}/ports/cortexm/boot_g474.ld)
+                      -Wl,--gc-sections -Wl,-Map=tandem_boot_g474.map)
+  tandem_linker_script(tandem_boot_g474 boot_g474)
   add_custom_command(TARGET tandem_boot_g474 POST_BUILD
     COMMAND arm-none-eabi-objcopy -O binary tandem_boot_g474.elf tandem_boot_g474.bin
     COMMAND arm-none-eabi-objcopy -O ihex tandem_boot_g474.elf tandem_boot_g474.hex

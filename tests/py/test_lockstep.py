@@ -65,8 +65,8 @@ def test_a_stalled_controller_is_back_in_step_after_the_stall_and_the_report_say
     assert late == 0
     # and the loop is as before: held, the step-force figures within their tolerances, no current at the limit
     assert not r["payload_dropped"] and r["final_mode"] == "HOLD"
-    assert all(line.startswith("  ok") for line in out.splitlines() if "steady deviation" in line
-               or "spring deflections" in line), out
+    judged = [line for line in out.splitlines() if "steady deviation" in line or "spring deflections" in line]
+    assert len(judged) == 2 and all(line.startswith("  ok") for line in judged), out
     truth = lcmlog.table(msgs["TANDEM_TRUTH"])
     after = truth["cycle"] > ls["in_step_from"] + 100
     limit = paramcsv.defaults()["plant.current_limit"]

@@ -49,7 +49,7 @@ def test_a_killed_run_leaves_no_firmware_running_and_releases_the_callers_output
     p, fw = start(tmp_path, hub)
     p.kill()
     t0 = time.monotonic()
-    out = p.stdout.read()  # EOF only once every holder of the pipe (the firmware too) is gone
+    p.stdout.read()  # EOF only once every holder of the pipe (the firmware too) is gone: within 5 s
     assert time.monotonic() - t0 < 5 and p.wait(timeout=5) == -signal.SIGKILL
     for _ in range(100):
         if not alive(fw):
@@ -57,7 +57,6 @@ def test_a_killed_run_leaves_no_firmware_running_and_releases_the_callers_output
         time.sleep(0.05)
     assert not alive(fw), "the firmware outlived its killed HIL"
     assert list(tmp_path.iterdir()) == [], list(tmp_path.iterdir())  # no parameter file left behind
-    assert out is not None
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])

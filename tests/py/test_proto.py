@@ -60,3 +60,14 @@ def test_cyclic_bus_load_at_1_khz_is_at_most_60_percent():
     everything = sum(frame_bits_worst_case(m.length) * 1000 / m.cycle_time for m in db.messages if m.cycle_time)
     assert everything / bitrate < 0.65
     print(f"cyclic 1 kHz load {100 * load:.1f} %, all periodic traffic {100 * everything / bitrate:.1f} %")
+
+
+def test_both_drives_report_in_one_layout_the_controller_decodes_with_one_unpack():
+    # fw_app.c decodes DRIVE2_FB with DRIVE1_FB's unpack: every signal in the same place with the same scaling
+    d1, d2 = db.get_message_by_name("DRIVE1_FB"), db.get_message_by_name("DRIVE2_FB")
+
+    def layout(m):
+        return [(s.name, s.start, s.length, s.byte_order, s.is_signed, s.scale, s.offset, s.minimum, s.maximum,
+                 s.unit) for s in sorted(m.signals, key=lambda s: s.start)]
+    assert d1.length == d2.length and len(d1.signals) >= 4
+    assert layout(d1) == layout(d2)

@@ -10,6 +10,7 @@
 
 extern "C" {
 #include "boot.h"
+#include "g474_layout.h"
 #include "tandem_proto.h"
 }
 

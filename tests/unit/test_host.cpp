@@ -215,11 +215,3 @@ TEST(E2e, the_drive_commands_crc_is_sae_j1850_over_the_data_id_the_sync_and_the_
     EXPECT_EQ(tandem_e2e_drive_cmd(data, 37), tandem_e2e_crc8(row, sizeof row));
     EXPECT_NE(tandem_e2e_drive_cmd(data, 37), tandem_e2e_drive_cmd(data, 38));  // another cycle's fails
 }
-
-TEST(LinuxPort, monotonic_time_advances)
-{
-    uint32_t a = hal_time_us();
-    usleep(2000);
-    uint32_t b = hal_time_us();
-    EXPECT_GE((uint32_t)(b - a), 1500u); /* wrapping difference, as the contract allows */
-}

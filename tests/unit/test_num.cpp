@@ -20,6 +20,24 @@ TEST(Num, multiplies_and_divides_to_the_format_resolution)
     EXPECT_NEAR((double)num_to_nano(num_from_decimal(-1, -3)), -1e6, CTL_FIXED ? 1.0 : 100.0);
 }
 
+TEST(Num, square_roots_are_right_to_the_format_across_the_range_and_zero_below_it)
+{
+    // the format's own range: Q31.32 from 2^-32 to 2^31; float to 1e38 (a start that cast the value to an
+    // integer was undefined from 2^64 on)
+    const double top = CTL_FIXED ? 2.0e9 : 1.0e30;
+    for (double v : {1e-8, 2.5e-3, 0.25, 1.0, 2.0, 800.0, 3.7e4, 1.0e6, 2.5e7, top}) {
+        const double want = std::sqrt(v);
+        const double tol = CTL_FIXED ? 1e-9 * want + 2.4e-10 * (1 + 1 / want) : 3e-7 * want;
+        EXPECT_NEAR(D(num_sqrt(N(v))), want, tol) << v;
+    }
+    EXPECT_EQ(D(num_sqrt(N(0.0))), 0.0);
+    EXPECT_EQ(D(num_sqrt(N(-4.0))), 0.0);
+#if !CTL_FIXED
+    EXPECT_EQ(D(num_sqrt((num_t)NAN)), 0.0);
+    EXPECT_TRUE(std::isfinite(D(num_sqrt((num_t)INFINITY))));
+#endif
+}
+
 #if CTL_FIXED
 TEST(Num, fixed_point_saturates_instead_of_wrapping)
 {

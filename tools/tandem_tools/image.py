@@ -45,12 +45,20 @@ def deepest(fn, frames, edges, seen=()):
     return own + max((deepest(c, frames, edges, seen + (fn,)) for c in edges.get(fn, ())), default=0)
 
 
-def memory(board):
-    """{FLASH: bytes, RAM: bytes} from the board's linker script (the one place they are given)"""
-    text = (paths.ROOT / "firmware" / "ports" / "cortexm" / f"{board}.ld").read_text()
-    unit = {"": 1, "K": 1024, "M": 1024 * 1024}
-    return {m.group(1): int(m.group(2)) * unit[m.group(3)]
-            for m in re.finditer(r"^\s*(\w+)\s*\([rwx]+\)\s*:.*LENGTH\s*=\s*(\d+)([KM]?)", text, re.M)}
+def memory(build, name):
+    """{FLASH: bytes, RAM: bytes} from the image's linker script as the build linked it (the build's own
+    NAME.ld, preprocessed from its layout header, else ports/cortexm/NAME.ld): LENGTH a number with K or M,
+    or integer arithmetic"""
+    made = Path(build) / f"{name}.ld"
+    text = (made if made.exists() else paths.ROOT / "firmware" / "ports" / "cortexm" / f"{name}.ld").read_text()
+    out = {}
+    for m in re.finditer(r"^\s*(\w+)\s*\([rwx]+\)\s*:.*LENGTH\s*=\s*([^\n,]+?)\s*$", text, re.M):
+        expr = re.sub(r"\b(\d+)([KM])\b", lambda k: str(int(k.group(1)) * (1024 if k.group(2) == "K" else 1 << 20)),
+                      m.group(2))
+        if not re.fullmatch(r"[0-9a-fA-Fx+\-*/() ]+", expr):
+            raise ValueError(f"{name}.ld: LENGTH {m.group(2)} is not plain arithmetic")
+        out[m.group(1)] = int(eval(expr, {"__builtins__": {}}))  # integer arithmetic of a linker script we own
+    return out
 
 
 def images(build, board):
@@ -73,7 +81,7 @@ def report(build, board, elf=None, ld=None):
     isr = {r: deepest(r, frames, edges) + (deepest(THROUGH[r], frames, edges) if r in THROUGH else 0)
            for r in ROOTS["interrupts"] if r in frames}
     stack = thread + max(isr.values(), default=0) + 8 * 4 * (1 + (1 if isr else 0))  # + the stacked frames
-    mem = memory(ld or board)
+    mem = memory(build, ld or board)
     return {"board": board, "elf": str(elf), "flash_bytes": flash, "flash_total": mem["FLASH"], "ram_bytes": ram,
             "ram_total": mem["RAM"], "stack_bound_bytes": stack, "stack_thread_bytes": thread, "stack_isr_bytes": isr,
             "ram_left_for_stack": mem["RAM"] - ram}

@@ -7,6 +7,7 @@
 
 #include "board.h"
 #include "boot.h"
+#include "g474_layout.h"
 #include "stm32g4.h"
 #include "tandem_proto.h"
 

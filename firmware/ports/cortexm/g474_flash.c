@@ -5,6 +5,7 @@
  * partial last one is padded with 0xFF: the bootloader's blocks are whole
  * double words (boot.h), only an image's tail is not. */
 #include "boot.h"
+#include "g474_layout.h"
 #include "board.h"
 #include "stm32g4.h"
 

@@ -1,5 +1,6 @@
 /* main.c - the controller node on a Cortex-M (port.h's contract): the node
- * (fw_app) on the board's CAN bus (board.h) and its 1 kHz SysTick. Frames
+ * (fw_app) on the board's CAN bus (board.h) and its SysTick at the DBC's
+ * period (FW_TICK_HZ, 1 kHz). Frames
  * come from the CAN receive interrupt, the tick from SysTick, both at one
  * priority so that neither preempts the other; frames out go to the CAN
  * driver's queue; the tick kicks the watchdog. A UDS programming session
@@ -8,14 +9,12 @@
 
 #include "board.h"
 #include "boot.h"
-#include "port.h" /* the contract this port honours */
+#include "fw_app.h" /* the node, whose contract with a port (port.h) this honours */
 #include "stm32g4.h"
 
-#define TICK_HZ 1000u
 #define WATCHDOG_MS 20u /* twenty periods without a tick: the node hangs, the board resets */
 
 static fw_app_t app;
-static volatile uint32_t ticks;
 
 /* kept over a reset: the bootloader reads it (boot.h) */
 __attribute__((section(".noinit"))) volatile uint32_t boot_request;
@@ -36,13 +35,10 @@ static bool enter_boot(void *ctx)
 
 static void on_frame(const hal_can_frame_t *f) { fw_app_on_frame(&app, f); }
 
-uint32_t hal_time_us(void) { return ticks * (1000000u / TICK_HZ); }
-
 void FDCAN1_IT0_IRQHandler(void) { board_can_poll(on_frame); }
 
 void SysTick_Handler(void)
 {
-    ++ticks;
     fw_app_tick(&app);
     board_watchdog_kick();
 }
@@ -59,7 +55,7 @@ int main(void)
     board_init(ids, sizeof ids / sizeof ids[0], true);
     board_watchdog_start(WATCHDOG_MS);
     SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | (BOARD_NODE_PRIORITY << 24); /* SysTick at the CAN interrupt's priority */
-    SYST_RVR = board_core_hz() / TICK_HZ - 1u;
+    SYST_RVR = board_core_hz() / FW_TICK_HZ - 1u;
     SYST_CVR = 0;
     SYST_CSR = 7u; /* core clock, interrupt, enable */
     for (;;) {

@@ -86,7 +86,6 @@ static void stop(const char *why)
 }
 
 /* the port contract's clock: not used by the node's replay */
-uint32_t hal_time_us(void) { return 0; }
 void SysTick_Handler(void) {}
 
 int main(void)

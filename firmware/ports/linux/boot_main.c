@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "boot.h"
+#include "g474_layout.h" /* the board this host bootloader stands in for */
 #include "tandem_bus.h"
 #include "tandem_proto.h"
 

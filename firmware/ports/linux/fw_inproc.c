@@ -3,7 +3,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "port.h"  /* the contract this port honours */
+#include "fw_app.h" /* the node, whose contract with a port (port.h) this honours */
 #include "fw_host.h"
 #include "fw_params_file.h"
 

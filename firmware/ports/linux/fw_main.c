@@ -8,7 +8,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "port.h"  /* the contract this port honours */
+#include "fw_app.h" /* the node, whose contract with a port (port.h) this honours */
 #include "fw_params_file.h"
 #include "tandem_bus.h"
 

@@ -5,7 +5,7 @@
 #include <stdio.h>
 
 #include "fw_replay.h"
-#include "port.h" /* the contract this port honours */
+#include "fw_app.h" /* the node, whose contract with a port (port.h) this honours */
 
 typedef struct {
     FILE *in, *out[2];

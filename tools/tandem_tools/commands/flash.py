@@ -39,11 +39,13 @@ UDS = {n: ctlbus.DB.get_message_by_name(n).frame_id for n in ("UDS_REQUEST", "UD
 
 
 def layout():
-    """the flash layout, from the bootloader's own header (one definition)"""
-    text = (paths.ROOT / "firmware" / "boot" / "boot.h").read_text()
+    """the flash layout, from the board's layout header (the one definition the linker scripts and the
+    bootloader take it from)"""
+    text = (paths.ROOT / "firmware" / "ports" / "cortexm" / "g474_layout.h").read_text()
     vals = {}
-    for name, expr in re.findall(r"#define BOOT_G474_(\w+) \(?([^/\n]+?)\)?\s*(?:/\*.*)?$", text, re.M):
-        expr = re.sub(r"(0x[0-9A-Fa-f]+|\d+)u", r"\1", expr).replace("BOOT_G474_BASE", str(vals.get("BASE", 0)))
+    for name, expr in re.findall(r"^#define BOOT_G474_(\w+) (.+?)\s*$", text, re.M):
+        expr = re.sub(r"G474_U\(([^)]*)\)", r"\1", expr)
+        expr = re.sub(r"BOOT_G474_(\w+)", lambda m: str(vals[m.group(1)]), expr)
         vals[name] = eval(expr, {"__builtins__": {}})  # integer arithmetic of a header we own
     desc = vals["BASE"] + vals["SIZE"] - vals["SECTOR"]
     return {"base": vals["BASE"], "app_start": vals["APP_START"], "desc": desc, "sector": vals["SECTOR"]}
