@@ -19,15 +19,6 @@ Shares allocation(const Params &p)
     return s;
 }
 
-CheckPicture check_picture(const Params &p)
-{
-    const Shares s = allocation(p);
-    CheckPicture c{};
-    ctl_law_check_picture((ctl_law_t)std::lround(p.get("ctl.law")), s.ff, s.fb, p.get("model.k1"), p.get("model.k2"),
-                          &c.share, &c.share_fb, &c.gain);
-    return c;
-}
-
 double true_M(const Params &p) { return p.get("plant.payload_mass") + 2 * p.get("plant.pad_mass"); }
 double true_k(const Params &p, int i) { return p.get(i == 0 ? "plant.k1" : "plant.k2"); }
 double true_c(const Params &p, int i) { return p.get(i == 0 ? "plant.c1" : "plant.c2"); }

@@ -26,13 +26,6 @@ struct Shares {
     double ff, fb;
 };
 Shares allocation(const Params &p);
-// what the controller's pre-flight assumes of ctl.law (ctl_law_check_picture):
-// arm 1's share of the payload's inertial force and of a feedback force, and
-// the springs' overshoot factor on the inertial force
-struct CheckPicture {
-    double share, share_fb, gain;
-};
-CheckPicture check_picture(const Params &p);
 
 // The testbed as it really is (plant.*), which the theory's figures are
 // worked out for: a controller on a model off the truth (model.* set, or a

@@ -41,7 +41,8 @@ void usage(FILE *o)
                  "  --numeric float|fixed  controller build (default float)\n"
                  "  --bus inproc|hub|hub:HOST:PORT|socketcan:IF   (default hub: a loopback hub this run starts)\n"
                  "  --log FILE.lcm         write the run's LCM log (simulated time stamps)\n"
-                 "  --report FILE.json     write the figures as JSON\n"
+                 "  --json FILE|-          the report (verdict, figures) as JSON into FILE, or on stdout instead\n"
+                 "                         of the text (-); --report FILE is the same\n"
                  "  --seed N               sensor noise seed (same as --set plant.seed=N)\n"
                  "  --realtime             pace cycles by the wall clock instead of lock-step\n"
                  "  --lcm-url URL          publish the log's channels live on LCM too (udpm://239.255.76.67:7667?ttl=0;\n"
@@ -170,8 +171,8 @@ void check_run_options(const RunOptions &o)
         throw BadInput{"--firmware-dir", "no firmware '" + fw + "' (" + std::strerror(errno) +
                                              "): --firmware-dir names the folder of the tandem_fw_* builds"};
     }
-    for (const auto &out : {std::make_pair(o.report, "--report"), std::make_pair(o.log, "--log")}) {
-        if (!out.first.empty() && !writable(out.first)) {
+    for (const auto &out : {std::make_pair(o.report, "--json"), std::make_pair(o.log, "--log")}) {
+        if (!out.first.empty() && out.first != "-" && !writable(out.first)) {
             throw BadInput{out.second, std::string(out.second) + ": cannot write '" + out.first + "'" +
                                            (errno ? std::string(" (") + std::strerror(errno) + ")" : "")};
         }
@@ -208,7 +209,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.bus = a.value(opt);
         } else if (opt == "--log") {
             o.log = a.value(opt);
-        } else if (opt == "--report") {
+        } else if (opt == "--report" || opt == "--json") {
             o.report = a.value(opt);
         } else if (opt == "--lcm-url") {
             o.lcm_url = a.value(opt);

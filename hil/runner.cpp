@@ -30,7 +30,7 @@ void Runner::event(const std::string &kind, const std::string &text)
 {
     log_.event(utime_, kind, text);
     if (!o_.quiet) {
-        std::printf("  t=%7.3f s  %-8s %s\n", cycle_ * kPeriod, kind.c_str(), text.c_str());
+        std::fprintf(text_out(), "  t=%7.3f s  %-8s %s\n", cycle_ * kPeriod, kind.c_str(), text.c_str());
     }
 }
 

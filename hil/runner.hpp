@@ -10,6 +10,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdio>
 #include <map>
 #include <memory>
 #include <string>
@@ -81,6 +82,8 @@ private:
     void on_controller_frame(int cycle, const hal_can_frame_t &f);
     void host_cmd(int opcode, int index, double value);
     int report(double wall_s, int fw_status);
+    // where the run's text goes: stdout, or stderr where the report does (--json -)
+    std::FILE *text_out() const { return o_.report == "-" ? stderr : stdout; }
 
     const RunOptions &o_;
     Params &p_;

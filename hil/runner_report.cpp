@@ -105,7 +105,9 @@ int Runner::report(double wall_s, int fw_status)
     j["solver_messages"] = plant_.solver_messages();
     j["derived"] = derived;
     j["figures"] = rep.figures();
-    if (!o_.report.empty()) {
+    if (o_.report == "-") {
+        std::printf("%s\n", j.dump(1).c_str());  // on stdout, the text on stderr (--json -)
+    } else if (!o_.report.empty()) {
         std::ofstream f(o_.report);
         f << j.dump(1) << "\n";
         if (!f) {
@@ -113,15 +115,16 @@ int Runner::report(double wall_s, int fw_status)
             return TANDEM_EXIT_BROKE;
         }
     }
-    std::printf("\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(), passed ? "PASSED" : refused ? "REFUSED" : "FAILED",
-                o_.numeric.c_str(), o_.bus.c_str());
-    std::printf("  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
+    std::FILE *const out = text_out();
+    std::fprintf(out, "\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(),
+                 passed ? "PASSED" : refused ? "REFUSED" : "FAILED", o_.numeric.c_str(), o_.bus.c_str());
+    std::fprintf(out, "  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
                 rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
     for (const auto &l : rep.lines()) {
-        std::printf("%s\n", l.c_str());
+        std::fprintf(out, "%s\n", l.c_str());
     }
     if (plant_.solver_messages() > 0) {
-        std::printf("  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),
+        std::fprintf(out, "  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),
                     plant_.first_solver_message().c_str());
     }
     if (gave_up_ || missed_fails() || interrupted_) {

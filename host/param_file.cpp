@@ -1,5 +1,6 @@
 #include "param_file.hpp"
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -17,6 +18,10 @@ const tandem_param_info_t *param_info(const std::string &name)
 
 std::vector<ParamRow> read_param_rows(const std::string &path)
 {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+        throw ParamFileError{path, "'" + path + "' is a folder, not a parameter file"};
+    }
     std::ifstream f(path);
     if (!f) {
         throw ParamFileError{path, "cannot read the parameter file '" + path + "'"};

@@ -1,4 +1,4 @@
-// tandem_kin analyze FILE [--json]: the chapter-2 analysis of two arms holding
+// tandem_kin analyze FILE [--json FILE|-]: the chapter-2 analysis of two arms holding
 // one object: rigid and elastic spaces of each tip (2.2.3, threshold from the
 // deflection the actuators' limits can make), the shared elastic dimension,
 // the closed chain's DOF (eq. 2-11 and the Jacobian method 2-12..2-20), a set
@@ -201,6 +201,9 @@ int main(int argc, char **argv)
         }
         const int D = task == "planar" ? 3 : 6;
         const double delta = in.contains("reference_deflection") ? in["reference_deflection"].get<double>() : 1e-3;
+        if (!(delta > 0) || !std::isfinite(delta)) {
+            throw Bad{"reference_deflection", "must be a positive number of metres (or radians)"};
+        }
         const json &arms = need(in, "arms", "");
         if (!arms.is_array() || arms.size() != 2) {
             throw Bad{"arms", "must list exactly two arms"};

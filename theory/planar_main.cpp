@@ -185,7 +185,7 @@ bool run_step_force(const std::string &csv, json &dirs, std::string &lines)
 
 void usage(FILE *o)
 {
-    std::fprintf(o, "usage: tandem_planar run sim1|sim2|sim3|sim4 [--report F.json] [--csv DIR]\n"
+    std::fprintf(o, "usage: tandem_planar run sim1|sim2|sim3|sim4 [--json FILE|-] [--csv DIR]\n"
                     "  The thesis's planar two-arm simulation (3.7): Sim I vibration, II transport,\n"
                     "  III disturbed transport, IV step force; figures against the designed error system.\n");
 }
@@ -208,7 +208,7 @@ int main(int argc, char **argv)
         tandem::cli::Args a(argc, argv, 3);
         while (!a.done()) {
             const std::string o = a.next();
-            if (o == "--report") {
+            if (o == "--report" || o == "--json") {
                 report = a.value(o);
             } else if (o == "--csv") {
                 csv = a.value(o);
@@ -222,16 +222,21 @@ int main(int argc, char **argv)
         json dirs = json::object();
         std::string lines;
         const bool passed = sim == "sim4" ? run_step_force(csv, dirs, lines) : run_motion(sim, csv, dirs, lines);
-        std::printf("%s: %s\n%s", sim.c_str(), passed ? "PASSED" : "FAILED", lines.c_str());
-        if (!report.empty()) {
+        // --json -: the report on stdout, the text on stderr
+        std::fprintf(report == "-" ? stderr : stdout, "%s: %s\n%s", sim.c_str(), passed ? "PASSED" : "FAILED",
+                     lines.c_str());
+        const json j{{"simulation", sim}, {"directions", dirs}, {"passed", passed}};
+        if (report == "-") {
+            std::printf("%s\n", j.dump(1).c_str());
+        } else if (!report.empty()) {
             std::ofstream f(report);
-            f << json{{"simulation", sim}, {"directions", dirs}, {"passed", passed}}.dump(1) << "\n";
+            f << j.dump(1) << "\n";
             if (!f) {
                 std::fprintf(stderr, "tandem_planar: cannot write the report '%s'\n", report.c_str());
                 return TANDEM_EXIT_BAD_INPUT;
             }
         }
-        return passed ? 0 : 1;
+        return passed ? TANDEM_EXIT_OK : TANDEM_EXIT_FAILED;
     } catch (const tandem::cli::UsageError &e) {
         std::fprintf(stderr, "tandem_planar: %s\n", e.message.c_str());
         return TANDEM_EXIT_BAD_INPUT;

@@ -3,17 +3,17 @@
 
 #include "ctl_ctrl.h"
 
-/* drives_on, holding, squeezed, follows_plan, may_release, squeeze_ramps, law_writable */
+/* drives_on, holding, squeezed, follows_plan, may_release, squeeze_ramps, law_writable, faulted */
 static const ctl_mode_props_t k_props[CTL_MODE_COUNT] = {
-    [CTL_MODE_IDLE] = {false, false, false, false, false, false, true},
-    [CTL_MODE_APPROACH] = {true, false, false, true, false, false, false},
-    [CTL_MODE_GRASP] = {true, true, true, true, true, true, false},
-    [CTL_MODE_HOLD] = {true, true, true, false, true, true, false},
-    [CTL_MODE_MOVE] = {true, true, true, true, false, true, false},
-    [CTL_MODE_INSERT] = {true, true, true, true, true, true, false},
-    [CTL_MODE_RELEASE] = {true, true, true, true, false, false, false},
-    [CTL_MODE_FAULT] = {false, false, false, false, false, false, true},
-    [CTL_MODE_SAFE_HOLD] = {true, false, true, false, true, false, false},
+    [CTL_MODE_IDLE] = {false, false, false, false, false, false, true, false},
+    [CTL_MODE_APPROACH] = {true, false, false, true, false, false, false, false},
+    [CTL_MODE_GRASP] = {true, true, true, true, true, true, false, false},
+    [CTL_MODE_HOLD] = {true, true, true, false, true, true, false, false},
+    [CTL_MODE_MOVE] = {true, true, true, true, false, true, false, false},
+    [CTL_MODE_INSERT] = {true, true, true, true, true, true, false, false},
+    [CTL_MODE_RELEASE] = {true, true, true, true, false, false, false, false},
+    [CTL_MODE_FAULT] = {false, false, false, false, false, false, true, true},
+    [CTL_MODE_SAFE_HOLD] = {true, false, true, false, true, false, false, true},
 };
 
 const ctl_mode_props_t *ctl_mode_props(ctl_mode_t m)
@@ -29,7 +29,7 @@ void ctl_mode_enter(ctl_ctrl_state_t *st, ctl_mode_t m)
 
 void ctl_mode_fault(ctl_ctrl_state_t *st, ctl_fault_t f)
 {
-    if (st->mode == CTL_MODE_FAULT || st->mode == CTL_MODE_SAFE_HOLD) {
+    if (ctl_mode_props(st->mode)->faulted) {
         return;
     }
     st->fault = f;

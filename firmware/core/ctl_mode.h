@@ -13,10 +13,12 @@
 typedef enum {
     /* IDLE: the drives off, nothing held; the power-on mode. Left by a GRASP
      * request the pre-flight passes (-> APPROACH). Entered at the end of a
-     * RELEASE, of SAFE_HOLD's release, or by an IDLE request from FAULT. */
+     * RELEASE, of SAFE_HOLD's release, or by an IDLE request from any mode
+     * where the payload is not squeezed (IDLE, APPROACH, FAULT). */
     CTL_MODE_IDLE = 0,
     /* APPROACH: each pad closes at the approach speed until its spring shows
-     * contact; both in contact -> GRASP. A fault -> FAULT (nothing is held yet). */
+     * contact; both in contact -> GRASP. An IDLE request -> IDLE; a fault ->
+     * FAULT (nothing is held yet). */
     CTL_MODE_APPROACH = 1,
     /* GRASP: the law holds the payload on its stand while the squeeze ramps to
      * ctl.f_in; the ramp's end -> HOLD. RELEASE request -> RELEASE; a fault ->
@@ -65,6 +67,7 @@ typedef struct {
     bool may_release;   /* a RELEASE request is taken */
     bool squeeze_ramps; /* a new ctl.f_in ramps there at once */
     bool law_writable;  /* ctl.law may change (nothing is held: the drives are off) */
+    bool faulted;       /* a fault is being handled: another changes nothing (the first reason stays) */
 } ctl_mode_props_t;
 
 /* The properties of mode m (IDLE's for a value outside the enum). */

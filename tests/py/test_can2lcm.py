@@ -104,8 +104,9 @@ def test_bad_input_is_refused_in_one_line(tmp_path):
              (["--capture", str(cut), "--log", "/dev/full/x.lcm"], 2, "cannot write"),
              (["--capture", str(cut), "--log", "/dev/full"], 2, "cannot write '/dev/full'"),
              (["--capture", str(cut), "--log", str(tmp_path / "o.lcm"), "--duration", "3"], 2, "live --bus"),
-             (["--bus", "socketcan:nope0", "--log", str(tmp_path / "o.lcm")], 2, "cannot open socketcan:nope0"),
-             (["--bus", "hub:127.0.0.1:1", "--log", str(tmp_path / "o.lcm")], 2, "nothing answers"),
+             # a bus that is not there, or that nobody answers on: the bus failed (3)
+             (["--bus", "socketcan:nope0", "--log", str(tmp_path / "o.lcm")], 3, "cannot open socketcan:nope0"),
+             (["--bus", "hub:127.0.0.1:1", "--log", str(tmp_path / "o.lcm")], 3, "nothing answers"),
              (["--bus", "nonsense", "--log", str(tmp_path / "o.lcm")], 2, "unknown bus"),
              (["--capture", str(cut), "--log", str(tmp_path / "cut.lcm")], 2, "is damaged")]
     for args, rc, words in cases:

@@ -43,9 +43,13 @@ def test_the_hil_without_that_folder_does_not_know_the_kind_and_lists_those_it_h
 
 
 def test_no_kind_is_named_outside_its_own_file():
+    names = {re.search(r"^kind = (\S+)", f.read_text(), re.M).group(1) for f in SCENARIOS.glob("*.scn")}
     hil = [f for f in (ROOT / "hil").rglob("*") if f.suffix in (".cpp", ".hpp")]
-    assert len(hil) > 30
-    assert not [f for f in hil if 'kind == "' in f.read_text() or "kind() == \"" in f.read_text()]
+    assert len(hil) > 30 and len(names) >= 8
+    # a kind's name as a string literal: only in its own file (its name()), nowhere else in the HIL
+    named = [(f.name, n) for f in hil for n in names if f'"{n}"' in f.read_text()]
+    own = {(f.name, n) for f in SCENARIOS.glob("*.cpp") for n in names if f'return "{n}";' in f.read_text()}
+    assert len(own) == len(names) and set(named) == own, set(named) - own
 
 
 @pytest.mark.parametrize("scenario", sorted(p.stem for p in SCENARIOS.glob("*.scn")))

@@ -78,8 +78,9 @@ def test_tandem_help_names_the_scripts_commands_and_every_verb_of_the_tools():
     dispatch = script[script.index('case "${1:-help}" in'):]
     own = {c for group in re.findall(r"^  ([a-z|-]+)\)", dispatch, re.M) for c in group.split("|")} - {"-h", "--help"}
     shown = subprocess.run([str(ROOT / "tandem"), "help"], capture_output=True, text=True, timeout=60).stdout
-    assert own == {"test", "build", "setup", "help"}, own  # the rest goes to the tools
-    missing = sorted(c for c in own if not re.search(rf"\./tandem {re.escape(c)}\b", shown))
+    # the rest goes to the tools (vcan too, but without a build first: it is often run under sudo)
+    assert own == {"test", "build", "setup", "help", "vcan"}, own
+    missing = sorted(c for c in own - {"vcan"} if not re.search(rf"\./tandem {re.escape(c)}\b", shown))
     from tandem_tools import commands
     verbs = {m.__name__.rsplit(".", 1)[1].replace("_", "-") for m in commands.modules()}
     missing += sorted(v for v in verbs if not re.search(rf"^    {re.escape(v)}\b", shown, re.M))

@@ -99,7 +99,7 @@ def test_the_g474_build_makes_a_bootloader_and_a_node_that_find_each_other(g474)
     boot_elf = app_elf.with_name("tandem_boot_g474.elf")
     app, boot = addresses(app_elf), addresses(boot_elf)
     # the bootloader fills the first 32 KiB from the reset address; the node starts at the application region
-    # (firmware/boot/boot.h: 0x08008000) with its own vector table, which its reset handler points VTOR at
+    # (firmware/ports/cortexm/g474_layout.h: 0x08008000) with its own vector table, which its reset handler points VTOR at
     boot_bin, app_bin = boot_elf.with_suffix(".bin").read_bytes(), app_elf.with_suffix(".bin").read_bytes()
     assert len(boot_bin) <= 32 * 1024
     sp, reset = struct.unpack_from("<II", boot_bin)

@@ -33,8 +33,9 @@ def kernel_has_vcan():
 def test_vcan_up_here_says_the_kernel_lacks_vcan_and_points_to_the_vm():
     if kernel_has_vcan():
         pytest.skip("this kernel has vcan: the VM path is not needed here")
-    p = subprocess.run([sys.executable, "-m", "tandem_tools", "vcan", "up", "vcan0"], capture_output=True, text=True, timeout=60)
-    assert p.returncode != 0
+    p = subprocess.run([sys.executable, "-m", "tandem_tools", "vcan", "up", "vcan0"], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 4  # refused: it cannot be done on this machine, and the reason is given
     assert "lacks vcan" in p.stderr and "vcan-vm" in p.stderr
 
 

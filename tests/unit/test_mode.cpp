@@ -62,6 +62,8 @@ TEST(Mode, each_modes_properties_are_those_the_docs_state)
         EXPECT_EQ(p->squeeze_ramps, p->holding && m != CTL_MODE_RELEASE) << m;
         // another law only with nothing held
         EXPECT_EQ(p->law_writable, !p->drives_on) << m;
+        // a fault is handled in FAULT and SAFE_HOLD
+        EXPECT_EQ(p->faulted, in(m, {CTL_MODE_FAULT, CTL_MODE_SAFE_HOLD})) << m;
     }
     // a value outside the enum is taken for IDLE: nothing on, nothing held
     EXPECT_FALSE(ctl_mode_props((ctl_mode_t)42)->drives_on);
@@ -73,7 +75,7 @@ TEST(Mode, a_fault_goes_to_safe_hold_where_the_law_holds_else_to_fault_and_the_f
     for (ctl_mode_t m : kModes) {
         ctl_ctrl_state_t st = in_mode(s, m);
         ctl_mode_fault(&st, CTL_FAULT_DRIVE);
-        const ctl_mode_t want = in(m, {CTL_MODE_FAULT, CTL_MODE_SAFE_HOLD}) ? m
+        const ctl_mode_t want = ctl_mode_props(m)->faulted ? m
                                 : ctl_mode_props(m)->holding ? CTL_MODE_SAFE_HOLD
                                                              : CTL_MODE_FAULT;
         EXPECT_EQ(st.mode, want) << m;

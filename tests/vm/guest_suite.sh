@@ -10,6 +10,7 @@ ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 HIL="$ROOT/build/hil/tandem_hil"
 PY="${TANDEM_VENV:-$ROOT/.venv}/bin/python"
 [ -x "$PY" ] || PY=python3
+export PYTHONPATH="$ROOT/tools${PYTHONPATH:+:$PYTHONPATH}"  # the tools' package for that fallback too
 "$PY" -m tandem_tools vcan up vcan0 > "$OUT/vcan_up.txt" 2>&1; echo $? > "$OUT/vcan_up.rc"
 # a large receive buffer: a loaded machine must not lose frames to the capture
 candump -r 8388608 -L vcan0 > "$OUT/transport.candump.log" &
@@ -47,7 +48,7 @@ sleep 1
 kill -INT $LG; sleep 1
 # canplayer feeds the transport capture's plant-side frames to a fresh firmware
 # process on vcan0; candump records the commands it answers with
-"$PY" -m tandem_tools log params "$OUT/transport.lcm" > "$OUT/fw.params"
+"$PY" -m tandem_tools log params --format firmware "$OUT/transport.lcm" > "$OUT/fw.params"
 "$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" &
 FW=$!
 candump -r 8388608 -L vcan0,200:7FF > "$OUT/replay.cmds.log" &

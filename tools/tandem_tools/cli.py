@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from tandem_tools import exits
+from tandem_tools import exits, paths
 
 
 class Parser(argparse.ArgumentParser):
@@ -86,6 +86,15 @@ def run(main, argv=None):
     except KeyboardInterrupt:
         print(f"{prog()}: interrupted", file=sys.stderr)
         sys.exit(130)
+    except ConnectionError as e:  # a bus or a server that nothing answers on: broke, said in one line
+        print(f"{prog()}: {e}", file=sys.stderr)
+        sys.exit(exits.BROKE)
+    except OSError as e:  # a file or folder that cannot be read, written or run: bad input, one line
+        where = f" '{e.filename}'" if e.filename else ""
+        what = "is not built (./tandem build makes it)" if isinstance(e, FileNotFoundError) and \
+            str(e.filename or "").startswith(str(paths.BUILD)) else (e.strerror or str(e))
+        print(f"{prog()}:{where} {what}", file=sys.stderr)
+        sys.exit(exits.BAD_INPUT)
     except SystemExit as e:
         if isinstance(e.code, str):
             print(e.code, file=sys.stderr)

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from tandem_tools import figures, lcmlog
-from tandem_tools import paths
 from tandem_tools.sweep import HIL, OUTCOMES, SCENARIOS, hil_run, reason
 
 # name, ctl.law, what it is, the model.* values it reads (what calibration must give it)

@@ -9,7 +9,9 @@ from tandem_tools import bus, canlog, paramcsv
 
 DB = canlog.dbc()
 CMD, REPLY, HB = (DB.get_message_by_name(n) for n in ("HOST_CMD", "HOST_REPLY", "HB_CTRL"))
-# the modes in which the axes follow a plan: parameters wait (ctl_mode's table)
+# the modes in which the axes follow a plan, so that parameters wait: the firmware's mode table
+# (firmware/core/ctl_mode.c, follows_plan), by the DBC's names; the tool asks first to say why up front,
+# the controller refuses the write in those modes whatever a tool asks
 MOVING = {"APPROACH", "GRASP", "MOVE", "INSERT", "RELEASE"}
 NOT_HOST = next(int(k) for k, v in REPLY.get_signal_by_name("status").choices.items() if str(v) == "NOT_HOST")
 # a controller that runs sends HB_CTRL at the DBC's cycle time: five periods without one mean none runs

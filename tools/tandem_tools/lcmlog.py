@@ -1,6 +1,7 @@
 """Read a Tandem LCM log into numpy arrays, one table per channel."""
 import importlib.util
 import sys
+import threading
 
 import numpy as np
 
@@ -11,18 +12,24 @@ CHANNELS = {"TANDEM_CTL": "ctl_state_t", "TANDEM_TRUTH": "truth_t", "TANDEM_CAN"
             "TANDEM_EVENT": "event_t", "TANDEM_PARAMS": "params_t", "TANDEM_BUS": "bus_cycle_t"}
 
 
+_TYPES = {}
+_TYPES_LOCK = threading.Lock()  # (compare reads logs from several threads: the package is imported once, whole)
+
+
 def types_package():
     """the Python package lcm-gen made of lcmtypes/ (build/gen/python/tandem), imported by its path"""
-    if "tandem" in sys.modules:
-        return sys.modules["tandem"]
-    pkg = paths.BUILD / "gen" / "python" / "tandem"
-    if not (pkg / "__init__.py").is_file():
-        raise SystemExit(f"the LCM types are not built ({pkg}; ./tandem build makes them)")
-    spec = importlib.util.spec_from_file_location("tandem", pkg / "__init__.py", submodule_search_locations=[str(pkg)])
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["tandem"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    with _TYPES_LOCK:
+        if "pkg" not in _TYPES:
+            pkg = paths.BUILD / "gen" / "python" / "tandem"
+            if not (pkg / "__init__.py").is_file():
+                raise SystemExit(f"the LCM types are not built ({pkg}; ./tandem build makes them)")
+            spec = importlib.util.spec_from_file_location("tandem", pkg / "__init__.py",
+                                                          submodule_search_locations=[str(pkg)])
+            mod = importlib.util.module_from_spec(spec)
+            sys.modules["tandem"] = mod  # (its modules import each other by the package's name)
+            spec.loader.exec_module(mod)
+            _TYPES["pkg"] = mod
+        return _TYPES["pkg"]
 
 
 def decoders():

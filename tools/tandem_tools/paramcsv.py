@@ -1,9 +1,10 @@
 """Parameter files in params.csv's format (name,unit,default,min,max,description;
 '#' lines are comments): the schema itself and the files written for --params."""
 import csv
-from pathlib import Path
 
-SCHEMA = Path(__file__).resolve().parents[2] / "firmware" / "params" / "params.csv"
+from tandem_tools import paths
+
+SCHEMA = paths.PARAMS_CSV
 
 
 def rows(path=SCHEMA):

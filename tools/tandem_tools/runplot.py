@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tandem_tools import lcmlog  # noqa: E402
+from tandem_tools import canlog, lcmlog  # noqa: E402
 
 MODE_COLORS = {"APPROACH": "#e8f0ff", "GRASP": "#d8e8ff", "HOLD": "#f2f2f2", "MOVE": "#e6f6e6", "INSERT": "#fff0d8",
                "RELEASE": "#f6e6f6", "FAULT": "#ffd8d8", "SAFE_HOLD": "#ffe8c0"}
@@ -39,9 +39,7 @@ def shares(p):
 
 
 def plot(log_path, out_png, title=None):
-    import cantools
-    from pathlib import Path
-    db = cantools.database.load_file(str(Path(__file__).resolve().parents[2] / "firmware" / "proto" / "tandem.dbc"))
+    db = canlog.dbc()
     msgs, _ = lcmlog.read(log_path)
     if "TANDEM_TRUTH" not in msgs and "TANDEM_BUS" in msgs:
         return plot_bus(msgs, out_png, title or str(log_path), modes(msgs.get("TANDEM_CAN", []), db))

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tandem_tools import paths
+from tandem_tools import exits, paths
 
 CACHE = paths.BUILD / "vm"
 MODULES = ["virtio_pci", "virtio_net", "netfs", "fscache", "9pnet", "9pnet_virtio", "9p", "can", "can_raw",
@@ -199,7 +199,7 @@ def up(ifname):
     if os.geteuid() != 0:
         print(f"vcan up: creating {ifname} needs root (CAP_NET_ADMIN): sudo ./tandem vcan up {ifname}",
               file=sys.stderr)
-        return 1
+        return exits.REFUSED
     r = subprocess.run(["ip", "link", "add", "dev", ifname, "type", "vcan"], capture_output=True, text=True)
     if r.returncode != 0:
         mp = subprocess.run(["modprobe", "vcan"], capture_output=True, text=True) if shutil.which("modprobe") else None
@@ -210,7 +210,7 @@ def up(ifname):
             print(f"vcan up: this kernel ({os.uname().release}) lacks vcan: {why}\n"
                   f"  run the command inside a throwaway VM instead: ./tandem vcan-vm -- COMMAND ...",
                   file=sys.stderr)
-            return 1
+            return exits.REFUSED
     subprocess.run(["ip", "link", "set", "up", ifname], check=True)
     print(f"{ifname} is up")
     return 0

@@ -85,7 +85,7 @@ static void stop(const char *why)
     semihost(SYS_EXIT, (const void *)(uintptr_t)(why ? EXIT_ERROR : EXIT_OK));
 }
 
-/* the port contract's clock: not used by the node's replay */
+/* the tick: the replay steps on its recorded inputs, not on a timer */
 void SysTick_Handler(void) {}
 
 int main(void)

@@ -20,6 +20,9 @@ from tandem_tools.canlog import dbc, frames_of, labelled
 def cmd_decode(a):
     db = dbc()
     msgs, problems = frames_of(a.file)
+    if not msgs:
+        raise SystemExit(f"can decode: '{a.file}' stops being readable {problems[0]}: no frame could be read"
+                         if problems else f"can decode: no frame could be read from '{a.file}'")
     w = None
     if a.csv:
         import csv
@@ -45,8 +48,8 @@ def cmd_monitor(a):
     db = dbc()
     try:
         b = bus.open_bus(a.bus)
-    except (ConnectionError, OSError) as e:
-        raise SystemExit(f"can monitor: cannot open {a.bus}: {e}")
+    except (ConnectionError, OSError) as e:  # nothing answers there: broke (3), in one line
+        raise ConnectionError(f"can monitor: cannot open {a.bus}: {e}")
     latest, counts = {}, {}
     t_end = time.monotonic() + a.seconds if a.seconds else None
     last = 0
@@ -73,6 +76,14 @@ def cmd_monitor(a):
 
 
 def cmd_replay(a):
+    from pathlib import Path
+    for what, p in (("the capture", a.capture), ("--params-log", a.params_log)):
+        if not Path(p).is_file():
+            raise SystemExit(f"can replay: {what} '{p}' is not a file")
+    with open(a.capture, "rb") as f:
+        if f.read(4) == bytes.fromhex("EDA1DA01"):
+            raise SystemExit(f"can replay: '{a.capture}' is an LCM log; the replay takes a candump -l capture "
+                             "(tandem_hil replay takes a log's own inputs)")
     cmd = [str(paths.HIL), "replay", a.params_log, "--candump", a.capture, "--numeric", a.numeric]
     return subprocess.call(cmd)
 
@@ -89,7 +100,7 @@ def add_parser(sub):
     m.add_argument("--seconds", type=float, default=0, help="stop after this long (default: at Ctrl-C)")
     m.set_defaults(func=cmd_monitor)
     r = verbs.add_parser("replay", help="feed a capture's plant-side frames to the controller, compare its commands")
-    r.add_argument("capture")
+    r.add_argument("capture", help="a candump -l capture of a run")
     r.add_argument("--params-log", required=True, help="the run's LCM log, for its parameters")
-    r.add_argument("--numeric", choices=["float", "fixed"], default="float")
+    r.add_argument("--numeric", choices=["float", "fixed"], default="float", help="the controller build (float)")
     r.set_defaults(func=cmd_replay)

@@ -185,8 +185,8 @@ def live(a, conv, sink):
     import can
     try:
         bus = canbus.open_bus(a.bus)
-    except (ConnectionError, OSError, can.CanError) as e:
-        raise SystemExit(f"can2lcm: cannot open {a.bus}: {e}")
+    except (ConnectionError, OSError, can.CanError) as e:  # the bus failed: 3, in one line
+        raise ConnectionError(f"can2lcm: cannot open {a.bus}: {e}")
     stop = []
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.append(1))

@@ -163,7 +163,7 @@ def backup(url, path, host_node):
         for name, (idx, row) in sch.items():
             v = ctl.read(idx)
             if v is None:
-                raise SystemExit(f"flash: no answer reading {name} for the backup; nothing was written")
+                raise ConnectionError(f"no answer reading {name} for the backup; nothing was written")
             vals[name] = v.normalize()
     finally:
         ctl.close()
@@ -238,7 +238,11 @@ def flash(a, data, lay):
         say(f"the target: the {who}" + (f", {mode}" if mode else ""))
         if who.startswith("application") and not a.no_restore:
             path = a.backup or time.strftime("params-backup-%Y%m%d-%H%M%S.csv")
-            vals = backup(a.bus, path, a.host_node)
+            try:
+                vals = backup(a.bus, path, a.host_node)
+            except ConnectionError as e:
+                say(str(e))
+                return exits.BROKE, res
             say(f"its {len(vals)} parameters are backed up in {path}")
             res["backup"] = path
         t0 = time.monotonic()

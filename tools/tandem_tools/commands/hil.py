@@ -21,12 +21,13 @@ from tandem_tools import cli, paths
 
 def run(a):
     if a.help:
+        own = subprocess.run([str(paths.HIL), "--help"], capture_output=True, text=True).stdout.splitlines()
+        start = next((k for k, line in enumerate(own) if line.startswith("  Runs a scenario")), 0)
         print(f"usage: {cli.prog('hil run')} SCENARIO [options] [--plot DIR]\n"
               "  SCENARIO: a name in hil/scenarios (" + ", ".join(paths.scenario_names()) + ") or a .scn file\n"
-              "  --plot DIR             the run's picture (log plot) in DIR, from --log or a log written there\n"
-              "  and tandem_hil's own options:")
-        sys.stdout.flush()
-        return subprocess.call([str(paths.HIL), "--help"])
+              "  --plot DIR             the run's picture (log plot) in DIR, from --log or a log written there\n" +
+              "\n".join(own[start:]))
+        return 0
     if not a.rest or a.rest[0].startswith("-"):
         raise SystemExit(f"hil run: name a scenario first (one of: {', '.join(paths.scenario_names())}, "
                          "or a .scn file)")

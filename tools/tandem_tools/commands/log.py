@@ -311,17 +311,27 @@ def cmd_watch(a):
 
 
 def cmd_params(a):
-    """the controller's parameter file a run used (ctl.* and model.*, as the firmware reads it)"""
-    from tandem_tools import lcmlog
-    need_file(a)
-    msgs, _ = lcmlog.read(a.log)
-    if "TANDEM_PARAMS" not in msgs:
+    """the controller's parameters a run used (ctl.* and model.*): a parameter file in params.csv's columns
+    (what --params, calibrate --init and params write take), or the firmware's own "name value" lines"""
+    from tandem_tools import lcmlog, paramcsv
+    log, rows, damaged = read_rows(a)
+    msgs = [m for ev, t, m in rows if ev.channel == "TANDEM_PARAMS" and m is not None]
+    if not msgs:
         raise SystemExit(f"log params: '{a.log}' holds no TANDEM_PARAMS")
-    p = msgs["TANDEM_PARAMS"][0]
+    schema = {r["name"]: r for r in paramcsv.rows()}
+    p = msgs[0]
+    if a.format == "csv":
+        print("name,unit,default,min,max,description")
     for name, value in zip(p.names, p.values):
-        if name.startswith(("ctl.", "model.")):
+        if not name.startswith(("ctl.", "model.")):
+            continue
+        if a.format == "firmware":
             print(f"{name} {value!r}")
-    return 0
+        else:
+            r = schema.get(name, {"unit": "", "min": "", "max": ""})
+            print(f"{name},{r['unit']},{value!r},{r['min']},{r['max']},as the run's controller had it")
+    say_damage(a, log)
+    return damaged
 
 
 def add_parser(sub):
@@ -356,8 +366,10 @@ def add_parser(sub):
     v = verb("mcap", cmd_mcap, "every channel as MCAP (JSON messages, a JSON Schema per type with the units), "
              "which Foxglove and PlotJuggler open")
     v.add_argument("-o", "--out", metavar="FILE", help="the MCAP file (default: LOG with .mcap)")
-    verb("params", cmd_params, "the controller's parameters a run used (ctl.* and model.*), as the firmware's "
-         "--params file (tandem_fw_float --params FILE)")
+    v = verb("params", cmd_params, "the controller's parameters a run used (ctl.* and model.*), as a parameter "
+             "file (what hil run --params, calibrate --init and params write take)")
+    v.add_argument("--format", choices=["csv", "firmware"], default="csv", help="csv: params.csv's columns "
+                   "(the default); firmware: 'name value' lines, the file tandem_fw_float --params reads")
     v = verb("spy", cmd_spy, "lcm-spy with the project's types: live (a window; a JDK is installed where none is), "
              "or, given a LOG, every event decoded through lcm-spy's type database, counted per channel "
              "(exit 1 if any did not decode)", log=False)

@@ -10,7 +10,8 @@ PARAM_WRITE, tandem.dbc): read them all as a parameter file, or write one.
 A write checks the whole file against params.csv first (names, ranges) and
 sends nothing if any row is wrong; it is refused while the controller follows
 a plan (approach, grasp, move, insert, release). Exit: 0 done, 1 the
-controller refused a value (named), 2 bad input, 3 no answer.
+controller refused a value (named), 2 bad input, 3 no answer, 4 refused up
+front: the controller follows a plan (nothing written).
 """
 import sys
 
@@ -46,8 +47,9 @@ def cmd_write(a, sch, ctl):
         print("params: no heartbeat from the controller", file=sys.stderr)
         return exits.BROKE
     if mode in ctlbus.MOVING:
-        print(f"params: the controller is in {mode}: parameters are written while it holds or idles", file=sys.stderr)
-        return exits.FAILED
+        print(f"params: the controller is in {mode}: parameters are written while it holds or idles; nothing was "
+              "written", file=sys.stderr)
+        return exits.REFUSED
     written = 0
     for name, text in rows:
         m, e = ctlbus.decimal_parts(text)

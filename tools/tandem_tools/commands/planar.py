@@ -5,7 +5,7 @@ transport, III disturbed transport, IV step force; figures against the
 designed error system, and plots in the manner of its Figs 3.20-3.30.
 
   planar run sim1 --plot out/       the run, its figures, and the plots in out/
-  planar run sim2 --report r.json   the figures as JSON
+  planar run sim2 --json r.json     the figures as JSON (- for stdout)
 """
 import subprocess
 from pathlib import Path
@@ -101,7 +101,7 @@ SIMS = ["sim1", "sim2", "sim3", "sim4"]
 
 
 def run(a):
-    cmd = [str(paths.PLANAR), "run", a.sim] + (["--report", a.report] if a.report else [])
+    cmd = [str(paths.PLANAR), "run", a.sim] + (["--json", a.json] if a.json else [])
     if not a.plot:
         return subprocess.call(cmd)
     try:
@@ -122,6 +122,7 @@ def add_parser(sub):
     r = verbs.add_parser("run", help="one of the thesis's planar simulations, with its figures")
     r.add_argument("sim", choices=SIMS, help="sim1 vibration, sim2 transport, sim3 disturbed transport, "
                    "sim4 step force")
-    r.add_argument("--report", metavar="FILE", help="the figures as JSON")
+    cli.add_json(r, "the figures")
+    r.add_argument("--report", dest="json", metavar="FILE", help="the same as --json FILE")
     r.add_argument("--plot", metavar="DIR", help="the plots (PNG) and the runs' CSV")
     r.set_defaults(func=run)

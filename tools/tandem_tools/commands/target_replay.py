@@ -18,7 +18,8 @@ accelerator; the assumption is printed with the figures).
 
 The image is built first (./tandem build --target an386 --numeric N) unless
 --no-build. Exit 0: outputs agree; 1: they do not; 2: bad input or a missing
-build.
+build; 3: a step broke (the image's build, the host replay or QEMU failed or
+timed out).
 """
 import json
 import shutil
@@ -28,9 +29,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from tandem_tools import cli, exits, paths
+from tandem_tools import canlog, cli, exits, paths
 
-PERIOD_US = 1000.0  # the control period (docs/protocol.md)
 QEMU_TIMEOUT_S = 600
 
 
@@ -90,9 +90,10 @@ def run(cmd, what, cwd=None, timeout=300):
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout)
     except subprocess.TimeoutExpired:
-        fail(f"{what} did not finish in {timeout} s", exits.FAILED)
+        fail(f"{what} did not finish in {timeout} s", exits.BROKE)
     if p.returncode != 0:
-        fail(f"{what} failed (rc {p.returncode}): {(p.stdout + p.stderr).strip()}", exits.BAD_INPUT if p.returncode == exits.BAD_INPUT else exits.FAILED)
+        fail(f"{what} failed (rc {p.returncode}): {(p.stdout + p.stderr).strip()}",
+             exits.BAD_INPUT if p.returncode == exits.BAD_INPUT else exits.BROKE)
     return p
 
 
@@ -143,12 +144,12 @@ def replay(a):
         if not a.keep:
             shutil.rmtree(work, ignore_errors=True)
 
+    period_us = 1000.0 * canlog.dbc().get_message_by_name("SYNC").cycle_time  # the control period (the DBC's)
     res = {"log": a.log, "numeric": a.numeric, "cycles": len(theirs), "target_cycles": len(mine)}
     same = [m == t for m, t in zip(mine, theirs)]
     res["identical_cycles"] = sum(same)
     res["first_difference"] = next((k for k, s in enumerate(same) if not s), None)
-    import cantools
-    db = cantools.database.load_file(str(paths.DBC))
+    db = canlog.dbc()
     diffs = [max(abs(x[0] - y[0]), abs(x[1] - y[1])) for x, y in zip(currents(mine, db), currents(theirs, db))
              if x and y]
     res["max_current_diff_a"] = max(diffs, default=0.0)
@@ -182,14 +183,14 @@ def replay(a):
     c = res["control"]
     print(f"  instructions per cycle (input frames, the step among them): mean {c['mean']:.0f}, p99 {c['p99']:.0f}, "
           f"max {c['max']:.0f} -> {res['control_mean_us']:.1f} us mean, {res['control_max_us']:.1f} us max "
-          f"({100 * res['control_max_us'] / PERIOD_US:.1f} % of the {PERIOD_US:.0f} us period) "
+          f"({100 * res['control_max_us'] / period_us:.1f} % of the {period_us:.0f} us period) "
           f"at {a.mhz:g} MHz, CPI {a.cpi:g} assumed", file=out)
     if sliced:
         k = res["checking"]
         print(f"  cycles with a slice of a move's grasp check: {k['n']}, max {k['max']:.0f} instructions -> "
               f"{k['max'] * us:.1f} us", file=out)
     print(f"  the busiest cycle: {res['cycle_max']:.0f} instructions -> {res['cycle_max_us']:.1f} us "
-          f"({100 * res['cycle_max_us'] / PERIOD_US:.1f} % of the period)", file=out)
+          f"({100 * res['cycle_max_us'] / period_us:.1f} % of the period)", file=out)
     if a.json:
         cli.write_json(a.json, res, "target-replay")
     return 0 if ok else 1

@@ -1,8 +1,7 @@
 """Create and bring up a vcan interface here (where the kernel has vcan).
 
-Create and bring up a vcan interface on this machine (where its kernel has
-vcan; root), or say exactly why not and what to do instead
-(./tandem vcan-vm).
+It needs root, and a kernel with vcan; where either is missing it says so and
+what to do instead (./tandem vcan-vm), exit 4.
 """
 from tandem_tools import cli, vm
 
