@@ -43,7 +43,7 @@ def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path, h
 
 def test_can_monitor_shows_decoded_live_signals(tmp_path, hub):
     mon = subprocess.Popen([sys.executable, "-m", "tandem_tools", "can", "monitor", "--bus",
-                            f"hub:127.0.0.1:{hub}", "--seconds", "6"], stdout=subprocess.PIPE, text=True)
+                            f"hub:127.0.0.1:{hub}", "--duration", "6"], stdout=subprocess.PIPE, text=True)
     time.sleep(1.0)
     r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")
     out, _ = mon.communicate(timeout=30)

@@ -24,6 +24,12 @@ def prog(verb=""):
     return f"{base} {verb}".strip()
 
 
+def verb():
+    """the verb this process runs, for a message that has no other name to give"""
+    words = [w for w in sys.argv[1:] if not w.startswith("-")]
+    return prog(words[0] if words else "")
+
+
 def add_parser(sub, verb, doc, **kw):
     """a verb's parser from its module's docstring: the first paragraph is the
     one-line help and the description, the rest the epilog"""
@@ -43,6 +49,9 @@ def writable(path, option):
         return
     p = Path(path)
     try:
+        blocked = next((q for q in p.parents if q.exists() and not q.is_dir()), None)
+        if blocked is not None:
+            raise NotADirectoryError(20, f"'{blocked}' is not a folder")
         p.parent.mkdir(parents=True, exist_ok=True)
         if p.is_dir():
             raise IsADirectoryError(21, "is a folder")
@@ -74,6 +83,14 @@ def text_out(json_path):
     return sys.stderr if json_path == "-" else sys.stdout
 
 
+def exec_program(cmd):
+    """become the program cmd[0] with its arguments (a built binary: said in one line where it is not)"""
+    if not Path(cmd[0]).is_file():
+        raise FileNotFoundError(2, "not built", str(cmd[0]))
+    sys.stdout.flush()
+    os.execv(cmd[0], [str(c) for c in cmd])
+
+
 def run(main, argv=None):
     """exit with main()'s code; a SystemExit carrying a message (bad input, said
     as one line) exits 2 with the message on stderr, never a traceback"""
@@ -87,13 +104,13 @@ def run(main, argv=None):
         print(f"{prog()}: interrupted", file=sys.stderr)
         sys.exit(130)
     except ConnectionError as e:  # a bus or a server that nothing answers on: broke, said in one line
-        print(f"{prog()}: {e}", file=sys.stderr)
+        print(f"{verb()}: {e}", file=sys.stderr)
         sys.exit(exits.BROKE)
     except OSError as e:  # a file or folder that cannot be read, written or run: bad input, one line
-        where = f" '{e.filename}'" if e.filename else ""
-        what = "is not built (./tandem build makes it)" if isinstance(e, FileNotFoundError) and \
-            str(e.filename or "").startswith(str(paths.BUILD)) else (e.strerror or str(e))
-        print(f"{prog()}:{where} {what}", file=sys.stderr)
+        if isinstance(e, FileNotFoundError) and str(e.filename or "").startswith(str(paths.BUILD)):
+            print(f"{verb()}: {e.filename} is not built (./tandem build makes it)", file=sys.stderr)
+        else:
+            print(f"{verb()}: " + (f"'{e.filename}': " if e.filename else "") + (e.strerror or str(e)), file=sys.stderr)
         sys.exit(exits.BAD_INPUT)
     except SystemExit as e:
         if isinstance(e.code, str):

@@ -98,6 +98,7 @@ def run(a):
         except OSError as e:
             raise SystemExit(f"calibrate: cannot write plots to '{a.plot}': {e}")
     cli.writable(a.json, "--json")
+    cli.writable(a.out, "--out")  # said before the fit, not after it
     with tempfile.TemporaryDirectory() as d:
         src = log
         if log.suffix.lower() in (".asc", ".blf"):

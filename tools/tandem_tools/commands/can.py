@@ -4,7 +4,7 @@ Tandem on the CAN bus, with the DBC (firmware/proto/tandem.dbc): decode a
 capture, watch a live bus, replay a capture into the controller.
 
   can decode FILE [--csv]            a capture (candump -l .log, python-can .log/.asc/.blf, a Tandem LCM log)
-  can monitor --bus URL [--seconds S]   decoded live signals, once a second
+  can monitor --bus URL [--duration S]  decoded live signals, once a second
   can replay CAPTURE --params-log RUN.lcm [--numeric float|fixed]
                                      feed a capture's plant-side frames to the controller and compare its
                                      command frames with the capture's
@@ -43,15 +43,15 @@ def cmd_decode(a):
 
 
 def cmd_monitor(a):
-    if a.seconds < 0:
-        raise SystemExit(f"can monitor: --seconds takes 0 (until Ctrl-C) or more, not {a.seconds:g}")
+    if a.duration < 0:
+        raise SystemExit(f"can monitor: --duration takes 0 (until Ctrl-C) or more, not {a.duration:g}")
     db = dbc()
     try:
         b = bus.open_bus(a.bus)
     except (ConnectionError, OSError) as e:  # nothing answers there: broke (3), in one line
         raise ConnectionError(f"can monitor: cannot open {a.bus}: {e}")
     latest, counts = {}, {}
-    t_end = time.monotonic() + a.seconds if a.seconds else None
+    t_end = time.monotonic() + a.duration if a.duration else None
     last = 0
     try:
         while t_end is None or time.monotonic() < t_end:
@@ -97,7 +97,8 @@ def add_parser(sub):
     d.set_defaults(func=cmd_decode)
     m = verbs.add_parser("monitor", help="the latest decoded signals of a live bus, once a second")
     bus.add_bus(m)
-    m.add_argument("--seconds", type=float, default=0, help="stop after this long (default: at Ctrl-C)")
+    m.add_argument("--duration", "--seconds", dest="duration", type=float, default=0, metavar="S",
+                   help="stop after this many seconds (default: at Ctrl-C), as can2lcm and log watch")
     m.set_defaults(func=cmd_monitor)
     r = verbs.add_parser("replay", help="feed a capture's plant-side frames to the controller, compare its commands")
     r.add_argument("capture", help="a candump -l capture of a run")

@@ -11,7 +11,6 @@ DIR draws the run's picture (./tandem log plot) from its log, written into
 DIR unless --log names one. Exit: 0 passed, 1 figures out of tolerance, 2 bad
 input, 3 the run broke, 4 refused up front.
 """
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -44,7 +43,7 @@ def run(a):
         log = log or str(Path(a.plot) / f"{sc.stem}.lcm")
     cmd = [str(paths.HIL), "run", str(sc), *opts] + (["--log", log] if log else [])
     if not a.plot:
-        os.execv(cmd[0], cmd)
+        cli.exec_program(cmd)
     rc = subprocess.call(cmd)
     if Path(log).is_file():
         subprocess.call([sys.executable, "-m", "tandem_tools", "log", "plot", log, "--out", a.plot])

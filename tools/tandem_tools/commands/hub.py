@@ -8,7 +8,6 @@ Bound to another address than loopback (127.0.0.0/8) it needs --token T,
 and a client opens the bus by that name (channel=T): anyone who can reach
 the port could otherwise command the controller and the drives.
 """
-import os
 
 from tandem_tools import cli, paths
 
@@ -17,7 +16,7 @@ def run(a):
     if not 0 <= a.port < 65536:
         raise SystemExit(f"hub: --port takes 0 (any free one) to 65535, not {a.port}")
     cmd = [str(paths.HUB), "--host", a.host, "--port", str(a.port)] + (["--token", a.token] if a.token else [])
-    os.execv(cmd[0], cmd)
+    cli.exec_program(cmd)
 
 
 def add_parser(sub):

@@ -5,14 +5,13 @@ holding one object, from a JSON description (examples/kin/): elastic and
 rigid directions, the shared elastic dimension, the closed loop's degrees of
 freedom and the object's mobility, conditions (1) and (2).
 """
-import os
 
 from tandem_tools import cli, paths
 
 
 def run(a):
     cmd = [str(paths.KIN), "analyze", a.file] + (["--json", a.json] if a.json else [])
-    os.execv(cmd[0], cmd)
+    cli.exec_program(cmd)
 
 
 def add_parser(sub):
