@@ -171,7 +171,7 @@ void check_run_options(const RunOptions &o)
         throw BadInput{"--firmware-dir", "no firmware '" + fw + "' (" + std::strerror(errno) +
                                              "): --firmware-dir names the folder of the tandem_fw_* builds"};
     }
-    for (const auto &out : {std::make_pair(o.report, "--json"), std::make_pair(o.log, "--log")}) {
+    for (const auto &out : {std::make_pair(o.report, o.report_option.c_str()), std::make_pair(o.log, "--log")}) {
         if (!out.first.empty() && out.first != "-" && !writable(out.first)) {
             throw BadInput{out.second, std::string(out.second) + ": cannot write '" + out.first + "'" +
                                            (errno ? std::string(" (") + std::strerror(errno) + ")" : "")};
@@ -211,6 +211,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.log = a.value(opt);
         } else if (opt == "--report" || opt == "--json") {
             o.report = a.value(opt);
+            o.report_option = opt;
         } else if (opt == "--lcm-url") {
             o.lcm_url = a.value(opt);
         } else if (opt == "--seed") {

@@ -31,6 +31,7 @@ namespace tandem {
 struct RunOptions {
     std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir, params_file;
     std::string lcm_url;  // publish the log's messages live here too
+    std::string report_option = "--json";  // the name the report's option was given by (--json or --report)
     bool model_nominal = false;  // --model nominal
     bool realtime = false, quiet = false;
     int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only

@@ -3,6 +3,7 @@
 nothing is lost), 3 the run broke (test_runs.py kills the firmware), 4 refused
 up front. And the verdicts that used to lie: a quantity the scenario's kind
 does not use, a refused move, a long hold cut short."""
+import json
 import subprocess
 import time
 
@@ -39,6 +40,7 @@ def test_1_a_figure_out_of_tolerance_fails_the_run(tmp_path):
     (["--bus", "hub", "--firmware-dir", "/nonexistent"], "no firmware '/nonexistent/tandem_fw_float'"),
     (["--bus", "inproc", "--firmware-dir", "/nonexistent"], "no firmware '/nonexistent/tandem_fw_float.so'"),
     (["--report", "/dev/full"], "--report: cannot write '/dev/full'"),
+    (["--json", "/dev/full"], "--json: cannot write '/dev/full'"),
     (["--log", "/tmp"], "--log: cannot write '/tmp'"),
     (["--cycle-timeout-ms", "abc"], "--cycle-timeout-ms"),
     (["--seed", "1.5"], "--seed"),
@@ -77,3 +79,10 @@ def test_a_long_hold_runs_its_whole_length(tmp_path):
     r = run_hil(tmp_path, "step-force", "--set", "scenario.hold=25", "--bus", "inproc")
     assert r.rc == 0, r.out
     assert 25000 < r.report["cycles"] < 25000 + 3000  # the hold, after a grasp of well under 3 s
+
+
+def test_json_dash_puts_the_report_alone_on_stdout_and_the_text_on_stderr():
+    p = hil(SCENARIOS / "grasp.scn", "--bus", "inproc", "--json", "-")
+    r = json.loads(p.stdout)  # nothing else on stdout
+    assert p.returncode == 0 and r["passed"] and r["kind"] == "grasp"
+    assert "grasp: PASSED" in p.stderr and "payload creep" in p.stderr
