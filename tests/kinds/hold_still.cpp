@@ -1,8 +1,8 @@
 // hold-still: a scenario kind that is not part of Tandem, kept in a folder of
-// its own to show (tests/py/test_kinds.py) that a kind is one .cpp and one
-// .scn: the payload held for scenario.hold, its squeeze written 10 % up
-// halfway (a stage of the kind's own run state). Judged: the payload creeps
-// by no more than creep_m.
+// its own to show (tests/py/test_kinds.py, which writes its .scn) that a kind
+// is one .cpp and one .scn: the payload held for scenario.hold, its squeeze
+// written 10 % up halfway (a stage of the kind's own run state). Judged: the
+// payload creeps by no more than creep_m.
 #include <cmath>
 
 #include "judge.hpp"

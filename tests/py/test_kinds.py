@@ -14,12 +14,27 @@ from tandem_tools import figures, lcmlog, paramcsv
 
 EXTRA = BUILD / "tests" / "tandem_hil_extra_kind"
 KINDS = ROOT / "tests" / "kinds"
+# the kind's scenario file: with its .cpp, the whole of a new kind (written here, so that the tree holds
+# no scenario the HIL proper does not know)
+SCN = """# A kind from outside hil/scenarios (tests/kinds/hold_still.cpp): hold 1 s.
+kind = hold-still
+description = hold the payload 1 s, the squeeze 10 % up halfway
+scenario.hold = 1
+check.creep_m = 1e-4
+"""
 
 
-def test_a_kind_from_a_folder_of_its_own_runs_its_stages_and_is_judged(tmp_path):
-    assert sorted(p.name for p in KINDS.iterdir()) == ["hold-still.scn", "hold_still.cpp"]  # the whole of it
+@pytest.fixture
+def scn(tmp_path):
+    p = tmp_path / "hold-still.scn"
+    p.write_text(SCN)
+    return p
+
+
+def test_a_kind_from_a_folder_of_its_own_runs_its_stages_and_is_judged(tmp_path, scn):
+    assert sorted(p.name for p in KINDS.iterdir()) == ["hold_still.cpp"]  # the kind's code, all of it
     rep, log = tmp_path / "r.json", tmp_path / "r.lcm"
-    p = subprocess.run([str(EXTRA), "run", str(KINDS / "hold-still.scn"), "--bus", "inproc", "--quiet",
+    p = subprocess.run([str(EXTRA), "run", str(scn), "--bus", "inproc", "--quiet",
                         "--report", str(rep), "--log", str(log)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     r = json.loads(rep.read_text())
@@ -33,9 +48,8 @@ def test_a_kind_from_a_folder_of_its_own_runs_its_stages_and_is_judged(tmp_path)
     assert any("squeeze 10 % up" in m.text for m in msgs["TANDEM_EVENT"])
 
 
-def test_the_hil_without_that_folder_does_not_know_the_kind_and_lists_those_it_has(tmp_path):
-    p = subprocess.run([str(HIL), "run", str(KINDS / "hold-still.scn"), "--bus", "inproc"], capture_output=True,
-                       text=True, timeout=60)
+def test_the_hil_without_that_folder_does_not_know_the_kind_and_lists_those_it_has(scn):
+    p = subprocess.run([str(HIL), "run", str(scn), "--bus", "inproc"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "unknown kind 'hold-still'" in p.stderr, p.stderr
     listed = set(re.search(r"there are: ([^)]*)\)", p.stderr).group(1).split(", "))
     scn_kinds = {re.search(r"^kind = (\S+)", f.read_text(), re.M).group(1) for f in SCENARIOS.glob("*.scn")}
