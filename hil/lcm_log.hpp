@@ -6,7 +6,12 @@
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -15,7 +20,7 @@ namespace tandem {
 
 class LcmLog {
 public:
-    explicit LcmLog(const std::string &path, const std::string &live_url = "")
+    explicit LcmLog(const std::string &path, const std::string &live_url = "") : path_(path)
     {
         if (!path.empty()) {
             log_ = lcm_eventlog_create(path.c_str(), "w");
@@ -32,6 +37,7 @@ public:
     }
     ~LcmLog()
     {
+        finish();
         if (log_) {
             lcm_eventlog_destroy(log_);
         }
@@ -64,10 +70,32 @@ public:
         ev.datalen = n;
         ev.channel = const_cast<char *>(channel);
         ev.data = buf_.data();
-        lcm_eventlog_write_event(log_, &ev);
+        if (lcm_eventlog_write_event(log_, &ev) != 0 && error_.empty()) {
+            failed(num_ - 1);
+        }
+    }
+    // The log written whole: flushed and synced to its disk. Empty when it is, else what was lost: the path,
+    // the reason, and the event it ends before (a full disk, a file that takes no more). Idempotent.
+    const std::string &finish()
+    {
+        if (log_ && !finished_) {
+            finished_ = true;
+            if (error_.empty() && (std::fflush(log_->f) != 0 || std::ferror(log_->f) ||
+                                   (fsync(fileno(log_->f)) != 0 && errno != EINVAL && errno != EROFS))) {
+                failed(num_);
+            }
+        }
+        return error_;
     }
 
 private:
+    void failed(int64_t event)
+    {
+        error_ = "the log '" + path_ + "' is cut short: " + std::strerror(errno ? errno : EIO) + "; it holds " +
+                 std::to_string(event) + " of the run's events at most";
+    }
+    std::string path_, error_;
+    bool finished_ = false;
     lcm_eventlog_t *log_ = nullptr;
     lcm_t *live_ = nullptr;
     std::vector<uint8_t> buf_;

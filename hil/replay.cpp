@@ -3,17 +3,22 @@
 // it answers with against the ones the log recorded.
 #include "replay.hpp"
 
+#include "cli.hpp"
+
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <stdexcept>
 #include <vector>
 
+#include "cli.hpp"
 #include "lcm_read.hpp"
 #include "link.hpp"
 #include "replay_export.hpp"
@@ -103,8 +108,9 @@ static int replay_candump(const ReplayOptions &o, const std::string &params_text
     }
     std::printf("replay of capture %s into the %s build: %ld command frames compared, %ld identical "
                 "(%ld unreadable lines)\n", o.candump.c_str(), o.numeric.c_str(), compared, identical, malformed);
-    if (!o.json.empty()) {
-        std::ofstream(o.json) << "{\"cycles\": " << compared << ", \"identical\": " << identical << "}\n";
+    if (!o.json.empty() && !cli::write_whole(o.json, "{\"cycles\": " + std::to_string(compared) + ", \"identical\": " +
+                                                         std::to_string(identical) + "}\n")) {
+        throw std::runtime_error("cannot write '" + o.json + "' (" + std::strerror(errno) + ")");
     }
     return compared > 0 && identical == compared ? 0 : 1;
 }
@@ -226,9 +232,12 @@ int replay_main(const ReplayOptions &o)
     std::printf("  worst current difference %.4f A (%.3f %% of the %.1f A full scale) at cycle %ld\n", worst_a, pct,
                 current_limit, worst_cycle);
     if (!o.json.empty()) {
-        std::ofstream(o.json) << "{\"cycles\": " << compared << ", \"identical\": " << identical
-                              << ", \"unmatched\": " << missing << ", \"max_current_diff_a\": " << worst_a
-                              << ", \"max_current_diff_pct_fs\": " << pct << "}\n";
+        std::ostringstream j;
+        j << "{\"cycles\": " << compared << ", \"identical\": " << identical << ", \"unmatched\": " << missing
+          << ", \"max_current_diff_a\": " << worst_a << ", \"max_current_diff_pct_fs\": " << pct << "}\n";
+        if (!cli::write_whole(o.json, j.str())) {
+            throw std::runtime_error("cannot write '" + o.json + "' (" + std::strerror(errno) + ")");
+        }
     }
     if (o.expect_identical) {
         return (identical == compared && missing == 0) ? 0 : 1;

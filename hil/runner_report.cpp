@@ -1,10 +1,13 @@
 // runner_report.cpp - the end of a run: the kind's verdict on the record,
 // the refusals and faults, the summary on the terminal and the JSON report.
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 
+#include "cli.hpp"
 #include "runner.hpp"
 #include "tandem_exit.h"
 #include "timing.hpp"
@@ -31,6 +34,11 @@ int Runner::report(double wall_s, int fw_status)
     }
     for (const auto &e : command_errors_) {
         rep.check(false, e);
+    }
+    // a log lost in part (a full disk): the run's record is not whole, and says so
+    const std::string log_lost = log_.finish();
+    if (!log_lost.empty()) {
+        rep.check(false, log_lost);
     }
     if (missed_ > 0) {
         // the defined outcome of a missed deadline: the run fails (3), saying what happened after it
@@ -105,15 +113,13 @@ int Runner::report(double wall_s, int fw_status)
     j["solver_messages"] = plant_.solver_messages();
     j["derived"] = derived;
     j["figures"] = rep.figures();
+    j["log_lost"] = log_lost;
     if (o_.report == "-") {
         std::printf("%s\n", j.dump(1).c_str());  // on stdout, the text on stderr (--json -)
-    } else if (!o_.report.empty()) {
-        std::ofstream f(o_.report);
-        f << j.dump(1) << "\n";
-        if (!f) {
-            std::fprintf(stderr, "tandem_hil: cannot write the report '%s'\n", o_.report.c_str());
-            return TANDEM_EXIT_BROKE;
-        }
+    } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
+        std::fprintf(stderr, "tandem_hil: cannot write the report '%s' (%s)%s\n", o_.report.c_str(), std::strerror(errno),
+                     log_lost.empty() ? "" : ("; " + log_lost).c_str());
+        return TANDEM_EXIT_BROKE;
     }
     std::FILE *const out = text_out();
     std::fprintf(out, "\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(),
@@ -127,7 +133,11 @@ int Runner::report(double wall_s, int fw_status)
         std::fprintf(out, "  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),
                     plant_.first_solver_message().c_str());
     }
-    if (gave_up_ || missed_fails() || interrupted_) {
+    if (!cli::stdout_flushed()) {
+        std::fprintf(stderr, "tandem_hil: the run's text did not all reach stdout (%s)\n", std::strerror(errno));
+        return TANDEM_EXIT_BROKE;
+    }
+    if (gave_up_ || missed_fails() || interrupted_ || !log_lost.empty()) {
         return TANDEM_EXIT_BROKE;
     }
     if (refused) {

@@ -26,6 +26,8 @@ public:
     void truth(int64_t utime, int cycle, const Truth &t, bool drive1_enabled, bool drive2_enabled);
     // the controller's debug trace (TANDEM_CTL): logged, never judged
     void trace(int64_t utime, const fw_trace_t &tr);
+    // the log written whole (flushed, synced), or what was lost (LcmLog::finish)
+    const std::string &finish() { return log_.finish(); }
 
 private:
     LcmLog log_;

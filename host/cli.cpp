@@ -1,5 +1,7 @@
 #include "cli.hpp"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <cmath>
@@ -53,5 +55,26 @@ long parse_integer(const std::string &text, const std::string &what, long lo, lo
     }
     return v;
 }
+
+bool write_whole(const std::string &path, const std::string &text)
+{
+    if (path == "-") {
+        return std::fwrite(text.data(), 1, text.size(), stdout) == text.size() && std::fflush(stdout) == 0;
+    }
+    std::FILE *f = std::fopen(path.c_str(), "w");
+    if (!f) {
+        return false;
+    }
+    bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0;
+    ok = ok && (fsync(fileno(f)) == 0 || errno == EINVAL || errno == EROFS);  // (a pipe or a device cannot sync)
+    const int saved = errno;
+    ok = std::fclose(f) == 0 && ok;
+    if (!ok && errno == 0) {
+        errno = saved ? saved : EIO;
+    }
+    return ok;
+}
+
+bool stdout_flushed() { return std::fflush(stdout) == 0 && !std::ferror(stdout); }
 
 }  // namespace tandem::cli

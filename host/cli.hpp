@@ -38,4 +38,12 @@ double parse_number(const std::string &text, const std::string &what, double lo,
 // `text` as a whole number in [lo, hi]; UsageError naming `what` otherwise.
 long parse_integer(const std::string &text, const std::string &what, long lo, long hi);
 
+// `text` written whole into the file at `path` ("-": stdout), flushed and closed (and synced to its disk:
+// a full disk may refuse bytes only then); false with errno set where any part was lost.
+bool write_whole(const std::string &path, const std::string &text);
+
+// What the program printed reached stdout whole (a redirection onto a full disk fails only at the flush);
+// call last, before exiting.
+bool stdout_flushed();
+
 }  // namespace tandem::cli

@@ -19,8 +19,10 @@
 #include "cli.hpp"
 #include "tandem_exit.h"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -273,16 +275,16 @@ int main(int argc, char **argv)
             out["why_not"] = why;
         }
         if (json_path == "-") {
-            std::cout << out.dump(2) << "\n";
+            std::cout << out.dump(2) << "\n" << std::flush;
+            if (!std::cout || !tandem::cli::stdout_flushed()) {
+                std::fprintf(stderr, "tandem_kin: the output did not all reach stdout (%s)\n", std::strerror(errno));
+                return TANDEM_EXIT_BROKE;
+            }
             return TANDEM_EXIT_OK;
         }
-        if (!json_path.empty()) {
-            std::ofstream jf(json_path);
-            jf << out.dump(2) << "\n";
-            if (!jf.flush()) {
-                std::fprintf(stderr, "tandem_kin: cannot write '%s'\n", json_path.c_str());
-                return TANDEM_EXIT_BAD_INPUT;
-            }
+        if (!json_path.empty() && !tandem::cli::write_whole(json_path, out.dump(2) + "\n")) {
+            std::fprintf(stderr, "tandem_kin: cannot write '%s' (%s)\n", json_path.c_str(), std::strerror(errno));
+            return TANDEM_EXIT_BROKE;
         }
         std::printf("task space: %s (%d-D), reference deflection %g\n", D == 3 ? "planar" : "spatial", D, delta);
         for (const Arm *a : {&a1, &a2}) {
@@ -311,6 +313,10 @@ int main(int argc, char **argv)
                     "   equivalent joints; here %s has %d and %s %d%s)\n",
                     D, a1.name.c_str(), c.m + c.me, a2.name.c_str(), c.n + c.ne,
                     minimal ? "" : ", so the rank above decides");
+        if (!tandem::cli::stdout_flushed()) {
+            std::fprintf(stderr, "tandem_kin: the output did not all reach stdout (%s)\n", std::strerror(errno));
+            return TANDEM_EXIT_BROKE;
+        }
         return TANDEM_EXIT_OK;
     } catch (const Bad &b) {
         std::fprintf(stderr, "tandem_kin: %s: %s: %s\n", path.c_str(), b.field.c_str(), b.why.c_str());

@@ -2,8 +2,10 @@
 // simulation (3.7) as Sim I (vibration), II (transport), III (disturbed
 // transport) and IV (step force), its figures held against the designed
 // error system (eq. 3-39/3-40) and the set compliance F / (M K_pmd).
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -228,13 +230,13 @@ int main(int argc, char **argv)
         const json j{{"simulation", sim}, {"directions", dirs}, {"passed", passed}};
         if (report == "-") {
             std::printf("%s\n", j.dump(1).c_str());
-        } else if (!report.empty()) {
-            std::ofstream f(report);
-            f << j.dump(1) << "\n";
-            if (!f) {
-                std::fprintf(stderr, "tandem_planar: cannot write the report '%s'\n", report.c_str());
-                return TANDEM_EXIT_BAD_INPUT;
-            }
+        } else if (!report.empty() && !tandem::cli::write_whole(report, j.dump(1) + "\n")) {
+            std::fprintf(stderr, "tandem_planar: cannot write the report '%s' (%s)\n", report.c_str(), std::strerror(errno));
+            return TANDEM_EXIT_BROKE;
+        }
+        if (!tandem::cli::stdout_flushed()) {
+            std::fprintf(stderr, "tandem_planar: the output did not all reach stdout (%s)\n", std::strerror(errno));
+            return TANDEM_EXIT_BROKE;
         }
         return passed ? TANDEM_EXIT_OK : TANDEM_EXIT_FAILED;
     } catch (const tandem::cli::UsageError &e) {

@@ -91,11 +91,22 @@ def exec_program(cmd):
     os.execv(cmd[0], [str(c) for c in cmd])
 
 
+def stdout_whole():
+    """stdout takes what waits for it (False: it is lost, a full disk under a redirection)"""
+    try:
+        sys.stdout.flush()
+        return True
+    except OSError:
+        return False
+
+
 def run(main, argv=None):
     """exit with main()'s code; a SystemExit carrying a message (bad input, said
     as one line) exits 2 with the message on stderr, never a traceback"""
     try:
-        sys.exit(main(argv))
+        code = main(argv)
+        sys.stdout.flush()  # a redirection onto a full disk fails here: said, not lost (OSError below)
+        sys.exit(code)
     except BrokenPipeError:
         # the reader went away (| head): what it took was right, the rest is not wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -109,8 +120,15 @@ def run(main, argv=None):
     except OSError as e:  # a file or folder that cannot be read, written or run: bad input, one line
         if isinstance(e, FileNotFoundError) and str(e.filename or "").startswith(str(paths.BUILD)):
             print(f"{verb()}: {e.filename} is not built (./tandem build makes it)", file=sys.stderr)
-        else:
-            print(f"{verb()}: " + (f"'{e.filename}': " if e.filename else "") + (e.strerror or str(e)), file=sys.stderr)
+            sys.exit(exits.BAD_INPUT)
+        if e.filename is None and not stdout_whole():  # a full disk under a redirection: the output is lost
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            print(f"{verb()}: the output did not all reach stdout ({e.strerror or e})", file=sys.stderr)
+            sys.exit(exits.BROKE)
+        if e.filename is None:
+            print(f"{verb()}: {e.strerror or e}", file=sys.stderr)
+            sys.exit(exits.BAD_INPUT)
+        print(f"{verb()}: '{e.filename}': {e.strerror or e}", file=sys.stderr)
         sys.exit(exits.BAD_INPUT)
     except SystemExit as e:
         if isinstance(e.code, str):

@@ -46,7 +46,9 @@ def run(a):
         cli.exec_program(cmd)
     rc = subprocess.call(cmd)
     if Path(log).is_file():
-        subprocess.call([sys.executable, "-m", "tandem_tools", "log", "plot", log, "--out", a.plot])
+        drawn = subprocess.call([sys.executable, "-m", "tandem_tools", "log", "plot", log, "--out", a.plot])
+        if drawn != 0 and rc == 0:
+            return drawn  # the run passed, but its picture was lost (said above): not a whole success
     return rc
 
 

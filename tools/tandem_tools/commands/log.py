@@ -227,13 +227,15 @@ def cmd_plot(a):
     from tandem_tools import runplot
     log, _, damaged = read_rows(a)
     folder = Path(a.out) if a.out else Path(a.log).resolve().parent
+    target = folder / (Path(a.log).stem + ".png")
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        png = runplot.plot(a.log, str(folder / (Path(a.log).stem + ".png")))
+        png = runplot.plot(a.log, str(target))
     except ValueError as e:
         raise SystemExit(f"log: {e}")
     except OSError as e:
-        raise SystemExit(f"log: cannot write into '{folder}': {e.strerror}")
+        target.unlink(missing_ok=True)  # no picture rather than a cut one
+        raise SystemExit(f"log: cannot write '{target}': {e.strerror}")
     print(f"log: {png}", file=sys.stderr)
     return damaged
 
@@ -269,11 +271,19 @@ def cmd_csv(a):
     else:
         f = io.TextIOWrapper(sys.stdout.buffer, newline="", write_through=True)
     w = csv.writer(f)
-    w.writerow(head)
-    w.writerows([[fmt(v) for v in r] for r in data])
-    f.flush()
+    try:
+        w.writerow(head)
+        w.writerows([[fmt(v) for v in r] for r in data])
+        f.flush()
+        if a.out:
+            f.close()
+        else:
+            f.detach()  # stdout stays open for what follows (the wrapper would close it when dropped)
+    except OSError as e:
+        if not a.out:
+            raise  # stdout: cli.run says so
+        raise SystemExit(f"log: cannot write '{a.out}': {e.strerror}")
     if a.out:
-        f.close()
         print(f"log: {len(data)} rows of {a.channel} to {a.out}", file=sys.stderr)
     return damaged
 
