@@ -36,9 +36,10 @@ public:
     bool classify(const hal_can_frame_t &f, uint8_t sync, const Note &note, const Note &alarm);
     // {what: count} of the frames no node of the run sent
     const std::map<std::string, long> &counts() const { return counts_; }
+    // a frame no node of the run sent, told by what it says (a reply to no command of the HIL's)
+    void foreign(const std::string &what, const Note &note, const Note &alarm);
 
 private:
-    void foreign(const std::string &what, const Note &note, const Note &alarm);
     bool command_taken_ = false;
     int last_sync_ = -1;  // the counter of the last cycle whose command was taken
     std::map<std::string, long> counts_;

@@ -90,14 +90,36 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
         }
     } else if (f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
         struct tandem_proto_host_reply_t r;
-        if (tandem_proto_host_reply_unpack(&r, f.data, f.dlc) != 0 || !pending_.count(r.seq)) {
+        if (tandem_proto_host_reply_unpack(&r, f.data, f.dlc) != 0) {
             return;
         }
         if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_NOT_HOST_CHOICE &&
             r.mantissa != std::lround(p_.get("ctl.host_node"))) {
             return;  // the answer to another host's command (it carries that host's id): not ours
         }
-        Pending &cmd = pending_[r.seq];
+        // a reply is the HIL's only where it answers a command the HIL has pending: its sequence number, its
+        // opcode and (a parameter's) its index. Any other answers a command someone else sent as the host
+        // node; taken (OK), the controller obeyed it, and the run cannot pass on it
+        const auto pend = pending_.find(r.seq);
+        const bool param_op = r.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE ||
+                              r.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE;
+        if (pend == pending_.end() || pend->second.opcode != r.opcode ||
+            (param_op && pend->second.index != r.index)) {
+            const char *op = name_or(tandem_proto_host_reply_opcode_name(r.opcode), "?");
+            if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE &&
+                r.opcode != TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE) {
+                obeyed_.push_back(strf("%s (seq %d) at cycle %d", op, r.seq, cycle));
+                foreign_.foreign("a command the HIL did not send, obeyed by the controller",
+                                 [this](const std::string &t) { log_.event(utime_, "foreign", t); },
+                                 [this](const std::string &t) { event("foreign", t); });
+            } else {
+                foreign_.foreign(std::string("a HOST_REPLY to a command the HIL did not send"),
+                                 [this](const std::string &t) { log_.event(utime_, "foreign", t); },
+                                 [this](const std::string &t) { event("foreign", t); });
+            }
+            return;
+        }
+        Pending &cmd = pend->second;
         const char *op = name_or(tandem_proto_host_reply_opcode_name(r.opcode), "?");
         const double value = r.mantissa * std::pow(10.0, r.exp10);
         if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_REFUSAL_AT_CHOICE) {

@@ -99,6 +99,7 @@ private:
     std::vector<hal_can_frame_t> outbox_;
     std::map<int, Pending> pending_;  // host commands by sequence number
     std::vector<std::string> command_errors_;
+    std::vector<std::string> obeyed_;  // the commands the controller took that the HIL never sent
     int seq_ = 0, cycle_ = 0;
     int64_t utime_ = 0;
     int end_cycle_ = -1, missed_ = 0, timeout_cycle_ = -1, stale_ = 0, refused_cycle_ = -1;

@@ -35,6 +35,12 @@ int Runner::report(double wall_s, int fw_status)
     for (const auto &e : command_errors_) {
         rep.check(false, e);
     }
+    if (!obeyed_.empty()) {
+        // someone else commanded the controller as its host node: what the run shows is not the scenario's
+        rep.check(false, strf("the controller obeyed %zu command(s) the HIL did not send, the first %s: another "
+                              "client on the bus sent them as the host node (the host byte is a label, not an "
+                              "authentication: docs/protocol.md)", obeyed_.size(), obeyed_.front().c_str()));
+    }
     // a log lost in part (a full disk): the run's record is not whole, and says so
     const std::string log_lost = log_.finish();
     if (!log_lost.empty()) {

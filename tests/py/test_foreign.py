@@ -104,3 +104,66 @@ def test_the_same_write_from_the_host_node_while_idle_is_taken(tmp_path, hub):
     finally:
         fw.terminate()
         fw.wait(timeout=10)
+
+
+def test_a_command_sent_as_the_host_node_by_another_client_fails_the_run_that_obeyed_it(tmp_path, hub):
+    # the host byte is a label anyone can write: a MOVE of 50 mm sent as host 16 (the default
+    # ctl.host_node) during the grasp's hold is obeyed, and the HIL, which never sent it, fails the run
+    rep = tmp_path / "r.json"
+    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / "grasp.scn"), "--bus", f"hub:127.0.0.1:{hub}",
+                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    bus = open_bus(f"hub:127.0.0.1:{hub}")
+    try:
+        time.sleep(1.3)
+        bus.send(can.Message(arbitration_id=CMD.frame_id, is_extended_id=False, data=CMD.encode(
+            {"opcode": 4, "seq": 9, "index": 0, "exp10": -3, "mantissa": 50, "host": default_host_node()})))
+        out = run.communicate(timeout=60)[0]
+    finally:
+        bus.shutdown()
+    r = json.loads(rep.read_text())
+    assert run.returncode == 1 and not r["passed"], out
+    assert "the controller obeyed 1 command(s) the HIL did not send, the first MOVE (seq 9)" in out
+    assert r["foreign_frames"].get("a command the HIL did not send, obeyed by the controller") == 1
+
+
+def test_params_read_beside_a_client_that_asks_with_its_next_sequence_number_reads_true_values(tmp_path, hub):
+    # another client, as the host node, asks for ctl.f_in with the sequence number the reader will use next:
+    # its answers carry the reader's seq. Matched by opcode and index too, none of them is taken
+    import threading
+    fw = subprocess.Popen([str(BUILD / "firmware" / "tandem_fw_float"), "--bus", f"hub:127.0.0.1:{hub}"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    tool = [str(BUILD.parent / ".venv" / "bin" / "python"), "-m", "tandem_tools", "params", "read"]
+    stop = threading.Event()
+
+    def attacker():
+        b = open_bus(f"hub:127.0.0.1:{hub}")
+        f_in = schema()["ctl.f_in"][0]
+        try:
+            while not stop.is_set():
+                m = b.recv(0.05)
+                if m is not None and m.arbitration_id == CMD.frame_id:
+                    seq = CMD.decode(m.data)["seq"]
+                    b.send(can.Message(arbitration_id=CMD.frame_id, is_extended_id=False, data=CMD.encode(
+                        {"opcode": 2, "seq": (seq + 1) & 15, "index": f_in, "exp10": 0, "mantissa": 0,
+                         "host": default_host_node()})))
+        finally:
+            b.shutdown()
+    try:
+        time.sleep(0.5)
+        clean = subprocess.run([*tool, str(tmp_path / "clean.csv"), "--bus", f"hub:127.0.0.1:{hub}"],
+                               capture_output=True, text=True, timeout=120)
+        assert clean.returncode == 0, clean.stderr
+        th = threading.Thread(target=attacker, daemon=True)
+        th.start()
+        time.sleep(0.3)
+        hit = subprocess.run([*tool, str(tmp_path / "hit.csv"), "--bus", f"hub:127.0.0.1:{hub}"],
+                             capture_output=True, text=True, timeout=120)
+        stop.set()
+        th.join(timeout=5)
+    finally:
+        fw.terminate()
+        fw.wait(timeout=10)
+    assert hit.returncode == 0, hit.stderr
+    values = lambda p: [line.split(",")[:3] for line in p.read_text().splitlines()]  # noqa: E731
+    assert values(tmp_path / "hit.csv") == values(tmp_path / "clean.csv") and len(values(tmp_path / "clean.csv")) > 40

@@ -57,6 +57,19 @@ def check_host_node(n):
         raise SystemExit(f"--host-node takes 1-255, not {n}")
 
 
+def answers(reply, opcode_, index, mantissa, exp10):
+    """a reply (with the request's sequence number) answers this request: its opcode, and for a parameter
+    its index, and for a write the value written, echoed"""
+    if reply["opcode"] != opcode_:
+        return False
+    if opcode_ in (opcode("PARAM_READ"), opcode("PARAM_WRITE")) and reply["index"] != index:
+        return False
+    if opcode_ == opcode("PARAM_WRITE") and reply["status"] == 0 and \
+            Decimal(reply["mantissa"]).scaleb(reply["exp10"]) != Decimal(mantissa).scaleb(exp10):
+        return False
+    return True
+
+
 def status_name(code):
     return str(REPLY.get_signal_by_name("status").choices.get(code, code))
 
@@ -69,6 +82,7 @@ class Controller:
     def __init__(self, url, timeout=3.0, host_node=None):  # a loaded host reads a 1 kHz bus behind
         self.bus, self.seq, self.timeout = bus.open_bus(url), 0, timeout
         self.host = default_host_node() if host_node is None else host_node
+        self.others = 0  # replies with this tool's sequence number that answered another host's command
 
     def mode(self, wait_s=3.0):
         t0 = time.monotonic()
@@ -91,8 +105,11 @@ class Controller:
                 r = REPLY.decode(m.data, decode_choices=False)
                 if r["status"] == NOT_HOST and r["mantissa"] != self.host:
                     continue  # the answer to another host's command (it carries that host's id)
-                if r["seq"] == self.seq:  # the reply to this request, not a stale one
+                if r["seq"] != self.seq:
+                    continue  # a stale one, or another host's
+                if answers(r, opcode, index, mantissa, exp10):
                     return r
+                self.others += 1  # the same sequence number, another request: someone else's (not taken)
         return None
 
     def read(self, index):

@@ -19,6 +19,12 @@ from tandem_tools import bus, cli, exits
 from tandem_tools import controller as ctlbus
 
 
+def others_said(ctl):
+    if ctl.others:
+        print(f"params: {ctl.others} replies answered another host's requests (another client on the bus as the "
+              "host node): not taken", file=sys.stderr)
+
+
 def cmd_read(a, sch, ctl, out):
     lines = ["name,unit,default,min,max,description"]
     for name, (idx, row) in sch.items():
@@ -36,6 +42,7 @@ def cmd_read(a, sch, ctl, out):
         raise SystemExit(f"params: cannot write '{a.file}': {e}")
     if a.file:
         print(f"params: {len(sch)} parameters read to {a.file}", file=sys.stderr)
+    others_said(ctl)
     return exits.OK
 
 
@@ -78,6 +85,7 @@ def cmd_write(a, sch, ctl):
             return exits.FAILED
         written += 1
     print(f"params: {written} parameters written and read back", file=sys.stderr)
+    others_said(ctl)
     return exits.OK
 
 
