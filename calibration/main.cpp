@@ -164,7 +164,8 @@ int main(int argc, char **argv)
             const int rows = read_init(init, nom);
             nominal_from = init + " (" + std::to_string(rows) + " rows), the rest from " + nominal_from;
         }
-        const auto cyc = cycles_of(rec);
+        Continuity cont;
+        const auto cyc = cycles_of(rec, &cont);
         if (rec.truncated) {
             say("the log is damaged " + rec.damage + ": the " + std::to_string(rec.frames.size()) +
                 " frames that could be read are used");
@@ -182,6 +183,16 @@ int main(int argc, char **argv)
         if (rec.foreign) {
             say(std::to_string(rec.foreign) + " frames that are none of Tandem's (extended ids, remote, error frames) "
                 "skipped");
+        }
+        if (cont.syncs_lost || cont.out_of_place) {
+            // a capture that lost frames: the cycles are found by their counters, not by where a SYNC fell
+            std::snprintf(line, sizeof line,
+                          "the recording lost %ld SYNC frames in %ld places: %ld of those cycles rebuilt from their "
+                          "frames' alive counters, %ld lost whole (the samples that lean on them are left out); "
+                          "%ld frames that belong to no cycle near them skipped",
+                          cont.syncs_lost, cont.gaps, cont.syncs_lost - cont.cycles_lost, cont.cycles_lost,
+                          cont.out_of_place);
+            std::fprintf(stderr, "calibrate: %s\n", line);  // said even with --quiet: the data is not whole
         }
         so.m_per_count = nom["model.enc_m_per_count"];
         so.force_per_amp = nom["model.force_per_amp"];
@@ -232,6 +243,8 @@ int main(int argc, char **argv)
             j["fit_s"] = fit_s;  // building the problem, both passes and the covariance
             j["iterations"] = r.iterations;
             j["corr_time_samples"] = r.corr_time;
+            j["continuity"] = {{"syncs_lost", cont.syncs_lost}, {"cycles_lost_whole", cont.cycles_lost},
+                               {"gaps", cont.gaps}, {"frames_out_of_place", cont.out_of_place}};
             for (int p = 0; p < N_PARAMS; ++p) {
                 auto &e = j["parameters"][param_key(p)];
                 e["nominal"] = r.nominal[p];

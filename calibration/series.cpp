@@ -10,8 +10,33 @@ extern "C" {
 
 namespace tandem::calib {
 
-std::vector<Cycle> cycles_of(const Recording &r)
+namespace {
+
+// the alive counter of a frame that carries one (the low 4 bits of the SYNC counter of the cycle it belongs
+// to), or -1
+int alive_of(const Frame &f)
 {
+    if ((f.id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID || f.id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID) &&
+        f.dlc == TANDEM_PROTO_DRIVE1_FB_LENGTH) {
+        tandem_proto_drive1_fb_t d;
+        return tandem_proto_drive1_fb_unpack(&d, f.data, f.dlc) == 0 ? d.alive : -1;
+    }
+    if (f.id == TANDEM_PROTO_SENSORS_FRAME_ID && f.dlc == TANDEM_PROTO_SENSORS_LENGTH) {
+        tandem_proto_sensors_t s;
+        return tandem_proto_sensors_unpack(&s, f.data, f.dlc) == 0 ? s.alive : -1;
+    }
+    if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID && f.dlc == TANDEM_PROTO_DRIVE_CMD_LENGTH) {
+        tandem_proto_drive_cmd_t d;
+        return tandem_proto_drive_cmd_unpack(&d, f.data, f.dlc) == 0 ? d.alive : -1;
+    }
+    return -1;
+}
+
+}  // namespace
+
+std::vector<Cycle> cycles_of(const Recording &r, Continuity *cont_out)
+{
+    Continuity cont;
     std::vector<Cycle> out;
     long last[2] = {0, 0};
     bool seen[2] = {false, false};
@@ -19,11 +44,31 @@ std::vector<Cycle> cycles_of(const Recording &r)
     int mode = -1;
     bool held = false, commanded = false;
     bool any_fb[2] = {false, false}, any_sensors = false, any_cmd = false;
+    // a new cycle with SYNC counter `counter` (lost: rebuilt without its SYNC)
+    auto open_cycle = [&](int counter, bool lost) {
+        out.emplace_back();
+        out.back().mode = mode;
+        out.back().commanded = commanded;
+        out.back().counter = counter;
+        out.back().sync_lost = lost;
+    };
     for (const Frame &f : r.frames) {
         if (f.id == TANDEM_PROTO_SYNC_FRAME_ID) {
-            out.emplace_back();
-            out.back().mode = mode;
-            out.back().commanded = commanded;
+            tandem_proto_sync_t sy;
+            const int counter = tandem_proto_sync_unpack(&sy, f.data, f.dlc) == 0 ? sy.counter : -1;
+            if (counter >= 0 && !out.empty() && out.back().counter >= 0) {
+                // the cycles between the last one and this SYNC were lost whole (their SYNC and every frame)
+                const int skipped = (counter - out.back().counter - 1 + 256) % 256;
+                if (skipped > 0 && skipped < 128) {
+                    ++cont.gaps;
+                    for (int k = 1; k <= skipped; ++k) {
+                        open_cycle((out.back().counter + 1) % 256, true);
+                        ++cont.syncs_lost;
+                        ++cont.cycles_lost;
+                    }
+                }
+            }
+            open_cycle(counter, false);
             continue;
         }
         if (f.id == TANDEM_PROTO_HOST_CMD_FRAME_ID) {
@@ -47,6 +92,18 @@ std::vector<Cycle> cycles_of(const Recording &r)
         }
         if (out.empty()) {
             continue;  // before the first SYNC
+        }
+        // a frame names its cycle by its alive counter: the next cycle's, its SYNC lost, opens that cycle
+        const int alive = alive_of(f);
+        if (alive >= 0 && out.back().counter >= 0 && alive != (out.back().counter & 0xF)) {
+            if (alive == ((out.back().counter + 1) & 0xF)) {
+                open_cycle((out.back().counter + 1) % 256, true);
+                ++cont.syncs_lost;
+                ++cont.gaps;
+            } else {
+                ++cont.out_of_place;  // a late command, or one of a cycle long gone: no cycle's
+                continue;
+            }
         }
         Cycle &c = out.back();
         if (f.id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID || f.id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID) {
@@ -110,6 +167,35 @@ std::vector<Cycle> cycles_of(const Recording &r)
     }
     if (!missing.empty()) {
         throw InputError("the recording lacks frames the fit needs:" + missing + " (a capture of the whole bus is needed)");
+    }
+    // a cycle lost whole holds nothing: fill its positions, deflections and commands in a straight line between
+    // its neighbours, so that the low-pass runs on through it (the samples that lean on it are not used)
+    for (size_t k = 1; k + 1 < out.size(); ++k) {
+        if (!(out[k].sync_lost && !out[k].fb[0] && !out[k].fb[1] && !out[k].sensors)) {
+            continue;
+        }
+        size_t b = k + 1;
+        while (b < out.size() && out[b].sync_lost && !out[b].fb[0] && !out[b].fb[1] && !out[b].sensors) {
+            ++b;
+        }
+        if (b >= out.size()) {
+            break;
+        }
+        const Cycle &lo = out[k - 1], &hi = out[b];
+        for (size_t j = k; j < b; ++j) {
+            const double w = double(j - (k - 1)) / double(b - (k - 1));
+            for (int i = 0; i < 2; ++i) {
+                out[j].counts[i] = lo.counts[i] + w * (hi.counts[i] - lo.counts[i]);
+                out[j].defl[i] = lo.defl[i] + w * (hi.defl[i] - lo.defl[i]);
+                out[j].i_cmd[i] = lo.i_cmd[i] + w * (hi.i_cmd[i] - lo.i_cmd[i]);
+                out[j].cmd_on[i] = lo.cmd_on[i] && hi.cmd_on[i];
+            }
+            out[j].xm = lo.xm + w * (hi.xm - lo.xm);
+        }
+        k = b;
+    }
+    if (cont_out) {
+        *cont_out = cont;
     }
     return out;
 }

@@ -24,14 +24,26 @@ struct Cycle {
     bool present = false, defl_ok = false;
     int mode = -1;                // the controller's state, as its last heartbeat said
     bool commanded = false;       // a host command (other than MODE) came since the grasp's HOLD
+    int counter = -1;             // the SYNC counter of this cycle (0-255)
+    bool sync_lost = false;       // the recording lost this cycle's SYNC: the cycle is rebuilt from its frames
+                                  // (each names its cycle in its alive counter), or, all of them lost, left empty
 };
 
-// One cycle per SYNC, in order. Throws InputError when a frame type the fit
-// needs never appears (naming it). Until the host commands something after
+// What the recording lost of the bus's cycles: SYNC frames (their cycles rebuilt from the frames that name
+// them), whole cycles (left empty: the fit uses nothing that leans on them), frames that named no cycle near.
+struct Continuity {
+    long syncs_lost = 0, cycles_lost = 0, gaps = 0, out_of_place = 0;
+};
+
+// One cycle per SYNC, in order, by the SYNC counter: a SYNC the recording lost
+// (a capture that dropped frames) is found by the counter's step and its cycle
+// rebuilt from the frames that carry its counter in their alive field; a
+// cycle lost whole is left empty (Continuity says how many). Throws InputError
+// when a frame type the fit needs never appears (naming it). Until the host commands something after
 // the grasp has reached HOLD (a squeeze change, a step, a move), the payload
 // may still rest on the support it was grasped from, whose friction the
 // model does not have: those cycles are marked not `commanded`.
-std::vector<Cycle> cycles_of(const Recording &r);
+std::vector<Cycle> cycles_of(const Recording &r, Continuity *cont = nullptr);
 
 struct Signals {
     double period = 1e-3;

@@ -303,3 +303,59 @@ def test_springs_too_soft_for_moves_at_two_speeds_refuse_identify_up_front(tmp_p
     assert r.rc == 4 and r.report["refused"], r.out
     assert "grasp's reserve" in r.out and "two speeds" in r.out, r.out
     assert not r.report["payload_dropped"], r.report
+
+
+def candump_losing(log, out, lose, seed=11):
+    """the log's bus traffic as a candump -l capture that lost frames: lose(frame id, random) says which"""
+    import random
+    from tandem_tools import lcmlog
+    r = random.Random(seed)
+    msgs, _ = lcmlog.read(log)
+    dropped = 0
+    with open(out, "w") as f:
+        for fr in msgs["TANDEM_CAN"]:
+            if lose(fr.id, r):
+                dropped += fr.id == 0x080
+                continue
+            f.write("(%.6f) can0 %03X#%s\n" % (1.7e9 + fr.utime * 1e-6, fr.id, bytes(fr.data[:fr.dlc]).hex().upper()))
+    return dropped
+
+
+@pytest.mark.parametrize("share", [0.005, 0.02])
+def test_a_capture_that_lost_sync_frames_fits_as_the_whole_one_and_says_what_it_lost(identify_logs, tmp_path, share):
+    # a lost SYNC merged two cycles, and the masses came out 14-20 % low at 0.5 % lost, with exit 0: each
+    # cycle is now found by its counter and rebuilt from the frames that name it
+    cap = tmp_path / "lost.log"
+    n = candump_losing(identify_logs[0], cap, lambda fid, r: fid == 0x080 and r.random() < share)
+    assert n > 50
+    p, j = calibrate(cap)
+    assert p.returncode == 0, p.stderr
+    assert f"the recording lost {n} SYNC frames" in p.stderr and j["continuity"]["syncs_lost"] == n
+    for k, t in truth_values().items():
+        assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
+
+
+def test_a_capture_that_lost_whole_cycles_leaves_them_out_and_still_fits(identify_logs, tmp_path):
+    # a capture that dropped stretches of the bus (every frame of a cycle): those cycles are left empty, the
+    # samples around them unused
+    import random
+    cap, gone = tmp_path / "gaps.log", set()
+    r = random.Random(5)
+    from tandem_tools import lcmlog
+    msgs, _ = lcmlog.read(identify_logs[0])
+    cycle = -1
+    with open(cap, "w") as f:
+        for fr in msgs["TANDEM_CAN"]:
+            if fr.id == 0x080:
+                cycle += 1
+                if r.random() < 0.0005:
+                    gone.add(cycle)
+            if cycle in gone:
+                continue
+            f.write("(%.6f) can0 %03X#%s\n" % (1.7e9 + fr.utime * 1e-6, fr.id, bytes(fr.data[:fr.dlc]).hex().upper()))
+    assert len(gone) >= 5
+    p, j = calibrate(cap)
+    assert p.returncode == 0, p.stderr
+    assert j["continuity"]["cycles_lost_whole"] == len(gone), j["continuity"]
+    for k, t in truth_values().items():
+        assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
