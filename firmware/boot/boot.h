@@ -28,6 +28,7 @@ typedef struct {
     int (*program)(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n);  /* NOR: clears bits only; 0 ok */
     int (*read)(void *ctx, uint32_t addr, uint8_t *d, uint32_t n);           /* 0 ok */
     void *ctx;
+    uint32_t ram_base, ram_size;  /* the RAM an application's initial stack pointer must lie in */
 } boot_flash_t;
 
 #define BOOT_DESC_MAGIC 0x544E4442u /* "BDNT" */
@@ -43,7 +44,16 @@ typedef enum {
     BOOT_APP_NO_DESCRIPTOR,  /* erased, never completed, or a power cut before the commit */
     BOOT_APP_BAD_DESCRIPTOR, /* a descriptor that does not check or points outside the region */
     BOOT_APP_CRC_MISMATCH,   /* the image changed after it was committed */
+    BOOT_APP_NOT_FOR_BOARD,  /* its vector table does not fit this board: no stack in RAM, no reset vector
+                              * (Thumb) inside the image */
 } boot_app_state_t;
+
+/* Whether the image of size bytes at addr starts with a Cortex-M vector table for this board: at least the
+ * 16 core vectors, the initial stack pointer inside RAM (word-aligned, up to its top), the reset vector a
+ * Thumb address inside the image, every other core vector 0 or a Thumb address inside the image. The
+ * bootloader commits (and starts) nothing else: on a board, an image that cannot start could then only be
+ * replaced with a debugger. */
+bool boot_image_fits(const boot_flash_t *fl, uint32_t addr, uint32_t size);
 
 uint32_t boot_desc_addr(const boot_flash_t *fl);
 /* CRC-32 of IEEE 802.3 (as zlib's crc32: start with 0, chain the result) */

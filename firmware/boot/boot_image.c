@@ -38,7 +38,31 @@ boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d)
         }
         crc = boot_crc32(crc, buf, n);
     }
-    return crc == d->crc ? BOOT_APP_VALID : BOOT_APP_CRC_MISMATCH;
+    if (crc != d->crc) {
+        return BOOT_APP_CRC_MISMATCH;
+    }
+    return boot_image_fits(fl, d->addr, d->size) ? BOOT_APP_VALID : BOOT_APP_NOT_FOR_BOARD;
+}
+
+bool boot_image_fits(const boot_flash_t *fl, uint32_t addr, uint32_t size)
+{
+    uint8_t raw[64];
+    if (size < sizeof raw || fl->read(fl->ctx, addr, raw, sizeof raw) != 0) {
+        return false;
+    }
+    uint32_t v[16];
+    for (int k = 0; k < 16; ++k) {
+        v[k] = (uint32_t)raw[4 * k] | (uint32_t)raw[4 * k + 1] << 8 | (uint32_t)raw[4 * k + 2] << 16 |
+               (uint32_t)raw[4 * k + 3] << 24;
+    }
+    const bool stack = v[0] > fl->ram_base && v[0] - fl->ram_base <= fl->ram_size && (v[0] & 3u) == 0;
+    /* a handler: a Thumb address (bit 0 set) inside the image */
+    const bool reset = (v[1] & 1u) && v[1] - 1u >= addr && v[1] - 1u - addr < size;
+    bool others = true;
+    for (int k = 2; k < 16; ++k) {
+        others = others && (v[k] == 0 || ((v[k] & 1u) && v[k] - 1u >= addr && v[k] - 1u - addr < size));
+    }
+    return stack && reset && others;
 }
 
 const char *boot_app_state_text(boot_app_state_t s)
@@ -48,6 +72,7 @@ const char *boot_app_state_text(boot_app_state_t s)
     case BOOT_APP_NO_DESCRIPTOR: return "no application (none was completed since the last erase)";
     case BOOT_APP_BAD_DESCRIPTOR: return "a damaged application descriptor";
     case BOOT_APP_CRC_MISMATCH: return "an application whose CRC no longer matches";
+    case BOOT_APP_NOT_FOR_BOARD: return "an image whose vector table does not fit this board";
     }
     return "?";
 }

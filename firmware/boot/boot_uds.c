@@ -10,6 +10,7 @@
  *   36         TransferData [counter data]: the block after the last, or the last again (no rewrite)
  *   37         RequestTransferExit: every byte of the download received
  *   31 01 0202 RoutineControl check CRC-32 [crc]: the image read back; commits the descriptor on a match
+ *              of an image that starts with a vector table for this board (else NRC 0x31, nothing committed)
  * Writes outside [app_start, descriptor) are refused (requestOutOfRange). */
 #include <stddef.h>
 
@@ -121,6 +122,12 @@ static void check_crc(boot_t *b, const uint8_t *d, uint32_t n)
     }
     uint8_t r[5] = {0x71, 0x01, 0x02, 0x02, 0x01}; /* status 1: the image does not match; nothing committed */
     boot_desc_t desc;
+    if (crc == be32(d + 4) && b->dl_addr == b->fl->app_start && !boot_image_fits(b->fl, b->dl_addr, b->dl_size)) {
+        /* whole and as sent, but no application for this board (random bytes, another core's image, a few
+         * bytes): refused, nothing committed, the bootloader stays to take another */
+        refuse(b, 0x31, NRC_RANGE);
+        return;
+    }
     if (crc == be32(d + 4) && b->dl_addr == b->fl->app_start) {
         if (boot_commit(b->fl, b->dl_addr, b->dl_size, crc) != 0 || boot_app_check(b->fl, &desc) != BOOT_APP_VALID) {
             refuse(b, 0x31, NRC_PROGRAMMING);

@@ -253,3 +253,30 @@ def test_a_bus_that_cannot_be_opened_is_said_in_one_line_and_nothing_is_sent(tmp
                            timeout=60)
         assert p.returncode == 3 and "Traceback" not in p.stderr, p.stderr
         assert json.loads(out.read_text())["message"], p.stderr  # the JSON says why too
+
+
+def test_the_bootloader_itself_refuses_an_image_with_no_vector_table_for_the_board(target):
+    # a tester other than ./tandem flash (which checks the vector table first) sends 4 KiB of a counting
+    # pattern, whole and with its right CRC: the bootloader refuses to commit it (NRC 0x31), stays in its
+    # UDS server, and boots nothing
+    import zlib
+    from tandem_tools.bus import open_bus
+    from tandem_tools.uds_flash import Refused, Session
+    target.power_on()
+    img = bytes(range(256)) * 16  # no stack in RAM (SP 0x03020100), no reset vector
+    bus = open_bus(target.bus)
+    s = Session(bus, 0x7E0, 0x7E8, 2.0)
+    try:
+        s.programming_session()
+        s.erase(APP, len(img))
+        block = s.download(APP, len(img)) - 2
+        for k, at in enumerate(range(0, len(img), block), 1):
+            s.transfer(k, img[at:at + block], 1)
+        s.exit_transfer()
+        with pytest.raises(Refused, match="0x31|out of range|OutOfRange"):
+            s.check_crc(zlib.crc32(img))
+    finally:
+        s.close()
+        bus.shutdown()
+    assert answers(target).startswith("bootloader")
+    assert "booting" not in target.said()

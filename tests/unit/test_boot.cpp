@@ -5,6 +5,8 @@
 // file-backed flash and the real bus are exercised by tests/py/test_flash.py.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cstring>
 #include <vector>
 
@@ -46,7 +48,8 @@ int nor_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t len)
 struct Tester {
     Nor nor;
     boot_flash_t fl{BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
-                    BOOT_G474_BASE + BOOT_G474_SIZE, nor_erase, nor_program, nor_read, &nor};
+                    BOOT_G474_BASE + BOOT_G474_SIZE, nor_erase, nor_program, nor_read, &nor,
+                    BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE};
     boot_t b{};
     std::vector<std::vector<uint8_t>> out;  // single-frame payloads and flow controls received
 
@@ -122,10 +125,17 @@ struct Tester {
 
 const std::vector<uint8_t> kProgramming{0x50, 0x02, 0x00, 0x32, 0x01, 0xF4};
 
+// n bytes of an application for this board: its vector table (the stack at the top of RAM, the reset
+// handler and one more inside the image, the rest 0), then a pattern
 std::vector<uint8_t> image(size_t n)
 {
     std::vector<uint8_t> v(n);
     for (size_t i = 0; i < n; ++i) v[i] = (uint8_t)(i * 7 + (i >> 8));
+    const uint32_t vec[16] = {BOOT_G474_RAM_BASE + BOOT_G474_RAM_SIZE, BOOT_G474_APP_START + 0x101u,
+                              BOOT_G474_APP_START + 0x121u};
+    for (int k = 0; k < 16 && 4 * k + 3 < (int)n; ++k) {
+        for (int b = 0; b < 4; ++b) v[4 * k + b] = (uint8_t)(vec[k] >> (8 * b));
+    }
     return v;
 }
 
@@ -175,6 +185,41 @@ TEST(Boot, AGoodDownloadWithTheRightCrcBecomesBootableAndNothingElseDoes)
     ASSERT_EQ(img[1234], 0xC2);
     t.nor.at(BOOT_G474_APP_START)[1234] = 0x42;
     EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_CRC_MISMATCH);
+}
+
+TEST(Boot, AnImageWithoutAVectorTableForThisBoardIsRefusedThoughItsCrcMatches)
+{
+    // random bytes, an image of a few bytes, a stack outside RAM, a reset vector outside the image or not
+    // Thumb, a handler pointing elsewhere: each arrives whole (its CRC matches) and none is committed
+    const auto good = image(4096);
+    auto set = [](std::vector<uint8_t> v, int word, uint32_t x) {
+        for (int b = 0; b < 4; ++b) v[4 * word + b] = (uint8_t)(x >> (8 * b));
+        return v;
+    };
+    std::vector<uint8_t> noise(4096);
+    for (size_t i = 0; i < noise.size(); ++i) noise[i] = (uint8_t)i;  // SP 0x03020100
+    const std::vector<std::vector<uint8_t>> bad = {
+        noise,
+        std::vector<uint8_t>(good.begin(), good.begin() + 8),
+        set(good, 0, 0x10000000u),                                   // the stack outside RAM
+        set(good, 0, BOOT_G474_RAM_BASE + BOOT_G474_RAM_SIZE + 4),   // past its top
+        set(good, 1, BOOT_G474_APP_START + 0x100u),                  // the reset vector not Thumb
+        set(good, 1, BOOT_G474_APP_START + 4096u + 1u),              // past the image
+        set(good, 5, 0x00001235u),                                   // a handler outside the image
+        std::vector<uint8_t>(4096, 0xFF),
+    };
+    for (const auto &img : bad) {
+        Tester t;
+        flash(t, img);
+        EXPECT_EQ(t.check(crc_of(img)), (std::vector<uint8_t>{0x7F, 0x31, 0x31})) << img.size();
+        boot_desc_t d;
+        EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_NO_DESCRIPTOR);
+    }
+    Tester t;
+    flash(t, good);
+    EXPECT_EQ(t.check(crc_of(good)), (std::vector<uint8_t>{0x71, 0x01, 0x02, 0x02, 0x00}));
+    boot_desc_t d;
+    EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_VALID);
 }
 
 TEST(Boot, EraseClearsTheDescriptorBeforeAnySectorOfTheImage)
@@ -250,7 +295,8 @@ TEST(Boot, ASecondImageIsTakenOnlyOverItsWholeRangeErasedAgain)
     const auto a = image(4096);
     flash(t, a);
     ASSERT_EQ(t.check(crc_of(a))[4], 0x00);
-    std::vector<uint8_t> b(a.rbegin(), a.rend());
+    std::vector<uint8_t> b = a;  // another image for the board: the same vector table, another body
+    std::reverse(b.begin() + 64, b.end());
     EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));  // no erase
     ASSERT_EQ(t.erase(BOOT_G474_APP_START, 2048)[0], 0x71);  // half of it
     EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));

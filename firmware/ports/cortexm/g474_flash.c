@@ -105,4 +105,5 @@ static int g474_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
 }
 
 const boot_flash_t g474_flash = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
-                                 BOOT_G474_BASE + BOOT_G474_SIZE, g474_erase, g474_program, g474_read, 0};
+                                 BOOT_G474_BASE + BOOT_G474_SIZE, g474_erase, g474_program, g474_read, 0,
+                                 BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE};

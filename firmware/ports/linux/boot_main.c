@@ -171,7 +171,8 @@ int main(int argc, char **argv)
         return 1;
     }
     static const boot_flash_t geometry = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
-                                          BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL};
+                                          BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL,
+                                          BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE};
     boot_flash_t fl = geometry;
     file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0644), &fl};
     struct stat st;
