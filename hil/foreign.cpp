@@ -14,20 +14,29 @@ bool checks(const hal_can_frame_t &f, uint8_t sync)
 }
 }  // namespace
 
-Answer answers(const hal_can_frame_t &f, int sync, int since)
+CommandOrder::Is CommandOrder::see(const hal_can_frame_t &f, int sync)
 {
     if (sync < 0) {
-        return Answer::kThis;
+        return Is::kThis;
     }
-    if (checks(f, (uint8_t)sync)) {
-        return Answer::kThis;
-    }
-    for (int back = 1; back <= since && back < 256; ++back) {  // a stalled controller's, for an earlier SYNC
-        if (checks(f, (uint8_t)(sync - back))) {
-            return Answer::kLate;
+    // the SYNCs it may answer, newest first: this one, those after the last taken (late), then older ones
+    const int since = last_taken_ < 0 ? 255 : (uint8_t)(sync - last_taken_) - 1;
+    for (int back = 0; back < 128; ++back) {
+        const uint8_t s = (uint8_t)(sync - back);
+        if (!checks(f, s)) {
+            continue;
         }
+        if (answered_.test(s) || (back > since)) {
+            return Is::kSecond;  // that SYNC had its command (or one came for a later SYNC since)
+        }
+        answered_.set(s);
+        if (back == 0) {
+            last_taken_ = sync;
+            return Is::kThis;
+        }
+        return Is::kLate;
     }
-    return Answer::kForeign;
+    return Is::kFailing;
 }
 
 void ForeignFrames::foreign(const std::string &what, const Note &note, const Note &alarm)
@@ -42,20 +51,18 @@ bool ForeignFrames::classify(const hal_can_frame_t &f, uint8_t sync, const Note 
 {
     switch (f.id) {
     case TANDEM_PROTO_DRIVE_CMD_FRAME_ID: {
-        switch (answers(f, sync, last_sync_ < 0 ? 255 : (uint8_t)(sync - last_sync_))) {
-        case Answer::kLate: return false;  // the controller's, late (the link counts it): not obeyed
-        case Answer::kForeign:
+        switch (order_.see(f, sync)) {
+        case CommandOrder::Is::kThis: return true;
+        case CommandOrder::Is::kLate: return false;  // the controller's, late (the link counts it): not obeyed
+        case CommandOrder::Is::kSecond:
+            // two nodes answered one SYNC, and the drives took the first to come, whoever sent it
+            foreign(kSecondCommand, note, alarm);
+            return false;
+        case CommandOrder::Is::kFailing:
             foreign("a DRIVE_CMD failing its end-to-end check (not the controller's)", note, alarm);
             return false;
-        case Answer::kThis: break;
         }
-        if (command_taken_) {
-            foreign("a second DRIVE_CMD answering one SYNC (a second controller)", note, alarm);
-            return false;
-        }
-        command_taken_ = true;
-        last_sync_ = sync;
-        return true;
+        return false;
     }
     case TANDEM_PROTO_SYNC_FRAME_ID:
     case TANDEM_PROTO_SYNC_END_FRAME_ID: foreign("a SYNC from another master", note, alarm); return false;

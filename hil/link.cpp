@@ -76,13 +76,13 @@ public:
     }
     bool wait_command(ControllerOutput &out, int, int sync) override
     {
+        order_.cycle_starts(sync);
         while (!out_.empty()) {
             out.frames.push_back(out_.front());
             if (out_.front().id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
-                const Answer a = answers(out_.front(), sync, since(sync));
-                out.command = out.command || a == Answer::kThis;
-                last_sync_ = a == Answer::kThis ? sync : last_sync_;
-                out.stale += a == Answer::kLate;
+                const CommandOrder::Is is = order_.see(out_.front(), sync);
+                out.command = out.command || is == CommandOrder::Is::kThis;
+                out.stale += is == CommandOrder::Is::kLate;
             }
             out_.pop_front();
         }
@@ -229,6 +229,7 @@ public:
     {
         using clk = std::chrono::steady_clock;
         auto deadline = clk::now() + std::chrono::milliseconds(timeout_ms);
+        order_.cycle_starts(sync);
         for (;;) {
             int left = (int)std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clk::now()).count();
             if (left < 0) {
@@ -246,11 +247,12 @@ public:
                 continue;
             }
             out.frames.push_back(f);
-            const Answer a = f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID ? answers(f, sync, since(sync)) : Answer::kThis;
-            if (a == Answer::kForeign) {
+            const CommandOrder::Is is =
+                f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID ? order_.see(f, sync) : CommandOrder::Is::kThis;
+            if (is == CommandOrder::Is::kSecond || is == CommandOrder::Is::kFailing) {
                 continue;  // someone else's (the runner reports it): still waiting for the controller's
             }
-            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID && a == Answer::kLate) {
+            if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID && is == CommandOrder::Is::kLate) {
                 ++out.stale;  // a late step's command: its trace record goes too
                 fw_trace_t discard;
                 if (trace_fd_ >= 0) {
@@ -258,7 +260,6 @@ public:
                 }
             } else if (f.id == TANDEM_PROTO_DRIVE_CMD_FRAME_ID) {
                 out.command = true;
-                last_sync_ = sync;
                 // the trace of this step was written before the command was sent
                 out.have_trace = trace_fd_ >= 0 && read_trace(out.trace, std::max(left, 200));
                 return true;

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "foreign.hpp"
+
 extern "C" {
 #include "fw_host.h"
 #include "fw_trace.h"
@@ -46,9 +48,8 @@ public:
     virtual bool wait_command(ControllerOutput &out, int timeout_ms, int sync = -1) = 0;
 
 protected:
-    // the counters a late command of the controller may answer: those since the last one answered
-    int since(int sync) const { return last_sync_ < 0 || sync < 0 ? 255 : (uint8_t)(sync - last_sync_); }
-    int last_sync_ = -1;
+    // what each DRIVE_CMD is to the cycles (this cycle's, a late one, someone else's: foreign.hpp)
+    CommandOrder order_;
 
 public:
     // Wait until the controller has announced itself (boot-up heartbeat).

@@ -302,7 +302,7 @@ ControllerOutput Runner::bus_in(int cycle)
     if (last_missed_ >= 0 && in_step_from_ >= 0) {
         stale_after_ += out.stale;
     }
-    foreign_.cycle_starts();
+    foreign_.cycle_starts(cycle & 0xFF);
     for (auto &f : out.frames) {
         log_.frame(utime_, f, 1);
         on_controller_frame(cycle, f);

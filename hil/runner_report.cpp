@@ -35,6 +35,13 @@ int Runner::report(double wall_s, int fw_status)
     for (const auto &e : command_errors_) {
         rep.check(false, e);
     }
+    const auto second = foreign_.counts().find(ForeignFrames::kSecondCommand);
+    if (second != foreign_.counts().end()) {
+        // two nodes answered SYNCs: the drives took the first to come, whoever sent it
+        rep.check(false, strf("%ld SYNC(s) were answered by two DRIVE_CMDs: another node on the bus sends drive "
+                              "commands, and the drives may have obeyed it (their end-to-end check guards against "
+                              "mistakes, not against a node that reads the SYNC: docs/protocol.md)", second->second));
+    }
     if (!obeyed_.empty()) {
         // someone else commanded the controller as its host node: what the run shows is not the scenario's
         rep.check(false, strf("the controller obeyed %zu command(s) the HIL did not send, the first %s: another "

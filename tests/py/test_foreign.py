@@ -167,3 +167,47 @@ def test_params_read_beside_a_client_that_asks_with_its_next_sequence_number_rea
     assert hit.returncode == 0, hit.stderr
     values = lambda p: [line.split(",")[:3] for line in p.read_text().splitlines()]  # noqa: E731
     assert values(tmp_path / "hit.csv") == values(tmp_path / "clean.csv") and len(values(tmp_path / "clean.csv")) > 40
+
+
+def test_drive_commands_forged_for_the_sync_are_reported_as_second_commands_and_fail_the_run(tmp_path, hub):
+    # a node that reads the SYNC can compute a DRIVE_CMD's check: this one answers every SYNC for 0.2 s with the
+    # controller's last command, racing it. Whoever comes first for a SYNC, the other is a second command for
+    # it: reported as such (never "late", never blamed on the controller), and the run cannot pass
+    import threading
+    rep = tmp_path / "r.json"
+    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / "grasp.scn"), "--bus", f"hub:127.0.0.1:{hub}",
+                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    bus = open_bus(f"hub:127.0.0.1:{hub}")
+    sent = []
+
+    def forge():
+        last, t0 = None, time.monotonic()
+        while time.monotonic() - t0 < 3.0 and len(sent) < 200:
+            m = bus.recv(0.05)
+            if m is None:
+                continue
+            if m.arbitration_id == DRIVE.frame_id:
+                last = bytes(m.data)
+            elif m.arbitration_id == 0x080 and last is not None and time.monotonic() - t0 > 1.2:
+                c = m.data[0]
+                raw = bytearray(last[:5])
+                raw[4] = (raw[4] & 0x0F) | ((c & 0xF) << 4)
+                bus.send(can.Message(arbitration_id=DRIVE.frame_id, is_extended_id=False,
+                                     data=bytes(raw) + bytes([crc8(bytes([0x02, 0x00, c]) + bytes(raw))])))
+                sent.append(c)
+    th = threading.Thread(target=forge, daemon=True)
+    th.start()
+    try:
+        out = run.communicate(timeout=60)[0]
+    finally:
+        th.join(timeout=5)
+        bus.shutdown()
+    r = json.loads(rep.read_text())
+    assert len(sent) >= 100, len(sent)
+    seconds = r["foreign_frames"].get("a second DRIVE_CMD for a SYNC whose command the drives took", 0)
+    assert seconds >= 0.8 * len(sent), (seconds, len(sent), r["foreign_frames"])
+    assert run.returncode == 1 and not r["passed"] and "answered by two DRIVE_CMDs" in out, out
+    # not blamed on the controller: a late command is one of a cycle the controller missed (a loaded machine
+    # misses some under --realtime), never one of the forged or the commands they came before
+    assert r["stale_commands"] <= r["missed_cycles"], (r["stale_commands"], r["missed_cycles"])
