@@ -22,6 +22,15 @@ DBC = cantools.database.load_file(str(ROOT / "firmware" / "proto" / "tandem.dbc"
 CMD, DRIVE = DBC.get_message_by_name("HOST_CMD"), DBC.get_message_by_name("DRIVE_CMD")
 
 
+def realtime_run(tmp_path, hub, scenario):
+    """a --realtime run of the scenario on the hub, started (its process, its report's path)"""
+    rep = tmp_path / "r.json"
+    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / f"{scenario}.scn"), "--bus", f"hub:127.0.0.1:{hub}",
+                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
+    return run, rep
+
+
 def host_cmd(opcode, index, mantissa, host=0):
     return can.Message(arbitration_id=CMD.frame_id, is_extended_id=False, data=CMD.encode(
         {"opcode": opcode, "seq": 9, "index": index, "exp10": 0, "mantissa": mantissa, "host": host}))
@@ -61,10 +70,7 @@ def drive_flood():
                                          (release, "a HOST_CMD from another host"),
                                          (drive_flood, "a DRIVE_CMD failing its end-to-end check")])
 def test_a_foreign_client_is_ignored_and_reported_and_the_run_passes(tmp_path, hub, attack, what):
-    rep = tmp_path / "r.json"
-    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / "transport.scn"), "--bus", f"hub:127.0.0.1:{hub}",
-                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                           text=True)
+    run, rep = realtime_run(tmp_path, hub, "transport")
     bus = open_bus(f"hub:127.0.0.1:{hub}")
     try:
         t0 = time.monotonic()
@@ -109,10 +115,7 @@ def test_the_same_write_from_the_host_node_while_idle_is_taken(tmp_path, hub):
 def test_a_command_sent_as_the_host_node_by_another_client_fails_the_run_that_obeyed_it(tmp_path, hub):
     # the host byte is a label anyone can write: a MOVE of 50 mm sent as host 16 (the default
     # ctl.host_node) during the grasp's hold is obeyed, and the HIL, which never sent it, fails the run
-    rep = tmp_path / "r.json"
-    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / "grasp.scn"), "--bus", f"hub:127.0.0.1:{hub}",
-                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                           text=True)
+    run, rep = realtime_run(tmp_path, hub, "grasp")
     bus = open_bus(f"hub:127.0.0.1:{hub}")
     try:
         time.sleep(1.3)
@@ -174,10 +177,7 @@ def test_drive_commands_forged_for_the_sync_are_reported_as_second_commands_and_
     # controller's last command, racing it. Whoever comes first for a SYNC, the other is a second command for
     # it: reported as such (never "late", never blamed on the controller), and the run cannot pass
     import threading
-    rep = tmp_path / "r.json"
-    run = subprocess.Popen([str(HIL), "run", str(SCENARIOS / "grasp.scn"), "--bus", f"hub:127.0.0.1:{hub}",
-                            "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                           text=True)
+    run, rep = realtime_run(tmp_path, hub, "grasp")
     bus = open_bus(f"hub:127.0.0.1:{hub}")
     sent = []
 
