@@ -81,6 +81,9 @@ private:
     void physics(int cycle);
     void record(int cycle, const ControllerOutput &out);
     void on_controller_frame(int cycle, const hal_can_frame_t &f);
+    void on_reply(int cycle, const hal_can_frame_t &f);
+    void on_heartbeat(int cycle, const hal_can_frame_t &f);
+    void foreign(const std::string &what);
     void host_cmd(int opcode, int index, double value);
     int report(double wall_s, int fw_status);
     // where the run's text goes: stdout, or stderr where the report does (--json -)
