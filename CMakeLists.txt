@@ -65,7 +65,9 @@ add_custom_command(
   COMMAND ${TANDEM_PYTHON} ${CMAKE_SOURCE_DIR}/firmware/proto/gen_proto_meta.py ${DBC} ${TANDEM_GEN}
   DEPENDS ${DBC} ${CMAKE_SOURCE_DIR}/firmware/proto/gen_proto_meta.py
   COMMENT "Generating CAN scalings and value names from tandem.dbc")
-add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c ${TANDEM_GEN}/tandem_proto_meta.h)
+# with the MAC of the authenticated host traffic (tandem_mac.h)
+add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c ${TANDEM_GEN}/tandem_proto_meta.h
+            firmware/proto/tandem_mac.c)
 target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/firmware/proto)
 
 add_subdirectory(host)

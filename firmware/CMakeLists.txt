@@ -57,8 +57,9 @@ target_include_directories(tandem_port_linux INTERFACE ports/linux hal app)
 target_link_libraries(tandem_port_linux INTERFACE tandem_host)
 
 # the bootloader (UDS over ISO-TP) and its host build on a file-backed flash
-add_library(tandem_boot_core STATIC boot/boot_uds.c boot/boot_image.c)
-target_include_directories(tandem_boot_core PUBLIC boot hal ${TANDEM_GEN})
+add_library(tandem_boot_core STATIC boot/boot_uds.c boot/boot_image.c boot/boot_key.c boot/boot_security.c
+            proto/tandem_mac.c)
+target_include_directories(tandem_boot_core PUBLIC boot hal proto ${TANDEM_GEN})
 add_dependencies(tandem_boot_core tandem_proto)
 target_compile_options(tandem_boot_core PRIVATE ${CORE_WARN} -ffreestanding)
 add_executable(tandem_boot ports/linux/boot_main.c)

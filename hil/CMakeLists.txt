@@ -26,7 +26,7 @@ add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 # parser's fuzz target, the kinds' registration test)
 add_library(tandem_hil_lib STATIC runner.cpp runner_frames.cpp runner_report.cpp scenario.cpp judge.cpp settle.cpp report.cpp target.cpp
             nodes.cpp telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp
-            foreign.cpp)
+            foreign.cpp auth.cpp)
 add_dependencies(tandem_hil_lib tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil_lib PUBLIC ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_hil_lib PUBLIC PkgConfig::ODE lcm tandem_host tandem_lcmread tandem_paramfile tandem_cli

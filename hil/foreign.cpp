@@ -72,11 +72,14 @@ bool ForeignFrames::classify(const hal_can_frame_t &f, uint8_t sync, const Note 
     case TANDEM_PROTO_HB_DRIVE1_FRAME_ID:
     case TANDEM_PROTO_HB_DRIVE2_FRAME_ID:
     case TANDEM_PROTO_HB_SENSORS_FRAME_ID: foreign("a plant node's frame from another node", note, alarm); return false;
-    case TANDEM_PROTO_HOST_CMD_FRAME_ID: foreign("a HOST_CMD from another host", note, alarm); return false;
+    case TANDEM_PROTO_HOST_CMD_FRAME_ID:
+    case TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID: foreign("a HOST_CMD from another host", note, alarm); return false;
     case TANDEM_PROTO_UDS_REQUEST_FRAME_ID: foreign("a UDS request from another tester", note, alarm); return false;
     case TANDEM_PROTO_TELEMETRY_FRAME_ID:
     case TANDEM_PROTO_HOST_REPLY_FRAME_ID:
+    case TANDEM_PROTO_HOST_REPLY_MAC_FRAME_ID:
     case TANDEM_PROTO_HB_CTRL_FRAME_ID:
+    case TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID:
     case TANDEM_PROTO_UDS_RESPONSE_FRAME_ID: return false;  // the controller's
     default: foreign("a frame of an id the DBC does not know", note, alarm); return false;
     }

@@ -43,8 +43,8 @@ public:
             throw std::runtime_error(path + " lacks the firmware entry points");
         }
         char err[512] = "";
-        fw_ = create(o.params_path.c_str(), &InprocLink::on_send, o.trace ? &InprocLink::on_trace : nullptr, this, err,
-                     sizeof err);
+        fw_ = create(o.params_path.c_str(), o.key ? o.key->bytes.data() : nullptr, o.session, &InprocLink::on_send,
+                     o.trace ? &InprocLink::on_trace : nullptr, this, err, sizeof err);
         if (!fw_) {
             throw std::runtime_error(std::string("firmware refused its parameters: ") + err);
         }
@@ -115,7 +115,7 @@ private:
 // The firmware as its own process on a real transport.
 class ProcessLink : public Link {
 public:
-    explicit ProcessLink(const LinkOptions &o)
+    explicit ProcessLink(const LinkOptions &o) : keyed_(o.key != nullptr)
     {
         std::string url = o.bus;
         if (url == "hub") {
@@ -135,7 +135,13 @@ public:
         std::string exe = o.firmware_dir + "/tandem_fw_" + o.numeric;
         // --parent: the firmware ends with this process, however it ends (a SIGKILL too)
         std::vector<std::string> args = {exe, "--bus", url, "--params", o.params_path, "--parent",
-                                         std::to_string(getpid())};
+                                         std::to_string(getpid()), "--session", std::to_string(o.session)};
+        if (o.key) {
+            args.push_back("--key");
+            args.push_back(o.key->path);
+        } else {
+            args.push_back("--no-key");
+        }
         int fds[2] = {-1, -1};
         if (o.trace) {
             if (pipe(fds) != 0) {
@@ -215,7 +221,8 @@ public:
             if (r < 0) {
                 return false;
             }
-            if (r == 1 && f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
+            // the boot-up heartbeat, whole: with its MAC frame where the controller has a key
+            if (r == 1 && f.id == (keyed_ ? TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID : TANDEM_PROTO_HB_CTRL_FRAME_ID)) {
                 return true;
             }
             if (r == 0 && firmware_gone()) {
@@ -321,6 +328,7 @@ private:
     }
     tandem_hub_t *hub_ = nullptr;
     tandem_bus_t *bus_ = nullptr;
+    bool keyed_;  // the controller has a key: its heartbeats come with their MAC frame
     pid_t pid_ = -1;
     int status_ = 0;
     int trace_fd_ = -1;

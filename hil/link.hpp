@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "auth.hpp"
 #include "foreign.hpp"
 
 extern "C" {
@@ -69,6 +70,8 @@ struct LinkOptions {
     std::string firmware_dir;   // where tandem_fw_<numeric>[.so] live
     std::string params_path;    // the firmware's parameters: a ParamsHandoff's path (no file on disk)
     bool trace = false;         // ask the host build for its debug trace
+    const BusKey *key = nullptr;  // the bus key the controller is given (auth.hpp); none: it takes no command
+    uint32_t session = 0;       // the controller's session (auth.hpp's run_session)
 };
 
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.

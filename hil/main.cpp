@@ -31,6 +31,8 @@ void usage(FILE *o)
                  "usage: tandem_hil run SCENARIO.scn [options]\n"
                  "       tandem_hil replay LOG.lcm [--numeric float|fixed] [--identical] [--tolerance-pct P]\n"
                  "                         [--export STREAM [--export-applied]]  (a target replay's input stream)\n"
+                 "                         [--key FILE]  (the run's bus key; default as for run)\n"
+                 "       tandem_hil session [--seed N]   the session a run of seed N (default 1) gives its controller\n"
                  "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
@@ -47,6 +49,8 @@ void usage(FILE *o)
                  "  --realtime             pace cycles by the wall clock instead of lock-step\n"
                  "  --lcm-url URL          publish the log's channels live on LCM too (udpm://239.255.76.67:7667?ttl=0;\n"
                  "                         lcm-spy and ./tandem log can watch it); best with --realtime\n"
+                 "  --key FILE             the bus key the controller and the HIL's commands share (default\n"
+                 "                         $TANDEM_KEY, else ~/.config/tandem/bus.key, made on first use)\n"
                  "  --trace | --no-trace   log the host build's debug trace as TANDEM_CTL (default: with --log);\n"
                  "                         no verdict reads it\n"
                  "  --firmware-dir DIR     where tandem_fw_<numeric> lives (default: beside this program)\n"
@@ -100,6 +104,8 @@ int replay(int argc, char **argv, const std::string &fw_dir)
             ro.tolerance_pct = a.number(o, 0, 100);
         } else if (o == "--firmware-dir") {
             ro.firmware_dir = a.value(o);
+        } else if (o == "--key") {
+            ro.key_path = a.value(o);
         } else if (ro.log.empty() && !o.empty() && o[0] != '-') {
             ro.log = o;
         } else {
@@ -214,6 +220,8 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.report_option = opt;
         } else if (opt == "--lcm-url") {
             o.lcm_url = a.value(opt);
+        } else if (opt == "--key") {
+            o.key_path = a.value(opt);
         } else if (opt == "--seed") {
             sets.emplace_back("plant.seed", std::to_string(a.integer(opt, 0, 2147483647)));
         } else if (opt == "--realtime") {
@@ -283,6 +291,21 @@ int main(int argc, char **argv)
                 std::fprintf(stderr, "tandem_hil replay: %s\n", e.what());
                 return TANDEM_EXIT_BAD_INPUT;
             }
+        }
+        if (cmd == "session") {
+            // the session a run of this seed gives the controller it starts (auth.hpp): for a controller
+            // started by hand on a recorded run's inputs (the VM suite's canplayer replay)
+            cli::Args a(argc, argv, 2);
+            double seed = 1;
+            while (!a.done()) {
+                const std::string o = a.next();
+                if (o != "--seed") {
+                    throw cli::UsageError{"session: unknown argument '" + o + "' (tandem_hil session --seed N)"};
+                }
+                seed = a.integer(o, 0, 2147483647);
+            }
+            std::printf("%u\n", (unsigned)run_session(seed));
+            return TANDEM_EXIT_OK;
         }
         if (cmd == "run" && argc >= 3 && (!std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h"))) {
             usage(stdout);

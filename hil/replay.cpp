@@ -30,10 +30,12 @@
 namespace tandem {
 
 // the controller build under test, in this process, with the recorded parameters
-static std::unique_ptr<Link> replay_controller(const ReplayOptions &o, const std::string &params_text)
+// (the key the run had, and the session it gave its controller: auth.hpp)
+static std::unique_ptr<Link> replay_controller(const ReplayOptions &o, const std::string &params_text,
+                                               const BusKey &key, uint32_t session)
 {
     const ParamsHandoff params("tandem_replay_params", params_text);
-    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, params.path()};
+    LinkOptions lo{"inproc", o.numeric, o.firmware_dir, params.path(), false, &key, session};
     std::unique_ptr<Link> link = open_link(lo);
     link->wait_boot(0);
     return link;
@@ -42,7 +44,8 @@ static std::unique_ptr<Link> replay_controller(const ReplayOptions &o, const std
 // A candump -l capture: "(sec.usec) IFACE ID#HEX". Frames the plant side sends
 // go into the controller in capture order; at each DRIVE_CMD in the capture the
 // controller's own latest command is compared with it.
-static int replay_candump(const ReplayOptions &o, const std::string &params_text)
+static int replay_candump(const ReplayOptions &o, const std::string &params_text, const BusKey &key,
+                          uint32_t session)
 {
     std::ifstream f(o.candump);
     if (!f) {
@@ -53,11 +56,12 @@ static int replay_candump(const ReplayOptions &o, const std::string &params_text
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS for the controller\n", o.log.c_str());
         return 2;
     }
-    std::unique_ptr<Link> link = replay_controller(o, params_text);
+    std::unique_ptr<Link> link = replay_controller(o, params_text, key, session);
     auto plant_side = [](uint32_t id) {
         return id == TANDEM_PROTO_SYNC_FRAME_ID || id == TANDEM_PROTO_DRIVE1_FB_FRAME_ID ||
                id == TANDEM_PROTO_DRIVE2_FB_FRAME_ID || id == TANDEM_PROTO_SENSORS_FRAME_ID ||
-               id == TANDEM_PROTO_HOST_CMD_FRAME_ID || id == TANDEM_PROTO_HB_DRIVE1_FRAME_ID ||
+               id == TANDEM_PROTO_HOST_CMD_FRAME_ID || id == TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID ||
+               id == TANDEM_PROTO_HB_DRIVE1_FRAME_ID ||
                id == TANDEM_PROTO_HB_DRIVE2_FRAME_ID || id == TANDEM_PROTO_HB_SENSORS_FRAME_ID;
     };
     std::vector<hal_can_frame_t> mine, theirs;
@@ -127,7 +131,7 @@ int replay_main(const ReplayOptions &o)
     std::map<int64_t, ReplayCycle> cycles;  // by utime of the cycle
     std::string params_text;
     std::vector<std::pair<std::string, std::string>> params;
-    double current_limit = 5.0;
+    double current_limit = 5.0, seed = 0;
     for (LcmEvent ev; log->next(ev);) {
         const std::string &ch = ev.channel;
         if (ch == "TANDEM_PARAMS") {
@@ -140,6 +144,9 @@ int replay_main(const ReplayOptions &o)
                         std::snprintf(b, sizeof b, "%.17g", p.values[i]);
                         params_text += n + " " + b + "\n";
                         params.emplace_back(n, b);
+                    }
+                    if (n == "plant.seed") {
+                        seed = p.values[i];
                     }
                     if (n == "model.current_limit") {
                         current_limit = p.values[i];
@@ -168,8 +175,16 @@ int replay_main(const ReplayOptions &o)
                      o.log.c_str(), log->damage_line().c_str());
         return 2;
     }
+    BusKey key;
+    try {
+        key = load_bus_key(o.key_path, false);
+    } catch (const std::runtime_error &e) {
+        std::fprintf(stderr, "tandem_hil replay: %s (the run's key: its host commands carry its MAC)\n", e.what());
+        return 2;
+    }
+    const uint32_t session = run_session(seed);
     if (!o.candump.empty()) {
-        return replay_candump(o, params_text);
+        return replay_candump(o, params_text, key, session);
     }
     if (params_text.empty() || cycles.empty()) {
         std::fprintf(stderr, "tandem_hil replay: '%s' holds no TANDEM_PARAMS or TANDEM_CAN\n", o.log.c_str());
@@ -180,9 +195,9 @@ int replay_main(const ReplayOptions &o)
         for (auto &kv : cycles) {
             seq.push_back(kv.second);
         }
-        return export_stream(o.export_stream, params, seq, o.export_applied);
+        return export_stream(o.export_stream, params, seq, o.export_applied, key, session);
     }
-    std::unique_ptr<Link> link = replay_controller(o, params_text);
+    std::unique_ptr<Link> link = replay_controller(o, params_text, key, session);
 
     long compared = 0, identical = 0, missing = 0;
     double worst_a = 0;

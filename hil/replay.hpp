@@ -7,6 +7,7 @@ namespace tandem {
 
 struct ReplayOptions {
     std::string log, numeric = "float", firmware_dir, json;
+    std::string key_path;  // the bus key the run had (auth.hpp; empty: the default file)
     std::string candump;  // a candump -l capture to replay instead of the log's frames (params still from log)
     std::string export_stream;  // write the controller's input stream (fw_replay.h) here instead of replaying
     bool export_applied = false;  // ... with the recorded applied currents fed to the observers

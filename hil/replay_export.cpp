@@ -5,6 +5,8 @@
 
 #include <cstdio>
 #include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
 
 #include "decimal.h"
 #include "fw_replay.h"
@@ -23,7 +25,7 @@ struct Writer {
 }  // namespace
 
 int export_stream(const std::string &path, const std::vector<std::pair<std::string, std::string>> &params,
-                  const std::vector<ReplayCycle> &cycles, bool applied)
+                  const std::vector<ReplayCycle> &cycles, bool applied, const BusKey &key, uint32_t session)
 {
     static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the stream is little-endian");
     struct Decimal {
@@ -40,7 +42,9 @@ int export_stream(const std::string &path, const std::vector<std::pair<std::stri
         }
         values.push_back(d);
     }
-    std::FILE *f = std::fopen(path.c_str(), "wb");
+    // the stream holds the bus key: as private as the key file
+    const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    std::FILE *f = fd < 0 ? nullptr : fdopen(fd, "wb");
     if (!f) {
         std::fprintf(stderr, "tandem_hil replay: cannot write '%s': %s\n", path.c_str(), std::strerror(errno));
         return 2;
@@ -49,7 +53,7 @@ int export_stream(const std::string &path, const std::vector<std::pair<std::stri
     w.u32(FW_REPLAY_MAGIC);
     w.u32((uint32_t)params.size());
     w.u32((uint32_t)cycles.size());
-    w.u32(applied ? 1u : 0u);
+    w.u32((applied ? (uint32_t)FW_REPLAY_APPLIED : 0u) | (uint32_t)FW_REPLAY_KEYED);
     for (size_t k = 0; k < params.size(); ++k) {
         char name[FW_REPLAY_NAME_LEN] = {};
         std::memcpy(name, params[k].first.data(), params[k].first.size());
@@ -57,6 +61,8 @@ int export_stream(const std::string &path, const std::vector<std::pair<std::stri
         w.i32(values[k].m);
         w.i32(values[k].e);
     }
+    w.raw(key.bytes.data(), key.bytes.size());
+    w.u32(session);
     const ReplayCycle *prev = nullptr;
     for (const ReplayCycle &c : cycles) {
         // what the previous cycle's command applied: the observers integrate it this cycle

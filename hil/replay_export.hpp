@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "auth.hpp"
 #include "hal_can.h"
 #include "tandem_proto.h"
 
@@ -16,8 +17,9 @@ struct ReplayCycle {
     tandem_proto_drive_cmd_t cmd{};   // the command the run recorded
 };
 
-// Writes the stream of firmware/app/fw_replay.h; 0, or 2 with a message.
+// Writes the stream of firmware/app/fw_replay.h (with the key and session given, mode 600); 0, or 2 with a
+// message.
 int export_stream(const std::string &path, const std::vector<std::pair<std::string, std::string>> &params,
-                  const std::vector<ReplayCycle> &cycles, bool applied);
+                  const std::vector<ReplayCycle> &cycles, bool applied, const BusKey &key, uint32_t session);
 
 }  // namespace tandem

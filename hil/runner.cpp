@@ -48,10 +48,11 @@ void Runner::host_cmd(int opcode, int index, double value)
     c.exp10 = e;
     c.mantissa = m;
     c.host = (uint8_t)std::lround(p_.get("ctl.host_node"));  // the run's host is the configured host node
-    pending_[c.seq] = {opcode, index, cycle_, value, ""};
+    pending_[c.seq] = {opcode, index, cycle_, value, "", ++fresh_};
     uint8_t buf[8];
     const int n = tandem_proto_host_cmd_pack(buf, &c, sizeof buf);
     outbox_.push_back(make_frame(TANDEM_PROTO_HOST_CMD_FRAME_ID, buf, n));
+    outbox_.push_back(auth_->mac_frame(outbox_.back(), TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID, fresh_));
 }
 
 void Runner::move(double distance, bool insert)
@@ -258,8 +259,11 @@ int Runner::run()
     bool booted = false;
     {
         const ParamsHandoff params("tandem_fw_params", p_.firmware_file_text());
+        key_ = load_bus_key(o_.key_path, true);
+        auth_ = std::make_unique<FrameAuth>(key_, run_session(p_.get("plant.seed")));
         LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params.path(),
-                       o_.trace == 1 || (o_.trace < 0 && (!o_.log.empty() || !o_.lcm_url.empty()))};
+                       o_.trace == 1 || (o_.trace < 0 && (!o_.log.empty() || !o_.lcm_url.empty())), &key_,
+                       auth_->session()};
         link_ = open_link(lo);
         booted = link_->wait_boot(10000);
     }

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <chrono>
+#include <deque>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -31,6 +32,7 @@ namespace tandem {
 struct RunOptions {
     std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir, params_file;
     std::string lcm_url;  // publish the log's messages live here too
+    std::string key_path;  // the bus key (auth.hpp; empty: tandem_key.h's default, created on first use)
     std::string report_option = "--json";  // the name the report's option was given by (--json or --report)
     bool model_nominal = false;  // --model nominal
     bool realtime = false, quiet = false;
@@ -73,6 +75,7 @@ private:
         int opcode, index, cycle;
         double value;
         std::string refusal;  // the first reply said why it was refused; the second says when
+        uint32_t fresh;       // the command's freshness, which its replies' MAC covers
     };
     bool host_phase(int cycle);
     bool at_rest(int cycle) const;
@@ -81,8 +84,12 @@ private:
     void physics(int cycle);
     void record(int cycle, const ControllerOutput &out);
     void on_controller_frame(int cycle, const hal_can_frame_t &f);
-    void on_reply(int cycle, const hal_can_frame_t &f);
+    void on_reply(int cycle, const hal_can_frame_t &f, uint32_t fresh);
     void on_heartbeat(int cycle, const hal_can_frame_t &f);
+    // the HOST_REPLY or HB_CTRL among those waiting that MAC frame mac authenticates (taken out of the
+    // window; its freshness in *fresh), or false
+    bool authentic(const hal_can_frame_t &mac, std::deque<hal_can_frame_t> &waiting, const char *what,
+                   hal_can_frame_t *frame, uint32_t *fresh);
     void foreign(const std::string &what);
     void host_cmd(int opcode, int index, double value);
     int report(double wall_s, int fw_status);
@@ -112,6 +119,14 @@ private:
     int interrupted_ = 0;  // the signal that ended the run early, or 0
     bool missed_fails() const { return missed_ > 0 && (!o_.realtime || timeout_cycle_ >= 0); }
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
+    // the authenticated host traffic (auth.hpp): the key, the session, the HIL's freshness, the frames
+    // waiting for their MAC, the last heartbeat counter taken
+    BusKey key_;
+    std::unique_ptr<FrameAuth> auth_;
+    uint32_t fresh_ = 0, hb_fresh_ = 0;
+    // the latest few frames waiting for their MAC (a forged one between a frame and its MAC costs nothing)
+    static constexpr size_t kMacWindow = 4;
+    std::deque<hal_can_frame_t> reply_wait_, hb_wait_;
     int since_action_ = 0;
     std::unique_ptr<Action> action_;  // the kind's run from its action on
     bool stand_removed_ = false, killed_ = false, gave_up_ = false;

@@ -26,11 +26,53 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
             !faults_.command_lost(cycle, [this](const std::string &t) { log_.event(utime_, "inject", t); })) {
             nodes_.command(c);
         }
-    } else if (f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
-        on_reply(cycle, f);
-    } else if (f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
-        on_heartbeat(cycle, f);
+    } else if (f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID || f.id == TANDEM_PROTO_HB_CTRL_FRAME_ID) {
+        // taken when its MAC frame follows and checks
+        const bool reply = f.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID;
+        std::deque<hal_can_frame_t> &waiting = reply ? reply_wait_ : hb_wait_;
+        if (waiting.size() == kMacWindow) {
+            foreign(reply ? "a HOST_REPLY without its MAC" : "a HB_CTRL without its MAC");
+            waiting.pop_front();
+        }
+        waiting.push_back(f);
+    } else if (f.id == TANDEM_PROTO_HOST_REPLY_MAC_FRAME_ID) {
+        uint32_t fresh = 0;
+        hal_can_frame_t r{};
+        if (authentic(f, reply_wait_, "HOST_REPLY", &r, &fresh)) {
+            on_reply(cycle, r, fresh);
+        }
+    } else if (f.id == TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID) {
+        uint32_t fresh = 0;
+        hal_can_frame_t hb{};
+        if (authentic(f, hb_wait_, "HB_CTRL", &hb, &fresh)) {
+            if (fresh <= hb_fresh_) {
+                foreign("a HB_CTRL replayed (its counter not above the last taken)");
+            } else {
+                hb_fresh_ = fresh;
+                on_heartbeat(cycle, hb);
+            }
+        }
     }
+}
+
+bool Runner::authentic(const hal_can_frame_t &mac, std::deque<hal_can_frame_t> &waiting, const char *what,
+                       hal_can_frame_t *frame, uint32_t *fresh)
+{
+    for (size_t i = waiting.size(); i-- > 0;) {
+        if (auth_->checks(waiting[i], mac, fresh)) {
+            *frame = waiting[i];
+            waiting.erase(waiting.begin() + (long)i);
+            return true;
+        }
+    }
+    if (waiting.empty()) {
+        foreign(std::string("a ") + what + "_MAC with no " + what + " before it");
+    } else {
+        // the newest has had its MAC frame, and it is not the controller's
+        waiting.pop_back();
+        foreign(std::string("a ") + what + " whose MAC does not check (not the controller's)");
+    }
+    return false;
 }
 
 // a frame no honest node would send: logged each time, an event the first time (ForeignFrames decides)
@@ -42,7 +84,7 @@ void Runner::foreign(const std::string &what)
 }
 
 // a HOST_REPLY: the answer to one of the HIL's commands, or a sign that someone else commands
-void Runner::on_reply(int cycle, const hal_can_frame_t &f)
+void Runner::on_reply(int cycle, const hal_can_frame_t &f, uint32_t fresh)
 {
     struct tandem_proto_host_reply_t r;
     if (tandem_proto_host_reply_unpack(&r, f.data, f.dlc) != 0) {
@@ -59,7 +101,7 @@ void Runner::on_reply(int cycle, const hal_can_frame_t &f)
     const bool param_op = r.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE ||
                           r.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE;
     if (pend == pending_.end() || pend->second.opcode != r.opcode ||
-        (param_op && pend->second.index != r.index)) {
+        (param_op && pend->second.index != r.index) || pend->second.fresh != fresh) {
         const char *op = name_or(tandem_proto_host_reply_opcode_name(r.opcode), "?");
         if (r.status == TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE &&
             r.opcode != TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE) {

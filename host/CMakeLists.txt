@@ -1,7 +1,7 @@
 # Host infrastructure the firmware does not need: the CAN transports behind one
 # handle (SocketCAN, the socketcand hub, in-process), the hub itself, the
 # socketcand text codec and exact decimal parsing.
-add_library(tandem_host STATIC tandem_bus.c socketcand_text.c tandem_hub.c decimal.c)
+add_library(tandem_host STATIC tandem_bus.c socketcand_text.c tandem_hub.c decimal.c tandem_key.c)
 target_include_directories(tandem_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/firmware/hal)
 target_compile_options(tandem_host PRIVATE -Wall -Wextra -Werror)
 find_package(Threads REQUIRED)

@@ -19,7 +19,7 @@ foreach(numeric float fixed)
 endforeach()
 
 foreach(numeric float fixed)
-  tandem_unit_test(test_app_${numeric} ${numeric} unit/test_app_rails.cpp)
+  tandem_unit_test(test_app_${numeric} ${numeric} unit/test_app_rails.cpp unit/test_app_auth.cpp)
   target_link_libraries(test_app_${numeric} PRIVATE tandem_app_${numeric})
 endforeach()
 
@@ -29,7 +29,7 @@ target_link_libraries(test_host PRIVATE tandem_host tandem_port_linux tandem_app
 tandem_unit_test(test_lcm_read host unit/test_lcm_read.cpp)
 target_link_libraries(test_lcm_read PRIVATE tandem_lcmread)
 
-tandem_unit_test(test_boot boot unit/test_boot.cpp)
+tandem_unit_test(test_boot boot unit/test_boot.cpp unit/test_boot_key.cpp)
 target_include_directories(test_boot PRIVATE ${CMAKE_SOURCE_DIR}/firmware/ports/cortexm)
 target_link_libraries(test_boot PRIVATE tandem_boot_core)
 
@@ -38,6 +38,13 @@ tandem_unit_test(test_plant plant unit/test_plant.cpp ${CMAKE_SOURCE_DIR}/hil/pl
 add_dependencies(test_plant tandem_params_gen)
 target_include_directories(test_plant PRIVATE ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/hil)
 target_link_libraries(test_plant PRIVATE PkgConfig::ODE tandem_host tandem_paramfile)
+
+tandem_unit_test(test_mac mac unit/test_mac.cpp)
+target_link_libraries(test_mac PRIVATE tandem_proto)
+# the small build's rounds (no T-table: the Cortex-M0+ image's), against the same vectors
+tandem_unit_test(test_mac_small mac_small unit/test_mac.cpp ${CMAKE_SOURCE_DIR}/firmware/proto/tandem_mac.c)
+target_include_directories(test_mac_small PRIVATE ${CMAKE_SOURCE_DIR}/firmware/proto)
+target_compile_definitions(test_mac_small PRIVATE TANDEM_MAC_SMALL)
 
 # helper for the Python tests: packs signal values with the generated C code
 add_executable(proto_pack unit/proto_pack.c)

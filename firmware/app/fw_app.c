@@ -12,6 +12,12 @@
 #define PERIOD_MS TANDEM_PROTO_SYNC_CYCLE_TIME_MS
 #define NODE_CTRL_HB_EVERY (TANDEM_PROTO_HB_CTRL_CYCLE_TIME_MS / PERIOD_MS)
 #define TELEMETRY_EVERY (TANDEM_PROTO_TELEMETRY_CYCLE_TIME_MS / PERIOD_MS)
+/* the periodic heartbeat half a telemetry period off the telemetry (the two, and the heartbeat's MAC, never
+ * load one cycle together), in the middle of its own period (55 ms after start: the first reports a mode the
+ * start has settled, as the one at 100 ms did) */
+#define NODE_CTRL_HB_PHASE ((NODE_CTRL_HB_EVERY + TELEMETRY_EVERY) / 2u)
+_Static_assert(NODE_CTRL_HB_EVERY % TELEMETRY_EVERY == 0 && NODE_CTRL_HB_PHASE % TELEMETRY_EVERY != 0,
+               "the heartbeat's phase falls between telemetry frames");
 
 /* the core's modes and faults are the DBC's states and fault codes */
 _Static_assert(CTL_MODE_IDLE == TANDEM_PROTO_HB_CTRL_STATE_IDLE_CHOICE, "DBC state table");
@@ -47,28 +53,72 @@ void fw_app_send(fw_app_t *app, uint32_t id, const uint8_t *data, int len)
     app->hooks.send(app->hooks.ctx, &f);
 }
 
+void fw_app_send_mac(fw_app_t *app, const uint8_t *data, int len, uint32_t id, uint32_t mac_id, uint32_t fresh)
+{
+    if (!app->keyed) {
+        return;
+    }
+    struct tandem_proto_host_cmd_mac_t m = {
+        .fresh = fresh, .mac = tandem_mac_frame(&app->key, (uint16_t)id, data, (uint8_t)len, app->hooks.session, fresh)};
+    uint8_t buf[8];
+    /* the three MAC frames share one layout (HOST_CMD_MAC's pack serves them all) */
+    if (tandem_proto_host_cmd_mac_pack(buf, &m, sizeof buf) == 8) {
+        fw_app_send(app, mac_id, buf, 8);
+    }
+}
+
+void fw_app_send_authenticated(fw_app_t *app, uint32_t id, const uint8_t *data, int len, uint32_t mac_id,
+                               uint32_t fresh)
+{
+    fw_app_send(app, id, data, len);
+    fw_app_send_mac(app, data, len, id, mac_id, fresh);
+}
+
 void fw_app_reconfigure(fw_app_t *app)
 {
     ctl_ctrl_configure(&app->params, num_ratio(PERIOD_MS, 1000), &app->cfg);
 }
 
-/* the heartbeat: the controller's state and fault code, as last reported */
-static void heartbeat(fw_app_t *app)
+/* the last heartbeat's MAC frame, where it is due */
+static void heartbeat_mac(fw_app_t *app)
+{
+    if (app->hb_mac_due) {
+        app->hb_mac_due = false;
+        fw_app_send_mac(app, app->hb_data, app->hb_len, TANDEM_PROTO_HB_CTRL_FRAME_ID, TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID,
+                        app->hb_fresh);
+    }
+}
+
+/* the heartbeat: the controller's state and fault code, as last reported. Its MAC frame follows at once
+ * (mac_now) or at the start of the next cycle's step, so that a mode change's cycle does not carry the MAC's
+ * work too (the target's per-step budget: BENCHMARKS.md) */
+static void heartbeat(fw_app_t *app, bool mac_now)
 {
     struct tandem_proto_hb_ctrl_t hb = {.state = (uint8_t)app->st.mode, .fault = (uint8_t)app->st.fault};
-    uint8_t buf[8];
-    int n = tandem_proto_hb_ctrl_pack(buf, &hb, sizeof buf);
+    int n = tandem_proto_hb_ctrl_pack(app->hb_data, &hb, sizeof app->hb_data);
     if (n > 0) {
-        fw_app_send(app, TANDEM_PROTO_HB_CTRL_FRAME_ID, buf, n);
+        fw_app_send(app, TANDEM_PROTO_HB_CTRL_FRAME_ID, app->hb_data, n);
+        app->hb_len = (uint8_t)n;
+        app->hb_fresh++;
+        app->hb_mac_due = app->keyed;
     }
     app->hb_mode = app->st.mode;
     app->hb_fault = app->st.fault;
+    if (mac_now) {
+        heartbeat_mac(app);
+    }
 }
 
 void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p)
 {
     *app = (fw_app_t){0};
     app->hooks = *hooks;
+    if (hooks->key) {
+        tandem_mac_key_init(&app->key, hooks->key);
+        app->keyed = true;
+        app->hooks.key = NULL; /* the expanded key is kept, the port's copy is not referred to */
+    }
+    app->hooks.session &= 0x7FFFFFFFu; /* it travels as a reply's signed value */
     if (p) {
         app->params = *p;
     } else {
@@ -76,8 +126,9 @@ void fw_app_init(fw_app_t *app, const fw_hooks_t *hooks, const ctl_params_t *p)
     }
     fw_app_reconfigure(app);
     ctl_ctrl_init(&app->st);
-    /* boot-up heartbeat (as CANopen's boot-up message): the node is on the bus */
-    heartbeat(app);
+    /* boot-up heartbeat (as CANopen's boot-up message): the node is on the bus (its MAC at once: no cycle
+     * runs before the first SYNC) */
+    heartbeat(app, true);
 }
 
 void fw_app_set_applied(fw_app_t *app, int32_t ma1, int32_t ma2)
@@ -132,6 +183,7 @@ static void emit_trace(fw_app_t *app, const ctl_outputs_t *out)
 
 static void run_step(fw_app_t *app)
 {
+    heartbeat_mac(app); /* the last cycle's heartbeat's */
     if (app->st.job.active) {
         fw_app_check_move(app);
     }
@@ -147,8 +199,8 @@ static void run_step(fw_app_t *app)
     int n;
     /* periodic, and at once on a change of state or fault: the host (and the
      * HIL) follow the controller's mode from the heartbeat */
-    if (app->steps % NODE_CTRL_HB_EVERY == 0 || app->st.mode != app->hb_mode || app->st.fault != app->hb_fault) {
-        heartbeat(app);
+    if (app->steps % NODE_CTRL_HB_EVERY == NODE_CTRL_HB_PHASE || app->st.mode != app->hb_mode || app->st.fault != app->hb_fault) {
+        heartbeat(app, false);
     }
     if (app->steps % TELEMETRY_EVERY == 0) {
         const ctl_ctrl_tel_t *t = &app->st.tel;
@@ -257,20 +309,31 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         app->have |= 4u;
         break;
     }
-    case TANDEM_PROTO_HOST_CMD_FRAME_ID: {
-        struct tandem_proto_host_cmd_t c;
-        if (!dlc_ok(app, f, TANDEM_PROTO_HOST_CMD_LENGTH) || tandem_proto_host_cmd_unpack(&c, f->data, f->dlc) != 0) {
-            return;
+    case TANDEM_PROTO_HOST_CMD_FRAME_ID:
+        if (dlc_ok(app, f, TANDEM_PROTO_HOST_CMD_LENGTH)) {
+            if (app->cmd_count == FW_CMD_WINDOW) { /* the oldest never had its MAC */
+                app->unauthenticated++;
+                for (unsigned k = 1; k < FW_CMD_WINDOW; ++k) {
+                    app->cmd_frames[k - 1u] = app->cmd_frames[k];
+                }
+                app->cmd_count--;
+            }
+            app->cmd_frames[app->cmd_count++] = *f; /* taken when its MAC follows */
         }
-        fw_app_host_cmd(app, &c);
         return;
-    }
+    case TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID:
+        if (dlc_ok(app, f, TANDEM_PROTO_HOST_CMD_MAC_LENGTH)) {
+            fw_app_host_auth(app, f);
+        }
+        return;
     case TANDEM_PROTO_UDS_REQUEST_FRAME_ID: fw_diag_on_frame(app, f); return;
     case TANDEM_PROTO_DRIVE_CMD_FRAME_ID:
     case TANDEM_PROTO_UDS_RESPONSE_FRAME_ID:
     case TANDEM_PROTO_TELEMETRY_FRAME_ID:
     case TANDEM_PROTO_HOST_REPLY_FRAME_ID:
+    case TANDEM_PROTO_HOST_REPLY_MAC_FRAME_ID:
     case TANDEM_PROTO_HB_CTRL_FRAME_ID:
+    case TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID:
     case TANDEM_PROTO_HB_DRIVE1_FRAME_ID:
     case TANDEM_PROTO_HB_DRIVE2_FRAME_ID:
     case TANDEM_PROTO_HB_SENSORS_FRAME_ID:

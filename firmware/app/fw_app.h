@@ -8,6 +8,9 @@
 #include "ctl_ctrl.h"
 #include "ctl_request.h"
 #include "port.h"
+#include "tandem_mac.h"
+
+#define FW_CMD_WINDOW 4u
 
 struct fw_app {
     fw_hooks_t hooks;
@@ -26,6 +29,20 @@ struct fw_app {
     uint32_t repeated;       /* input frames not taken: a second one in a cycle, or one that answers another SYNC */
     uint32_t steps;
     struct tandem_proto_host_cmd_t move_cmd; /* the move whose check is under way (st.job) */
+    /* the authenticated host traffic (tandem_mac.h, docs/protocol.md) */
+    tandem_mac_key_t key;
+    bool keyed;              /* a key was provisioned: host commands are taken with their MAC */
+    uint32_t host_fresh;     /* the highest host freshness taken since start */
+    uint32_t hb_fresh;       /* the heartbeats' counter */
+    uint8_t hb_data[8], hb_len; /* the last heartbeat, whose MAC frame follows */
+    bool hb_mac_due;
+    /* the latest HOST_CMDs waiting for their HOST_CMD_MAC, oldest first: a MAC is checked against each, so
+     * that a forged HOST_CMD sent between a host's command and its MAC does not cost the host its command */
+    hal_can_frame_t cmd_frames[FW_CMD_WINDOW];
+    uint8_t cmd_count;
+    uint32_t reply_fresh;    /* the freshness of the command being answered */
+    uint32_t move_fresh;     /* ... and of the move whose check is under way */
+    uint32_t unauthenticated; /* HOST_CMDs not taken: no MAC, a wrong one, stale, or no key */
 };
 
 /* Replay support: take the currents the drives actually applied (mA) as the

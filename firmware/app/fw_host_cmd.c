@@ -1,7 +1,8 @@
 /* fw_host_cmd.c - the node's answers to HOST_CMD (tandem.dbc): parameter
  * reads and writes, mode requests, moves, insertions and steps, each answered
  * on HOST_REPLY; a move is answered once its grasp check, carried on a slice
- * per cycle, is through. */
+ * per cycle, is through. A command is taken only with its HOST_CMD_MAC, and
+ * every reply is followed by its HOST_REPLY_MAC (tandem_mac.h). */
 #include "fw_app.h"
 #include "fw_app_priv.h"
 #include "tandem_proto_meta.h"
@@ -22,7 +23,16 @@ enum {
     ST_WRONG_STATE = TANDEM_PROTO_HOST_REPLY_STATUS_WRONG_STATE_CHOICE,
     ST_UNKNOWN_OP = TANDEM_PROTO_HOST_REPLY_STATUS_UNKNOWN_OPCODE_CHOICE,
     ST_NOT_HOST = TANDEM_PROTO_HOST_REPLY_STATUS_NOT_HOST_CHOICE,
+    ST_NOT_AUTHENTICATED = TANDEM_PROTO_HOST_REPLY_STATUS_NOT_AUTHENTICATED_CHOICE,
+    ST_STALE = TANDEM_PROTO_HOST_REPLY_STATUS_STALE_CHOICE,
+    ST_NO_KEY = TANDEM_PROTO_HOST_REPLY_STATUS_NO_KEY_CHOICE,
 };
+/* the three MAC frames have one layout: HOST_CMD_MAC's pack and unpack serve them all */
+_Static_assert(TANDEM_PROTO_HOST_CMD_MAC_LENGTH == TANDEM_PROTO_HOST_REPLY_MAC_LENGTH &&
+                   TANDEM_PROTO_HOST_CMD_MAC_LENGTH == TANDEM_PROTO_HB_CTRL_MAC_LENGTH,
+               "MAC frames: one layout");
+/* the largest freshness a host may use: a STALE reply carries the last taken as a signed value */
+#define FRESH_MAX 0x7FFFFFFFu
 
 /* the reply status that names the limit a refused command would break */
 static uint8_t refusal_status(ctl_limit_t limit)
@@ -62,8 +72,63 @@ static void reply(fw_app_t *app, uint8_t op, uint8_t seq, uint8_t status, uint8_
     uint8_t buf[8];
     int n = tandem_proto_host_reply_pack(buf, &r, sizeof buf);
     if (n > 0) {
-        fw_app_send(app, TANDEM_PROTO_HOST_REPLY_FRAME_ID, buf, n);
+        /* the MAC binds the reply to the command it answers: its freshness */
+        fw_app_send_authenticated(app, TANDEM_PROTO_HOST_REPLY_FRAME_ID, buf, n, TANDEM_PROTO_HOST_REPLY_MAC_FRAME_ID,
+                                  app->reply_fresh);
     }
+}
+
+void fw_app_host_auth(fw_app_t *app, const hal_can_frame_t *f)
+{
+    struct tandem_proto_host_cmd_mac_t m;
+    struct tandem_proto_host_cmd_t c;
+    if (app->cmd_count == 0 || tandem_proto_host_cmd_mac_unpack(&m, f->data, f->dlc) != 0) {
+        app->unauthenticated++; /* a MAC with no command before it */
+        return;
+    }
+    /* the waiting command it authenticates, newest first */
+    int k = -1;
+    for (unsigned i = app->cmd_count; app->keyed && i-- > 0;) {
+        const hal_can_frame_t *w = &app->cmd_frames[i];
+        if (tandem_mac_frame(&app->key, (uint16_t)w->id, w->data, w->dlc, app->hooks.session, m.fresh) == m.mac) {
+            k = (int)i;
+            break;
+        }
+    }
+    /* the refusals below answer whoever asked (no state changes); their MAC, where there is one, lets a
+     * keyed host trust the session or the freshness they carry */
+    app->reply_fresh = m.fresh;
+    if (k < 0) {
+        /* none: every waiting command is refused (a host that does not know the session yet learns it, whoever
+         * else sent a command between its own and its MAC), and the window is empty again */
+        for (unsigned i = 0; i < app->cmd_count; ++i) {
+            if (tandem_proto_host_cmd_unpack(&c, app->cmd_frames[i].data, app->cmd_frames[i].dlc) == 0) {
+                app->unauthenticated++;
+                if (app->keyed) {
+                    reply(app, c.opcode, c.seq, ST_NOT_AUTHENTICATED, c.index, (int32_t)app->hooks.session, 0);
+                } else {
+                    reply(app, c.opcode, c.seq, ST_NO_KEY, c.index, 0, 0);
+                }
+            }
+        }
+        app->cmd_count = 0;
+        return;
+    }
+    const hal_can_frame_t cf = app->cmd_frames[k];
+    for (unsigned i = (unsigned)k + 1u; i < app->cmd_count; ++i) {
+        app->cmd_frames[i - 1u] = app->cmd_frames[i];
+    }
+    app->cmd_count--;
+    if (tandem_proto_host_cmd_unpack(&c, cf.data, cf.dlc) != 0) {
+        return;
+    }
+    if (m.fresh <= app->host_fresh || m.fresh > FRESH_MAX) {
+        app->unauthenticated++; /* a replay, or a host that lost count: it learns the last taken */
+        reply(app, c.opcode, c.seq, ST_STALE, c.index, (int32_t)app->host_fresh, 0);
+        return;
+    }
+    app->host_fresh = m.fresh;
+    fw_app_host_cmd(app, &c);
 }
 
 /* a refusal: the limit and the shortfall, then when along the plan it would break */
@@ -144,6 +209,7 @@ void fw_app_host_cmd(fw_app_t *app, const struct tandem_proto_host_cmd_t *c)
         bool ok = ctl_ctrl_request_move(&app->cfg, &app->st, value, c->opcode == OP_INSERT, c->opcode == OP_STEP, &rep, &wrong);
         if (ok && app->st.job.active) {
             app->move_cmd = *c; /* answered when its check is through (fw_app_check_move) */
+            app->move_fresh = app->reply_fresh;
         } else if (ok) {
             reply(app, c->opcode, c->seq, ST_OK, 0, c->mantissa, c->exp10); /* a step: taken at once */
         } else if (wrong) {
@@ -165,6 +231,7 @@ void fw_app_check_move(fw_app_t *app)
 {
     const struct tandem_proto_host_cmd_t *c = &app->move_cmd;
     ctl_grasp_report_t rep;
+    app->reply_fresh = app->move_fresh;
     switch (ctl_ctrl_continue_move(&app->cfg, &app->st, &rep)) {
     case CTL_MOVE_CHECKING: break;
     case CTL_MOVE_STARTED: reply(app, c->opcode, c->seq, ST_OK, 0, c->mantissa, c->exp10); break;

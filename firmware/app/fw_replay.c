@@ -63,8 +63,16 @@ fw_replay_status_t fw_replay_run(fw_app_t *app, const fw_replay_io_t *io, uint32
     if (s != FW_REPLAY_OK) {
         return s;
     }
+    static struct {
+        uint8_t key[16];
+        uint32_t session;
+    } key;
+    if ((head[3] & FW_REPLAY_KEYED) && io->read(io->ctx, &key, sizeof key) != 0) {
+        return FW_REPLAY_BAD_STREAM;
+    }
     static out_t out;
-    const fw_hooks_t hooks = {.send = capture, .trace = 0, .ctx = &out};
+    const fw_hooks_t hooks = {.send = capture, .trace = 0, .ctx = &out,
+                              .key = (head[3] & FW_REPLAY_KEYED) ? key.key : 0, .session = key.session};
     out.n = out.overflow = 0;
     fw_app_init(app, &hooks, &p);
     out.n = 0; /* what the node says at start-up is not a cycle's */
@@ -77,7 +85,7 @@ fw_replay_status_t fw_replay_run(fw_app_t *app, const fw_replay_io_t *io, uint32
         if (io->read(io->ctx, &cyc, sizeof cyc) != 0 || cyc.n > 64u) {
             return FW_REPLAY_BAD_STREAM;
         }
-        if ((head[3] & 1u) && cyc.has_applied) {
+        if ((head[3] & FW_REPLAY_APPLIED) && cyc.has_applied) {
             fw_app_set_applied(app, cyc.ma1, cyc.ma2);
         }
         uint32_t cost[3] = {0, 0, 0};
@@ -93,7 +101,9 @@ fw_replay_status_t fw_replay_run(fw_app_t *app, const fw_replay_io_t *io, uint32
             cost[2] |= app->st.job.active ? 1u : 0u; /* a slice of a move's check may run in this frame */
             const uint32_t t0 = now(io);
             fw_app_on_frame(app, &f);
-            cost[w.id == TANDEM_PROTO_HOST_CMD_FRAME_ID ? 1 : 0] += now(io) - t0;
+            /* a host request: a command is taken (its MAC checked) when its MAC frame comes */
+            const bool host = w.id == TANDEM_PROTO_HOST_CMD_FRAME_ID || w.id == TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID;
+            cost[host ? 1 : 0] += now(io) - t0;
         }
         if (out.overflow) {
             return FW_REPLAY_TOO_MANY_OUT;

@@ -6,7 +6,11 @@
  * The stream (little-endian, written by `tandem_hil replay LOG --export`):
  *   header  u32 magic "TRP1", u32 n_params, u32 n_cycles, u32 flags
  *           (bit 0: feed the recorded applied currents to the observers, as
- *           the cross-build replay does)
+ *           the cross-build replay does; bit 1: a key follows)
+ *   key     (flag bit 1) u8 key[16], u32 session: the bus key and the
+ *           session the run's controller had (port.h), so that the host
+ *           commands in the stream are taken as they were; a stream with a
+ *           key is as secret as the key file (written mode 600)
  *   param   char name[48] (NUL-padded), i32 mantissa, i32 exponent: written
  *           over the schema's defaults, range-checked like a HOST_CMD write
  *   cycle   u32 n_frames, i32 applied_ma1, i32 applied_ma2, u32 has_applied,
@@ -27,6 +31,7 @@
 #define FW_REPLAY_MAX_OUT 32u       /* frames a node may send in one cycle */
 
 enum { FW_REPLAY_FRAMES = 0, FW_REPLAY_COST = 1 };
+enum { FW_REPLAY_APPLIED = 1u, FW_REPLAY_KEYED = 2u }; /* the header's flags */
 
 typedef struct {
     int (*read)(void *ctx, void *buf, uint32_t n);                    /* 0: all n bytes read */

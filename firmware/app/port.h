@@ -42,6 +42,14 @@ typedef struct {
      * does not return when it does (a board resets, the Linux port execs
      * tandem_boot) */
     bool (*enter_boot)(void *ctx);
+    /* the bus key (tandem_mac.h; docs/protocol.md "Authenticated host traffic"): NULL where none was
+     * provisioned, and then the node takes no host command (NO_KEY) and sends its heartbeat and replies
+     * without their MAC. Copied at fw_app_init; a port keeps it out of every log. */
+    const uint8_t *key;
+    /* the node's session, a number the port draws at every start (31 bits; a random source where the
+     * port has one, the HIL's seed in a lock-step run): every MAC covers it, so that no frame recorded
+     * before a restart is taken after it */
+    uint32_t session;
 } fw_hooks_t;
 
 /* The tick: every FW_PERIOD_US (the DBC's SYNC cycle time) the port calls

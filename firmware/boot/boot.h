@@ -29,7 +29,25 @@ typedef struct {
     int (*read)(void *ctx, uint32_t addr, uint8_t *d, uint32_t n);           /* 0 ok */
     void *ctx;
     uint32_t ram_base, ram_size;  /* the RAM an application's initial stack pointer must lie in */
+    /* the bus key's slot (boot_key.c): a sector of its own outside the application region, or 0: none */
+    uint32_t key_addr;
+    /* a random 32-bit number for a SecurityAccess seed (a hardware RNG on a board), or NULL: the
+     * bootloader then cannot unlock, and a provisioned key cannot be replaced over the bus */
+    uint32_t (*random)(void *ctx);
 } boot_flash_t;
+
+/* The bus key (firmware/proto/tandem_mac.h) in its slot: 16 bytes, written only in the programming
+ * session (2E F1A0), and where one is there already, only after SecurityAccess with it. */
+#define BOOT_KEY_LEN 16u
+#define BOOT_KEY_MAGIC 0x3159454Bu /* "KEY1" */
+/* The provisioned key into key; false where the slot is erased, torn or never written. */
+bool boot_key_read(const boot_flash_t *fl, uint8_t key[BOOT_KEY_LEN]);
+/* Erase the slot's sector, program the key, read it back; 0, or -1. */
+int boot_key_write(const boot_flash_t *fl, const uint8_t key[BOOT_KEY_LEN]);
+/* SecurityAccess's answer to a seed (27 02): the first 4 bytes of AES-CMAC(key, "TSA1" seed). */
+void boot_security_answer(const uint8_t key[BOOT_KEY_LEN], uint32_t seed, uint8_t answer[4]);
+/* The pad a new key is XORed with on the wire after an unlock with seed: AES-CMAC(old key, "TKW1" seed). */
+void boot_key_wrap(const uint8_t key[BOOT_KEY_LEN], uint32_t seed, uint8_t pad[BOOT_KEY_LEN]);
 
 #define BOOT_DESC_MAGIC 0x544E4442u /* "BDNT" */
 /* the application's word to its bootloader across a reset: stay and answer
@@ -87,6 +105,10 @@ typedef struct {
     uint8_t dl_next, dl_last;            /* block counters: expected, last accepted */
     bool dl_active, dl_complete, reset_requested;
     uint32_t requests;                   /* complete requests handled */
+    /* SecurityAccess (boot_key.c): the seed given (0: none asked), unlocked by its answer, wrong answers */
+    uint32_t seed;
+    bool unlocked;
+    uint8_t bad_answers;
 } boot_t;
 
 /* Start the server; with answer_session it sends the programming session's

@@ -11,17 +11,19 @@
  *   37         RequestTransferExit: every byte of the download received
  *   31 01 0202 RoutineControl check CRC-32 [crc]: the image read back; commits the descriptor on a match
  *              of an image that starts with a vector table for this board (else NRC 0x31, nothing committed)
- * Writes outside [app_start, descriptor) are refused (requestOutOfRange). */
+ *   27 01/02   SecurityAccess (programming session): a seed, then its answer made with the provisioned bus
+ *              key (boot_security_answer); no key provisioned: the seed is 0 (nothing to unlock); three
+ *              wrong answers lock it until a reset (NRC 0x36)
+ *   2E F1 A0   WriteDataByIdentifier the bus key [16 bytes] (programming session): into an empty slot as
+ *              sent; over a provisioned key only when unlocked, the new key XORed with boot_key_wrap's pad
+ *   22 F1 A0   whether a bus key is provisioned: 01 or 00 (never the key)
+ * Writes outside [app_start, descriptor) and the key slot are refused (requestOutOfRange). */
 #include <stddef.h>
 
 #include "boot.h"
+#include "boot_priv.h"
 #include "tandem_proto.h"
 
-enum { /* negative response codes */
-    NRC_SERVICE = 0x11, NRC_SUBFUNCTION = 0x12, NRC_LENGTH = 0x13, NRC_CONDITIONS = 0x22, NRC_SEQUENCE = 0x24,
-    NRC_RANGE = 0x31, NRC_NOT_ACCEPTED = 0x70, NRC_PROGRAMMING = 0x72, NRC_COUNTER = 0x73, NRC_PENDING = 0x78,
-    NRC_SESSION = 0x7F,
-};
 enum { ROUTINE_ERASE = 0xFF00, ROUTINE_CHECK_CRC = 0x0202 };
 
 static uint32_t be32(const uint8_t *p)
@@ -30,7 +32,7 @@ static uint32_t be32(const uint8_t *p)
 }
 
 /* a response of up to 7 bytes: one ISO-TP single frame */
-static void respond(boot_t *b, const uint8_t *d, uint32_t n)
+void boot_respond(boot_t *b, const uint8_t *d, uint32_t n)
 {
     hal_can_frame_t f = {.id = TANDEM_PROTO_UDS_RESPONSE_FRAME_ID, .dlc = (uint8_t)(n + 1u)};
     f.data[0] = (uint8_t)n;
@@ -40,17 +42,17 @@ static void respond(boot_t *b, const uint8_t *d, uint32_t n)
     b->send(b->ctx, &f);
 }
 
-static void refuse(boot_t *b, uint8_t sid, uint8_t nrc)
+void boot_refuse(boot_t *b, uint8_t sid, uint8_t nrc)
 {
     const uint8_t r[3] = {0x7F, sid, nrc};
-    respond(b, r, 3);
+    boot_respond(b, r, 3);
 }
 
 static void session_reply(boot_t *b, uint8_t sub)
 {
     /* P2server 50 ms, P2*server 5000 ms (in 10 ms) */
     const uint8_t r[6] = {0x50, sub, 0x00, 0x32, 0x01, 0xF4};
-    respond(b, r, 6);
+    boot_respond(b, r, 6);
 }
 
 void boot_init(boot_t *b, const boot_flash_t *fl, void (*send)(void *ctx, const hal_can_frame_t *f), void *ctx,
@@ -73,41 +75,41 @@ static void erase(boot_t *b, const uint8_t *d, uint32_t n)
 {
     const uint32_t sec = b->fl->sector;
     if (n != 13 || d[4] != 0x44) {
-        refuse(b, 0x31, NRC_LENGTH);
+        boot_refuse(b, 0x31, NRC_LENGTH);
         return;
     }
     const uint32_t lo = be32(d + 5), len = be32(d + 9);
     if (len == 0 || (lo - b->fl->base) % sec != 0 || !in_image(b, lo, len)) {
-        refuse(b, 0x31, NRC_RANGE);
+        boot_refuse(b, 0x31, NRC_RANGE);
         return;
     }
-    refuse(b, 0x31, NRC_PENDING); /* erasing takes a while on a board: the tester waits P2* */
+    boot_refuse(b, 0x31, NRC_PENDING); /* erasing takes a while on a board: the tester waits P2* */
     const uint32_t hi = lo + (len + sec - 1u) / sec * sec;
     b->dl_active = b->dl_complete = false;
     if (b->fl->erase(b->fl->ctx, boot_desc_addr(b->fl)) != 0) { /* the descriptor first */
-        refuse(b, 0x31, NRC_PROGRAMMING);
+        boot_refuse(b, 0x31, NRC_PROGRAMMING);
         return;
     }
     for (uint32_t a = lo; a < hi; a += sec) {
         if (b->fl->erase(b->fl->ctx, a) != 0) {
-            refuse(b, 0x31, NRC_PROGRAMMING);
+            boot_refuse(b, 0x31, NRC_PROGRAMMING);
             return;
         }
     }
     b->erased_lo = lo;
     b->erased_hi = hi;
     const uint8_t r[5] = {0x71, 0x01, 0xFF, 0x00, 0x00};
-    respond(b, r, 5);
+    boot_respond(b, r, 5);
 }
 
 static void check_crc(boot_t *b, const uint8_t *d, uint32_t n)
 {
     if (n != 8) {
-        refuse(b, 0x31, NRC_LENGTH);
+        boot_refuse(b, 0x31, NRC_LENGTH);
         return;
     }
     if (!b->dl_complete) {
-        refuse(b, 0x31, NRC_SEQUENCE);
+        boot_refuse(b, 0x31, NRC_SEQUENCE);
         return;
     }
     uint32_t crc = 0;
@@ -115,7 +117,7 @@ static void check_crc(boot_t *b, const uint8_t *d, uint32_t n)
     for (uint32_t at = 0; at < b->dl_size; at += sizeof buf) {
         const uint32_t k = b->dl_size - at < sizeof buf ? b->dl_size - at : (uint32_t)sizeof buf;
         if (b->fl->read(b->fl->ctx, b->dl_addr + at, buf, k) != 0) {
-            refuse(b, 0x31, NRC_PROGRAMMING);
+            boot_refuse(b, 0x31, NRC_PROGRAMMING);
             return;
         }
         crc = boot_crc32(crc, buf, k);
@@ -125,33 +127,33 @@ static void check_crc(boot_t *b, const uint8_t *d, uint32_t n)
     if (crc == be32(d + 4) && b->dl_addr == b->fl->app_start && !boot_image_fits(b->fl, b->dl_addr, b->dl_size)) {
         /* whole and as sent, but no application for this board (random bytes, another core's image, a few
          * bytes): refused, nothing committed, the bootloader stays to take another */
-        refuse(b, 0x31, NRC_RANGE);
+        boot_refuse(b, 0x31, NRC_RANGE);
         return;
     }
     if (crc == be32(d + 4) && b->dl_addr == b->fl->app_start) {
         if (boot_commit(b->fl, b->dl_addr, b->dl_size, crc) != 0 || boot_app_check(b->fl, &desc) != BOOT_APP_VALID) {
-            refuse(b, 0x31, NRC_PROGRAMMING);
+            boot_refuse(b, 0x31, NRC_PROGRAMMING);
             return;
         }
         r[4] = 0x00;
         b->erased_lo = b->erased_hi = 0; /* a new image needs a new erase */
         b->dl_complete = false;
     }
-    respond(b, r, 5);
+    boot_respond(b, r, 5);
 }
 
 static void routine(boot_t *b, const uint8_t *d, uint32_t n)
 {
     if (n < 4) {
-        refuse(b, 0x31, NRC_LENGTH);
+        boot_refuse(b, 0x31, NRC_LENGTH);
         return;
     }
     if (d[1] != 0x01) {
-        refuse(b, 0x31, NRC_SUBFUNCTION);
+        boot_refuse(b, 0x31, NRC_SUBFUNCTION);
         return;
     }
     if (b->session != 2) {
-        refuse(b, 0x31, NRC_SESSION);
+        boot_refuse(b, 0x31, NRC_SESSION);
         return;
     }
     const uint32_t id = (uint32_t)d[2] << 8 | d[3];
@@ -160,23 +162,23 @@ static void routine(boot_t *b, const uint8_t *d, uint32_t n)
     } else if (id == ROUTINE_CHECK_CRC) {
         check_crc(b, d, n);
     } else {
-        refuse(b, 0x31, NRC_RANGE);
+        boot_refuse(b, 0x31, NRC_RANGE);
     }
 }
 
 static void request_download(boot_t *b, const uint8_t *d, uint32_t n)
 {
     if (n != 11 || d[2] != 0x44) {
-        refuse(b, 0x34, NRC_LENGTH);
+        boot_refuse(b, 0x34, NRC_LENGTH);
         return;
     }
     const uint32_t lo = be32(d + 3), size = be32(d + 7);
     if (d[1] != 0x00 || size == 0 || !in_image(b, lo, size)) {
-        refuse(b, 0x34, NRC_RANGE);
+        boot_refuse(b, 0x34, NRC_RANGE);
         return;
     }
     if (lo < b->erased_lo || lo + size > b->erased_hi) {
-        refuse(b, 0x34, NRC_NOT_ACCEPTED); /* not erased since the last commit */
+        boot_refuse(b, 0x34, NRC_NOT_ACCEPTED); /* not erased since the last commit */
         return;
     }
     b->dl_addr = lo;
@@ -187,41 +189,41 @@ static void request_download(boot_t *b, const uint8_t *d, uint32_t n)
     b->dl_active = true;
     b->dl_complete = false;
     const uint8_t r[4] = {0x74, 0x20, (uint8_t)(BOOT_BLOCK_MAX >> 8), (uint8_t)BOOT_BLOCK_MAX};
-    respond(b, r, 4);
+    boot_respond(b, r, 4);
 }
 
 static void transfer(boot_t *b, const uint8_t *d, uint32_t n)
 {
     if (!b->dl_active) {
-        refuse(b, 0x36, NRC_SEQUENCE);
+        boot_refuse(b, 0x36, NRC_SEQUENCE);
         return;
     }
     if (n < 2) {
-        refuse(b, 0x36, NRC_LENGTH);
+        boot_refuse(b, 0x36, NRC_LENGTH);
         return;
     }
     const uint8_t r[2] = {0x76, d[1]};
     if (d[1] == b->dl_last && b->dl_done > 0) { /* the tester lost our answer and sent it again */
-        respond(b, r, 2);
+        boot_respond(b, r, 2);
         return;
     }
     if (d[1] != b->dl_next) {
-        refuse(b, 0x36, NRC_COUNTER);
+        boot_refuse(b, 0x36, NRC_COUNTER);
         return;
     }
     const uint32_t k = n - 2u;
     if (k > b->dl_size - b->dl_done) {
-        refuse(b, 0x36, NRC_RANGE);
+        boot_refuse(b, 0x36, NRC_RANGE);
         return;
     }
     if (b->fl->program(b->fl->ctx, b->dl_addr + b->dl_done, d + 2, k) != 0) {
-        refuse(b, 0x36, NRC_PROGRAMMING);
+        boot_refuse(b, 0x36, NRC_PROGRAMMING);
         return;
     }
     b->dl_done += k;
     b->dl_last = d[1];
     b->dl_next = (uint8_t)(d[1] + 1u);
-    respond(b, r, 2);
+    boot_respond(b, r, 2);
 }
 
 static void handle(boot_t *b, const uint8_t *d, uint32_t n)
@@ -231,12 +233,14 @@ static void handle(boot_t *b, const uint8_t *d, uint32_t n)
     switch (sid) {
     case 0x10:
         if (n != 2) {
-            refuse(b, sid, NRC_LENGTH);
+            boot_refuse(b, sid, NRC_LENGTH);
         } else if (sub != 1 && sub != 2) {
-            refuse(b, sid, NRC_SUBFUNCTION);
+            boot_refuse(b, sid, NRC_SUBFUNCTION);
         } else {
             b->session = sub;
             b->dl_active = false;
+            b->unlocked = false; /* a session change locks again (ISO 14229) */
+            b->seed = 0;
             if (!quiet) {
                 session_reply(b, sub);
             }
@@ -244,53 +248,59 @@ static void handle(boot_t *b, const uint8_t *d, uint32_t n)
         return;
     case 0x11:
         if (n != 2 || sub != 1) {
-            refuse(b, sid, n != 2 ? NRC_LENGTH : NRC_SUBFUNCTION);
+            boot_refuse(b, sid, n != 2 ? NRC_LENGTH : NRC_SUBFUNCTION);
             return;
         }
         if (!quiet) {
             const uint8_t r[2] = {0x51, 0x01};
-            respond(b, r, 2);
+            boot_respond(b, r, 2);
         }
         b->reset_requested = true;
         return;
     case 0x3E:
         if (n != 2 || sub != 0) {
-            refuse(b, sid, n != 2 ? NRC_LENGTH : NRC_SUBFUNCTION);
+            boot_refuse(b, sid, n != 2 ? NRC_LENGTH : NRC_SUBFUNCTION);
         } else if (!quiet) {
             const uint8_t r[2] = {0x7E, 0x00};
-            respond(b, r, 2);
+            boot_respond(b, r, 2);
         }
         return;
     case 0x22:
         if (n != 3) {
-            refuse(b, sid, NRC_LENGTH);
+            boot_refuse(b, sid, NRC_LENGTH);
         } else if (d[1] == 0xF1 && d[2] == 0x80) {
             const uint8_t r[6] = {0x62, 0xF1, 0x80, 'B', 'T', '1'};
-            respond(b, r, 6);
+            boot_respond(b, r, 6);
+        } else if (((uint32_t)d[1] << 8 | d[2]) == DID_BUS_KEY && b->fl->key_addr) {
+            uint8_t k[BOOT_KEY_LEN];
+            const uint8_t r[4] = {0x62, 0xF1, 0xA0, boot_key_read(b->fl, k) ? 1u : 0u};
+            boot_respond(b, r, 4);
         } else {
-            refuse(b, sid, NRC_RANGE);
+            boot_refuse(b, sid, NRC_RANGE);
         }
         return;
+    case 0x27: boot_security_access(b, d, n); return;
+    case 0x2E: boot_write_key(b, d, n); return;
     case 0x31: routine(b, d, n); return;
     case 0x34:
     case 0x36:
     case 0x37:
         if (b->session != 2) {
-            refuse(b, sid, NRC_SESSION);
+            boot_refuse(b, sid, NRC_SESSION);
         } else if (sid == 0x34) {
             request_download(b, d, n);
         } else if (sid == 0x36) {
             transfer(b, d, n);
         } else if (!b->dl_active || b->dl_done != b->dl_size) {
-            refuse(b, sid, NRC_SEQUENCE);
+            boot_refuse(b, sid, NRC_SEQUENCE);
         } else {
             b->dl_active = false;
             b->dl_complete = true;
             const uint8_t r[1] = {0x77};
-            respond(b, r, 1);
+            boot_respond(b, r, 1);
         }
         return;
-    default: refuse(b, sid, NRC_SERVICE); return;
+    default: boot_refuse(b, sid, NRC_SERVICE); return;
     }
 }
 

@@ -27,13 +27,15 @@ if(TANDEM_BOARD STREQUAL "g474" OR TANDEM_BOARD STREQUAL "an386")
   if(TANDEM_BOARD STREQUAL "an386")
     set(PORT_SRC ${FW}/ports/cortexm/replay_an386.c ${FW}/app/fw_replay.c)
   else()
-    set(PORT_SRC ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/g474_board.c)
+    set(PORT_SRC ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/g474_board.c ${FW}/boot/boot_key.c
+                 ${FW}/boot/boot_image.c)
   endif()
 elseif(TANDEM_BOARD STREQUAL "m0plus")
   set(CPU -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft)
   if(NOT TANDEM_NUMERIC STREQUAL "fixed")
     message(FATAL_ERROR "m0plus has no FPU: it takes the fixed-point core only (--numeric fixed)")
   endif()
+  set(BOARD_DEFS TANDEM_MAC_SMALL)  # its 128 KiB have no room for the MAC's 1 KiB table
 else()
   message(FATAL_ERROR "unknown board '${TANDEM_BOARD}' (g474, m0plus, an386)")
 endif()
@@ -50,10 +52,16 @@ list(TRANSFORM TANDEM_CORE_SOURCES PREPEND ${FW}/core/ OUTPUT_VARIABLE CORE_SRC)
 add_executable(tandem_fw_${TANDEM_BOARD}
   ${CORE_SRC}
   ${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${TANDEM_GEN}/tandem_proto.c
+  ${FW}/proto/tandem_mac.c
   ${FW}/ports/cortexm/startup.c ${PORT_SRC})
 set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
 target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${FW}/proto ${TANDEM_GEN})
-target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF})
+target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF} ${BOARD_DEFS})
+if(TANDEM_BOARD STREQUAL "m0plus")
+  # its 128 KiB are nearly full: the node's frame handling and the MAC for size, the core for speed
+  set_source_files_properties(${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${FW}/proto/tandem_mac.c
+                              PROPERTIES COMPILE_OPTIONS -Os)
+endif()
 target_compile_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
                        -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
 # a board's linker script: NAME.ld as it is, or NAME.ld.in through the C preprocessor (its layout header,
@@ -84,10 +92,11 @@ add_custom_command(TARGET tandem_fw_${TANDEM_BOARD} POST_BUILD
 
 # the bootloader (firmware/boot) for the g474, in the first 32 KiB: its own image, flashed once with a debugger
 if(TANDEM_BOARD STREQUAL "g474")
-  add_executable(tandem_boot_g474 ${FW}/boot/boot_uds.c ${FW}/boot/boot_image.c ${FW}/ports/cortexm/boot_g474.c
+  add_executable(tandem_boot_g474 ${FW}/boot/boot_uds.c ${FW}/boot/boot_image.c ${FW}/boot/boot_key.c ${FW}/boot/boot_security.c
+    ${FW}/proto/tandem_mac.c ${FW}/ports/cortexm/boot_g474.c
     ${FW}/ports/cortexm/g474_board.c ${FW}/ports/cortexm/g474_flash.c ${FW}/ports/cortexm/startup.c)
   set_target_properties(tandem_boot_g474 PROPERTIES SUFFIX ".elf")
-  target_include_directories(tandem_boot_g474 PRIVATE ${FW}/boot ${FW}/hal ${FW}/ports/cortexm ${TANDEM_GEN})
+  target_include_directories(tandem_boot_g474 PRIVATE ${FW}/boot ${FW}/hal ${FW}/proto ${FW}/ports/cortexm ${TANDEM_GEN})
   target_compile_options(tandem_boot_g474 PRIVATE ${CPU} -Os -g -ffreestanding -ffunction-sections -fdata-sections
                          -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
   target_link_options(tandem_boot_g474 PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs

@@ -11,6 +11,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
 
+# the bus key every test's controller, HIL and tool share (docs/protocol.md "Authenticated host traffic"): one
+# for the test build, never the user's own; made here so that tests which start no HIL find it too
+KEY = BUILD / "test-bus.key"
+try:
+    fd = os.open(KEY, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    os.write(fd, (os.urandom(16).hex() + "\n").encode())
+    os.close(fd)
+except FileExistsError:
+    pass
+os.environ["TANDEM_KEY"] = str(KEY)
+
 HIL = BUILD / "hil" / "tandem_hil"
 SCENARIOS = ROOT / "hil" / "scenarios"
 

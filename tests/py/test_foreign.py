@@ -5,7 +5,10 @@ RELEASE while the payload hangs on friction, 300 DRIVE_CMDs at +5 A. The
 controller obeys HOST_CMDs only from its host node (ctl.host_node in the
 frame's host byte), the drives only DRIVE_CMDs that pass their end-to-end
 check (tandem_e2e.h); the HIL reports each frame no node of the run sent, and
-the run passes. The same write from the host node is taken."""
+the run passes. The same write from the host node is taken. Host commands,
+replies and heartbeats carry a MAC (docs/protocol.md "Authenticated host
+traffic"): a client without the bus key can read but not command, and a forged
+reply or heartbeat is foreign, never taken."""
 import json
 import subprocess
 import time
@@ -29,6 +32,24 @@ def realtime_run(tmp_path, hub, scenario):
                             "--realtime", "--report", str(rep)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            text=True)
     return run, rep
+
+
+def attacked_run(tmp_path, hub, scenario, attack, gap=0.0):
+    """a realtime run while another client sends what attack() yields, (seconds into the run, [frames]) at a
+    time, gap seconds between frames; (its process, its report's path, its output) once it ended"""
+    run, rep = realtime_run(tmp_path, hub, scenario)
+    bus = open_bus(f"hub:127.0.0.1:{hub}")
+    try:
+        t0 = time.monotonic()
+        for at, msgs in attack():
+            time.sleep(max(0.0, at - (time.monotonic() - t0)))
+            for m in msgs:
+                bus.send(m)
+                time.sleep(gap)
+        out = run.communicate(timeout=60)[0]
+    finally:
+        bus.shutdown()
+    return run, rep, out
 
 
 def host_cmd(opcode, index, mantissa, host=0):
@@ -70,18 +91,7 @@ def drive_flood():
                                          (release, "a HOST_CMD from another host"),
                                          (drive_flood, "a DRIVE_CMD failing its end-to-end check")])
 def test_a_foreign_client_is_ignored_and_reported_and_the_run_passes(tmp_path, hub, attack, what):
-    run, rep = realtime_run(tmp_path, hub, "transport")
-    bus = open_bus(f"hub:127.0.0.1:{hub}")
-    try:
-        t0 = time.monotonic()
-        for at, msgs in attack():
-            time.sleep(max(0.0, at - (time.monotonic() - t0)))
-            for m in msgs:
-                bus.send(m)
-                time.sleep(0.001)
-        out = run.communicate(timeout=60)[0]
-    finally:
-        bus.shutdown()
+    run, rep, out = attacked_run(tmp_path, hub, "transport", attack, gap=0.001)
     r = json.loads(rep.read_text())
     assert run.returncode == 0 and r["passed"] and not r["payload_dropped"], out
     n = {k: v for k, v in r["foreign_frames"].items() if k.startswith(what)}
@@ -112,22 +122,83 @@ def test_the_same_write_from_the_host_node_while_idle_is_taken(tmp_path, hub):
         fw.wait(timeout=10)
 
 
-def test_a_command_sent_as_the_host_node_by_another_client_fails_the_run_that_obeyed_it(tmp_path, hub):
-    # the host byte is a label anyone can write: a MOVE of 50 mm sent as host 16 (the default
-    # ctl.host_node) during the grasp's hold is obeyed, and the HIL, which never sent it, fails the run
+def test_a_move_sent_as_the_host_node_without_the_key_is_refused_and_reported_and_moves_nothing(tmp_path, hub):
+    # the host byte is a label anyone can write: a MOVE of 50 mm sent as host 16 (the default ctl.host_node)
+    # during the grasp's hold, with a MAC frame made without the key (as a tool without one sends it). Before
+    # the MAC it was obeyed; now the controller refuses it (NOT_AUTHENTICATED), the HIL reports the command
+    # and the refusal it never asked for, and the payload stays where the grasp put it
     run, rep = realtime_run(tmp_path, hub, "grasp")
     bus = open_bus(f"hub:127.0.0.1:{hub}")
+    MAC = DBC.get_message_by_name("HOST_CMD_MAC")
     try:
         time.sleep(1.3)
         bus.send(can.Message(arbitration_id=CMD.frame_id, is_extended_id=False, data=CMD.encode(
             {"opcode": 4, "seq": 9, "index": 0, "exp10": -3, "mantissa": 50, "host": default_host_node()})))
+        bus.send(can.Message(arbitration_id=MAC.frame_id, is_extended_id=False,
+                             data=MAC.encode({"fresh": 1000, "mac": 0x12345678})))
         out = run.communicate(timeout=60)[0]
     finally:
         bus.shutdown()
     r = json.loads(rep.read_text())
-    assert run.returncode == 1 and not r["passed"], out
-    assert "the controller obeyed 1 command(s) the HIL did not send, the first MOVE (seq 9)" in out
-    assert r["foreign_frames"].get("a command the HIL did not send, obeyed by the controller") == 1
+    assert run.returncode == 0 and r["passed"] and not r["payload_dropped"], out
+    assert r["figures"]["payload_creep_m"] < 1e-3, r["figures"]  # a 50 mm move would show here
+    assert r["foreign_frames"].get("a HOST_CMD from another host") == 2, r["foreign_frames"]  # the command, its MAC
+    assert r["foreign_frames"].get("a HOST_REPLY to a command the HIL did not send") == 1, r["foreign_frames"]
+    assert "obeyed" not in json.dumps(r["foreign_frames"])
+
+
+def forged_heartbeat_fault():
+    HB, MAC = DBC.get_message_by_name("HB_CTRL"), DBC.get_message_by_name("HB_CTRL_MAC")
+    yield 1.4, [can.Message(arbitration_id=HB.frame_id, is_extended_id=False,
+                            data=HB.encode({"state": 7, "fault": 1})),  # FAULT, PAYLOAD_LOST
+                can.Message(arbitration_id=MAC.frame_id, is_extended_id=False,
+                            data=MAC.encode({"fresh": 999999, "mac": 0xDEADBEEF}))]
+
+
+def forged_refusal():
+    REPLY, MAC = DBC.get_message_by_name("HOST_REPLY"), DBC.get_message_by_name("HOST_REPLY_MAC")
+    # what the controller says when it refuses a move (REFUSED_FRICTION, then REFUSAL_AT), for the HIL's seq 1
+    yield 0.8, [m for status in (18, 48) for m in (
+        can.Message(arbitration_id=REPLY.frame_id, is_extended_id=False, data=REPLY.encode(
+            {"opcode": 4, "seq": 1, "status": status, "index": 0, "exp10": -6, "mantissa": 1000})),
+        can.Message(arbitration_id=MAC.frame_id, is_extended_id=False, data=MAC.encode({"fresh": 2, "mac": 7})))]
+
+
+@pytest.mark.parametrize("attack,what", [(forged_heartbeat_fault, "a HB_CTRL whose MAC does not check"),
+                                         (forged_refusal, "a HOST_REPLY whose MAC does not check")])
+def test_a_forged_heartbeat_or_reply_is_foreign_and_changes_no_verdict(tmp_path, hub, attack, what):
+    # before the MAC a forged FAULT failed a good run, and a forged refusal made transport "refused up front"
+    run, rep, out = attacked_run(tmp_path, hub, "transport", attack)
+    r = json.loads(rep.read_text())
+    assert sum(v for k, v in r["foreign_frames"].items() if k.startswith(what)) >= 1, r["foreign_frames"]
+    assert not r["refusals"] and r["final_mode"] != "FAULT", out
+    assert "went to FAULT" not in out and "refused" not in out.split("foreign")[0], out
+
+
+def test_a_tool_without_the_key_or_with_another_has_its_commands_refused_and_says_why(tmp_path, hub):
+    fw = subprocess.Popen([str(BUILD / "firmware" / "tandem_fw_float"), "--bus", f"hub:127.0.0.1:{hub}"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    tool = [str(BUILD.parent / ".venv" / "bin" / "python"), "-m", "tandem_tools", "params"]
+    wrong = tmp_path / "wrong.key"
+    wrong.write_text("00" * 16 + "\n")
+    wrong.chmod(0o600)
+    url = f"hub:127.0.0.1:{hub}"
+    try:
+        time.sleep(0.5)
+        nokey = subprocess.run([*tool, "read", "--bus", url, "--key", str(tmp_path / "none.key")],
+                               capture_output=True, text=True, timeout=60)
+        assert nokey.returncode == 2 and nokey.stderr.strip() == f"params: no bus key at {tmp_path / 'none.key'}"
+        env = {**__import__("os").environ, "TANDEM_KEY": str(tmp_path / "none.key")}  # none where tools look
+        anon = subprocess.run([*tool, "read", "--bus", url], capture_output=True, text=True, timeout=60, env=env)
+        assert anon.returncode != 0 and "there is no key at" in anon.stderr, anon.stderr
+        other = subprocess.run([*tool, "read", "--bus", url, "--key", str(wrong)], capture_output=True, text=True,
+                               timeout=60)
+        assert other.returncode != 0 and f"the bus key {wrong} is not the controller's" in other.stderr, other.stderr
+        good = subprocess.run([*tool, "read", "--bus", url], capture_output=True, text=True, timeout=60)
+        assert good.returncode == 0 and "ctl.f_in,N,8," in good.stdout, good.stderr  # unchanged: params.csv's 8 N
+    finally:
+        fw.terminate()
+        fw.wait(timeout=10)
 
 
 def test_params_read_beside_a_client_that_asks_with_its_next_sequence_number_reads_true_values(tmp_path, hub):

@@ -119,4 +119,4 @@ def test_the_g474_build_makes_a_bootloader_and_a_node_that_find_each_other(g474)
     for s in ("boot_on_frame", "boot_app_check", "g474_flash", "board_can_poll", "board_watchdog_kick"):
         assert s in boot, s
     assert not [s for s in boot if s.startswith(("__aeabi_f", "__aeabi_d"))]
-    assert "tandem_boot_g474.elf" in out and "of 32768 bytes" in out
+    assert "tandem_boot_g474.elf" in out and "of 30720 bytes" in out

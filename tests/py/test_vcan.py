@@ -106,7 +106,7 @@ def test_a_candump_capture_decodes_to_the_signals_the_lcm_log_holds(guest_runs):
     captured = [(m.arbitration_id, bytes(m.data)) for m in cap]
     # on the bus the controller's frames interleave with the plant's within a cycle;
     # each side's frames are all there, in the order the HIL logged them
-    controller_ids = {0x200, 0x300, 0x580, 0x701}
+    controller_ids = {0x200, 0x300, 0x580, 0x581, 0x701, 0x709}  # with the reply's and heartbeat's MAC frames
     plant = [c for c in captured if c[0] not in controller_ids]
     ctrl = [c for c in captured if c[0] in controller_ids]
     start = plant.index(logged[0][0])

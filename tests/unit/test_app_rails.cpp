@@ -17,6 +17,8 @@ extern "C" {
 #include "tandem_proto.h"
 }
 
+#include "app_auth.hpp"
+
 namespace {
 std::vector<hal_can_frame_t> g_sent;
 void capture(void *, const hal_can_frame_t *f) { g_sent.push_back(*f); }
@@ -30,7 +32,7 @@ struct Case {
 // a fresh node in mode m
 void fresh(fw_app_t &app, ctl_mode_t m)
 {
-    static const fw_hooks_t hooks{capture, nullptr, nullptr};
+    static const fw_hooks_t hooks = app_auth::hooks(capture);
     fw_app_init(&app, &hooks, nullptr);
     app.st.mode = m;
 }
@@ -40,17 +42,8 @@ std::vector<tandem_proto_host_reply_t> send(const Case &c, fw_app_t &app)
 {
     g_sent.clear();
     struct tandem_proto_host_cmd_t cmd = {c.opcode, 5, c.index, c.exp10, c.mantissa, 16};  // ctl.host_node
-    hal_can_frame_t f{TANDEM_PROTO_HOST_CMD_FRAME_ID, TANDEM_PROTO_HOST_CMD_LENGTH, {}};
-    tandem_proto_host_cmd_pack(f.data, &cmd, 8);
-    fw_app_on_frame(&app, &f);
-    std::vector<tandem_proto_host_reply_t> out;
-    for (const auto &s : g_sent) {
-        tandem_proto_host_reply_t r;
-        if (s.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID && tandem_proto_host_reply_unpack(&r, s.data, s.dlc) == 0) {
-            out.push_back(r);
-        }
-    }
-    return out;
+    app_auth::send(app, cmd, 1);  // authenticated: these cases are about what a host may ask
+    return app_auth::replies(g_sent);
 }
 }  // namespace
 

@@ -16,6 +16,8 @@ extern "C" {
 #include "tandem_proto.h"
 }
 
+#include "app_auth.hpp"
+
 TEST(Socketcand, send_and_frame_elements_round_trip)
 {
     hal_can_frame_t f{0x181, 3, {0xde, 0x01, 0xff}};
@@ -154,16 +156,14 @@ constexpr uint8_t kHostNode = 16;  // params.csv: ctl.host_node
 TEST(FwApp, out_of_range_parameter_write_gets_an_error_reply)
 {
     static fw_app_t app;
-    fw_hooks_t hooks{capture, nullptr, nullptr};
-    g_sent.clear();
+    fw_hooks_t hooks = app_auth::hooks(capture);
     fw_app_init(&app, &hooks, nullptr);
+    g_sent.clear();
     struct tandem_proto_host_cmd_t c = {1, 3, (uint8_t)ctl_param_find("ctl.kpmd"), 0, -5, kHostNode};
-    hal_can_frame_t f{TANDEM_PROTO_HOST_CMD_FRAME_ID, TANDEM_PROTO_HOST_CMD_LENGTH, {}};
-    tandem_proto_host_cmd_pack(f.data, &c, 8);
-    fw_app_on_frame(&app, &f);
-    ASSERT_EQ(g_sent.size(), 2u);
+    app_auth::send(app, c, 1);
+    ASSERT_EQ(g_sent.size(), 2u); /* the reply and its MAC frame */
     struct tandem_proto_host_reply_t r;
-    ASSERT_EQ(tandem_proto_host_reply_unpack(&r, g_sent[1].data, g_sent[1].dlc), 0);
+    ASSERT_EQ(tandem_proto_host_reply_unpack(&r, g_sent[0].data, g_sent[0].dlc), 0);
     EXPECT_EQ(r.status, 2); /* out of range */
     EXPECT_EQ(r.seq, 3);
     EXPECT_NEAR((double)app.params.v[ctl_param_find("ctl.kpmd")], 900.0, 1e-9); /* unchanged */

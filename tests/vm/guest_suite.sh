@@ -49,12 +49,14 @@ kill -INT $LG; sleep 1
 # canplayer feeds the transport capture's plant-side frames to a fresh firmware
 # process on vcan0; candump records the commands it answers with
 "$PY" -m tandem_tools log params --format firmware "$OUT/transport.lcm" > "$OUT/fw.params"
-"$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" &
+# (the run's session: the HIL derives it from the seed, and the host commands' MACs cover it)
+"$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" \
+  --session "$("$HIL" session --seed "$SEED")" &
 FW=$!
 candump -r 8388608 -L vcan0,200:7FF > "$OUT/replay.cmds.log" &
 CD=$!
 sleep 1
-grep -v -E ' (200|300|580|701)#' "$OUT/transport.candump.log" > "$OUT/plant_only.log"
+grep -v -E ' (200|300|580|581|701|709)#' "$OUT/transport.candump.log" > "$OUT/plant_only.log"
 canplayer -I "$OUT/plant_only.log" vcan0=vcan0
 echo $? > "$OUT/canplayer.rc"
 sleep 1

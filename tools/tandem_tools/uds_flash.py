@@ -35,6 +35,22 @@ def kernel_isotp():
         return False
 
 
+class RawCodec(udsoncan.DidCodec):
+    """a DID of n bytes as they are"""
+
+    def __init__(self, n):
+        self.n = n
+
+    def encode(self, value):
+        return bytes(value)
+
+    def decode(self, payload):
+        return bytes(payload)
+
+    def __len__(self):
+        return self.n
+
+
 class Session:
     """bus: a python-can bus (ISO-TP in Python, can-isotp), or kernel_iface: a SocketCAN interface whose
     kernel does ISO-TP itself (the frames are then not seen here: count them on the bus)"""
@@ -57,7 +73,8 @@ class Session:
             self.transport = "can-isotp (Python)"
         cfg = dict(udsoncan.configs.default_client_config)
         # the server's own timing (50 ms) is for a board on its bus; a hub over TCP and a loaded host need more
-        cfg["data_identifiers"] = {0xF180: udsoncan.AsciiCodec(3), 0xF181: udsoncan.AsciiCodec(4)}
+        cfg["data_identifiers"] = {0xF180: udsoncan.AsciiCodec(3), 0xF181: udsoncan.AsciiCodec(4),
+                                   0xF1A0: RawCodec(16)}  # the bus key, written only (boot_security.c)
         cfg.update({"use_server_timing": False, "p2_timeout": timeout_s, "p2_star_timeout": max(5.0, timeout_s),
                     "request_timeout": max(10.0, 3 * timeout_s), "exception_on_unexpected_response": True})
         self.client = Client(self.conn, config=cfg)
@@ -120,6 +137,27 @@ class Session:
         r = self.call("CRC check", self.client.start_routine, 0x0202, crc.to_bytes(4, "big"), retries=1)
         status = r.service_data.routine_status_record
         return bool(status) and status[0] == 0
+
+    def provision_key(self, key, old_key=None):
+        """write the bus key into the bootloader's slot (in the programming session): as it is into an empty
+        slot, else after SecurityAccess with old_key and wrapped with it (firmware/boot/boot_security.c).
+        Returns 'new' or 'replaced'; Refused where the old key is missing or wrong"""
+        from tandem_tools import key as buskey
+        r = self.call("SecurityAccess seed", self.client.request_seed, 1, retries=1)
+        seed = int.from_bytes(bytes(r.service_data.seed), "big")
+        wire = bytes(key)
+        if seed:
+            if old_key is None:
+                raise Refused("the board holds a key already: give the one it holds (--old-key)")
+            try:
+                self.call("SecurityAccess answer", self.client.send_key, 2, buskey.security_answer(old_key, seed))
+            except Refused as e:
+                raise Refused("the key given with --old-key is not the one the board holds" if "0x35" in str(e) else
+                              "too many wrong answers: SecurityAccess is locked until the board resets"
+                              if "0x36" in str(e) else str(e))
+            wire = buskey.wrap(old_key, seed, key)
+        self.call("writing the key", self.client.write_data_by_identifier, 0xF1A0, wire, retries=1)
+        return "replaced" if seed else "new"
 
     def reset(self):
         self.call("reset", self.client.ecu_reset, 1)

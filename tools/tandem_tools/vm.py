@@ -145,7 +145,7 @@ def run(cmd, work, timeout, quiet=False):
         shutil.rmtree(job_dir)
     job_dir.mkdir()
     env = " ".join(f"{k}={shlex.quote(v)}" for k, v in os.environ.items()
-                   if k in ("PATH", "HOME", "LANG", "TANDEM_BUILD", "TANDEM_VENV", "CI"))
+                   if k in ("PATH", "HOME", "LANG", "TANDEM_BUILD", "TANDEM_VENV", "TANDEM_KEY", "CI"))
     (job_dir / "job.sh").write_text(
         "#!/bin/sh\n"
         f"export {env}\n" if env else "#!/bin/sh\n")

@@ -31,6 +31,9 @@ uint32_t board_can_bus_offs(void);
  * a kick), then kicked from the tick */
 void board_watchdog_start(uint32_t timeout_ms);
 void board_watchdog_kick(void);
+/* the bus key the bootloader holds in its slot (firmware/boot/boot_key.c); false where none was
+ * provisioned (the node then takes no host command: port.h) */
+bool board_bus_key(uint8_t key[16]);
 /* a system reset (does not return) */
 void board_reset(void);
 

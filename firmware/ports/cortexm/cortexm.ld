@@ -15,7 +15,8 @@ SECTIONS
     } > FLASH
     .ARM.exidx : { *(.ARM.exidx*) } > FLASH
     .noinit (NOLOAD) : {
-        KEEP(*(.noinit*))
+        KEEP(*(.noinit))   /* the boot request word first: both images find it at the start of RAM */
+        KEEP(*(.noinit.*))
         . = ALIGN(4);
     } > RAM
     _data_load = LOADADDR(.data);

@@ -3,6 +3,8 @@
  * and PA12 with filters and bus-off recovery, the independent watchdog.
  * Register names and bits: stm32g4.h (RM0440). */
 #include "board.h"
+#include "boot.h"
+#include "g474_layout.h"
 #include "stm32g4.h"
 
 #define CORE_HZ 170000000u
@@ -181,4 +183,20 @@ void board_reset(void)
     SCB_AIRCR = 0x05FA0004u; /* VECTKEY, SYSRESETREQ */
     for (;;) {
     }
+}
+
+/* the key slot read as the bootloader reads it: memory-mapped (g474_layout.h) */
+static int slot_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
+{
+    (void)ctx;
+    for (uint32_t k = 0; k < n; ++k) {
+        d[k] = *(const volatile uint8_t *)(addr + k);
+    }
+    return 0;
+}
+
+bool board_bus_key(uint8_t key[16])
+{
+    const boot_flash_t slot = {.read = slot_read, .key_addr = BOOT_G474_KEY_ADDR};
+    return boot_key_read(&slot, key);
 }

@@ -106,4 +106,7 @@ static int g474_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
 
 const boot_flash_t g474_flash = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
                                  BOOT_G474_BASE + BOOT_G474_SIZE, g474_erase, g474_program, g474_read, 0,
-                                 BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE};
+                                 BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE,
+                                 /* no seed source yet (the RNG needs its 48 MHz clock set up): a provisioned key is
+                                  * not replaced over the bus on this board (docs/bootloader.md) */
+                                 BOOT_G474_KEY_ADDR, 0};

@@ -37,3 +37,9 @@ void board_reset(void)
     for (;;) {
     }
 }
+
+bool board_bus_key(uint8_t key[16])
+{
+    (void)key;
+    return false; /* no key store: the image proves size and speed, it commands nothing */
+}

@@ -18,6 +18,8 @@ static fw_app_t app;
 
 /* kept over a reset: the bootloader reads it (boot.h) */
 __attribute__((section(".noinit"))) volatile uint32_t boot_request;
+/* the session's seed over resets (main) */
+__attribute__((section(".noinit.session"))) static uint32_t session_word;
 
 static void queue_frame(void *ctx, const hal_can_frame_t *f)
 {
@@ -49,9 +51,18 @@ int main(void)
     static const uint32_t ids[] = {TANDEM_PROTO_SYNC_FRAME_ID,        TANDEM_PROTO_SYNC_END_FRAME_ID,
                                    TANDEM_PROTO_DRIVE1_FB_FRAME_ID,   TANDEM_PROTO_DRIVE2_FB_FRAME_ID,
                                    TANDEM_PROTO_SENSORS_FRAME_ID,     TANDEM_PROTO_HOST_CMD_FRAME_ID,
-                                   TANDEM_PROTO_UDS_REQUEST_FRAME_ID};
-    const fw_hooks_t hooks = {queue_frame, 0, 0, enter_boot};
+                                   TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID, TANDEM_PROTO_UDS_REQUEST_FRAME_ID};
+    /* the bus key from the bootloader's slot, and a session that differs from start to start: a word kept over
+     * resets (.noinit), stepped at each start, whose first value is what the RAM powered up with. A weak
+     * source against a power cycle (docs/protocol.md says so) until the board's RNG is brought up */
+    static uint8_t key[16];
+    const bool keyed = board_bus_key(key);
+    session_word = session_word * 1664525u + 1013904223u;
+    const fw_hooks_t hooks = {queue_frame, 0, 0, enter_boot, keyed ? key : 0, session_word};
     fw_app_init(&app, &hooks, 0);
+    for (unsigned i = 0; i < sizeof key; ++i) {
+        key[i] = 0; /* the node holds its expanded copy */
+    }
     board_init(ids, sizeof ids / sizeof ids[0], true);
     board_watchdog_start(WATCHDOG_MS);
     SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | (BOARD_NODE_PRIORITY << 24); /* SysTick at the CAN interrupt's priority */

@@ -9,18 +9,21 @@
  * process execs the command after --app in its place (the controller's
  * Linux build stands for the image), with TANDEM_BOOT_ARGV telling the
  * application how to hand the bus back (a UDS 10 02 to it, fw_diag.c). */
+#define _GNU_SOURCE
 #include <errno.h>
 #include <stdbool.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include "boot.h"
 #include "g474_layout.h" /* the board this host bootloader stands in for */
 #include "tandem_bus.h"
+#include "tandem_key.h"
 #include "tandem_proto.h"
 
 typedef struct {
@@ -64,6 +67,38 @@ static int f_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
         done += k;
     }
     return 0;
+}
+
+/* a SecurityAccess seed: the system's random source */
+static uint32_t f_random(void *ctx)
+{
+    (void)ctx;
+    return tandem_key_session();
+}
+
+/* the provisioned bus key handed to the application as a board's reads its slot: a private memory file
+ * (mode 600, gone with the process) named by --key /proc/self/fd/N; NULL where none is provisioned */
+static const char *key_for_app(const boot_flash_t *fl, char *arg, size_t n)
+{
+    uint8_t k[BOOT_KEY_LEN];
+    if (!boot_key_read(fl, k)) {
+        return NULL;
+    }
+    char text[2 * BOOT_KEY_LEN + 2];
+    for (unsigned i = 0; i < BOOT_KEY_LEN; ++i) {
+        snprintf(text + 2 * i, 3, "%02x", k[i]);
+    }
+    text[2 * BOOT_KEY_LEN] = '\n';
+    const int fd = memfd_create("tandem_bus_key", 0);
+    const bool ok = fd >= 0 && fchmod(fd, 0600) == 0 &&
+                    write(fd, text, 2 * BOOT_KEY_LEN + 1) == (ssize_t)(2 * BOOT_KEY_LEN + 1);
+    memset(k, 0, sizeof k);
+    memset(text, 0, sizeof text);
+    if (!ok) {
+        return NULL;
+    }
+    snprintf(arg, n, "/proc/self/fd/%d", fd);
+    return arg;
 }
 
 static int f_erase(void *ctx, uint32_t addr)
@@ -172,7 +207,7 @@ int main(int argc, char **argv)
     }
     static const boot_flash_t geometry = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
                                           BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL,
-                                          BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE};
+                                          BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, f_random};
     boot_flash_t fl = geometry;
     file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0644), &fl};
     struct stat st;
@@ -210,10 +245,21 @@ int main(int argc, char **argv)
                 strcat(env, i + 1 < argc ? "\x1f" : "");
             }
             setenv("TANDEM_BOOT_ARGV", env, 1);
+            /* the application's command line, with the slot's key where one is provisioned */
+            static char *app_argv[256], key_arg[64];
+            int na = 0;
+            for (int i = app_at; i < argc && na < 253; ++i) {
+                app_argv[na++] = argv[i];
+            }
+            if (key_for_app(&fl, key_arg, sizeof key_arg)) {
+                app_argv[na++] = "--key";
+                app_argv[na++] = key_arg;
+            }
+            app_argv[na] = NULL;
             tandem_bus_close(g_bus);
             g_bus = NULL;
             close(ff.fd);
-            execvp(argv[app_at], argv + app_at);
+            execvp(app_argv[0], app_argv);
             fprintf(stderr, "tandem_boot: cannot run %s: %s\n", argv[app_at], strerror(errno));
             return 2;
         }

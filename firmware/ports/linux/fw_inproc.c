@@ -9,8 +9,8 @@
 
 #define EXPORT __attribute__((visibility("default")))
 
-EXPORT void *tandem_fw_create(const char *params_path, fw_send_cb send, fw_trace_cb trace, void *ctx, char *err,
-                              size_t errlen)
+EXPORT void *tandem_fw_create(const char *params_path, const uint8_t *key, uint32_t session, fw_send_cb send,
+                              fw_trace_cb trace, void *ctx, char *err, size_t errlen)
 {
     ctl_params_t p;
     ctl_params_defaults(&p);
@@ -22,7 +22,7 @@ EXPORT void *tandem_fw_create(const char *params_path, fw_send_cb send, fw_trace
         snprintf(err, errlen, "out of memory");
         return NULL;
     }
-    fw_hooks_t hooks = {.send = send, .trace = trace, .ctx = ctx};
+    fw_hooks_t hooks = {.send = send, .trace = trace, .ctx = ctx, .key = key, .session = session};
     fw_app_init(app, &hooks, &p);
     return app;
 }

@@ -10,6 +10,7 @@
 
 #include "fw_app.h" /* the node, whose contract with a port (port.h) this honours */
 #include "fw_params_file.h"
+#include "tandem_key.h"
 #include "tandem_bus.h"
 
 #ifndef FW_NUMERIC_NAME
@@ -100,10 +101,15 @@ static bool enter_boot(void *ctx)
 static void usage(FILE *o)
 {
     fprintf(o,
-            "usage: tandem_fw_%s --bus URL [--params FILE] [--trace-fd N]\n"
+            "usage: tandem_fw_%s --bus URL [--params FILE] [--key FILE | --no-key] [--session N] [--trace-fd N]\n"
             "  The Tandem controller (%s build) as a CAN node.\n"
             "  --bus URL       socketcan:IF | hub:HOST:PORT\n"
             "  --params FILE   'name value' lines (ctl.* and model.* of firmware/params/params.csv)\n"
+            "  --key FILE      the bus key (32 hex digits, mode 600; default $TANDEM_KEY, else\n"
+            "                  ~/.config/tandem/bus.key, made on first use): host commands are taken\n"
+            "                  only with its MAC\n"
+            "  --no-key        run without one: every host command is refused (NO_KEY)\n"
+            "  --session N     the session every MAC covers (0..2147483647; default: drawn at random)\n"
             "  --trace-fd N    write the per-cycle trace (fw_trace_t records) to file descriptor N\n"
             "  --parent PID    end with process PID (a SIGTERM when it dies, however it dies)\n"
             "  Exits 0 when the bus closes or on SIGTERM/SIGINT, 2 on bad arguments or parameters,\n"
@@ -113,14 +119,29 @@ static void usage(FILE *o)
 
 int main(int argc, char **argv)
 {
-    const char *url = NULL, *params = NULL;
+    const char *url = NULL, *params = NULL, *key_path = NULL;
     int trace_fd = -1;
     long parent = 0;
+    bool no_key = false;
+    long long session = -1;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--bus") && i + 1 < argc) {
             url = argv[++i];
         } else if (!strcmp(argv[i], "--params") && i + 1 < argc) {
             params = argv[++i];
+        } else if (!strcmp(argv[i], "--key") && i + 1 < argc) {
+            key_path = argv[++i]; /* the last of --key and --no-key counts (a bootloader appends the slot's) */
+            no_key = false;
+        } else if (!strcmp(argv[i], "--no-key")) {
+            no_key = true;
+            key_path = NULL;
+        } else if (!strcmp(argv[i], "--session") && i + 1 < argc) {
+            char *end;
+            session = strtoll(argv[++i], &end, 10);
+            if (*end || session < 0 || session > 0x7FFFFFFF) {
+                fprintf(stderr, "tandem_fw: --session takes 0..2147483647, not '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--trace-fd") && i + 1 < argc) {
             trace_fd = atoi(argv[++i]);
         } else if (!strcmp(argv[i], "--parent") && i + 1 < argc) {
@@ -157,6 +178,15 @@ int main(int argc, char **argv)
         fprintf(stderr, "tandem_fw: %s\n", err);
         return 2;
     }
+    static uint8_t key[TANDEM_KEY_BYTES];
+    char path[4096];
+    /* the default key file is made on first use (as the HIL does); one given by name must be there */
+    if (!no_key && (tandem_key_path(key_path, path, sizeof path) != 0 ||
+                    tandem_key_load(path, key_path == NULL, key, err, sizeof err) != 0)) {
+        fprintf(stderr, "tandem_fw: %s (--no-key to run without one)\n",
+                tandem_key_path(key_path, path, sizeof path) != 0 ? "no home for the bus key: give --key FILE" : err);
+        return 2;
+    }
     host_t h = {.trace_fd = trace_fd};
     h.bus = tandem_bus_open(url, err, sizeof err);
     if (!h.bus) {
@@ -164,8 +194,11 @@ int main(int argc, char **argv)
         return 1;
     }
     static fw_app_t app;
-    fw_hooks_t hooks = {.send = on_send, .trace = trace_fd >= 0 ? on_trace : NULL, .ctx = &h, .enter_boot = enter_boot};
+    fw_hooks_t hooks = {.send = on_send, .trace = trace_fd >= 0 ? on_trace : NULL, .ctx = &h, .enter_boot = enter_boot,
+                        .key = no_key ? NULL : key,
+                        .session = session >= 0 ? (uint32_t)session : tandem_key_session()};
     fw_app_init(&app, &hooks, &p);
+    memset(key, 0, sizeof key); /* the node holds its expanded copy */
     while (!g_stop) {
         hal_can_frame_t f;
         int r = tandem_bus_recv(h.bus, &f, 1000);

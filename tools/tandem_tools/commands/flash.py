@@ -155,9 +155,9 @@ def progress(done, total, t0, last):
     return last
 
 
-def backup(url, path, host_node):
+def backup(url, path, host_node, key=None):
     sch = ctlbus.schema()
-    ctl = ctlbus.Controller(url, host_node=host_node)
+    ctl = ctlbus.Controller(url, host_node=host_node, key=key, who="flash")
     try:
         vals = {}
         for name, (idx, row) in sch.items():
@@ -174,11 +174,11 @@ def backup(url, path, host_node):
     return vals
 
 
-def restore(url, vals, host_node):
+def restore(url, vals, host_node, key=None):
     """write back what differs from what the new controller started with; each read back"""
     from decimal import Decimal
     sch = ctlbus.schema()
-    ctl = ctlbus.Controller(url, host_node=host_node)
+    ctl = ctlbus.Controller(url, host_node=host_node, key=key, who="flash")
     written = 0
     try:
         for name, v in vals.items():
@@ -195,8 +195,8 @@ def restore(url, vals, host_node):
     return written, None
 
 
-def heartbeat(url, wait_s, host_node):
-    ctl = ctlbus.Controller(url, host_node=host_node)
+def heartbeat(url, wait_s, host_node, key=None):
+    ctl = ctlbus.Controller(url, host_node=host_node, key=key, who="flash")
     try:
         return ctl.mode(wait_s)
     finally:
@@ -208,7 +208,7 @@ def flash(a, data, lay):
     res = {"image": a.image, "bytes": len(data), "crc32": f"0x{zlib.crc32(data):08X}", "retries": 0}
     say(f"{a.image}: {len(data)} bytes, CRC-32 0x{zlib.crc32(data):08X}, for 0x{lay['app_start']:08X}")
     try:
-        mode = heartbeat(a.bus, ctlbus.HB_WAIT_S, a.host_node)
+        mode = heartbeat(a.bus, ctlbus.HB_WAIT_S, a.host_node, a.key)
     except (ConnectionError, OSError) as e:
         say(f"cannot open the bus {a.bus}: {e}" if not isinstance(e, ConnectionError) else str(e))
         if a.bus.startswith("socketcan:") and getattr(e, "errno", None) == 97:
@@ -239,7 +239,7 @@ def flash(a, data, lay):
         if who.startswith("application") and not a.no_restore:
             path = a.backup or time.strftime("params-backup-%Y%m%d-%H%M%S.csv")
             try:
-                vals = backup(a.bus, path, a.host_node)
+                vals = backup(a.bus, path, a.host_node, a.key)
             except ConnectionError as e:
                 say(str(e))
                 return exits.BROKE, res
@@ -295,12 +295,12 @@ def flash(a, data, lay):
         say(f"the image is on the target and checked, but after the reset the {res['after_reset'] or 'nobody'} "
             "answers, not the application")
         return exits.FAILED, res
-    mode = heartbeat(a.bus, ctlbus.HB_WAIT_S, a.host_node)
+    mode = heartbeat(a.bus, ctlbus.HB_WAIT_S, a.host_node, a.key)
     say(f"booted: the {res['after_reset']} answers" + (f"; its heartbeat says {mode}" if mode else
                                                         " (no heartbeat: nothing drives its cycles)"))
     res["booted"] = mode or "no heartbeat"
     if vals:
-        written, bad = restore(a.bus, vals, a.host_node)
+        written, bad = restore(a.bus, vals, a.host_node, a.key)
         if bad:
             say(f"the parameter {bad} did not read back as written; the backup is in {res['backup']}")
             return exits.FAILED, res

@@ -76,6 +76,9 @@ def cmd_write(a, sch, ctl):
             print(f"params: the controller obeys another host node than {ctl.host}: give its ctl.host_node with "
                   "--host-node", file=sys.stderr)
             return exits.FAILED
+        if ctl.why(r):
+            print(f"params: {ctl.why(r)}; nothing was written", file=sys.stderr)
+            return exits.FAILED
         if ctlbus.status_name(r["status"]) != "OK":
             print(f"params: the controller refused {name} = {text}: {ctlbus.status_name(r['status'])}",
                   file=sys.stderr)
@@ -101,7 +104,7 @@ def run(a):
         except OSError as e:
             raise SystemExit(f"params: cannot write '{a.file}': {e.strerror}")
     try:
-        ctl = ctlbus.Controller(a.bus, host_node=a.host_node)
+        ctl = ctlbus.Controller(a.bus, host_node=a.host_node, key=a.key, who="params")
     except ConnectionError as e:
         print(f"params: {e}", file=sys.stderr)
         return exits.BROKE

@@ -1,0 +1,22 @@
+/* boot_priv.h - what the bootloader's UDS files share (boot_uds.c, boot_security.c). */
+#ifndef BOOT_PRIV_H
+#define BOOT_PRIV_H
+
+#include "boot.h"
+
+enum { /* negative response codes */
+    NRC_SERVICE = 0x11, NRC_SUBFUNCTION = 0x12, NRC_LENGTH = 0x13, NRC_CONDITIONS = 0x22, NRC_SEQUENCE = 0x24,
+    NRC_RANGE = 0x31, NRC_SECURITY = 0x33, NRC_INVALID_KEY = 0x35, NRC_ATTEMPTS = 0x36, NRC_NOT_ACCEPTED = 0x70,
+    NRC_PROGRAMMING = 0x72, NRC_COUNTER = 0x73, NRC_PENDING = 0x78, NRC_SESSION = 0x7F,
+};
+enum { DID_BUS_KEY = 0xF1A0 };
+
+/* a response of up to 7 bytes: one ISO-TP single frame */
+void boot_respond(boot_t *b, const uint8_t *d, uint32_t n);
+/* a negative response: 7F sid nrc */
+void boot_refuse(boot_t *b, uint8_t sid, uint8_t nrc);
+/* 27 01/02 and 2E F1A0 (boot_security.c) */
+void boot_security_access(boot_t *b, const uint8_t *d, uint32_t n);
+void boot_write_key(boot_t *b, const uint8_t *d, uint32_t n);
+
+#endif
