@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "decimal.h"
@@ -44,7 +45,7 @@ int export_stream(const std::string &path, const std::vector<std::pair<std::stri
     }
     // the stream holds the bus key: as private as the key file
     const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    std::FILE *f = fd < 0 ? nullptr : fdopen(fd, "wb");
+    std::FILE *f = fd < 0 || fchmod(fd, 0600) != 0 ? nullptr : fdopen(fd, "wb");  // (an old file's mode too)
     if (!f) {
         std::fprintf(stderr, "tandem_hil replay: cannot write '%s': %s\n", path.c_str(), std::strerror(errno));
         return 2;

@@ -131,8 +131,10 @@ int tandem_key_load(const char *path, bool make, uint8_t key[TANDEM_KEY_BYTES], 
         const char two[3] = {hi, lo, 0};
         key[i] = (uint8_t)strtoul(two, NULL, 16);
     }
-    const bool rest_blank = n >= 2 * TANDEM_KEY_BYTES &&
-                            (n == 2 * TANDEM_KEY_BYTES || text[2 * TANDEM_KEY_BYTES] == '\n');
+    bool rest_blank = n >= 2 * TANDEM_KEY_BYTES; /* 32 hex digits, then only white space (a CRLF, a space) */
+    for (ssize_t c = 2 * TANDEM_KEY_BYTES; rest_blank && c < n; ++c) {
+        rest_blank = isspace((unsigned char)text[c]) != 0;
+    }
     memset(text, 0, sizeof text);
     if (i != TANDEM_KEY_BYTES || !rest_blank) {
         snprintf(err, errlen, "the bus key %s is not 32 hex digits", path);

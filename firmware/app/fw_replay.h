@@ -7,12 +7,12 @@
  *   header  u32 magic "TRP1", u32 n_params, u32 n_cycles, u32 flags
  *           (bit 0: feed the recorded applied currents to the observers, as
  *           the cross-build replay does; bit 1: a key follows)
- *   key     (flag bit 1) u8 key[16], u32 session: the bus key and the
- *           session the run's controller had (port.h), so that the host
- *           commands in the stream are taken as they were; a stream with a
- *           key is as secret as the key file (written mode 600)
  *   param   char name[48] (NUL-padded), i32 mantissa, i32 exponent: written
  *           over the schema's defaults, range-checked like a HOST_CMD write
+ *   key     (flag bit 1, after the parameters) u8 key[16], u32 session: the
+ *           bus key and the session the run's controller had (port.h), so
+ *           that the host commands in the stream are taken as they were; a
+ *           stream with a key is as secret as the key file (written mode 600)
  *   cycle   u32 n_frames, i32 applied_ma1, i32 applied_ma2, u32 has_applied,
  *           then n_frames frames: u32 id, u8 dlc, u8 pad[3], u8 data[8]
  * The outputs, per cycle:

@@ -15,6 +15,8 @@ enum { DID_BUS_KEY = 0xF1A0 };
 void boot_respond(boot_t *b, const uint8_t *d, uint32_t n);
 /* a negative response: 7F sid nrc */
 void boot_refuse(boot_t *b, uint8_t sid, uint8_t nrc);
+/* whether the programming services may run: no key held, or SecurityAccess passed (boot_security.c) */
+bool boot_may_program(boot_t *b);
 /* 27 01/02 and 2E F1A0 (boot_security.c) */
 void boot_security_access(boot_t *b, const uint8_t *d, uint32_t n);
 void boot_write_key(boot_t *b, const uint8_t *d, uint32_t n);

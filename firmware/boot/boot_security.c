@@ -4,6 +4,12 @@
 #include "boot.h"
 #include "boot_priv.h"
 
+bool boot_may_program(boot_t *b)
+{
+    uint8_t key[BOOT_KEY_LEN];
+    return b->unlocked || !boot_key_read(b->fl, key);
+}
+
 void boot_security_access(boot_t *b, const uint8_t *d, uint32_t n)
 {
     uint8_t key[BOOT_KEY_LEN];
@@ -22,16 +28,18 @@ void boot_security_access(boot_t *b, const uint8_t *d, uint32_t n)
             boot_refuse(b, 0x27, NRC_CONDITIONS);
             return;
         }
-        uint32_t seed = 0;
-        while (keyed && !b->unlocked && seed == 0) {
-            seed = b->fl->random(b->fl->ctx);
+        uint32_t seed = 0; /* 0: nothing to unlock (no key held), or unlocked already (ISO 14229) */
+        if (keyed && !b->unlocked) {
+            while (seed == 0) {
+                seed = b->fl->random(b->fl->ctx);
+            }
+            b->seed = seed; /* an unlock keeps its seed: the key write's pad is made from it */
         }
-        b->seed = seed; /* 0: nothing to unlock (no key), or unlocked already */
         const uint8_t r[6] = {0x67, 0x01, (uint8_t)(seed >> 24), (uint8_t)(seed >> 16), (uint8_t)(seed >> 8),
                               (uint8_t)seed};
         boot_respond(b, r, 6);
-    } else if (b->seed == 0 || !boot_key_read(b->fl, key)) {
-        boot_refuse(b, 0x27, NRC_SEQUENCE);
+    } else if (b->seed == 0 || b->unlocked || !boot_key_read(b->fl, key)) {
+        boot_refuse(b, 0x27, NRC_SEQUENCE); /* no seed asked for, or unlocked already */
     } else {
         uint8_t want[4];
         boot_security_answer(key, b->seed, want);
@@ -39,6 +47,7 @@ void boot_security_access(boot_t *b, const uint8_t *d, uint32_t n)
         if (!ok) {
             b->bad_answers++;
             b->seed = 0; /* a new seed for the next try */
+            b->unlocked = false;
             boot_refuse(b, 0x27, b->bad_answers >= 3 ? NRC_ATTEMPTS : NRC_INVALID_KEY);
             return;
         }

@@ -17,6 +17,8 @@
  *   2E F1 A0   WriteDataByIdentifier the bus key [16 bytes] (programming session): into an empty slot as
  *              sent; over a provisioned key only when unlocked, the new key XORed with boot_key_wrap's pad
  *   22 F1 A0   whether a bus key is provisioned: 01 or 00 (never the key)
+ * Where a bus key is held, erase, download and the CRC check need SecurityAccess first (7F .. 33): whoever
+ * may replace the image could otherwise read or replace the key.
  * Writes outside [app_start, descriptor) and the key slot are refused (requestOutOfRange). */
 #include <stddef.h>
 
@@ -281,12 +283,20 @@ static void handle(boot_t *b, const uint8_t *d, uint32_t n)
         return;
     case 0x27: boot_security_access(b, d, n); return;
     case 0x2E: boot_write_key(b, d, n); return;
-    case 0x31: routine(b, d, n); return;
+    case 0x31:
+        if (b->session == 2 && !boot_may_program(b)) {
+            boot_refuse(b, sid, NRC_SECURITY);
+        } else {
+            routine(b, d, n);
+        }
+        return;
     case 0x34:
     case 0x36:
     case 0x37:
         if (b->session != 2) {
             boot_refuse(b, sid, NRC_SESSION);
+        } else if (!boot_may_program(b)) {
+            boot_refuse(b, sid, NRC_SECURITY);
         } else if (sid == 0x34) {
             request_download(b, d, n);
         } else if (sid == 0x36) {

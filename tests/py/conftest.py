@@ -15,6 +15,7 @@ BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
 # for the test build, never the user's own; made here so that tests which start no HIL find it too
 KEY = BUILD / "test-bus.key"
 try:
+    KEY.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(KEY, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     os.write(fd, (os.urandom(16).hex() + "\n").encode())
     os.close(fd)

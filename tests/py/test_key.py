@@ -1,7 +1,8 @@
 """The bus key provisioned over UDS into the host bootloader's slot (tandem_boot
 on a file-backed flash standing for the board): an empty slot takes a key, a
 held key is replaced only with SecurityAccess made with it, never otherwise,
-and the application the bootloader starts commands only with the slot's key.
+the application the bootloader starts commands only with the slot's key, and
+only the key's holder may flash the board.
 The slot is read back from the flash file independently (flashcheck.py)."""
 import subprocess
 import sys
@@ -58,9 +59,14 @@ def test_a_key_is_provisioned_replaced_only_with_the_old_one_and_commands_the_bo
     p = boot(tmp_path, url, str(BUILD / "firmware" / "tandem_fw_float"), "--bus", url, "--no-key")
     try:
         time.sleep(0.3)
-        f = subprocess.run([*TOOL, "flash", str(img), "--bus", url, "--no-restore"], capture_output=True, text=True,
-                           timeout=300)
-        assert f.returncode == 0, f.stderr
+        # the board holds key b: programming it needs SecurityAccess with b, so another key flashes nothing
+        f = subprocess.run([*TOOL, "flash", str(img), "--bus", url, "--no-restore", "--key", str(a)],
+                           capture_output=True, text=True, timeout=300)
+        assert f.returncode != 0 and "is not the one the board holds" in f.stderr, f.stderr
+        assert "erased" not in f.stderr
+        f = subprocess.run([*TOOL, "flash", str(img), "--bus", url, "--no-restore", "--key", str(b)],
+                           capture_output=True, text=True, timeout=300)
+        assert f.returncode == 0 and "unlocked with the bus key" in f.stderr, f.stderr
         good = subprocess.run([*TOOL, "params", "read", "--bus", url, "--key", str(b)], capture_output=True,
                               text=True, timeout=120)
         assert good.returncode == 0 and "ctl.f_in,N," in good.stdout, good.stderr

@@ -59,6 +59,17 @@ def test_params_written_over_the_hub_read_back_and_a_bad_value_changes_nothing(t
         again = tmp_path / "again.csv"
         assert params("read", str(again), "--bus", bus).returncode == 0
         assert values(again) == new  # model.k2 of the same file was not written either
+        # a file the controller refuses part of is rolled back whole: model.k1 is taken, then ctl.law is refused
+        # while a payload is held (another law's hand targets differ; docs/control-law.md), and k1 goes back
+        part = tmp_path / "part.csv"
+        part.write_text("name,unit,default,min,max,description\nmodel.k1,N/m,830,100,20000,\n"
+                        "ctl.law,-,2,0,5,\n")
+        p = params("write", str(part), "--bus", bus)
+        assert p.returncode == 1, p.stderr
+        assert "refused ctl.law = 2: WRONG_STATE" in p.stderr and "rolled back: nothing changed" in p.stderr
+        last = tmp_path / "last.csv"
+        assert params("read", str(last), "--bus", bus).returncode == 0
+        assert values(last) == new
     finally:
         run.terminate()
         run.wait(timeout=30)

@@ -102,3 +102,39 @@ TEST(BootKey, ATornOrForeignSlotIsNoKey)
         EXPECT_FALSE(boot_key_read(&u.fl, k)) << "byte " << byte;
     }
 }
+
+TEST(BootKey, WhereAKeyIsHeldProgrammingNeedsSecurityAccessWithIt)
+{
+    // whoever may replace the image could read the key out with an image of their own
+    Tester t;
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    ASSERT_EQ(write_key(t, kKeyA), (std::vector<uint8_t>{0x6E, 0xF1, 0xA0}));
+    EXPECT_EQ(t.erase(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x31, 0x33}));
+    EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x33}));
+    EXPECT_EQ(t.check(0), (std::vector<uint8_t>{0x7F, 0x31, 0x33}));
+    EXPECT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x7F, 0x37, 0x33}));
+    std::vector<uint8_t> r;
+    const uint32_t seed = unlock(t, kKeyA, &r);
+    ASSERT_EQ(r, (std::vector<uint8_t>{0x67, 0x02}));
+    // unlocked: a second seed request says 0 and keeps the unlock's seed for the key's wrapping
+    EXPECT_EQ(t.req({0x27, 0x01}), (std::vector<uint8_t>{0x67, 0x01, 0, 0, 0, 0}));
+    const std::vector<uint8_t> img = image(2048);  // one block
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 2048), (std::vector<uint8_t>{0x71, 0x01, 0xFF, 0x00, 0x00}));
+    const auto dl = t.download(BOOT_G474_APP_START, (uint32_t)img.size());
+    ASSERT_EQ(dl.at(0), 0x74);
+    ASSERT_EQ(t.block(1, img.data(), img.size()), (std::vector<uint8_t>{0x76, 0x01}));
+    ASSERT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x77}));
+    ASSERT_EQ(t.check(crc_of(img)), (std::vector<uint8_t>{0x71, 0x01, 0x02, 0x02, 0x00}));
+    // a key replacement in the same unlock is wrapped with that seed's pad
+    uint8_t pad[16];
+    boot_key_wrap(kKeyA.data(), seed, pad);
+    std::vector<uint8_t> wire(16);
+    for (int i = 0; i < 16; ++i) wire[i] = (uint8_t)(kKeyB[i] ^ pad[i]);
+    ASSERT_EQ(write_key(t, wire), (std::vector<uint8_t>{0x6E, 0xF1, 0xA0}));
+    uint8_t k[16];
+    ASSERT_TRUE(boot_key_read(&t.fl, k));
+    EXPECT_EQ(std::vector<uint8_t>(k, k + 16), kKeyB);
+    // a session change locks again
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    EXPECT_EQ(t.erase(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x31, 0x33}));
+}

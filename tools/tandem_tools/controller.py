@@ -96,7 +96,12 @@ class Controller:
         self.others = 0  # replies with this tool's sequence number that answered another host's command
         self.forged = 0  # replies and heartbeats whose MAC does not check: not the controller's, not taken
         self.unverified = 0  # ... of them, those that answered this tool's request by sequence and freshness
-        self.session, self.fresh = 0, 0  # the controller's session and this tool's freshness, learnt on contact
+        # the controller's session and this tool's freshness, learnt on contact; both start where a replayed
+        # answer to an earlier tool's first requests cannot match (a random sequence number and freshness)
+        import secrets
+        self.session, self.fresh = 0, secrets.randbelow(1 << 30)
+        self.seq = secrets.randbelow(16)
+        self.hb_fresh = 0  # the last heartbeat counter taken: a recorded heartbeat is not taken again
 
     def _authentic(self, frame, mac_msg, session):
         """whether a MAC frame authenticates frame (a can.Message) under session: (ok, its freshness)"""
@@ -121,11 +126,11 @@ class Controller:
                 if self.key is None:
                     return str(HB.decode(m.data)["state"])
             elif m.arbitration_id == HB_MAC.frame_id and hb is not None:
-                ok, _ = self._authentic(hb, m, self.session)
-                if ok:
+                ok, fresh = self._authentic(hb, m, self.session)
+                if ok and fresh > self.hb_fresh:
+                    self.hb_fresh = fresh
                     return str(HB.decode(hb.data)["state"])
                 self.forged += 1
-                hb = None
         return None
 
     def _send(self, opcode_, index, mantissa, exp10):
@@ -149,6 +154,9 @@ class Controller:
             if m is None:
                 continue
             if m.arbitration_id == REPLY.frame_id:
+                r = REPLY.decode(m.data, decode_choices=False)
+                if r["status"] == NO_KEY and r["seq"] == self.seq:
+                    return r  # a controller without a key cannot make a MAC: said as it is (a forger can only deny)
                 pending = (pending + [m])[-4:]
                 continue
             if m.arbitration_id != REPLY_MAC.frame_id or not pending:

@@ -32,7 +32,7 @@ def load(given=None, who="tandem"):
         raise SystemExit(f"{who}: cannot read the bus key {p}: {e}")
     if mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise SystemExit(f"{who}: the bus key {p} is readable by others (mode {mode & 0o777:03o}): chmod 600 it")
-    t = text.strip()
+    t = text.rstrip()  # (as host/tandem_key.c reads it: 32 hex digits, then only white space)
     if len(t) != 32 or any(c not in "0123456789abcdefABCDEF" for c in t):
         raise SystemExit(f"{who}: the bus key {p} is not 32 hex digits")
     return bytes.fromhex(t)

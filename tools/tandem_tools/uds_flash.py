@@ -138,25 +138,32 @@ class Session:
         status = r.service_data.routine_status_record
         return bool(status) and status[0] == 0
 
+    def unlock(self, key, what="--key"):
+        """SecurityAccess with the board's bus key where it holds one (firmware/boot/boot_security.c): the seed
+        (0: nothing to unlock); Refused where the key is missing or not the board's"""
+        from tandem_tools import key as buskey
+        r = self.call("SecurityAccess seed", self.client.request_seed, 1, retries=1)
+        seed = int.from_bytes(bytes(r.service_data.seed), "big")
+        if seed:
+            if key is None:
+                raise Refused(f"the board holds a bus key, and only its holder may program it: give it ({what})")
+            try:
+                self.call("SecurityAccess answer", self.client.send_key, 2, buskey.security_answer(key, seed))
+            except Refused as e:
+                raise Refused(f"the key given with {what} is not the one the board holds" if "0x35" in str(e) else
+                              "too many wrong answers: SecurityAccess is locked until the board resets"
+                              if "0x36" in str(e) else str(e))
+        return seed
+
     def provision_key(self, key, old_key=None):
         """write the bus key into the bootloader's slot (in the programming session): as it is into an empty
         slot, else after SecurityAccess with old_key and wrapped with it (firmware/boot/boot_security.c).
         Returns 'new' or 'replaced'; Refused where the old key is missing or wrong"""
         from tandem_tools import key as buskey
-        r = self.call("SecurityAccess seed", self.client.request_seed, 1, retries=1)
-        seed = int.from_bytes(bytes(r.service_data.seed), "big")
-        wire = bytes(key)
-        if seed:
-            if old_key is None:
-                raise Refused("the board holds a key already: give the one it holds (--old-key)")
-            try:
-                self.call("SecurityAccess answer", self.client.send_key, 2, buskey.security_answer(old_key, seed))
-            except Refused as e:
-                raise Refused("the key given with --old-key is not the one the board holds" if "0x35" in str(e) else
-                              "too many wrong answers: SecurityAccess is locked until the board resets"
-                              if "0x36" in str(e) else str(e))
-            wire = buskey.wrap(old_key, seed, key)
-        self.call("writing the key", self.client.write_data_by_identifier, 0xF1A0, wire, retries=1)
+        seed = self.unlock(old_key, "--old-key")
+        wire = buskey.wrap(old_key, seed, key) if seed else bytes(key)
+        # not sent again: a lost answer to a write that took leaves the slot locked to the new key (7F 2E 33)
+        self.call("writing the key", self.client.write_data_by_identifier, 0xF1A0, wire)
         return "replaced" if seed else "new"
 
     def reset(self):

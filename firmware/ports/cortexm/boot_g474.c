@@ -15,6 +15,9 @@ extern const boot_flash_t g474_flash;
 
 /* the application's request to stay (its main.c writes it before its reset) */
 __attribute__((section(".noinit"))) volatile uint32_t boot_request;
+/* the application's session word (main.c), at the same place after boot_request: reserved here too, so
+ * that the bootloader's start does not overwrite it and the session steps on at every reset */
+__attribute__((section(".noinit.session"))) volatile uint32_t session_word;
 
 static boot_t b;
 

@@ -18,8 +18,8 @@ static fw_app_t app;
 
 /* kept over a reset: the bootloader reads it (boot.h) */
 __attribute__((section(".noinit"))) volatile uint32_t boot_request;
-/* the session's seed over resets (main) */
-__attribute__((section(".noinit.session"))) static uint32_t session_word;
+/* the session's seed over resets (main); the bootloader reserves the same word (boot_g474.c) */
+__attribute__((section(".noinit.session"))) volatile uint32_t session_word;
 
 static void queue_frame(void *ctx, const hal_can_frame_t *f)
 {

@@ -209,9 +209,10 @@ int main(int argc, char **argv)
                                           BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL,
                                           BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, f_random};
     boot_flash_t fl = geometry;
-    file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0644), &fl};
+    /* private: the flash holds the bus key's slot */
+    file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0600), &fl};
     struct stat st;
-    if (ff.fd < 0 || fstat(ff.fd, &st) != 0) {
+    if (ff.fd < 0 || fchmod(ff.fd, 0600) != 0 || fstat(ff.fd, &st) != 0) {
         fprintf(stderr, "tandem_boot: cannot open the flash file '%s': %s\n", path, strerror(errno));
         return 2;
     }

@@ -187,6 +187,10 @@ int main(int argc, char **argv)
                 tandem_key_path(key_path, path, sizeof path) != 0 ? "no home for the bus key: give --key FILE" : err);
         return 2;
     }
+    int handed = -1; /* a key handed over as /proc/self/fd/N (tandem_boot's slot): closed once read */
+    if (key_path && sscanf(key_path, "/proc/self/fd/%d", &handed) == 1 && handed > 2) {
+        close(handed);
+    }
     host_t h = {.trace_fd = trace_fd};
     h.bus = tandem_bus_open(url, err, sizeof err);
     if (!h.bus) {

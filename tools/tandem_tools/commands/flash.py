@@ -34,6 +34,7 @@ from pathlib import Path
 from tandem_tools import bus as canbus
 from tandem_tools import cli, exits, paths
 from tandem_tools import controller as ctlbus
+from tandem_tools import key as buskey
 
 UDS = {n: ctlbus.DB.get_message_by_name(n).frame_id for n in ("UDS_REQUEST", "UDS_RESPONSE")}
 
@@ -248,6 +249,8 @@ def flash(a, data, lay):
         t0 = time.monotonic()
         s.programming_session()
         say("programming session: the bootloader answers")
+        if s.unlock(buskey.load(a.key, "flash")):  # where the board holds a bus key, only its holder
+            say("SecurityAccess: unlocked with the bus key")
         s.erase(lay["app_start"], len(data))
         say(f"erased {len(data)} bytes from 0x{lay['app_start']:08X} (and the descriptor)")
         block = s.download(lay["app_start"], len(data)) - 2

@@ -9,7 +9,10 @@ PARAM_WRITE, tandem.dbc): read them all as a parameter file, or write one.
 
 A write checks the whole file against params.csv first (names, ranges) and
 sends nothing if any row is wrong; it is refused while the controller follows
-a plan (approach, grasp, move, insert, release). Exit: 0 done, 1 the
+a plan (approach, grasp, move, insert, release). A file is written whole or
+not at all: the values it changes are read first, and if the controller
+refuses one (or stops answering), those written before it are written back,
+each read back, and the tool says so (or names what could not be restored). Exit: 0 done, 1 the
 controller refused a value (named), 2 bad input, 3 no answer, 4 refused up
 front: the controller follows a plan (nothing written).
 """
@@ -57,37 +60,61 @@ def cmd_write(a, sch, ctl):
         print(f"params: the controller is in {mode}: parameters are written while it holds or idles; nothing was "
               "written", file=sys.stderr)
         return exits.REFUSED
-    written = 0
+    # a file is written whole or not at all: what it changes is read first, and rolled back on a failure
+    PARAM_WRITE = ctlbus.opcode("PARAM_WRITE")
+    before = {}
+    for name, _ in rows:
+        v = ctl.read(sch[name][0])
+        if v is None:
+            print(f"params: no answer reading {name} before writing; nothing was written", file=sys.stderr)
+            return exits.BROKE
+        before[name] = v
+    written = []
+
+    def undo(why, rc):
+        """roll back what was written, each read back; say so in one line; rc"""
+        lost = []
+        for name in reversed(written):
+            m, e = ctlbus.decimal_parts(f"{before[name]:f}")
+            r = ctl.request(PARAM_WRITE, sch[name][0], m, e)
+            if r is None or r["status"] != 0 or ctl.read(sch[name][0]) != before[name]:
+                lost.append(name)
+        if not written:
+            print(f"params: {why}; nothing was written", file=sys.stderr)
+        elif not lost:
+            print(f"params: {why}; the {len(written)} value(s) written before it were rolled back: nothing changed",
+                  file=sys.stderr)
+        else:
+            print(f"params: {why}; {len(written) - len(lost)} of {len(written)} rolled back, not {', '.join(lost)}: "
+                  "the controller holds part of the file", file=sys.stderr)
+        return rc
+
     for name, text in rows:
         m, e = ctlbus.decimal_parts(text)
         want = Decimal(m).scaleb(e)
         if name == "ctl.host_node":  # who may command comes with the controller's start, never over the bus
-            now = ctl.read(sch[name][0])
-            if now is not None and now != want:
+            if before[name] != want:
                 print(f"params: {name} = {text} not written: it is set at the controller's start (its parameter "
                       f"file), not over the bus", file=sys.stderr)
             continue
-        r = ctl.request(ctlbus.opcode("PARAM_WRITE"), sch[name][0], m, e)
+        if before[name] == want:
+            continue  # already so: nothing to write or to roll back
+        r = ctl.request(PARAM_WRITE, sch[name][0], m, e)
         if r is None:
-            print(f"params: no answer writing {name} (is --host-node the controller's ctl.host_node? "
-                  f"sent as {ctl.host})", file=sys.stderr)
-            return exits.BROKE
+            return undo(f"no answer writing {name} (is --host-node the controller's ctl.host_node? sent as "
+                        f"{ctl.host})", exits.BROKE)
         if ctlbus.status_name(r["status"]) == "NOT_HOST":
-            print(f"params: the controller obeys another host node than {ctl.host}: give its ctl.host_node with "
-                  "--host-node", file=sys.stderr)
-            return exits.FAILED
+            return undo(f"the controller obeys another host node than {ctl.host}: give its ctl.host_node with "
+                        "--host-node", exits.FAILED)
         if ctl.why(r):
-            print(f"params: {ctl.why(r)}; nothing was written", file=sys.stderr)
-            return exits.FAILED
+            return undo(ctl.why(r), exits.FAILED)
         if ctlbus.status_name(r["status"]) != "OK":
-            print(f"params: the controller refused {name} = {text}: {ctlbus.status_name(r['status'])}",
-                  file=sys.stderr)
-            return exits.FAILED
+            return undo(f"the controller refused {name} = {text}: {ctlbus.status_name(r['status'])}", exits.FAILED)
+        written.append(name)
         if ctl.read(sch[name][0]) != want:
-            print(f"params: {name} reads back other than written", file=sys.stderr)
-            return exits.FAILED
-        written += 1
-    print(f"params: {written} parameters written and read back", file=sys.stderr)
+            return undo(f"{name} reads back other than written", exits.FAILED)
+    print(f"params: {len(written)} parameters written and read back"
+          + (f" ({len(rows) - len(written)} already so)" if len(rows) > len(written) else ""), file=sys.stderr)
     others_said(ctl)
     return exits.OK
 
