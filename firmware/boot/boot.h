@@ -20,6 +20,7 @@
 #include <stdint.h>
 
 #include "hal_can.h"
+#include "image_header.h"
 
 typedef struct {
     uint32_t base, size, sector;  /* the whole flash; the erase unit */
@@ -34,6 +35,8 @@ typedef struct {
     /* a random 32-bit number for a SecurityAccess seed (a hardware RNG on a board), or NULL: the
      * bootloader then cannot unlock, and a provisioned key cannot be replaced over the bus */
     uint32_t (*random)(void *ctx);
+    /* the board an image must name in its header to be committed (image_header.h: TANDEM_BOARD_...) */
+    uint32_t board;
 } boot_flash_t;
 
 /* The bus key (firmware/proto/tandem_mac.h) in its slot: 16 bytes, written only in the programming
@@ -68,10 +71,13 @@ typedef enum {
 
 /* Whether the image of size bytes at addr starts with a Cortex-M vector table for this board: at least the
  * 16 core vectors, the initial stack pointer inside RAM (word-aligned, up to its top), the reset vector a
- * Thumb address inside the image, every other core vector 0 or a Thumb address inside the image. The
- * bootloader commits (and starts) nothing else: on a board, an image that cannot start could then only be
- * replaced with a debugger. */
+ * Thumb address inside the image, every other core vector but the reserved 7-10 0 or a Thumb address
+ * inside the image; and entry 7 the address of its header (image_header.h), which names this board and
+ * addr as the address it was linked for. The bootloader commits (and starts) nothing else: on a board, an
+ * image that cannot start could then only be replaced with a debugger. */
 bool boot_image_fits(const boot_flash_t *fl, uint32_t addr, uint32_t size);
+/* the header at `at` of the image of size bytes at addr: inside it, "TNDM", this board, linked for addr */
+bool boot_image_header_ok(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t at);
 
 uint32_t boot_desc_addr(const boot_flash_t *fl);
 /* CRC-32 of IEEE 802.3 (as zlib's crc32: start with 0, chain the result) */

@@ -44,6 +44,15 @@ boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d)
     return boot_image_fits(fl, d->addr, d->size) ? BOOT_APP_VALID : BOOT_APP_NOT_FOR_BOARD;
 }
 
+/* n little-endian words, as the core reads them */
+static void words_le(const uint8_t *raw, uint32_t *w, int n)
+{
+    for (int k = 0; k < n; ++k) {
+        w[k] = (uint32_t)raw[4 * k] | (uint32_t)raw[4 * k + 1] << 8 | (uint32_t)raw[4 * k + 2] << 16 |
+               (uint32_t)raw[4 * k + 3] << 24;
+    }
+}
+
 bool boot_image_fits(const boot_flash_t *fl, uint32_t addr, uint32_t size)
 {
     uint8_t raw[64];
@@ -51,18 +60,32 @@ bool boot_image_fits(const boot_flash_t *fl, uint32_t addr, uint32_t size)
         return false;
     }
     uint32_t v[16];
-    for (int k = 0; k < 16; ++k) {
-        v[k] = (uint32_t)raw[4 * k] | (uint32_t)raw[4 * k + 1] << 8 | (uint32_t)raw[4 * k + 2] << 16 |
-               (uint32_t)raw[4 * k + 3] << 24;
-    }
+    words_le(raw, v, 16);
     const bool stack = v[0] > fl->ram_base && v[0] - fl->ram_base <= fl->ram_size && (v[0] & 3u) == 0;
-    /* a handler: a Thumb address (bit 0 set) inside the image */
+    /* a handler: a Thumb address (bit 0 set) inside the image; entries 7 to 10 are the core's reserved ones */
     const bool reset = (v[1] & 1u) && v[1] - 1u >= addr && v[1] - 1u - addr < size;
     bool others = true;
     for (int k = 2; k < 16; ++k) {
-        others = others && (v[k] == 0 || ((v[k] & 1u) && v[k] - 1u >= addr && v[k] - 1u - addr < size));
+        const bool reserved = k >= TANDEM_IMAGE_HEADER_VECTOR && k <= 10;
+        others = others && (reserved || v[k] == 0 || ((v[k] & 1u) && v[k] - 1u >= addr && v[k] - 1u - addr < size));
     }
-    return stack && reset && others;
+    return stack && reset && others && boot_image_header_ok(fl, addr, size, v[TANDEM_IMAGE_HEADER_VECTOR]);
+}
+
+bool boot_image_header_ok(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t at)
+{
+    /* inside the image, word-aligned, whole */
+    if ((at & 3u) || at < addr || at - addr > size || size - (at - addr) < sizeof(tandem_image_header_t)) {
+        return false;
+    }
+    uint8_t raw[sizeof(tandem_image_header_t)];
+    if (fl->read(fl->ctx, at, raw, sizeof raw) != 0) {
+        return false;
+    }
+    uint32_t h[4];
+    words_le(raw, h, 4);
+    /* for this board, linked where it lies, a layout this bootloader knows */
+    return h[0] == TANDEM_IMAGE_MAGIC && h[1] == fl->board && h[2] == addr && h[3] == TANDEM_IMAGE_VERSION;
 }
 
 const char *boot_app_state_text(boot_app_state_t s)

@@ -56,7 +56,9 @@ add_executable(tandem_fw_${TANDEM_BOARD}
   ${FW}/ports/cortexm/startup.c ${PORT_SRC})
 set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
 target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${FW}/proto ${TANDEM_GEN})
-target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF} ${BOARD_DEFS})
+string(TOUPPER ${TANDEM_BOARD} BOARD_UPPER)
+target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF} ${BOARD_DEFS}
+                           TANDEM_IMAGE_BOARD=TANDEM_BOARD_${BOARD_UPPER})
 if(TANDEM_BOARD STREQUAL "m0plus")
   # its 128 KiB are nearly full: the node's frame handling and the MAC for size, the core for speed
   set_source_files_properties(${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${FW}/proto/tandem_mac.c
@@ -97,6 +99,7 @@ if(TANDEM_BOARD STREQUAL "g474")
     ${FW}/ports/cortexm/g474_board.c ${FW}/ports/cortexm/g474_flash.c ${FW}/ports/cortexm/startup.c)
   set_target_properties(tandem_boot_g474 PROPERTIES SUFFIX ".elf")
   target_include_directories(tandem_boot_g474 PRIVATE ${FW}/boot ${FW}/hal ${FW}/proto ${FW}/ports/cortexm ${TANDEM_GEN})
+  target_compile_definitions(tandem_boot_g474 PRIVATE TANDEM_IMAGE_BOARD=TANDEM_BOARD_G474)
   target_compile_options(tandem_boot_g474 PRIVATE ${CPU} -Os -g -ffreestanding -ffunction-sections -fdata-sections
                          -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
   target_link_options(tandem_boot_g474 PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs

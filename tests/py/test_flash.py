@@ -227,6 +227,14 @@ def test_images_not_for_the_application_region_are_refused_before_the_bus(tmp_pa
     cases = {"missing": (None, "no image at"), "empty": (b"", "the application region holds 64 to 489472"),
              "linked_for_0x08000000": (linked_at_0, "does not start with a vector table for the application region"),
              "too_big": (image[:8] + b"\0" * SIZE, "the application region holds 64 to 489472")}
+    # the header the build writes (firmware/boot/image_header.h), found through vector 7: another board's, one
+    # linked elsewhere, none
+    at = struct.unpack_from("<I", image, 28)[0] - APP
+    assert image[at:at + 4] == b"TNDM" and image[at + 4:at + 8] == b"G474"
+    cases.update({"board_a386": (image[:at + 4] + b"A386" + image[at + 8:], "built for the board 'A386', not the G474"),
+                  "header_linked_at_0": (image[:at + 8] + struct.pack("<I", BASE) + image[at + 12:],
+                                         "says it is linked for 0x08000000"),
+                  "no_header": (image[:28] + b"\0" * 4 + image[32:], "has no Tandem image header")})
     for name, (data, why) in cases.items():
         f = tmp_path / f"{name}.bin"
         if data is not None:
@@ -271,7 +279,7 @@ def test_the_bootloader_itself_refuses_an_image_with_no_vector_table_for_the_boa
         s.erase(APP, len(img))
         block = s.download(APP, len(img)) - 2
         for k, at in enumerate(range(0, len(img), block), 1):
-            s.transfer(k, img[at:at + block], 1)
+            s.transfer(k, img[at:at + block])
         s.exit_transfer()
         with pytest.raises(Refused, match="0x31|out of range|OutOfRange"):
             s.check_crc(zlib.crc32(img))

@@ -309,3 +309,24 @@ def test_a_realtime_run_publishes_its_log_live_on_lcm_udpm_over_loopback(tmp_pat
     assert "controller mode HOLD" in shown and "mode=HOLD" in shown, shown
     rates = [float(m) for m in re.findall(r"TANDEM_TRUTH\s+\d+\s+([\d.]+) Hz", shown)]
     assert rates and 900 < max(rates) < 1100, shown
+
+
+def test_plot_draws_what_a_damaged_log_holds_and_a_fifo_is_refused_without_waiting(run, tmp_path):
+    # a data length of 2^31 - 1 in the first event (liblcm's own reader crashed on it), a TANDEM_PARAMS body
+    # that does not decode: plotted from what is readable, exit 2 with the damage named
+    from tandem_tools import lcmfile
+    bad_len = damaged(tmp_path, run, "bad_len", lambda b: b.__setitem__(slice(24, 28), (0x7FFFFFFF).to_bytes(4, "big")))
+    ev = next(e for e in lcmfile.read(run.log).events if e.channel == "TANDEM_PARAMS")
+    body = ev.offset + lcmfile.HEADER.size + len(ev.channel) + 8  # past the type's fingerprint
+    bad_params = damaged(tmp_path, run, "bad_params", lambda b: b.__setitem__(slice(body, body + 8), b"\xff" * 8))
+    for log, said in ((bad_len, "is damaged at byte 0"), (bad_params, "")):
+        p = log_tool("plot", log, "--out", tmp_path / "p")
+        assert p.returncode in (0, 2) and "Traceback" not in p.stderr and said in p.stderr, p.stderr
+        assert (tmp_path / "p" / f"{log.stem}.png").stat().st_size > 10_000
+    assert log_tool("plot", bad_len, "--out", tmp_path / "p").returncode == 2
+    fifo = tmp_path / "pipe.lcm"
+    import os
+    os.mkfifo(fifo)
+    for verb in (["show", fifo, "TANDEM_CTL"], ["csv", fifo, "TANDEM_CTL"], ["plot", fifo], ["mcap", fifo]):
+        p = log_tool(*verb, timeout=30)
+        assert p.returncode == 2 and "not a regular file" in p.stderr, (verb, p.stderr)

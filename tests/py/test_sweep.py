@@ -110,6 +110,20 @@ def test_the_table_can_be_parquet_and_holds_the_same_rows(tmp_path):
     ('scenarios = "all"\n[params]\n"plant.k1" = { range = [300, 5000] }\n', "draws"),
     ('scenarios = "all"\nnumeric = ["double"]\n', "double"),
     ("this is = = not toml\n", "spec"),
+    # the review's tracebacks: malformed ranges and values, seeds, poles, squeeze; values outside params.csv
+    ('draws = 2\n[params]\n"plant.k1" = { range = [1] }\n', "two numbers"),
+    ('draws = 2\n[params]\n"plant.k1" = { range = ["a", "b"] }\n', "two numbers"),
+    ('[params]\n"plant.k1" = { values = 5 }\n', "list of numbers"),
+    ('draws = 2\n[params]\n"plant.k1" = { range = [300, 5000], lg = true }\n', "not lg"),
+    ('[params]\n"plant.k1" = -5\n', "range [100, 20000]"),
+    ('draws = 2\n[params]\n"plant.k1" = { range = [300, 1e9] }\n', "range [100, 20000]"),
+    ('draw_seed = "x"\n', "draw_seed"),
+    ('draw_seed = 1.5\n', "draw_seed"),
+    ('seeds = 1000000000\n', "seeds"),
+    ('draws = true\n', "draws"),
+    ('squeeze = [0.5, "a"]\n', "squeeze"),
+    ('draws = 1\n[poles]\npayload = { omega = [0, 50], zeta = [0.5, 1] }\n', "omega"),
+    ('scenarios = "all"\nseeds = 1000\ndraws = 1000\n', "at most 100000"),
 ])
 def test_a_bad_spec_exits_2_naming_what_is_wrong_and_runs_nothing(tmp_path, text, key):
     spec = tmp_path / "bad.toml"
@@ -119,6 +133,39 @@ def test_a_bad_spec_exits_2_naming_what_is_wrong_and_runs_nothing(tmp_path, text
     assert r.returncode == 2, r.stdout + r.stderr
     assert key in r.stderr
     assert not (tmp_path / "t.csv").exists()
+
+
+def test_a_scheduler_that_is_not_one_or_a_folder_for_a_spec_is_one_line_and_runs_nothing(tmp_path):
+    import socket
+    import threading
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+
+    def http_400():  # any TCP service that is not Dask: it answers the handshake with an HTTP error
+        for _ in range(4):
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                return
+            c.recv(100)
+            c.sendall(b"HTTP/1.1 400 Bad Request\r\n\r\n")
+            c.close()
+    threading.Thread(target=http_400, daemon=True).start()
+    spec = tmp_path / "ok.toml"
+    spec.write_text('scenarios = ["grasp"]\n')
+    cases = [([str(spec), "--scheduler", "garbage"], "tcp://HOST:PORT"),
+             ([str(spec), "--scheduler", f"tcp://127.0.0.1:{srv.getsockname()[1]}"], "did not answer as a Dask"),
+             ([str(tmp_path)], "is a folder"),
+             ([str(spec), "--plot", "/proc/nonesuch"], "cannot write plots")]
+    try:
+        for args, why in cases:
+            r = subprocess.run([*CLI, *args, "--out", str(tmp_path / "t.csv")], capture_output=True, text=True,
+                               timeout=120)
+            assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+            assert not (tmp_path / "t.csv").exists()
+    finally:
+        srv.close()
 
 
 def test_help_tells_what_a_sweep_is_and_how_to_point_it_at_a_scheduler():

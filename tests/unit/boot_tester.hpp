@@ -48,7 +48,8 @@ struct Tester {
     Nor nor;
     boot_flash_t fl{BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
                     BOOT_G474_BASE + BOOT_G474_SIZE, nor_erase, nor_program, nor_read, &nor,
-                    BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, next_seed};
+                    BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, next_seed,
+                    TANDEM_BOARD_G474};
     boot_t b{};
     // the seeds SecurityAccess hands out: a counter (a board's RNG; here the test knows what comes)
     static uint32_t next_seed(void *) { return ++seeds; }
@@ -133,10 +134,13 @@ std::vector<uint8_t> image(size_t n)
 {
     std::vector<uint8_t> v(n);
     for (size_t i = 0; i < n; ++i) v[i] = (uint8_t)(i * 7 + (i >> 8));
-    const uint32_t vec[16] = {BOOT_G474_RAM_BASE + BOOT_G474_RAM_SIZE, BOOT_G474_APP_START + 0x101u,
-                              BOOT_G474_APP_START + 0x121u};
-    for (int k = 0; k < 16 && 4 * k + 3 < (int)n; ++k) {
-        for (int b = 0; b < 4; ++b) v[4 * k + b] = (uint8_t)(vec[k] >> (8 * b));
+    // a vector table (stack, reset, NMI; entry 7 the header's address) and the header after it, as
+    // firmware/boot/image_header.h lays them out: "TNDM", "G474", the link address, version 1
+    const uint32_t words[20] = {BOOT_G474_RAM_BASE + BOOT_G474_RAM_SIZE, BOOT_G474_APP_START + 0x101u,
+                                BOOT_G474_APP_START + 0x121u, 0, 0, 0, 0, BOOT_G474_APP_START + 0x40u, 0, 0, 0, 0,
+                                0, 0, 0, 0, 0x4D444E54u, 0x34373447u, BOOT_G474_APP_START, 1};
+    for (int k = 0; k < 20 && 4 * k + 3 < (int)n; ++k) {
+        for (int b = 0; b < 4; ++b) v[4 * k + b] = (uint8_t)(words[k] >> (8 * b));
     }
     return v;
 }

@@ -67,6 +67,35 @@ TEST(Boot, AnImageWithoutAVectorTableForThisBoardIsRefusedThoughItsCrcMatches)
     EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_VALID);
 }
 
+TEST(Boot, AnImageWhoseHeaderNamesAnotherBoardOrAddressIsRefusedThoughItsCrcMatches)
+{
+    // the header (firmware/boot/image_header.h) at offset 0x40, pointed at by vector 7: each image below has a
+    // good vector table and arrives whole, but is for another board, linked elsewhere, or has no header
+    const auto good = image(4096);
+    auto set = [](std::vector<uint8_t> v, int word, uint32_t x) {
+        for (int b = 0; b < 4; ++b) v[4 * word + b] = (uint8_t)(x >> (8 * b));
+        return v;
+    };
+    const std::vector<std::vector<uint8_t>> bad = {
+        set(good, 17, 0x36383341u),                         // "A386": the emulated board's image
+        set(good, 17, 0x2B50304Du),                         // "M0P+"
+        set(good, 18, BOOT_G474_BASE),                      // linked for 0x08000000 (no bootloader)
+        set(good, 16, 0x4D444E55u),                         // no "TNDM"
+        set(good, 19, 2),                                   // a header version this bootloader does not know
+        set(good, 7, 0),                                    // no header
+        set(good, 7, BOOT_G474_APP_START + 0x42u),          // not word-aligned
+        set(good, 7, BOOT_G474_APP_START + 4096u - 8u),     // running past the image's end
+        set(good, 7, BOOT_G474_BASE + 0x40u),               // outside the image
+    };
+    for (const auto &img : bad) {
+        Tester t;
+        flash(t, img);
+        EXPECT_EQ(t.check(crc_of(img)), (std::vector<uint8_t>{0x7F, 0x31, 0x31}));
+        boot_desc_t d;
+        EXPECT_EQ(boot_app_check(&t.fl, &d), BOOT_APP_NO_DESCRIPTOR);
+    }
+}
+
 TEST(Boot, EraseClearsTheDescriptorBeforeAnySectorOfTheImage)
 {
     Tester t;
@@ -140,8 +169,8 @@ TEST(Boot, ASecondImageIsTakenOnlyOverItsWholeRangeErasedAgain)
     const auto a = image(4096);
     flash(t, a);
     ASSERT_EQ(t.check(crc_of(a))[4], 0x00);
-    std::vector<uint8_t> b = a;  // another image for the board: the same vector table, another body
-    std::reverse(b.begin() + 64, b.end());
+    std::vector<uint8_t> b = a;  // another image for the board: the same vector table and header, another body
+    std::reverse(b.begin() + 80, b.end());
     EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));  // no erase
     ASSERT_EQ(t.erase(BOOT_G474_APP_START, 2048)[0], 0x71);  // half of it
     EXPECT_EQ(t.download(BOOT_G474_APP_START, 4096), (std::vector<uint8_t>{0x7F, 0x34, 0x70}));

@@ -45,6 +45,8 @@ def read(path):
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"'{path}' is a folder, not an LCM log")
+    if p.exists() and not p.is_file():
+        raise ValueError(f"'{path}' is not a regular file (a FIFO, a device): an LCM log is read from a file")
     blob = p.read_bytes()
     log = LogFile(str(path), len(blob))
     at = 0

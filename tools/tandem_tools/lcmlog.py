@@ -38,14 +38,26 @@ def decoders():
     return {ch: getattr(pkg, t) for ch, t in CHANNELS.items()}
 
 
-def read(path):
-    """{channel: list of decoded messages} and {channel: [timestamps]}."""
-    import lcm
+def read(path, damage=None):
+    """{channel: list of decoded messages} and {channel: [timestamps]}, from the log read without trusting
+    it (lcmfile.read: damaged events skipped, never a crash). Where damage is a list, what was skipped goes
+    into it as "offset N: what" (an event whose data does not decode as its channel's type too)"""
+    import struct
+
+    from tandem_tools import lcmfile
     dec = decoders()
+    log = lcmfile.read(path)
     msgs, stamps = {}, {}
-    for ev in lcm.EventLog(str(path), "r"):
+    if damage is not None:
+        damage.extend(f"offset {d.offset}: {d.what}" for d in log.damage)
+    for ev in log.events:
         t = dec.get(ev.channel)
-        m = t.decode(ev.data) if t else ev.data
+        try:
+            m = t.decode(ev.data) if t else ev.data
+        except (ValueError, struct.error, IndexError, UnicodeDecodeError, OverflowError, MemoryError) as e:
+            if damage is not None:
+                damage.append(f"offset {ev.offset}: a {ev.channel} event that does not decode ({e})")
+            continue
         msgs.setdefault(ev.channel, []).append(m)
         stamps.setdefault(ev.channel, []).append(ev.timestamp)
     return msgs, stamps

@@ -40,7 +40,7 @@ def shares(p):
 
 def plot(log_path, out_png, title=None):
     db = canlog.dbc()
-    msgs, _ = lcmlog.read(log_path)
+    msgs, _ = lcmlog.read(log_path)  # damaged events left out (the caller says where: log.py's read_rows)
     if "TANDEM_TRUTH" not in msgs and "TANDEM_BUS" in msgs:
         return plot_bus(msgs, out_png, title or str(log_path), modes(msgs.get("TANDEM_CAN", []), db))
     if "TANDEM_TRUTH" not in msgs:

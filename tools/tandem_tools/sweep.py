@@ -52,6 +52,21 @@ class SpecError(Exception):
     pass
 
 
+MAX_RUNS = 100_000  # runs in one sweep (scenarios x builds x seeds x draws): a day of runs on a workstation
+
+
+def whole(x):
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def pair(x):
+    return isinstance(x, list) and len(x) == 2 and all(number(v) for v in x)
+
+
 def schema():
     """{name: (unit, default, min, max)} from params.csv."""
     rows = {}
@@ -63,10 +78,14 @@ def schema():
 
 
 def load_spec(path):
+    if Path(path).is_dir():
+        raise SpecError(f"'{path}' is a folder, not a spec file")
     try:
         spec = tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
         raise SpecError(f"no spec file '{path}'")
+    except OSError as e:
+        raise SpecError(f"cannot read the spec '{path}': {e.strerror}")
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise SpecError(f"{path}: not a TOML file: {e}")
     return check_spec(spec, str(path))
@@ -92,40 +111,76 @@ def check_spec(spec, where="spec"):
         if x not in ("float", "fixed"):
             raise SpecError(f"{where}: numeric: '{x}' is not a build (float, fixed)")
     seeds = spec.get("seeds", [1])
-    if isinstance(seeds, int) and not isinstance(seeds, bool):
+    if whole(seeds):
+        if not 1 <= seeds <= MAX_RUNS:
+            raise SpecError(f"{where}: seeds = {seeds}: a count from 1 to {MAX_RUNS}")
         seeds = list(range(1, seeds + 1))
-    if not isinstance(seeds, list) or not seeds or any(not isinstance(s, int) or s < 0 for s in seeds):
-        raise SpecError(f"{where}: seeds must be a count or a list of whole numbers")
+    if not isinstance(seeds, list) or not seeds or len(seeds) > MAX_RUNS or any(not whole(x) or x < 0 for x in seeds):
+        raise SpecError(f"{where}: seeds must be a count or a list of whole numbers >= 0 (at most {MAX_RUNS})")
     draws = spec.get("draws", 0)
-    if not isinstance(draws, int) or draws < 0:
-        raise SpecError(f"{where}: draws must be a whole number >= 0")
+    if not whole(draws) or not 0 <= draws <= MAX_RUNS:
+        raise SpecError(f"{where}: draws must be a whole number from 0 to {MAX_RUNS}")
+    draw_seed = spec.get("draw_seed", 1)
+    if not whole(draw_seed) or draw_seed < 0:
+        raise SpecError(f"{where}: draw_seed must be a whole number >= 0, not {draw_seed!r}")
     sch = schema()
     params = spec.get("params", {})
+    if not isinstance(params, dict):
+        raise SpecError(f"{where}: [params] is a table of parameter names")
     for name, v in params.items():
         if name not in sch:
             raise SpecError(f"{where}: [params] '{name}' is not a parameter of params.csv")
+        _, _, lo_ok, hi_ok = sch[name]
+
+        def in_range(x, what):
+            if not number(x) or not lo_ok <= x <= hi_ok:
+                raise SpecError(f"{where}: [params] '{name}': {what} {x!r} is not a number in params.csv's range "
+                                f"[{lo_ok:g}, {hi_ok:g}]")
         if isinstance(v, dict):
+            extra = set(v) - {"range", "log", "values"}
+            if extra or ("range" in v) == ("values" in v):
+                raise SpecError(f"{where}: [params] '{name}' wants range = [lo, hi] (and log = true|false) or "
+                                f"values = [...], one of them" + (f"; not {', '.join(sorted(extra))}" if extra else ""))
             if "range" in v:
+                if not pair(v["range"]):
+                    raise SpecError(f"{where}: [params] '{name}': range wants two numbers [lo, hi], not {v['range']!r}")
                 lo, hi = v["range"]
+                in_range(lo, "range's low end")
+                in_range(hi, "range's high end")
                 if not lo <= hi:
                     raise SpecError(f"{where}: [params] '{name}': range [{lo}, {hi}] is empty")
+                if not isinstance(v.get("log", False), bool):
+                    raise SpecError(f"{where}: [params] '{name}': log is true or false")
                 if v.get("log") and lo <= 0:
                     raise SpecError(f"{where}: [params] '{name}': a log range needs lo > 0")
-            elif "values" not in v or not v["values"]:
-                raise SpecError(f"{where}: [params] '{name}' wants range = [lo, hi] or values = [...]")
-        elif v != "schema" and not isinstance(v, (int, float)):
-            raise SpecError(f"{where}: [params] '{name}' wants a number, 'schema', a range or values")
+            else:
+                if not isinstance(v["values"], list) or not v["values"]:
+                    raise SpecError(f"{where}: [params] '{name}': values wants a list of numbers")
+                for x in v["values"]:
+                    in_range(x, "the value")
+        elif v != "schema":
+            in_range(v, "the value")
     poles = spec.get("poles", {})
+    if not isinstance(poles, dict):
+        raise SpecError(f"{where}: [poles] takes payload and arms, each {{ omega = [lo, hi], zeta = [lo, hi] }}")
     for k, v in poles.items():
         if k not in ("payload", "arms") or not isinstance(v, dict) or set(v) != {"omega", "zeta"}:
             raise SpecError(f"{where}: [poles] takes payload and arms, each {{ omega = [lo, hi], zeta = [lo, hi] }}")
+        for what, top in (("omega", 1e4), ("zeta", 10.0)):
+            r = v[what]
+            if not pair(r) or not 0 < r[0] <= r[1] <= top:
+                raise SpecError(f"{where}: [poles] {k}: {what} wants [lo, hi] with 0 < lo <= hi <= {top:g}, not {r!r}")
     if draws == 0 and any(isinstance(v, dict) and "range" in v or v == "schema" for v in params.values()):
         raise SpecError(f"{where}: ranges are drawn: set draws > 0")
     squeeze = spec.get("squeeze")
-    if squeeze is not None and (not isinstance(squeeze, list) or len(squeeze) != 2 or not 0 <= squeeze[0] <= squeeze[1]):
+    if squeeze is not None and (not pair(squeeze) or not 0 <= squeeze[0] <= squeeze[1]):
         raise SpecError(f"{where}: squeeze wants [lo, hi] with 0 <= lo <= hi (0: what friction needs, 1: what the "
                         "springs allow)")
-    return dict(scenarios=scn, numeric=num, seeds=seeds, draws=draws, draw_seed=spec.get("draw_seed", 1),
+    n_runs = len(scn) * len(num) * len(seeds) * max(1, draws)
+    if n_runs > MAX_RUNS:
+        raise SpecError(f"{where}: {n_runs} runs ({len(scn)} scenarios x {len(num)} builds x {len(seeds)} seeds x "
+                        f"{max(1, draws)} draws); a sweep takes at most {MAX_RUNS}")
+    return dict(scenarios=scn, numeric=num, seeds=seeds, draws=draws, draw_seed=draw_seed,
                 params=params, poles=poles, squeeze=squeeze)
 
 
@@ -248,7 +303,14 @@ def client_for(scheduler, workers):
     from dask.distributed import Client, LocalCluster
     logging.getLogger("distributed").setLevel(logging.CRITICAL)  # its shutdown chatter is not ours
     if scheduler:
-        return Client(scheduler, timeout=30), None
+        import re
+        if not re.fullmatch(r"(tcp|tls|inproc|ucx|ws|wss)://[^\s/]+(:\d+)?", scheduler):
+            raise SpecError(f"--scheduler wants a Dask scheduler's address, tcp://HOST:PORT, not '{scheduler}'")
+        try:
+            return Client(scheduler, timeout=30), None
+        except Exception as e:  # whatever answers there is not a scheduler (an HTTP server's reply ends in numpy)
+            raise SpecError(f"the scheduler {scheduler} did not answer as a Dask scheduler does ({type(e).__name__}: "
+                            f"{str(e).splitlines()[0] if str(e) else 'no reason given'})")
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=50)
     return Client(cluster), cluster

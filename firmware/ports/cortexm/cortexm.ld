@@ -1,5 +1,5 @@
 /* The sections of a Cortex-M image (the board's .ld gives MEMORY). The
- * vector table first; .data loaded in flash, copied to RAM by the reset
+ * vector table first, the image's header after it; .data loaded in flash, copied to RAM by the reset
  * handler; .bss zeroed; .noinit first in RAM and left as a reset found it
  * (the word the application leaves its bootloader, at the same address in
  * both images); the stack from the top of RAM down. */
@@ -9,6 +9,7 @@ SECTIONS
 {
     .text : {
         KEEP(*(.vectors))
+        KEEP(*(.image_header))  /* right after the vector table: firmware/boot/image_header.h */
         *(.text*)
         *(.rodata*)
         . = ALIGN(4);

@@ -109,4 +109,4 @@ const boot_flash_t g474_flash = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTO
                                  BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE,
                                  /* no seed source yet (the RNG needs its 48 MHz clock set up): a provisioned key is
                                   * not replaced over the bus on this board (docs/bootloader.md) */
-                                 BOOT_G474_KEY_ADDR, 0};
+                                 BOOT_G474_KEY_ADDR, 0, TANDEM_BOARD_G474};

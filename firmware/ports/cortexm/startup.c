@@ -3,6 +3,12 @@
  * exceptions and SysTick have handlers; every other vector traps. */
 #include <stdint.h>
 
+#include "image_header.h"
+
+#ifndef TANDEM_IMAGE_BOARD
+#error "TANDEM_IMAGE_BOARD: the board this image is for (image_header.h), from the build"
+#endif
+
 extern uint32_t _stack_top, _data_load, _data_start, _data_end, _bss_start, _bss_end;
 int main(void);
 
@@ -45,8 +51,12 @@ void Reset_Handler(void)
     }
 }
 
+/* what the image says of itself (image_header.h): right after the vector table, which points at it */
+__attribute__((section(".image_header"), used)) static const tandem_image_header_t header = {
+    TANDEM_IMAGE_MAGIC, TANDEM_IMAGE_BOARD, (uint32_t)(uintptr_t)vectors, TANDEM_IMAGE_VERSION};
+
 /* the core's exceptions (0-15), then the device's interrupts: those a driver
- * uses have handlers, the others trap */
+ * uses have handlers, the others trap; entry 7 (reserved by the core) points at the image's header */
 __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void) = {
     (void (*)(void))(uintptr_t)&_stack_top,
     Reset_Handler,
@@ -55,7 +65,7 @@ __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])
     Default_Handler, /* MemManage */
     Default_Handler, /* BusFault */
     Default_Handler, /* UsageFault */
-    0, 0, 0, 0,
+    (void (*)(void))(uintptr_t)&header, 0, 0, 0,
     Default_Handler, /* SVCall */
     Default_Handler, /* DebugMon */
     0,

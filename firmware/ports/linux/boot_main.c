@@ -121,9 +121,28 @@ static int f_erase(void *ctx, uint32_t addr)
 
 static tandem_bus_t *g_bus;
 static int g_bus_dead;
+
+/* --loss N: each frame, either way, lost with probability N/1000; a fixed generator (xorshift32), so a
+ * tester that sends the same frames loses the same ones every run */
+static long g_loss_pm;
+static bool lost_on_the_bus(void)
+{
+    static uint32_t x = 0x9E3779B9u;
+    if (g_loss_pm <= 0) {
+        return false;
+    }
+    x ^= x << 13;
+    x ^= x >> 17;
+    x ^= x << 5;
+    return x % 1000u < (uint32_t)g_loss_pm;
+}
+
 static void on_send(void *ctx, const hal_can_frame_t *f)
 {
     (void)ctx;
+    if (lost_on_the_bus()) {
+        return;
+    }
     if (tandem_bus_send(g_bus, f) != 0) {
         g_bus_dead = 1;
     }
@@ -132,7 +151,7 @@ static void on_send(void *ctx, const hal_can_frame_t *f)
 static void usage(FILE *o)
 {
     fprintf(o, "usage: tandem_boot --flash FILE --bus URL [--stay] [--die-after-frames N] [--lose-frame N]\n"
-               "                   [--app PROGRAM ARGS...]\n"
+               "                   [--loss N] [--app PROGRAM ARGS...]\n"
                "  The Tandem bootloader (UDS over ISO-TP, docs/bootloader.md) on a file-backed NOR flash\n"
                "  (the STM32G474's 512 KiB in 2 KiB sectors; created erased if missing).\n"
                "  --bus URL              socketcan:IF | hub:HOST:PORT\n"
@@ -140,6 +159,8 @@ static void usage(FILE *o)
                "                         (how the application hands over on a UDS 10 02)\n"
                "  --die-after-frames N   exit at once after the N-th request frame (a power cut; for tests)\n"
                "  --lose-frame N         never take the N-th request frame (lost on the bus; for tests)\n"
+               "  --loss N               lose N in 1000 frames, requests and answers (a noisy bus; the same\n"
+               "                         frames every run; for tests)\n"
                "  --app PROGRAM ARGS...  what runs when the image checks (the rest of the line)\n"
                "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus cannot be opened or goes.\n");
 }
@@ -178,6 +199,15 @@ int main(int argc, char **argv)
                 return 2;
             }
             ++i;
+        } else if (!strcmp(argv[i], "--loss") && i + 1 < argc) {
+            if (!count_arg(argv[i], argv[i + 1], 0, &g_loss_pm)) {
+                return 2;
+            }
+            if (g_loss_pm > 1000) {
+                fprintf(stderr, "tandem_boot: --loss is frames lost in 1000, from 0 to 1000, got %ld\n", g_loss_pm);
+                return 2;
+            }
+            ++i;
         } else if (!strcmp(argv[i], "--app")) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "tandem_boot: --app needs the program to run (and its arguments)\n");
@@ -207,7 +237,8 @@ int main(int argc, char **argv)
     }
     static const boot_flash_t geometry = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
                                           BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL,
-                                          BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, f_random};
+                                          BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, f_random,
+                                          TANDEM_BOARD_G474};
     boot_flash_t fl = geometry;
     /* private: the flash holds the bus key's slot */
     file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0600), &fl};
@@ -279,7 +310,7 @@ int main(int argc, char **argv)
                 return 1;
             }
             if (r == 1 && f.id == TANDEM_PROTO_UDS_REQUEST_FRAME_ID) {
-                if (++frames != lose) { /* the lost one never arrives */
+                if (++frames != lose && !lost_on_the_bus()) { /* a lost one never arrives */
                     boot_on_frame(&b, &f);
                 }
                 if (frames == die_after) {

@@ -25,6 +25,8 @@ input; 3 nothing answers; 4 refused: the controller is busy (nothing written).
 (the CRC of the true image), stop-after-blocks:N stops as if the link died.
 """
 import re
+import signal
+import struct
 import subprocess
 import sys
 import time
@@ -67,7 +69,7 @@ def to_binary(path, fmt=None):
     r = subprocess.run(["arm-none-eabi-objcopy", *(["-I", fmt] if fmt else []), "-O", "binary", str(path), str(out)],
                        capture_output=True, text=True)
     data = out.read_bytes() if r.returncode == 0 else None
-    out.unlink()
+    out.unlink(missing_ok=True)  # objcopy removes its output when it fails
     if data is None:
         raise SystemExit(f"flash: cannot convert '{path}' to a binary: {r.stderr.strip()}")
     return data
@@ -107,12 +109,42 @@ def load_image(path, lay):
     # the core's vector table: the stack in the G474's RAM, and every handler given a Thumb address inside the
     # image as linked for the region (an image linked elsewhere points outside it)
     vec = [int.from_bytes(data[4 * k:4 * k + 4], "little") for k in range(16)]
-    inside = [v == 0 or (v & 1 and lay["app_start"] <= v - 1 < lay["app_start"] + len(data)) for v in vec[1:]]
+    inside = [v == 0 or 7 <= k <= 10 or (v & 1 and lay["app_start"] <= v - 1 < lay["app_start"] + len(data))
+              for k, v in enumerate(vec[1:], start=1)]  # 7-10: the core's reserved entries
     if not (0x20000000 < vec[0] <= 0x20020000 and vec[1] and all(inside)):
         bad = next((k + 1 for k, ok in enumerate(inside) if not ok), 1)
         raise SystemExit(f"flash: '{path}' does not start with a vector table for {where} (stack 0x{vec[0]:08X}, "
                          f"vector {bad} 0x{vec[bad]:08X}): is it linked for the board (./tandem build --target g474)?")
+    check_header(data, vec, path, lay)
     return data
+
+
+def header_defs():
+    """the image header's constants, from the one header the firmware takes them from"""
+    text = (paths.ROOT / "firmware" / "boot" / "image_header.h").read_text()
+    return {k: int(v, 0) for k, v in re.findall(r"^#define TANDEM_(\w+) (0x[0-9A-Fa-f]+|\d+)u?\b", text, re.M)}
+
+
+def check_header(data, vec, path, lay):
+    """the header the build writes after the vector table (firmware/boot/image_header.h): for the G474,
+    linked for the application region. The bootloader checks the same; said here before anything is sent"""
+    h = header_defs()
+    at = vec[h["IMAGE_HEADER_VECTOR"]] - lay["app_start"]
+    words = struct.unpack_from("<4I", data, at) if at % 4 == 0 and 0 <= at <= len(data) - 16 else None
+    if not words or words[0] != h["IMAGE_MAGIC"]:
+        raise SystemExit(f"flash: '{path}' has no Tandem image header (vector {h['IMAGE_HEADER_VECTOR']} "
+                         f"0x{vec[h['IMAGE_HEADER_VECTOR']]:08X}): the bootloader would refuse it; an image from "
+                         "./tandem build --target g474 has one")
+    _, board, link, version = words
+    if board != h["BOARD_G474"]:
+        name = board.to_bytes(4, "little").decode("ascii", "replace")
+        raise SystemExit(f"flash: '{path}' is built for the board '{name}', not the G474 ('G474')")
+    if link != lay["app_start"]:
+        raise SystemExit(f"flash: '{path}' says it is linked for 0x{link:08X}, not for the application region at "
+                         f"0x{lay['app_start']:08X}")
+    if version != h["IMAGE_VERSION"]:
+        raise SystemExit(f"flash: '{path}' has an image header of version {version}; this bootloader knows "
+                         f"{h['IMAGE_VERSION']}")
 
 
 class Counted:
@@ -136,6 +168,16 @@ class Counted:
 
 
 LAST = {"said": ""}
+T0 = [0.0]  # when the flash began: --deadline counts from it
+BLOCK = (512, 56, 8)  # bytes: the first block, the least; doubled after this many went through at once
+
+
+class Deadline(Exception):
+    """--deadline passed, wherever the flash was (raised by the timer's signal)"""
+
+
+def on_deadline(signum, frame):
+    raise Deadline()
 
 
 def say(msg):
@@ -223,7 +265,8 @@ def flash(a, data, lay):
     # on SocketCAN the kernel's ISO-TP where it has one; else ISO-TP in Python on python-can, counting frames
     kernel = a.bus.split(":", 1)[1] if a.bus.startswith("socketcan:") and kernel_isotp() else None
     bus = None if kernel else Counted(canbus.open_bus(a.bus))
-    s = Session(bus and bus.bus, UDS["UDS_REQUEST"], UDS["UDS_RESPONSE"], a.timeout, kernel_iface=kernel)
+    s = Session(bus and bus.bus, UDS["UDS_REQUEST"], UDS["UDS_RESPONSE"], a.timeout, kernel_iface=kernel,
+                retries=a.retries, deadline_s=max(1.0, a.deadline - (time.monotonic() - T0[0])))
     res["transport"] = s.transport
     data_sent = data
     if a.inject.startswith("flip-bit:"):
@@ -253,17 +296,32 @@ def flash(a, data, lay):
             say("SecurityAccess: unlocked with the bus key")
         s.erase(lay["app_start"], len(data))
         say(f"erased {len(data)} bytes from 0x{lay['app_start']:08X} (and the descriptor)")
-        block = s.download(lay["app_start"], len(data)) - 2
-        done, last = 0, -1
-        for seq, at in enumerate(range(0, len(data), block), start=1):
+        most = (s.download(lay["app_start"], len(data)) - 2) // 8 * 8  # the flash takes double words
+        block, at, seq, last, clean = min(most, BLOCK[0]), 0, 1, -1, 0
+        while at < len(data):
             if stop_after is not None and seq > stop_after:
                 say(f"stopped after {stop_after} blocks (--inject): the target stays in its bootloader")
                 return exits.FAILED, res
-            res["retries"] += s.transfer(seq, bytes(data_sent[at:at + block]), a.retries)
-            done = min(len(data), at + block)
-            last = progress(done, len(data), t0, last)
+            chunk = bytes(data_sent[at:at + block])
+            resent = s.transfer(seq, chunk)  # sent again as it was: the bootloader may hold it already
+            res["retries"] += resent
+            at, seq = at + len(chunk), seq + 1
+            last = progress(at, len(data), t0, last)
+            # the next block: half as long for each time this one was sent again, twice as long after eight
+            # that went through at once (where one frame in 1/p is lost, a block of f frames goes through with
+            # (1 - p)^f: long blocks on a clean bus, short ones on a noisy bus)
+            clean = 0 if resent else clean + 1
+            if resent:
+                block = max(BLOCK[1], (block >> resent) // 8 * 8)
+            elif clean % BLOCK[2] == 0:
+                block = min(most, 2 * block)
+            res["smallest_block"] = min(res.get("smallest_block", block), block)
         s.exit_transfer()
-        if not s.check_crc(zlib.crc32(data)):
+        checked = s.check_crc(zlib.crc32(data))
+        if checked is None:
+            say("the CRC check's answer was lost and, asked again, the bootloader has nothing left to check: "
+                "the first check committed the image (the reset shows it)")
+        elif not checked:
             say("the image read back from flash does not match its CRC: not bootable; the target stays in its "
                 "bootloader, flash again")
             return exits.FAILED, res
@@ -275,8 +333,10 @@ def flash(a, data, lay):
                        dlc_sent={n: bus.sent.count(n) for n in sorted(set(bus.sent))},
                        dlc_received={n: bus.received.count(n) for n in sorted(set(bus.received))})
         frames = (f", {len(bus.sent)} frames out and {len(bus.received)} in" if not kernel else "")
+        res["requests_resent"] = s.resent
         say(f"verified: the bootloader read back CRC-32 {res['crc32']}; {len(data) / t_dl / 1024:.1f} KiB/s over "
-            f"{s.transport}{frames}, {res['retries']} blocks sent again")
+            f"{s.transport}{frames}, {res['retries']} blocks sent again" +
+            (f" ({s.resent} requests in all)" if s.resent > res["retries"] else ""))
         s.reset()
         t1, who = time.monotonic(), None
         while time.monotonic() - t1 < 5.0 and not (who or "").startswith("application"):
@@ -289,6 +349,12 @@ def flash(a, data, lay):
         return (exits.REFUSED if "session" in str(e) else exits.FAILED), res
     except Lost as e:
         say(f"{e}: the target is in its bootloader or gone; flash again")
+        return exits.FAILED, res
+    except (Deadline, KeyboardInterrupt):
+        raise
+    except Exception as e:  # the transport's own failures (udsoncan, can-isotp, the bus): one line, not a trace
+        say(f"stopped by the transport ({type(e).__name__}: {e}); the target is in its bootloader or gone; "
+            "flash again")
         return exits.FAILED, res
     finally:
         s.close()
@@ -320,15 +386,30 @@ def run(a):
         raise SystemExit(f"flash: --retries must be 0 or more, got {a.retries}")
     if a.inject and not re.fullmatch(r"(flip-bit|stop-after-blocks):\d+", a.inject):
         raise SystemExit(f"flash: --inject is flip-bit:N or stop-after-blocks:N, not '{a.inject}'")
+    if not 0 < a.deadline < 86400:
+        raise SystemExit(f"flash: --deadline must be a positive number of seconds (under a day), got {a.deadline:g}")
     cli.writable(a.json, "--json")
     lay = layout()
     data = load_image(a.image, lay)
-    rc, res = flash(a, data, lay)
+    T0[0] = time.monotonic()
+    signal.signal(signal.SIGALRM, on_deadline)
+    signal.setitimer(signal.ITIMER_REAL, a.deadline)
+    try:
+        rc, res = flash(a, data, lay)
+    except Deadline:
+        say(f"the deadline of {a.deadline:g} s passed (the step then: {LAST['said'] or 'none'}); the target is in "
+            "its bootloader or as it was: flash again")
+        rc, res = exits.FAILED, {"image": a.image, "bytes": len(data), "deadline_passed": True}
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
     res["rc"] = rc
     if rc:
         res["message"] = LAST["said"]
     if a.json:
-        cli.write_json(a.json, res, "flash")
+        try:
+            cli.write_json(a.json, res, "flash")
+        except SystemExit as e:
+            raise SystemExit(f"{e}; the flash itself {'succeeded: the board is flashed and booted' if rc == 0 else 'failed'}")
     return rc
 
 
@@ -342,6 +423,9 @@ def add_parser(sub):
     cli.add_json(p, "what was done and measured")
     ctlbus.add_host_node(p, "parameter requests")
     p.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for each answer (2)")
-    p.add_argument("--retries", type=int, default=3, help="times a block is sent again when its answer is lost (3)")
+    p.add_argument("--retries", type=int, default=3, help="times a request (a block, the erase, ...) is sent again "
+                   "when its answer is lost, waiting 0.05 s, then twice as long each time up to 1 s (3)")
+    p.add_argument("--deadline", type=float, default=300.0, help="seconds the whole flash may take, from the first "
+                   "frame to the parameters restored: then it stops, saying where (300)")
     p.add_argument("--inject", default="", help="a fault, for the tests: flip-bit:N or stop-after-blocks:N")
     p.set_defaults(func=run)

@@ -226,6 +226,7 @@ def say_damage(a, log):
 def cmd_plot(a):
     from tandem_tools import runplot
     log, _, damaged = read_rows(a)
+    say_damage(a, log)  # plotted without the damaged events
     folder = Path(a.out) if a.out else Path(a.log).resolve().parent
     target = folder / (Path(a.log).stem + ".png")
     try:

@@ -11,6 +11,7 @@ figure). The spec format is in tools/tandem_tools/sweep.py and the README.
 Exit 0 when no run failed or broke (refusals are answers, not failures), 1
 otherwise, 2 for a bad spec.
 """
+import os
 import sys
 from pathlib import Path
 
@@ -115,6 +116,14 @@ def run(a):
         raise SystemExit(f"sweep: --workers takes 0 (the cores) or more, not {a.workers}")
     cli.writable(a.out, "--out")
     cli.writable(a.json, "--json")
+    if a.plot:
+        try:
+            Path(a.plot).mkdir(parents=True, exist_ok=True)
+            probe = Path(a.plot) / ".sweep-probe"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as e:
+            raise SystemExit(f"sweep: cannot write plots into '{a.plot}' ({e.strerror})")
     n = len(sweep.runs(spec))
     where = a.scheduler or f"a local cluster of {a.workers or 'all the'} cores"
     print(f"sweep: {n} runs on {where}", file=sys.stderr)
@@ -122,7 +131,21 @@ def run(a):
         rows = sweep.run_spec(spec, a.scheduler, a.workers, progress)
     except OSError as e:
         raise SystemExit(f"sweep: cannot reach the scheduler {a.scheduler}: {e}")
-    sweep.write_table(rows, a.out)
+    except sweep.SpecError as e:
+        raise SystemExit(f"sweep: {e}")
+    try:
+        sweep.write_table(rows, a.out)
+    except OSError as e:
+        # the runs are done: their table is not lost with the disk
+        import tempfile
+        fd, keep = tempfile.mkstemp(prefix="sweep-", suffix=Path(a.out).suffix)
+        os.close(fd)
+        try:
+            sweep.write_table(rows, keep)
+        except OSError:
+            keep = None
+        raise SystemExit(f"sweep: cannot write the table to '{a.out}' ({e.strerror})" +
+                         (f"; it is in {keep}" if keep else "; nor to the temporary folder: it is lost"))
     s = sweep.summary(rows)
     out = cli.text_out(a.json)
     if a.json:
@@ -130,7 +153,10 @@ def run(a):
     print(sweep.summary_text(s), file=out)
     print(f"table: {a.out}", file=out)
     if a.plot:
-        plot(rows, a.plot)
+        try:
+            plot(rows, a.plot)
+        except OSError as e:
+            raise SystemExit(f"sweep: cannot write the plots to '{a.plot}' ({e.strerror}); the table is in {a.out}")
         print(f"plots: {a.plot}/", file=out)
     bad = sum(c["failed"] + c["other"] for c in s.values())
     return exits.FAILED if bad else exits.OK
