@@ -28,8 +28,9 @@ int main(int argc, char **argv)
             host = argv[++i];
         } else if (!strcmp(argv[i], "--token") && i + 1 < argc) {
             token = argv[++i];
-            if (!*token || strlen(token) > 63 || strpbrk(token, " <>")) {
-                fprintf(stderr, "tandem_hub: --token takes 1-63 characters without spaces or angle brackets\n");
+            if (strlen(token) < 12 || strlen(token) > 63 || strpbrk(token, " <>@")) {
+                fprintf(stderr, "tandem_hub: --token takes 12-63 characters without spaces, '@' or angle brackets "
+                                "(a short one is guessed in seconds)\n");
                 return TANDEM_EXIT_BAD_INPUT;
             }
         } else if (strcmp(argv[i], "--help") && strcmp(argv[i], "-h")) {
@@ -40,8 +41,12 @@ int main(int argc, char **argv)
                             "  A CAN bus for processes on this machine, speaking the socketcand protocol\n"
                             "  (python-can interface=socketcand, channel=can0). Bound to another address than\n"
                             "  loopback (127.0.0.0/8) it needs --token T, and a client opens the bus by that\n"
-                            "  name (channel=T): anyone who can reach the port could otherwise command the\n"
-                            "  controller and the drives.\n");
+                            "  name (channel=T; Tandem's tools: --bus hub:T@HOST:PORT): anyone who can reach\n"
+                            "  the port could otherwise command the controller and the drives. The token\n"
+                            "  travels in clear: it keeps strangers off a lab network, it is no secret on an\n"
+                            "  untrusted one (the bus key, docs/protocol.md, is what protects commands).\n"
+                            "  A wrong token closes the connection a second later; a client that stops\n"
+                            "  reading (its 256 KiB queue full for 2 s) is closed and its slot freed.\n");
             return TANDEM_EXIT_OK;
         }
     }
@@ -64,8 +69,8 @@ int main(int argc, char **argv)
         pause();
     }
     printf("tandem_hub: stopped; %lu frames dropped for clients that did not keep up, %lu malformed elements, "
-           "%lu clients closed for no rawmode in time\n",
-           tandem_hub_dropped(h), tandem_hub_malformed(h), tandem_hub_timed_out(h));
+           "%lu clients closed for no rawmode in time, %lu for not reading\n",
+           tandem_hub_dropped(h), tandem_hub_malformed(h), tandem_hub_timed_out(h), tandem_hub_stalled(h));
     tandem_hub_stop(h);
     return TANDEM_EXIT_OK;
 }

@@ -99,8 +99,10 @@ static void consume(tandem_bus_t *b, int n)
     b->len -= (size_t)n;
 }
 
-static int expect(tandem_bus_t *b, const char *want)
+/* the next element is `want`; else -1, with what came instead in `got` (empty where nothing came) */
+static int expect(tandem_bus_t *b, const char *want, char *got, size_t gotlen)
 {
+    got[0] = 0;
     int n = read_element(b, 5000);
     if (n <= 0) {
         return -1;
@@ -110,12 +112,28 @@ static int expect(tandem_bus_t *b, const char *want)
     memcpy(el, b->buf, (size_t)m);
     el[m] = 0;
     consume(b, n);
-    return strcmp(socketcand_skip_blank(el), want) == 0 ? 0 : -1;
+    const char *s = socketcand_skip_blank(el);
+    if (strcmp(s, want) == 0) {
+        return 0;
+    }
+    snprintf(got, gotlen, "%s", s);
+    return -1;
 }
 
 static tandem_bus_t *open_hub(const char *hostport, char *err, size_t errlen)
 {
-    char host[128];
+    /* hub:TOKEN@HOST:PORT opens a hub started with --token TOKEN by that name; else can0 */
+    char host[128], open_el[96] = "< open can0 >";
+    const char *at = strchr(hostport, '@');
+    if (at) {
+        const size_t tl = (size_t)(at - hostport);
+        if (tl < 1 || tl > 63 || memchr(hostport, ' ', tl) || memchr(hostport, '<', tl) || memchr(hostport, '>', tl)) {
+            set_err(err, errlen, "bad hub token in '%s' (want hub:TOKEN@HOST:PORT, 1-63 characters)", hostport);
+            return NULL;
+        }
+        snprintf(open_el, sizeof open_el, "< open %.*s >", (int)tl, hostport);
+        hostport = at + 1;
+    }
     const char *colon = strrchr(hostport, ':');
     if (!colon || colon == hostport || (size_t)(colon - hostport) >= sizeof host) {
         set_err(err, errlen, "bad hub address '%s' (want hub:HOST:PORT)", hostport);
@@ -143,9 +161,16 @@ static tandem_bus_t *open_hub(const char *hostport, char *err, size_t errlen)
     tandem_bus_t *b = calloc(1, sizeof *b);
     b->kind = K_HUB;
     b->fd = fd;
-    if (expect(b, "< hi >") || write_all(fd, "< open can0 >", 13) || expect(b, "< ok >") ||
-        write_all(fd, "< rawmode >", 11) || expect(b, "< ok >")) {
-        set_err(err, errlen, "the hub at '%s' did not answer the socketcand handshake", hostport);
+    char got[200];
+    if (expect(b, "< hi >", got, sizeof got) || write_all(fd, open_el, strlen(open_el)) ||
+        expect(b, "< ok >", got, sizeof got) || write_all(fd, "< rawmode >", 11) || expect(b, "< ok >", got, sizeof got)) {
+        if (strncmp(got, "< error ", 8) == 0) { /* the hub's own reason: full, a wrong token, ... */
+            char why[300];
+            snprintf(why, sizeof why, "the hub at '%s' refused: %.*s", hostport, (int)strcspn(got + 8, ">"), got + 8);
+            set_err(err, errlen, "%s", why);
+        } else {
+            set_err(err, errlen, "the hub at '%s' did not answer the socketcand handshake", hostport);
+        }
         close(fd);
         free(b);
         return NULL;

@@ -19,6 +19,8 @@
 #define MAX_CLIENTS 128
 #define OUT_QUEUE (256 * 1024) /* bytes queued for one client before its elements are dropped */
 #define HANDSHAKE_MS 3000      /* a client not in rawmode by then is told so and closed: idle sockets hold no slot */
+#define STALL_MS 2000          /* a client whose queue stayed full this long (it does not read) is closed */
+#define WRONG_TOKEN_MS 1000    /* a wrong token: the connection is closed this long after, nothing else heard */
 
 typedef struct {
     int fd;
@@ -29,6 +31,8 @@ typedef struct {
     size_t head, out_len;
     long hold_until_ms;      /* frames for a client just in rawmode wait until then (see serve) */
     long since_ms;           /* when it connected (the handshake's deadline runs from here) */
+    long full_since_ms;      /* since when its queue has dropped elements (0: it keeps up) */
+    int wrong_token;         /* it opened the bus by a wrong name: closed soon, heard no more */
 } client_t;
 
 static long now_ms(void)
@@ -49,7 +53,7 @@ struct tandem_hub {
     pthread_t th;
     client_t c[MAX_CLIENTS];
     int n;
-    _Atomic unsigned long dropped, malformed, timed_out; /* read by other threads while it serves */
+    _Atomic unsigned long dropped, malformed, timed_out, stalled; /* read by other threads while it serves */
     char token[64]; /* non-empty: a client must open the bus by this name (python-can: channel=token) */
 };
 
@@ -64,6 +68,9 @@ static void queue(tandem_hub_t *h, client_t *c, const char *s, size_t n)
     }
     if (c->out_len + n > OUT_QUEUE) {
         h->dropped++;
+        if (!c->full_since_ms) {
+            c->full_since_ms = now_ms();
+        }
         return;
     }
     memcpy(c->out + c->head + c->out_len, s, n);
@@ -84,6 +91,7 @@ static void flush(client_t *c)
         c->out_len -= (size_t)w;
     }
     c->head = 0;
+    c->full_since_ms = 0; /* it reads */
 }
 
 static void drop_client(tandem_hub_t *h, int i)
@@ -111,6 +119,10 @@ static void broadcast(tandem_hub_t *h, int from, const hal_can_frame_t *f)
 static void serve(tandem_hub_t *h, int i)
 {
     client_t *c = &h->c[i];
+    if (c->wrong_token) {
+        c->len = 0;
+        return;
+    }
     for (;;) {
         char *gt = memchr(c->buf, '>', c->len);
         if (!gt) {
@@ -134,8 +146,15 @@ static void serve(tandem_hub_t *h, int i)
         } else if (strncmp(s, "< open ", 7) == 0) {
             const char *name = s + 7;
             const size_t nl = strcspn(name, " >");
-            if (h->token[0] && (nl != strlen(h->token) || strncmp(name, h->token, nl) != 0)) {
-                say(h, c, "< error this bus opens by its token only >"); /* and rawmode never comes */
+            if (c->state == 2) {
+                say(h, c, "< error the bus is open already >"); /* it stays in rawmode */
+            } else if (h->token[0] && (nl != strlen(h->token) || strncmp(name, h->token, nl) != 0)) {
+                /* no second guess on this connection: closed a second from now (guessing costs connections) */
+                say(h, c, "< error this bus opens by its token only: closing >");
+                c->wrong_token = 1;
+                c->since_ms = now_ms() - HANDSHAKE_MS + WRONG_TOKEN_MS;
+                c->len = 0;
+                return;
             } else {
                 c->state = 1;
                 say(h, c, "< ok >");
@@ -203,9 +222,14 @@ static void *run(void *arg)
         const long after = now_ms();
         for (int i = h->n - 1; i >= 0; --i) {
             if (h->c[i].state < 2 && after >= h->c[i].since_ms + HANDSHAKE_MS) {
-                say(h, &h->c[i], "< error no rawmode within 3 s: closed >");
-                flush(&h->c[i]);
+                if (!h->c[i].wrong_token) {
+                    say(h, &h->c[i], "< error no rawmode within 3 s: closed >");
+                    flush(&h->c[i]);
+                }
                 h->timed_out++;
+                drop_client(h, i);
+            } else if (h->c[i].full_since_ms && after - h->c[i].full_since_ms >= STALL_MS) {
+                h->stalled++; /* it has not read for STALL_MS: its slot goes to those who do */
                 drop_client(h, i);
             }
         }
@@ -216,16 +240,29 @@ static void *run(void *arg)
         }
         if (p[0].revents & POLLIN) {
             int fd = accept(h->lfd, NULL, NULL);
+            if (fd >= 0 && h->n == MAX_CLIENTS) {
+                /* full: the client that has not read for longest makes room, if one is behind at all */
+                int worst = -1;
+                for (int i = 0; i < h->n; ++i) {
+                    if (h->c[i].full_since_ms && (worst < 0 || h->c[i].full_since_ms < h->c[worst].full_since_ms)) {
+                        worst = i;
+                    }
+                }
+                if (worst >= 0) {
+                    h->stalled++;
+                    drop_client(h, worst);
+                }
+            }
             if (fd >= 0) {
                 char *out = h->n < MAX_CLIENTS ? malloc(OUT_QUEUE) : NULL;
                 if (!out) {
-                    static const char full[] = "< error the hub serves 128 clients at most >";
+                    static const char full[] = "< error the hub serves 128 clients at most, and all of them read >";
                     (void)!send(fd, full, sizeof full - 1, MSG_NOSIGNAL | MSG_DONTWAIT);
                     close(fd);
                 } else {
                     int one = 1;
                     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-                    int sz = 1 << 20;
+                    int sz = 256 * 1024; /* the kernel doubles it: with the queue about 3 s of a busy bus */
                     setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof sz);
                     h->c[h->n] = (client_t){.fd = fd, .out = out, .since_ms = now_ms()};
                     say(h, &h->c[h->n], "< hi >");
@@ -277,6 +314,7 @@ int tandem_hub_port(const tandem_hub_t *h) { return h->port; }
 unsigned long tandem_hub_dropped(const tandem_hub_t *h) { return h->dropped; }
 unsigned long tandem_hub_malformed(const tandem_hub_t *h) { return h->malformed; }
 unsigned long tandem_hub_timed_out(const tandem_hub_t *h) { return h->timed_out; }
+unsigned long tandem_hub_stalled(const tandem_hub_t *h) { return h->stalled; }
 
 void tandem_hub_stop(tandem_hub_t *h)
 {

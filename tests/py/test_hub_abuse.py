@@ -111,20 +111,24 @@ def test_a_hub_off_loopback_needs_a_token_and_a_token_hub_opens_by_that_name_onl
     hub_exe = str(BUILD / "host" / "tandem_hub")
     p = subprocess.run([hub_exe, "--host", "0.0.0.0", "--port", "0"], capture_output=True, text=True, timeout=10)
     assert p.returncode == 2 and "--token" in p.stderr
-    h = subprocess.Popen([hub_exe, "--port", "0", "--token", "bench7"], stdout=subprocess.PIPE, text=True)
+    # a short token is guessed in seconds (the review: 942 000 guesses/s on loopback)
+    p = subprocess.run([hub_exe, "--port", "0", "--token", "bench7"], capture_output=True, text=True, timeout=10)
+    assert p.returncode == 2 and "12-63 characters" in p.stderr
+    h = subprocess.Popen([hub_exe, "--port", "0", "--token", "bench7-lab-bus"], stdout=subprocess.PIPE, text=True)
     try:
         port = int(re.search(r":(\d+)$", h.stdout.readline().strip()).group(1))
         s = socket.create_connection(("127.0.0.1", port), timeout=5)
         assert s.recv(64) == b"< hi >"
         s.sendall(b"< open can0 >")
+        t0 = time.monotonic()
         assert b"error" in s.recv(128)
-        s.sendall(b"< rawmode >")
-        assert b"error" in s.recv(128)  # not opened: no rawmode
+        s.sendall(b"< open bench7-lab-bus >")  # no second guess on that connection: it is closed a second later
+        assert s.recv(128) == b"" and 0.5 < time.monotonic() - t0 < 3
         a = socket.create_connection(("127.0.0.1", port), timeout=5)
         b = socket.create_connection(("127.0.0.1", port), timeout=5)
         for c in (a, b):
             assert c.recv(64) == b"< hi >"
-            c.sendall(b"< open bench7 >")
+            c.sendall(b"< open bench7-lab-bus >")
             assert c.recv(64) == b"< ok >"
             c.sendall(b"< rawmode >")
             assert c.recv(64) == b"< ok >"
@@ -134,3 +138,63 @@ def test_a_hub_off_loopback_needs_a_token_and_a_token_hub_opens_by_that_name_onl
     finally:
         h.terminate()
         h.wait(timeout=10)
+
+
+def test_tandems_own_clients_open_a_token_hub_and_say_the_hubs_reason_when_refused(tmp_path):
+    """hub:TOKEN@HOST:PORT: the HIL, the firmware it starts and the Python tools open the bus by its token; a
+    wrong one is refused with the hub's own words, not a generic handshake failure."""
+    import subprocess
+    from conftest import BUILD
+    from tandem_tools.bus import open_bus
+    h = subprocess.Popen([str(BUILD / "host" / "tandem_hub"), "--port", "0", "--token", "bench7-lab-bus"],
+                         stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(re.search(r":(\d+)$", h.stdout.readline().strip()).group(1))
+        r = run_hil(tmp_path, "grasp", "--bus", f"hub:bench7-lab-bus@127.0.0.1:{port}")
+        assert r.rc == 0, r.out
+        bad = run_hil(tmp_path, "grasp", "--bus", f"hub:guess-guess-1@127.0.0.1:{port}", name="bad")
+        assert bad.rc == 3 and "refused: this bus opens by its token only" in bad.out, bad.out
+        import can
+        a, b = open_bus(f"hub:bench7-lab-bus@127.0.0.1:{port}"), open_bus(f"hub:bench7-lab-bus@127.0.0.1:{port}")
+        try:
+            time.sleep(0.1)
+            a.send(can.Message(arbitration_id=0x123, data=b"\x01", is_extended_id=False))
+            m = b.recv(timeout=5)
+            assert m is not None and m.arbitration_id == 0x123
+        finally:
+            a.shutdown()
+            b.shutdown()
+    finally:
+        h.terminate()
+        h.wait(timeout=10)
+
+
+def test_clients_that_stop_reading_lose_their_slots_and_a_full_hub_says_why(tmp_path, hub):
+    """128 clients in rawmode that never read hold every slot: a new client is told the hub is full (the HIL
+    says so in its one line). Once frames flow their queues fill; 2 s later they are closed, and a run on the
+    same hub passes."""
+    silent = []
+    for _ in range(128):
+        s = rawmode(hub)
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        silent.append(s)
+    try:
+        full = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", name="full")
+        assert full.rc == 3 and "serves 128 clients at most" in full.out, full.out
+        # one more slot would be needed for a writer: one silent client leaves and writes instead
+        silent.pop().close()
+        time.sleep(0.2)
+        w = rawmode(hub)
+        line = b"< send 123 8 01 02 03 04 05 06 07 08 >"
+        for _ in range(30):  # 30 000 frames of 45 bytes: more than the socket's 512 KiB and the hub's 256 KiB
+            w.sendall(line * 1000)
+            time.sleep(0.02)
+        time.sleep(2.5)
+        w.sendall(line)  # the hub looks at its clients again after this
+        time.sleep(0.3)
+        w.close()
+        r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", name="after")
+        assert r.rc == 0, r.out
+    finally:
+        for s in silent:
+            s.close()
