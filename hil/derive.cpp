@@ -159,8 +159,25 @@ Derived derive_scenario(Params &p, const Kind &kind, const std::map<std::string,
     // every kind: a bump the fault injector gives drives the softer spring 1.5x past the fault limit in the pulse
     const Testbed &t = d.testbed();
     const double k_soft = std::min(t.k[0], t.k[1]);
+    const bool derived = d.open("fault.push_force");
     d.set("fault.push_force", 1.5 * (p.get("ctl.fault_defl") * k_soft + t.f_in) / std::max(t.sh_fb[0], t.sh_fb[1]),
           "drives a spring past ctl.fault_defl");
+    // the pulse reaches the arm behind the payload through its spring: with the squeeze on top it must stay
+    // inside what that arm's drive gives at its current limit and its rail friction holds, or the arm is
+    // pushed back and the payload with it, whatever a controller does (a deflection fault's SAFE_HOLD keeps
+    // the axes where they are: it cannot hold more than the drives do)
+    const double hold = std::min(t.cfg.current_limit * t.cfg.force_per_amp + t.fc[0],
+                                 t.cfg.current_limit * t.cfg.force_per_amp + t.fc[1]);
+    const double push = std::fabs(p.get("fault.push_force"));
+    if (p.get("fault.push_at") >= 0 && push + t.f_in > hold) {
+        d.refuse(strf("a %.3g N bump on the payload (fault.push_force%s) and the %.3g N squeeze push the arm "
+                      "behind it with %.3g N, more than its drive holds (%.3g N: model.current_limit x "
+                      "model.force_per_amp, and its rail friction): the arm gives way and the payload with it, "
+                      "whatever the controller does%s",
+                      push, derived ? ", derived: enough to drive the softer spring 1.5x past ctl.fault_defl" : "",
+                      t.f_in, push + t.f_in, hold,
+                      derived ? "; a softer spring or a smaller ctl.fault_defl makes the fault reachable" : ""));
+    }
     return {d.lines(), d.refusal()};
 }
 

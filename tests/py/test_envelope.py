@@ -120,3 +120,22 @@ def test_a_fault_while_holding_keeps_the_payload_held(tmp_path, scenario, fault)
     assert abs(t["z_m"][-1] - t["z_m"][k]) < 1e-4
     # the controller said which fault it reacted to, on the bus (its heartbeat's fault)
     assert any("SAFE_HOLD" in e.text for e in log["TANDEM_EVENT"])
+
+
+def test_a_bump_no_drive_could_hold_is_refused_up_front_with_its_physics(tmp_path):
+    # 5 000 N/m springs: driving the softer 1.5x past ctl.fault_defl takes a bump whose force, with the
+    # squeeze, the arm behind the payload meets through its spring; its drive gives 5 A x 31.4159 N/A
+    # (params.csv) and its rail friction 1.5 N: 158.6 N. More than that pushes the arm back whatever a
+    # controller does (measured before this check: the payload crept 5 mm and the run blamed the controller)
+    stiff = ["--set", "plant.k1=5000", "--set", "plant.k2=5000", "--set", "model.k1=5000", "--set", "model.k2=5000"]
+    r = run_hil(tmp_path, "grasp", "--bus", "inproc", *stiff, "--set", "fault.push_at=1.3", name="stiff")
+    assert r.rc == 4, r.out
+    assert "more than its drive holds (159 N" in r.out and "derived" in r.out, r.out
+    assert not r.report["payload_dropped"] and "went to FAULT" not in r.out
+    # set by hand the same: 200 N + 8 N is over 158.6 N; 140 N + 8 N is not, and the run goes on to the fault
+    r = run_hil(tmp_path, "grasp", "--bus", "inproc", "--set", "fault.push_at=1.3", "--set", "fault.push_force=200",
+                name="by_hand")
+    assert r.rc == 4 and "a 200 N bump" in r.out and "derived" not in r.out, r.out
+    r = run_hil(tmp_path, "grasp", "--bus", "inproc", "--set", "fault.push_at=1.3", "--set", "fault.push_force=140",
+                name="holdable")
+    assert r.rc != 4 and r.report["final_mode"] == "SAFE_HOLD" and not r.report["payload_dropped"], r.out
