@@ -80,7 +80,11 @@ def test_params_refuse_bad_files_and_buses_with_one_line_each(tmp_path):
     dup.write_text("name,unit,default\nmodel.k1,N/m,900\nmodel.k1,N/m,950\n")
     binary = tmp_path / "rand.bin"
     binary.write_bytes(bytes(range(256)) * 8)
+    snan = tmp_path / "snan.csv"
+    snan.write_text("name,unit,value\nmodel.k1,N/m,sNaN\n")
     for args, code, words in ((["write", str(dup), "--bus", "hub:127.0.0.1:1"], 2, "'model.k1' again"),
+                              (["write", str(snan), "--bus", "hub:127.0.0.1:1"], 2, "needs a number, got 'sNaN'"),
+                              (["write", "/dev/zero", "--bus", "hub:127.0.0.1:1"], 2, "not a regular file"),
                               (["write", str(binary), "--bus", "hub:127.0.0.1:1"], 2, "cannot read"),
                               (["read", "--bus", "hub:127.0.0.1:1"], 3, "nothing answers"),
                               (["read", "--bus", "hub:127.0.0.1"], 2, "expected hub:HOST:PORT"),

@@ -64,6 +64,18 @@ def writable(path, option):
         raise SystemExit(f"{option} {path}: cannot write there ({e.strerror})")
 
 
+def finite_float(text):
+    """an argparse type: a finite number (nan and inf are refused as a usage error)"""
+    import math
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"needs a number, not '{text}'")
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"needs a finite number, not '{text}'")
+    return v
+
+
 def write_json(path, obj, who):
     """--json FILE|-: the object as JSON; a write that fails is one line (exit 2), nothing half-said"""
     text = json.dumps(obj, indent=1) + "\n"

@@ -231,13 +231,20 @@ class Controller:
         self.bus.shutdown()
 
 
+MAX_FILE = 4 << 20  # bytes: params.csv is 8 KiB; a file of comments need not be read forever
+
+
 def read_file(path, sch, who="params"):
     """the rows of a parameter file, checked against the schema: [(name, text)]"""
     rows, seen = [], {}
     try:
+        if not Path(path).is_file():
+            raise OSError(0, "not a regular file" if Path(path).exists() else "no such file")
+        if Path(path).stat().st_size > MAX_FILE:
+            raise OSError(0, f"{Path(path).stat().st_size} bytes; a parameter file is at most {MAX_FILE}")
         lines = Path(path).read_text().splitlines()
     except (OSError, UnicodeDecodeError) as e:
-        raise SystemExit(f"{who}: cannot read '{path}' as a parameter file: {e}")
+        raise SystemExit(f"{who}: cannot read '{path}' as a parameter file: {getattr(e, 'strerror', None) or e}")
     for n, line in enumerate(lines, 1):
         if not line.strip() or line.startswith("#") or line.startswith("name,"):
             continue
@@ -253,7 +260,7 @@ def read_file(path, sch, who="params"):
             raise SystemExit(f"{who}: {where}: '{name}' is not a controller parameter (ctl.*, model.* of params.csv)")
         try:
             v = float(Decimal(text))
-        except InvalidOperation:
+        except (InvalidOperation, ValueError):  # (a signaling NaN does not convert)
             raise SystemExit(f"{who}: {where}: '{name}' needs a number, got '{text}'")
         lo, hi = float(sch[name][1]["min"]), float(sch[name][1]["max"])
         if not lo <= v <= hi:

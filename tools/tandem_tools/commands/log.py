@@ -359,8 +359,8 @@ def add_parser(sub):
     def window(v):
         v.add_argument("channel", metavar="CHANNEL", help="a channel of the log (log info lists them)")
         v.add_argument("--fields", help="these fields only (comma-separated)")
-        v.add_argument("--from", dest="t_from", type=float, metavar="T", help="from this time [s of the log]")
-        v.add_argument("--to", dest="t_to", type=float, metavar="T", help="up to this time [s of the log]")
+        v.add_argument("--from", dest="t_from", type=cli.finite_float, metavar="T", help="from this time [s of the log]")
+        v.add_argument("--to", dest="t_to", type=cli.finite_float, metavar="T", help="up to this time [s of the log]")
 
     v = verb("info", cmd_info, "channels, their types (told by fingerprint), counts, rates, first and last time, "
              "gaps, sizes; the run's parameters and events; damage, with its offset")
