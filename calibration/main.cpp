@@ -164,6 +164,18 @@ int main(int argc, char **argv)
             const int rows = read_init(init, nom);
             nominal_from = init + " (" + std::to_string(rows) + " rows), the rest from " + nominal_from;
         }
+        // a nominal value outside params.csv's range (a damaged or edited TANDEM_PARAMS, an --init row) would
+        // scale the fit into nonsense (a zero force per ampere "identifies" every parameter at 1e-19)
+        for (const auto &kv : nom) {
+            const tandem_param_info_t *info = tandem::param_info(kv.first);
+            if (info && !(kv.second >= info->min && kv.second <= info->max)) {
+                char why[200];
+                std::snprintf(why, sizeof why, " = %g is outside params.csv's range [%g, %g]", kv.second, info->min,
+                              info->max);
+                throw InputError("the nominal " + kv.first + why + " (nominal values from " + nominal_from +
+                                 "): nothing was fitted");
+            }
+        }
         Continuity cont;
         const auto cyc = cycles_of(rec, &cont);
         if (rec.truncated) {

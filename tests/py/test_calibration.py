@@ -109,6 +109,14 @@ def test_bad_recordings_are_refused_with_a_message_and_no_crash(tmp_path, identi
         last = p.stderr.strip().splitlines()[-1]
         assert p.returncode == 2 and "is damaged" in last and words in last, (name, p.returncode, p.stderr)
         assert "model.M " in p.stdout and "model.M," in out.read_text(), (name, p.stdout)
+    # nominal values outside params.csv's range (an --init row; the same check covers the log's TANDEM_PARAMS):
+    # a zero force per ampere once "identified" every parameter at 1e-19 with exit 0
+    for row, rng in (("model.force_per_amp,N/A,0", "[0.01, 10000]"), ("model.M,kg,-1", "[0.01, 50]")):
+        init = tmp_path / "init.csv"
+        init.write_text("name,unit,value\n" + row + "\n")
+        p, _ = calibrate(log, "--init", init)
+        assert p.returncode == 2 and "outside params.csv's range " + rng in p.stderr, (row, p.stderr)
+        assert "nothing was fitted" in p.stderr and "calibrated" not in p.stdout
     # outputs that cannot be written are errors, never "wrote"
     for opt in ("--out", "--json", "--series"):
         p, _ = calibrate(log, opt, "/dev/full")
