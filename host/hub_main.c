@@ -1,4 +1,5 @@
 /* tandem_hub: the loopback CAN hub as a standalone process. */
+#include <sched.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -46,7 +47,7 @@ int main(int argc, char **argv)
                             "  travels in clear: it keeps strangers off a lab network, it is no secret on an\n"
                             "  untrusted one (the bus key, docs/protocol.md, is what protects commands).\n"
                             "  A wrong token closes the connection a second later; a client that stops\n"
-                            "  reading (its 256 KiB queue full for 2 s) is closed and its slot freed.\n");
+                            "  reading (its queue full for 3 s) is closed and its slot freed.\n");
             return TANDEM_EXIT_OK;
         }
     }
@@ -55,6 +56,10 @@ int main(int argc, char **argv)
                         "the bus T: python-can channel=T)\n", host);
         return TANDEM_EXIT_BAD_INPUT;
     }
+    /* a bus is as fast as its wire: the hub's thread (started next, inheriting it) takes a real-time class
+     * where the system permits, so that a busy machine delays frames no more than it must */
+    struct sched_param sp = {.sched_priority = 20};
+    const int rt = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
     char err[256];
     tandem_hub_t *h = tandem_hub_start_token(host, port, token, err, sizeof err);
     if (!h) {
@@ -62,6 +67,9 @@ int main(int argc, char **argv)
         return TANDEM_EXIT_FAILED;
     }
     printf("tandem_hub: listening on %s:%d\n", host, tandem_hub_port(h));
+    if (!rt) {
+        fprintf(stderr, "tandem_hub: at an ordinary priority (a real-time class is not permitted here)\n");
+    }
     fflush(stdout);
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);

@@ -19,7 +19,7 @@
 #define MAX_CLIENTS 128
 #define OUT_QUEUE (256 * 1024) /* bytes queued for one client before its elements are dropped */
 #define HANDSHAKE_MS 3000      /* a client not in rawmode by then is told so and closed: idle sockets hold no slot */
-#define STALL_MS 2000          /* a client whose queue stayed full this long (it does not read) is closed */
+#define STALL_MS 3000          /* a client whose queue stayed full this long (it does not read) is closed */
 #define WRONG_TOKEN_MS 1000    /* a wrong token: the connection is closed this long after, nothing else heard */
 
 typedef struct {
@@ -262,7 +262,7 @@ static void *run(void *arg)
                 } else {
                     int one = 1;
                     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-                    int sz = 256 * 1024; /* the kernel doubles it: with the queue about 3 s of a busy bus */
+                    int sz = 512 * 1024; /* the kernel doubles it: with the queue some 3 s of a busy bus */
                     setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof sz);
                     h->c[h->n] = (client_t){.fd = fd, .out = out, .since_ms = now_ms()};
                     say(h, &h->c[h->n], "< hi >");

@@ -171,7 +171,7 @@ def test_tandems_own_clients_open_a_token_hub_and_say_the_hubs_reason_when_refus
 
 def test_clients_that_stop_reading_lose_their_slots_and_a_full_hub_says_why(tmp_path, hub):
     """128 clients in rawmode that never read hold every slot: a new client is told the hub is full (the HIL
-    says so in its one line). Once frames flow their queues fill; 2 s later they are closed, and a run on the
+    says so in its one line). Once frames flow their queues fill; 3 s later they are closed, and a run on the
     same hub passes."""
     silent = []
     for _ in range(128):
@@ -186,10 +186,10 @@ def test_clients_that_stop_reading_lose_their_slots_and_a_full_hub_says_why(tmp_
         time.sleep(0.2)
         w = rawmode(hub)
         line = b"< send 123 8 01 02 03 04 05 06 07 08 >"
-        for _ in range(30):  # 30 000 frames of 45 bytes: more than the socket's 512 KiB and the hub's 256 KiB
+        for _ in range(40):  # 40 000 frames of 45 bytes: more than the socket's 1 MiB and the hub's 256 KiB
             w.sendall(line * 1000)
             time.sleep(0.02)
-        time.sleep(2.5)
+        time.sleep(3.5)
         w.sendall(line)  # the hub looks at its clients again after this
         time.sleep(0.3)
         w.close()
