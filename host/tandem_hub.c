@@ -3,6 +3,7 @@
 
 #include <arpa/inet.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -238,9 +239,13 @@ static void *run(void *arg)
                 flush(&h->c[i]);
             }
         }
-        if (p[0].revents & POLLIN) {
-            int fd = accept(h->lfd, NULL, NULL);
-            if (fd >= 0 && h->n == MAX_CLIENTS) {
+        /* every connection waiting (up to 16 a turn): a burst of connects is not left to SYN retransmits */
+        for (int k = 0; k < 16 && (p[0].revents & POLLIN); ++k) {
+            int fd = accept4(h->lfd, NULL, NULL, SOCK_CLOEXEC);
+            if (fd < 0) {
+                break; /* none left (the listening socket does not block) */
+            }
+            if (h->n == MAX_CLIENTS) {
                 /* full: the client that has not read for longest makes room, if one is behind at all */
                 int worst = -1;
                 for (int i = 0; i < h->n; ++i) {
@@ -253,7 +258,7 @@ static void *run(void *arg)
                     drop_client(h, worst);
                 }
             }
-            if (fd >= 0) {
+            {
                 char *out = h->n < MAX_CLIENTS ? malloc(OUT_QUEUE) : NULL;
                 if (!out) {
                     static const char full[] = "< error the hub serves 128 clients at most, and all of them read >";
@@ -286,12 +291,13 @@ tandem_hub_t *tandem_hub_start_token(const char *host, int port, const char *tok
     if (token) {
         snprintf(h->token, sizeof h->token, "%s", token);
     }
-    h->lfd = socket(AF_INET, SOCK_STREAM, 0);
+    /* not inherited by the firmware a HIL run forks; never blocking the hub's thread on accept */
+    h->lfd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
     int one = 1;
     setsockopt(h->lfd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
     struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
     if (inet_pton(AF_INET, host, &a.sin_addr) != 1 || bind(h->lfd, (struct sockaddr *)&a, sizeof a) != 0 ||
-        listen(h->lfd, 16) != 0) {
+        listen(h->lfd, 128) != 0) {
         if (err) {
             snprintf(err, errlen, "hub cannot listen on %s:%d: %s", host, port, strerror(errno));
         }
@@ -302,7 +308,7 @@ tandem_hub_t *tandem_hub_start_token(const char *host, int port, const char *tok
     socklen_t al = sizeof a;
     getsockname(h->lfd, (struct sockaddr *)&a, &al);
     h->port = ntohs(a.sin_port);
-    if (pipe(h->wake) != 0 || pthread_create(&h->th, NULL, run, h) != 0) {
+    if (pipe2(h->wake, O_CLOEXEC) != 0 || pthread_create(&h->th, NULL, run, h) != 0) {
         close(h->lfd);
         free(h);
         return NULL;

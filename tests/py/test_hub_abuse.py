@@ -198,3 +198,37 @@ def test_clients_that_stop_reading_lose_their_slots_and_a_full_hub_says_why(tmp_
     finally:
         for s in silent:
             s.close()
+
+
+def test_the_firmware_a_run_forks_holds_none_of_the_hubs_listening_sockets(tmp_path):
+    """The HIL's own hub listens in the HIL's process; the controller it forks must not inherit that socket
+    (it would keep the port bound after the HIL is gone)."""
+    import os
+    import subprocess
+    from conftest import BUILD, SCENARIOS
+    hil = subprocess.Popen([str(BUILD / "hil" / "tandem_hil"), "run", str(SCENARIOS / "grasp.scn"), "--realtime",
+                            "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        kids = []
+        for _ in range(50):
+            time.sleep(0.1)
+            kids = [int(c) for t in os.listdir(f"/proc/{hil.pid}/task")
+                    for c in open(f"/proc/{hil.pid}/task/{t}/children").read().split()]
+            if kids:
+                break
+        assert kids, "the run started no firmware process"
+        listening = set()
+        for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+            if os.path.exists(table):
+                for row in open(table).read().splitlines()[1:]:
+                    cols = row.split()
+                    if cols[3] == "0A":  # LISTEN
+                        listening.add(cols[9])
+        mine = {os.readlink(f"/proc/{hil.pid}/fd/{fd}") for fd in os.listdir(f"/proc/{hil.pid}/fd")}
+        assert any(m == f"socket:[{i}]" for m in mine for i in listening), "the HIL's hub is not listening"
+        for k in kids:
+            held = {os.readlink(f"/proc/{k}/fd/{fd}") for fd in os.listdir(f"/proc/{k}/fd")}
+            assert not {f"socket:[{i}]" for i in listening} & held, (k, held)
+    finally:
+        hil.terminate()
+        hil.wait(timeout=20)

@@ -24,6 +24,7 @@ input; 3 nothing answers; 4 refused: the controller is busy (nothing written).
 --inject is for the tests: flip-bit:N sends the image with bit N inverted
 (the CRC of the true image), stop-after-blocks:N stops as if the link died.
 """
+import os
 import re
 import signal
 import struct
@@ -199,6 +200,7 @@ def progress(done, total, t0, last):
 
 
 def backup(url, path, host_node, key=None):
+    """the controller's parameters read and written to path (synced: a backup is what a restore needs)"""
     sch = ctlbus.schema()
     ctl = ctlbus.Controller(url, host_node=host_node, key=key, who="flash")
     try:
@@ -213,7 +215,13 @@ def backup(url, path, host_node, key=None):
     lines = ["name,unit,default,min,max,description"] + [
         f"{n},{sch[n][1]['unit']},{v:f},{sch[n][1]['min']},{sch[n][1]['max']},backed up before flashing"
         for n, v in vals.items()]
-    Path(path).write_text("\n".join(lines) + "\n")
+    try:
+        with open(path, "w") as f:
+            f.write("\n".join(lines) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as e:
+        raise ConnectionError(f"cannot write the backup '{path}' ({e.strerror}); nothing was sent to the bootloader")
     return vals
 
 
@@ -389,6 +397,7 @@ def run(a):
     if not 0 < a.deadline < 86400:
         raise SystemExit(f"flash: --deadline must be a positive number of seconds (under a day), got {a.deadline:g}")
     cli.writable(a.json, "--json")
+    cli.writable(a.backup, "--backup")
     lay = layout()
     data = load_image(a.image, lay)
     T0[0] = time.monotonic()
