@@ -120,10 +120,12 @@ void derive_force(Derivation &d, bool judged)
           "2 N, or what the grasp's reserve allows");
     // a force is judged by the displacement F / (M K_pmd) it makes: 20 times the position noise floor
     const double f_needed = 20 * t.noise_pos * t.K_pm;
-    if (derived && judged && p.get("scenario.force") < f_needed) {
-        d.refuse(strf("the grasp's reserve allows a force of %.3g N along the rail; the %.3g mm it would "
-                      "displace the payload by is not 20 times the position sensor's noise floor (%.3g N needed)",
-                      p.get("scenario.force"), p.get("scenario.force") / t.K_pm * 1e3, f_needed));
+    // derived or set: a force too small to measure cannot be judged either way (a set 1e-9 N once FAILED)
+    if (judged && std::fabs(p.get("scenario.force")) < f_needed) {
+        d.refuse(strf("%s a force of %.3g N along the rail; the %.3g mm it would displace the payload by is not "
+                      "20 times the position sensor's noise floor (%.3g N needed)",
+                      derived ? "the grasp's reserve allows" : "scenario.force sets", p.get("scenario.force"),
+                      std::fabs(p.get("scenario.force")) / t.K_pm * 1e3, f_needed));
     }
 }
 

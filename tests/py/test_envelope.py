@@ -139,3 +139,10 @@ def test_a_bump_no_drive_could_hold_is_refused_up_front_with_its_physics(tmp_pat
     r = run_hil(tmp_path, "grasp", "--bus", "inproc", "--set", "fault.push_at=1.3", "--set", "fault.push_force=140",
                 name="holdable")
     assert r.rc != 4 and r.report["final_mode"] == "SAFE_HOLD" and not r.report["payload_dropped"], r.out
+
+
+def test_a_set_force_below_the_noise_floor_is_refused_not_failed(tmp_path):
+    # docs/hil.md: a force that would not stand 20 times above the position noise floor cannot be judged;
+    # set by hand (1e-9 N once FAILED with "0.0006 mm vs 0.0000 mm") it is refused as a derived one is
+    r = run_hil(tmp_path, "step-force", "--bus", "inproc", "--set", "scenario.force=1e-9")
+    assert r.rc == 4 and "scenario.force sets a force of 1e-09 N" in r.out, r.out
