@@ -47,7 +47,7 @@ int main(int argc, char **argv)
                             "  travels in clear: it keeps strangers off a lab network, it is no secret on an\n"
                             "  untrusted one (the bus key, docs/protocol.md, is what protects commands).\n"
                             "  A wrong token closes the connection a second later; a client that stops\n"
-                            "  reading (its queue full for 3 s) is closed and its slot freed.\n");
+                            "  reading (nothing read for 3 s with its queue full) is closed, its slot freed.\n");
             return TANDEM_EXIT_OK;
         }
     }

@@ -20,7 +20,7 @@
 #define MAX_CLIENTS 128
 #define OUT_QUEUE (256 * 1024) /* bytes queued for one client before its elements are dropped */
 #define HANDSHAKE_MS 3000      /* a client not in rawmode by then is told so and closed: idle sockets hold no slot */
-#define STALL_MS 3000          /* a client whose queue stayed full this long (it does not read) is closed */
+#define STALL_MS 3000          /* a client with a full queue that reads nothing for this long is closed */
 #define WRONG_TOKEN_MS 1000    /* a wrong token: the connection is closed this long after, nothing else heard */
 
 typedef struct {
@@ -32,7 +32,7 @@ typedef struct {
     size_t head, out_len;
     long hold_until_ms;      /* frames for a client just in rawmode wait until then (see serve) */
     long since_ms;           /* when it connected (the handshake's deadline runs from here) */
-    long full_since_ms;      /* since when its queue has dropped elements (0: it keeps up) */
+    long full_since_ms;      /* since when its queue has dropped elements and it has read nothing (0: it reads) */
     int wrong_token;         /* it opened the bus by a wrong name: closed soon, heard no more */
 } client_t;
 
@@ -90,9 +90,9 @@ static void flush(client_t *c)
         }
         c->head += (size_t)w;
         c->out_len -= (size_t)w;
+        c->full_since_ms = 0; /* it reads: a slow reader loses frames, it is not closed */
     }
     c->head = 0;
-    c->full_since_ms = 0; /* it reads */
 }
 
 static void drop_client(tandem_hub_t *h, int i)

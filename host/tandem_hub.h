@@ -28,7 +28,7 @@ unsigned long tandem_hub_dropped(const tandem_hub_t *h);
 unsigned long tandem_hub_malformed(const tandem_hub_t *h);
 /* Clients closed for not reaching rawmode in time. */
 unsigned long tandem_hub_timed_out(const tandem_hub_t *h);
-/* clients closed because they stopped reading (their queue full for 3 s) or made room for a new one */
+/* clients closed because they stopped reading (nothing read for 3 s with a full queue) or made room for a new one */
 unsigned long tandem_hub_stalled(const tandem_hub_t *h);
 /* Stop serving, close every client, free. */
 void tandem_hub_stop(tandem_hub_t *h);
