@@ -2,6 +2,7 @@
 the HIL as separate processes on it (the same tools work on vcan0; the VM
 suite covers candump there)."""
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -42,11 +43,16 @@ def test_can_logger_records_a_run_from_the_hub_and_tandem_decodes_it(tmp_path, h
 
 
 def test_can_monitor_shows_decoded_live_signals(tmp_path, hub):
+    # the monitor runs until the run is over (then Ctrl-C), not for a fixed time: on a busy machine the run's
+    # start can take seconds; it is on the bus once it prints its first once-a-second block ("--")
     mon = subprocess.Popen([sys.executable, "-m", "tandem_tools", "can", "monitor", "--bus",
-                            f"hub:127.0.0.1:{hub}", "--duration", "6"], stdout=subprocess.PIPE, text=True)
-    time.sleep(1.0)
+                            f"hub:127.0.0.1:{hub}", "--duration", "120"], stdout=subprocess.PIPE, text=True)
+    first = mon.stdout.readline()
+    assert first.strip() == "--", first
     r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")
-    out, _ = mon.communicate(timeout=30)
+    time.sleep(1.5)  # its last block
+    mon.send_signal(signal.SIGINT)
+    out, _ = mon.communicate(timeout=60)
     assert r.rc == 0
     assert re.search(r"DRIVE_CMD\s+\d+\s+current1=", out), out[-2000:]
     assert "HB_CTRL" in out
@@ -68,11 +74,19 @@ def test_can_viewer_and_cantools_monitor_show_a_run_on_the_hub(tmp_path, hub):
             # a tall terminal: cantools monitor lists every signal of every message
             subprocess.run(["tmux", "-S", sock, "new-session", "-d", "-s", name, "-x", "200", "-y", "100",
                             f"stty rows 100 cols 200; {cmd} 2>/dev/null; sleep 60"], check=True)
-        time.sleep(2.0)
+        def screens():
+            return {n: subprocess.run(["tmux", "-S", sock, "capture-pane", "-p", "-t", n], capture_output=True,
+                                      text=True).stdout for n in ("mon", "view")}
+
+        def until(ok, seconds=60):  # what a person waits for, by what is on the screen, not by a fixed sleep
+            t_end = time.monotonic() + seconds
+            while not ok(screens()) and time.monotonic() < t_end:
+                time.sleep(0.2)
+            return screens()
+        # both tools up (cantools counts what it received, can.viewer draws its header) before the run
+        until(lambda sc: "Received:" in sc["mon"] and "Count" in sc["view"])
         r = run_hil(tmp_path, "grasp", "--bus", f"hub:127.0.0.1:{hub}", "--realtime")
-        time.sleep(1.0)
-        screens = {n: subprocess.run(["tmux", "-S", sock, "capture-pane", "-p", "-t", n], capture_output=True,
-                                     text=True).stdout for n in ("mon", "view")}
+        screens = until(lambda sc: "0x190" in sc["view"] and re.search(r"Received: \d{4,}", sc["mon"]), 30)
         assert r.rc == 0
         assert "DRIVE_CMD(" in screens["mon"] and "current1:" in screens["mon"], screens["mon"]
         # every frame on the bus decoded with the DBC, none discarded
