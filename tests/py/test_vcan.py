@@ -184,6 +184,17 @@ def test_on_vcan0_a_good_image_flashes_verifies_and_boots_at_over_70_percent_of_
     assert res["bytes"] == len(img)
 
 
+def test_on_vcan0_a_lossy_bus_flashes_by_sending_again_or_fails_in_one_line_within_the_deadline(guest_runs):
+    # the kernel's ISO-TP socket (where the guest has it) on a bus the bootloader loses frames of, both ways
+    out, _ = guest_runs
+    rc, res, said = flash_case(out, "lossy")
+    assert rc == 0 and res["after_reset"] == "application CTLX", said
+    assert res["requests_resent"] >= 1 and "Traceback" not in said, said
+    rc, res, said = flash_case(out, "lossier")
+    assert rc == 1 and "Traceback" not in said and res["message"] in said.strip().splitlines()[-1], said
+    assert int((out / "flash_lossier.seconds").read_text()) <= 15 + 10, said  # its deadline, and the start
+
+
 def test_on_vcan0_a_bit_flip_a_cut_off_transfer_and_a_power_cut_leave_the_target_flashable(guest_runs):
     out, _ = guest_runs
     img = (ROOT / "build-g474-float" / "tandem_fw_g474.bin").read_bytes()

@@ -104,5 +104,17 @@ if [ -f "$IMG" ]; then
   boot_on boot_after_power_cut
   flash good_after_power_cut
   kill $BT; wait $BT 2>/dev/null
+  # a bus that loses frames both ways (tandem_boot --loss N in 1000), through the kernel's ISO-TP socket:
+  # 0.5 % completes, sending again what was lost; 40 % fails in one line within the deadline
+  rm -f "$OUT/flash.bin"
+  boot_on boot_lossy --loss 5
+  flash lossy --timeout 0.5 --retries 8 --deadline 200
+  kill $BT; wait $BT 2>/dev/null
+  rm -f "$OUT/flash.bin"
+  boot_on boot_lossier --loss 400
+  start=$(date +%s)
+  flash lossier --timeout 0.5 --deadline 15
+  echo $(( $(date +%s) - start )) > "$OUT/flash_lossier.seconds"
+  kill $BT; wait $BT 2>/dev/null
 fi
 exit 0
