@@ -65,7 +65,7 @@ def guest_runs(request):
         if not shutil.which("qemu-system-x86_64"):
             pytest.fail("qemu-system-x86_64 is missing: ./tandem installs qemu-system-x86")
         p = subprocess.run([sys.executable, "-m", "tandem_tools", "vcan-vm", "--work", str(out), "--timeout", "600", "--",
-                            "sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=700,
+                            "sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=2000,
                            cwd=str(ROOT))
         where = "vm"
     took = time.monotonic() - t0

@@ -106,12 +106,10 @@ if [ -f "$IMG" ]; then
   kill $BT; wait $BT 2>/dev/null
   # a bus that loses frames both ways (tandem_boot --loss N in 1000), through the kernel's ISO-TP socket:
   # 0.5 % completes, sending again what was lost; 40 % fails in one line within the deadline
-  rm -f "$OUT/flash.bin"
-  boot_on boot_lossy --loss 5
+  boot_on boot_lossy --flash "$OUT/flash_lossy.bin" --loss 5  # a flash file of its own (the last --flash)
   flash lossy --timeout 0.5 --retries 8 --deadline 200
   kill $BT; wait $BT 2>/dev/null
-  rm -f "$OUT/flash.bin"
-  boot_on boot_lossier --loss 400
+  boot_on boot_lossier --flash "$OUT/flash_lossier.bin" --loss 400
   start=$(date +%s)
   flash lossier --timeout 0.5 --deadline 15
   echo $(( $(date +%s) - start )) > "$OUT/flash_lossier.seconds"

@@ -41,6 +41,28 @@ def kernel_isotp():
         return False
 
 
+class KernelIsoTp(IsoTPSocketConnection):
+    """udsoncan's connection over the kernel's ISO-TP socket, with a receive thread that outlives the
+    socket's errors. The kernel says a transfer failed (its flow control lost: ECOMM; a consecutive frame
+    lost or late: EILSEQ, ETIMEDOUT) on the next recv, and udsoncan's own thread stops at the first
+    exception: from then on no answer is heard, every request times out, and so does the next flash"""
+
+    def rxthread_task(self):
+        import selectors
+        sel = selectors.DefaultSelector()
+        sel.register(self.tpsock._socket, selectors.EVENT_READ)
+        while not self.exit_requested:
+            try:
+                if sel.select(timeout=0.2):
+                    data = self.tpsock.recv()
+                    if data is not None:
+                        self.rxqueue.put(data)
+            except OSError:
+                time.sleep(0.01)  # that transfer failed: its request times out and is sent again
+            except Exception:
+                self.exit_requested = True
+
+
 class RawCodec(udsoncan.DidCodec):
     """a DID of n bytes as they are"""
 
@@ -69,7 +91,10 @@ class Session:
         if kernel_iface:
             sock = isotp.socket(timeout=0.1)
             sock.set_fc_opts(stmin=0, bs=0)  # what we ask of a sender: everything at once
-            self.conn = IsoTPSocketConnection(kernel_iface, addr, tpsock=sock)
+            # a request's send returns once it is on the bus, so the answer's timer does not run while a long
+            # block is still going out (else on a slow bus every block would time out and be sent again)
+            sock.set_opts(optflag=isotp.socket.flags.WAIT_TX_DONE)
+            self.conn = KernelIsoTp(kernel_iface, addr, tpsock=sock)
             self.transport = "the kernel's ISO-TP socket"
         else:
             # no padding (the bootloader takes short frames: fewer bits on the bus); the block size and

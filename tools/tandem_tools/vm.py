@@ -136,6 +136,21 @@ def initramfs(path, root, ver, work):
     Path(path).write_bytes(cpio_newc(files))
 
 
+LIFETIMES = 3  # a guest runs at most this many times its no-progress timeout in all
+
+
+def latest_change(folder):
+    """the newest modification time of a file under folder (the guest's work share): its progress"""
+    newest = 0.0
+    for dirpath, _, names in os.walk(folder):
+        for n in names:
+            try:
+                newest = max(newest, os.stat(os.path.join(dirpath, n)).st_mtime)
+            except OSError:
+                pass  # (a file the guest removed meanwhile)
+    return newest
+
+
 def run(cmd, work, timeout, quiet=False):
     need_tools()
     work = Path(work).resolve()
@@ -173,11 +188,29 @@ def run(cmd, work, timeout, quiet=False):
     t0 = time.monotonic()
     if not quiet:
         say(f"booting Debian kernel {ver} under qemu (TCG) to run: {' '.join(cmd)}")
+    # a deadline per step, not one for the whole run: the guest is given `timeout` seconds from the last
+    # sign of progress (a file it writes in the work folder, its output, the console), so a loaded host that
+    # runs it three times slower still finishes; a guest that stops making progress is stopped, and none
+    # runs longer than LIFETIMES times `timeout` in all
+    proc = subprocess.Popen(qemu, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    last = time.monotonic()
+    seen = 0.0
     try:
-        subprocess.run(qemu, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                       timeout=timeout, check=False)
-    except subprocess.TimeoutExpired:
-        raise VmError(f"the guest did not finish within {timeout} s (console: {console})")
+        while proc.poll() is None:
+            time.sleep(1.0)
+            newest = latest_change(work)
+            if newest > seen:
+                seen, last = newest, time.monotonic()
+            quiet_for, total = time.monotonic() - last, time.monotonic() - t0
+            if quiet_for > timeout:
+                raise VmError(f"the guest made no progress for {quiet_for:.0f} s (console: {console})")
+            if total > LIFETIMES * timeout:
+                raise VmError(f"the guest did not finish within {total:.0f} s, {LIFETIMES} times --timeout "
+                              f"(console: {console})")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=30)
     rc_file = job_dir / "rc"
     if not rc_file.exists():
         tail = console.read_text(errors="replace")[-2000:] if console.exists() else ""

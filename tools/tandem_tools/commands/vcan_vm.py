@@ -29,7 +29,8 @@ def run(a):
 def add_parser(sub):
     import argparse
     p = cli.add_parser(sub, "vcan-vm", __doc__)
-    p.add_argument("--timeout", type=float, default=900, help="seconds before the guest is killed (default 900)")
+    p.add_argument("--timeout", type=float, default=900, help="seconds the guest may go without progress (a file "
+                   "written in --work, its output) before it is killed; at most 3 times that in all (default 900)")
     p.add_argument("--work", default=".", metavar="DIR", help="folder shared back writable (default: the current one)")
     p.add_argument("--quiet", action="store_true", help="no boot and finish lines")
     p.add_argument("cmd", nargs=argparse.REMAINDER, metavar="-- COMMAND...")
