@@ -56,13 +56,17 @@ add_library(tandem_port_linux INTERFACE)
 target_include_directories(tandem_port_linux INTERFACE ports/linux hal app)
 target_link_libraries(tandem_port_linux INTERFACE tandem_host)
 
-# the bootloader (UDS over ISO-TP) and its host build on a file-backed flash
+# the bootloader (UDS over ISO-TP) and its host build on a flash that fails as the STM32G474's does
 add_library(tandem_boot_core STATIC boot/boot_uds.c boot/boot_image.c boot/boot_key.c boot/boot_security.c
             proto/tandem_mac.c)
 target_include_directories(tandem_boot_core PUBLIC boot hal proto ${TANDEM_GEN})
 add_dependencies(tandem_boot_core tandem_proto)
 target_compile_options(tandem_boot_core PRIVATE ${CORE_WARN} -ffreestanding)
-add_executable(tandem_boot ports/linux/boot_main.c)
-target_include_directories(tandem_boot PRIVATE ports/cortexm)  # g474_layout.h: the board it stands in for
-target_link_libraries(tandem_boot PRIVATE tandem_boot_core tandem_host)
+# the STM32G474's flash, its timings, tears and ECC, and the watchdog, behind boot_flash_t (host only)
+add_library(tandem_sim_flash STATIC ports/sim/sim_flash.c)
+target_include_directories(tandem_sim_flash PUBLIC ports/sim ports/cortexm)  # g474_silicon.h, g474_layout.h
+target_link_libraries(tandem_sim_flash PUBLIC tandem_boot_core)
+target_compile_options(tandem_sim_flash PRIVATE ${CORE_WARN})
+add_executable(tandem_boot ports/linux/boot_main.c ports/linux/flash_file.c)
+target_link_libraries(tandem_boot PRIVATE tandem_sim_flash tandem_host)
 target_compile_options(tandem_boot PRIVATE -Wall -Wextra -Werror)

@@ -30,8 +30,12 @@ tandem_unit_test(test_lcm_read host unit/test_lcm_read.cpp)
 target_link_libraries(test_lcm_read PRIVATE tandem_lcmread)
 
 tandem_unit_test(test_boot boot unit/test_boot.cpp unit/test_boot_key.cpp)
-target_include_directories(test_boot PRIVATE ${CMAKE_SOURCE_DIR}/firmware/ports/cortexm)
-target_link_libraries(test_boot PRIVATE tandem_boot_core)
+target_link_libraries(test_boot PRIVATE tandem_sim_flash)
+# the bootloader on the flash as silicon fails (seconds: 16 000 power cuts), labelled "silicon", not run again
+# under the sanitizers
+add_executable(test_boot_silicon unit/test_boot_silicon.cpp)
+target_link_libraries(test_boot_silicon PRIVATE GTest::gtest_main tandem_sim_flash)
+gtest_discover_tests(test_boot_silicon TEST_PREFIX "silicon." DISCOVERY_TIMEOUT 30 PROPERTIES LABELS silicon)
 
 # the ODE testbed alone (its sources; the HIL is one executable)
 tandem_unit_test(test_plant plant unit/test_plant.cpp ${CMAKE_SOURCE_DIR}/hil/plant.cpp ${CMAKE_SOURCE_DIR}/hil/params.cpp)

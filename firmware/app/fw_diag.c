@@ -32,10 +32,15 @@ void fw_diag_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         return; /* not a single frame */
     }
     const uint8_t sid = f->data[1], sub = n > 1 ? (uint8_t)(f->data[2] & 0x7Fu) : 0;
+    /* suppressPosRspMsgIndicationBit (ISO 14229-1): a positive answer is not sent (3E 80, the usual
+     * keep-alive; 10 81); a negative one still is */
+    const bool quiet = n > 1 && (f->data[2] & 0x80u);
     const uint8_t refused[3] = {0x7F, sid, 0x22}, unsupported[3] = {0x7F, sid, 0x11};
     if (sid == 0x10 && n == 2 && sub == 1) {
         const uint8_t r[6] = {0x50, 0x01, 0x00, 0x32, 0x01, 0xF4};
-        respond(app, r, 6);
+        if (!quiet) {
+            respond(app, r, 6);
+        }
     } else if (sid == 0x10 && n == 2 && sub == 2) {
         if (app->st.mode != CTL_MODE_IDLE || !app->hooks.enter_boot || !app->hooks.enter_boot(app->hooks.ctx)) {
             respond(app, refused, 3);
@@ -45,7 +50,9 @@ void fw_diag_on_frame(fw_app_t *app, const hal_can_frame_t *f)
         respond(app, r, 7);
     } else if (sid == 0x3E && n == 2 && sub == 0) {
         const uint8_t r[2] = {0x7E, 0x00};
-        respond(app, r, 2);
+        if (!quiet) {
+            respond(app, r, 2);
+        }
     } else {
         respond(app, unsupported, 3);
     }

@@ -37,7 +37,19 @@ typedef struct {
     uint32_t (*random)(void *ctx);
     /* the board an image must name in its header to be committed (image_header.h: TANDEM_BOARD_...) */
     uint32_t board;
+    /* called before every erase, every program and every few hundred bytes read back, or NULL: where
+     * the board kicks its watchdog. On the STM32G474 the CPU stalls through an erase of the bank it runs
+     * from (about 22 ms a page), so no loop around the erase can kick it: only this, between pages. */
+    void (*kick)(void *ctx);
 } boot_flash_t;
+
+/* A response pending (7F sid 78) is sent before any operation that can outlast P2server (50 ms): an
+ * erase, the CRC check, a block of more than BOOT_QUICK_BLOCK bytes; and again every
+ * BOOT_PENDING_SECTORS sectors of an erase, well inside P2*server (5 s): 64 pages take 1.6 s at the
+ * STM32G474's slowest (24.5 ms a page, docs/bootloader.md). */
+#define BOOT_PENDING_SECTORS 64u
+/* 256 double words: 23 ms of programming at 90.8 us each, half of P2server */
+#define BOOT_QUICK_BLOCK 2048u
 
 /* The bus key (firmware/proto/tandem_mac.h) in its slot: 16 bytes, written only in the programming
  * session (2E F1A0), and where one is there already, only after SecurityAccess with it. */
@@ -59,6 +71,17 @@ void boot_key_wrap(const uint8_t key[BOOT_KEY_LEN], uint32_t seed, uint8_t pad[B
 typedef struct {
     uint32_t magic, addr, size, crc, check; /* check = ~(magic ^ addr ^ size ^ crc) */
 } boot_desc_t;
+
+/* Starts of an image that checks but may not come up (it faults, hangs, resets itself): a word kept over
+ * resets (.noinit, after boot_request and the session word, in both images) that the bootloader steps
+ * before each start and the application clears once it has run a second (main.c). After BOOT_TRIES_MAX
+ * starts that never got there, the bootloader stays and answers UDS: such an image is replaced over CAN,
+ * never only by a debugger. */
+#define BOOT_TRIES_MAGIC 0x7B1E5000u /* the word's high 24 bits; its low 8 the starts */
+#define BOOT_TRIES_MAX 3u
+/* Whether to start the image once more: *tries stepped (true), or cleared for the next reset to try
+ * again (false: stay). power_on: a power-up, after which RAM holds noise: the count starts again. */
+bool boot_try_start(volatile uint32_t *tries, bool power_on);
 
 typedef enum {
     BOOT_APP_VALID = 0,

@@ -1,5 +1,6 @@
 /* boot_image.c - the descriptor and the boot decision (boot.h). */
 #include "boot.h"
+#include "boot_priv.h"
 
 uint32_t boot_desc_addr(const boot_flash_t *fl) { return fl->app_end - fl->sector; }
 
@@ -18,6 +19,21 @@ uint32_t boot_crc32(uint32_t crc, const uint8_t *d, uint32_t n)
     return ~crc;
 }
 
+int boot_crc_of(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t *crc)
+{
+    uint8_t buf[256];
+    *crc = 0;
+    for (uint32_t at = 0; at < size; at += sizeof buf) {
+        const uint32_t n = size - at < sizeof buf ? size - at : (uint32_t)sizeof buf;
+        boot_kick(fl); /* 478 KiB take 0.6 s at 16 MHz, before the clock is raised (docs/bootloader.md) */
+        if (fl->read(fl->ctx, addr + at, buf, n) != 0) {
+            return -1;
+        }
+        *crc = boot_crc32(*crc, buf, n);
+    }
+    return 0;
+}
+
 static uint32_t desc_check(const boot_desc_t *d) { return ~(d->magic ^ d->addr ^ d->size ^ d->crc); }
 
 boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d)
@@ -29,14 +45,9 @@ boot_app_state_t boot_app_check(const boot_flash_t *fl, boot_desc_t *d)
         d->size > boot_desc_addr(fl) - fl->app_start) {
         return BOOT_APP_BAD_DESCRIPTOR;
     }
-    uint32_t crc = 0;
-    uint8_t buf[256];
-    for (uint32_t at = 0; at < d->size; at += sizeof buf) {
-        const uint32_t n = d->size - at < sizeof buf ? d->size - at : (uint32_t)sizeof buf;
-        if (fl->read(fl->ctx, d->addr + at, buf, n) != 0) {
-            return BOOT_APP_CRC_MISMATCH;
-        }
-        crc = boot_crc32(crc, buf, n);
+    uint32_t crc;
+    if (boot_crc_of(fl, d->addr, d->size, &crc) != 0) {
+        return BOOT_APP_CRC_MISMATCH;
     }
     if (crc != d->crc) {
         return BOOT_APP_CRC_MISMATCH;
@@ -100,9 +111,22 @@ const char *boot_app_state_text(boot_app_state_t s)
     return "?";
 }
 
+bool boot_try_start(volatile uint32_t *tries, bool power_on)
+{
+    const uint32_t w = *tries;
+    const uint32_t n = power_on || (w & ~0xFFu) != BOOT_TRIES_MAGIC ? 0u : (w & 0xFFu);
+    if (n >= BOOT_TRIES_MAX) {
+        *tries = BOOT_TRIES_MAGIC; /* stay now; after the next reset (the tester's, once flashed), try again */
+        return false;
+    }
+    *tries = BOOT_TRIES_MAGIC | (n + 1u);
+    return true;
+}
+
 int boot_commit(const boot_flash_t *fl, uint32_t addr, uint32_t size, uint32_t crc)
 {
     boot_desc_t d = {BOOT_DESC_MAGIC, addr, size, crc, 0};
     d.check = desc_check(&d);
+    boot_kick(fl);
     return fl->program(fl->ctx, boot_desc_addr(fl), (const uint8_t *)&d, sizeof d);
 }

@@ -3,6 +3,7 @@
  * (its UDS services: boot_security.c) and by the application at start (a
  * board's port). docs/bootloader.md "The bus key". */
 #include "boot.h"
+#include "boot_priv.h"
 #include "tandem_mac.h"
 
 /* the slot: magic, the key, and a check over both (24 bytes: three double words, the STM32's programming
@@ -35,6 +36,7 @@ int boot_key_write(const boot_flash_t *fl, const uint8_t key[BOOT_KEY_LEN])
     }
     s.check = boot_crc32(0, s.key, BOOT_KEY_LEN) ^ BOOT_KEY_MAGIC;
     uint8_t back[BOOT_KEY_LEN];
+    boot_kick(fl);
     if (!fl->key_addr || fl->erase(fl->ctx, fl->key_addr) != 0 ||
         fl->program(fl->ctx, fl->key_addr, (const uint8_t *)&s, sizeof s) != 0 || !boot_key_read(fl, back)) {
         return -1;

@@ -76,6 +76,7 @@ static bool in_image(const boot_t *b, uint32_t lo, uint32_t n)
 static void erase(boot_t *b, const uint8_t *d, uint32_t n)
 {
     const uint32_t sec = b->fl->sector;
+    b->erased_lo = b->erased_hi = 0; /* whatever an earlier erase left, this one decides */
     if (n != 13 || d[4] != 0x44) {
         boot_refuse(b, 0x31, NRC_LENGTH);
         return;
@@ -85,17 +86,23 @@ static void erase(boot_t *b, const uint8_t *d, uint32_t n)
         boot_refuse(b, 0x31, NRC_RANGE);
         return;
     }
-    boot_refuse(b, 0x31, NRC_PENDING); /* erasing takes a while on a board: the tester waits P2* */
     const uint32_t hi = lo + (len + sec - 1u) / sec * sec;
     b->dl_active = b->dl_complete = false;
-    if (b->fl->erase(b->fl->ctx, boot_desc_addr(b->fl)) != 0) { /* the descriptor first */
-        boot_refuse(b, 0x31, NRC_PROGRAMMING);
-        return;
-    }
-    for (uint32_t a = lo; a < hi; a += sec) {
+    /* the descriptor first, then the image's sectors; a response pending before the first and again every
+     * BOOT_PENDING_SECTORS (the tester waits P2* after each), the watchdog kicked before each (boot.h) */
+    uint32_t a = boot_desc_addr(b->fl), k = 0;
+    for (;;) {
+        if (k++ % BOOT_PENDING_SECTORS == 0) {
+            boot_refuse(b, 0x31, NRC_PENDING);
+        }
+        boot_kick(b->fl);
         if (b->fl->erase(b->fl->ctx, a) != 0) {
             boot_refuse(b, 0x31, NRC_PROGRAMMING);
             return;
+        }
+        a = a == boot_desc_addr(b->fl) ? lo : a + sec;
+        if (a >= hi) {
+            break;
         }
     }
     b->erased_lo = lo;
@@ -114,15 +121,11 @@ static void check_crc(boot_t *b, const uint8_t *d, uint32_t n)
         boot_refuse(b, 0x31, NRC_SEQUENCE);
         return;
     }
-    uint32_t crc = 0;
-    uint8_t buf[256];
-    for (uint32_t at = 0; at < b->dl_size; at += sizeof buf) {
-        const uint32_t k = b->dl_size - at < sizeof buf ? b->dl_size - at : (uint32_t)sizeof buf;
-        if (b->fl->read(b->fl->ctx, b->dl_addr + at, buf, k) != 0) {
-            boot_refuse(b, 0x31, NRC_PROGRAMMING);
-            return;
-        }
-        crc = boot_crc32(crc, buf, k);
+    boot_refuse(b, 0x31, NRC_PENDING); /* reading back 478 KiB, and the commit, can outlast P2server */
+    uint32_t crc;
+    if (boot_crc_of(b->fl, b->dl_addr, b->dl_size, &crc) != 0) {
+        boot_refuse(b, 0x31, NRC_PROGRAMMING);
+        return;
     }
     uint8_t r[5] = {0x71, 0x01, 0x02, 0x02, 0x01}; /* status 1: the image does not match; nothing committed */
     boot_desc_t desc;
@@ -150,12 +153,12 @@ static void routine(boot_t *b, const uint8_t *d, uint32_t n)
         boot_refuse(b, 0x31, NRC_LENGTH);
         return;
     }
-    if (d[1] != 0x01) {
-        boot_refuse(b, 0x31, NRC_SUBFUNCTION);
+    if (b->session != 2) { /* the session before the subfunction (ISO 14229-1's order) */
+        boot_refuse(b, 0x31, NRC_SESSION);
         return;
     }
-    if (b->session != 2) {
-        boot_refuse(b, 0x31, NRC_SESSION);
+    if (d[1] != 0x01) {
+        boot_refuse(b, 0x31, NRC_SUBFUNCTION);
         return;
     }
     const uint32_t id = (uint32_t)d[2] << 8 | d[3];
@@ -214,10 +217,23 @@ static void transfer(boot_t *b, const uint8_t *d, uint32_t n)
         return;
     }
     const uint32_t k = n - 2u;
+    if (n > BOOT_BLOCK_MAX) {
+        boot_refuse(b, 0x36, NRC_LENGTH); /* longer than maxNumberOfBlockLength */
+        return;
+    }
     if (k > b->dl_size - b->dl_done) {
+        boot_refuse(b, 0x36, NRC_SUSPENDED); /* more than the download asked for */
+        return;
+    }
+    if (k % 8u && k != b->dl_size - b->dl_done) {
+        /* only the last block may end inside a double word: the next could not program the rest of it */
         boot_refuse(b, 0x36, NRC_RANGE);
         return;
     }
+    if (k > BOOT_QUICK_BLOCK) {
+        boot_refuse(b, 0x36, NRC_PENDING);
+    }
+    boot_kick(b->fl);
     if (b->fl->program(b->fl->ctx, b->dl_addr + b->dl_done, d + 2, k) != 0) {
         boot_refuse(b, 0x36, NRC_PROGRAMMING);
         return;

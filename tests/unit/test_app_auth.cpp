@@ -189,3 +189,27 @@ TEST(HostAuth, heartbeats_carry_a_mac_with_a_rising_counter)
     ASSERT_TRUE(authenticated(k, TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID, &second));
     EXPECT_GT(second, first);
 }
+
+TEST(NodeUds, theSuppressPositiveResponseBitSilencesOnlyPositiveAnswers)
+{
+    // ISO 14229-1: with bit 7 of the subfunction set, a positive answer is not sent (3E 80 is the usual
+    // keep-alive); a negative one still is
+    static fw_app_t app;
+    keyed(app);
+    auto uds = [&](std::vector<uint8_t> d) {
+        hal_can_frame_t f{TANDEM_PROTO_UDS_REQUEST_FRAME_ID, (uint8_t)(d.size() + 1), {}};
+        f.data[0] = (uint8_t)d.size();
+        std::copy(d.begin(), d.end(), f.data + 1);
+        g_out.clear();
+        fw_app_on_frame(&app, &f);
+        std::vector<std::vector<uint8_t>> got;
+        for (const auto &o : g_out)
+            if (o.id == TANDEM_PROTO_UDS_RESPONSE_FRAME_ID) got.emplace_back(o.data + 1, o.data + 1 + o.data[0]);
+        return got;
+    };
+    EXPECT_EQ(uds({0x3E, 0x00}), (std::vector<std::vector<uint8_t>>{{0x7E, 0x00}}));
+    EXPECT_TRUE(uds({0x3E, 0x80}).empty());
+    EXPECT_TRUE(uds({0x10, 0x81}).empty());
+    EXPECT_EQ(uds({0x10, 0x01}).size(), 1u);
+    EXPECT_EQ(uds({0x31, 0x81}), (std::vector<std::vector<uint8_t>>{{0x7F, 0x31, 0x11}}));  // refused: said
+}

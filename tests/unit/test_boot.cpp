@@ -156,7 +156,7 @@ TEST(Boot, ARepeatedBlockIsAnsweredWithoutRewritingAndAWrongCounterIsRefused)
     // a consecutive frame lost on the way: the request is dropped unanswered, the block can come again
     EXPECT_TRUE(t.block(2, img.data() + 2000, 1000, 5).empty());
     EXPECT_EQ(t.block(2, img.data() + 2000, 1000), (std::vector<uint8_t>{0x76, 0x02}));
-    EXPECT_EQ(t.block(3, img.data(), 10), (std::vector<uint8_t>{0x7F, 0x36, 0x31}));  // past the size
+    EXPECT_EQ(t.block(3, img.data(), 10), (std::vector<uint8_t>{0x7F, 0x36, 0x71}));  // past the size: suspended
     EXPECT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x77}));
     EXPECT_EQ(t.check(crc_of(img))[4], 0x00);
 }

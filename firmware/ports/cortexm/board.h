@@ -36,5 +36,8 @@ void board_watchdog_kick(void);
 bool board_bus_key(uint8_t key[16]);
 /* a system reset (does not return) */
 void board_reset(void);
+/* the STM32G474's flash read, memory-mapped: 0, or -1 where a double word failed its ECC (the NMI
+ * counted it: g474_board.c) */
+int g474_flash_read(uint32_t addr, uint8_t *d, uint32_t n);
 
 #endif

@@ -17,11 +17,14 @@ SECTIONS
     .ARM.exidx : { *(.ARM.exidx*) } > FLASH
     .noinit (NOLOAD) : {
         KEEP(*(.noinit))   /* the boot request word first: both images find it at the start of RAM */
+        KEEP(*(.noinit.session))  /* then the session word and the starts' count (boot.h), in this order */
+        KEEP(*(.noinit.tries))
         KEEP(*(.noinit.*))
         . = ALIGN(4);
     } > RAM
     _data_load = LOADADDR(.data);
     .data : {
+        . = ALIGN(4);  /* the reset handler copies words */
         _data_start = .;
         *(.data*)
         . = ALIGN(4);
@@ -35,4 +38,7 @@ SECTIONS
         _bss_end = .;
     } > RAM
     _heap_start = .;
+    /* room for the stack: the build's bound from -fcallgraph-info is at most 7.8 KiB (the Cortex-M0+
+     * image's, nested interrupts included; ./tandem build prints each image's) */
+    ASSERT(_stack_top - _heap_start >= 8192, "RAM: less than 8 KiB left for the stack")
 }

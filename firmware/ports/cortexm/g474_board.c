@@ -5,15 +5,17 @@
 #include "board.h"
 #include "boot.h"
 #include "g474_layout.h"
+#include "g474_silicon.h"
 #include "stm32g4.h"
 
 #define CORE_HZ 170000000u
 
+/* which clock the PLL runs from: the crystal, unless it did not start */
+static bool on_crystal;
+
 static void clock_init(void)
 {
-    if ((RCC_CFGR & RCC_CFGR_SWS_MASK) == RCC_CFGR_SWS_PLL) {
-        return; /* the bootloader set it up before it started the application */
-    }
+    /* the bootloader starts the application straight from reset (HSI16), never with the PLL running */
     RCC_APB1ENR1 |= RCC_APB1ENR1_PWREN;
     (void)RCC_APB1ENR1; /* read back: the clock reaches PWR two cycles later */
     PWR_CR5 &= ~PWR_CR5_R1MODE; /* range 1 boost: above 150 MHz */
@@ -23,10 +25,19 @@ static void clock_init(void)
     FLASH_ACR = (FLASH_ACR & ~FLASH_ACR_LATENCY_MASK) | 4u | FLASH_ACR_PRFTEN | FLASH_ACR_ICEN | FLASH_ACR_DCEN;
     while ((FLASH_ACR & FLASH_ACR_LATENCY_MASK) != 4u) {
     }
-    /* HSI16 / 4 * 85 / 2 = 170 MHz (VCO 340 MHz) */
-    RCC_PLLCFGR = RCC_PLLCFGR_SRC_HSI16 | RCC_PLLCFGR_M(4u) | RCC_PLLCFGR_N(85u) | RCC_PLLCFGR_R_DIV2 | RCC_PLLCFGR_REN;
+    /* the crystal (g474_silicon.h: 24 MHz on the NUCLEO-G474RE): CAN at 1 Mbit/s with this bit timing
+     * tolerates 0.69 % of clock error, HSI16's +-1 % is more (docs/bootloader.md). Without it (no crystal
+     * fitted, a broken one) the node runs on HSI16: the bus may see error frames, and says so in no way
+     * but those; a board that must run on HSI16 needs another bit timing */
+    RCC_CR |= RCC_CR_HSEON;
+    for (uint32_t i = 0; i < G474_HSE_START_POLLS && !(RCC_CR & RCC_CR_HSERDY); ++i) {
+    }
+    on_crystal = (RCC_CR & RCC_CR_HSERDY) != 0u;
+    /* HSE / 6 * 85 / 2 or HSI16 / 4 * 85 / 2 = 170 MHz (VCO input 4 MHz, VCO 340 MHz) */
+    RCC_PLLCFGR = (on_crystal ? RCC_PLLCFGR_SRC_HSE | RCC_PLLCFGR_M(G474_PLL_M) : RCC_PLLCFGR_SRC_HSI16 | RCC_PLLCFGR_M(4u)) |
+                  RCC_PLLCFGR_N(G474_PLL_N) | RCC_PLLCFGR_R_DIV2 | RCC_PLLCFGR_REN;
     RCC_CR |= RCC_CR_PLLON;
-    while (!(RCC_CR & RCC_CR_PLLRDY)) {
+    while (!(RCC_CR & RCC_CR_PLLRDY)) { /* the watchdog (started by the bootloader) ends a PLL that never locks */
     }
     /* through AHB / 2 for at least 1 us: the step to more than 80 MHz at once is not allowed */
     RCC_CFGR = (RCC_CFGR & ~RCC_CFGR_HPRE_MASK) | RCC_CFGR_HPRE_DIV2;
@@ -92,9 +103,17 @@ void board_can_poll(void (*rx)(const hal_can_frame_t *f))
 {
     FDCAN_IR = FDCAN_IR_RF0N | FDCAN_IR_TC | FDCAN_IR_BO; /* write 1 to clear */
     if (FDCAN_CCCR & FDCAN_CCCR_INIT) {
-        /* bus-off: the controller left the bus and waits; rejoin (after 129 x 11 recessive bits) */
+        /* bus-off: the controller left the bus and waits. What waits to be sent is stale by the time it
+         * is back (a SYNC or more later): cancelled, the queue's frames counted as dropped. Rejoin (after
+         * 129 x 11 recessive bits), and wait for INIT to read 0 so that the next poll does not count it
+         * again */
         ++bus_offs;
+        FDCAN_TXBCR = 7u;
+        dropped += txq_n;
+        txq_n = 0;
         FDCAN_CCCR &= ~FDCAN_CCCR_INIT;
+        for (uint32_t i = 0; i < 1000u && (FDCAN_CCCR & FDCAN_CCCR_INIT); ++i) {
+        }
     }
     drain();
     while (FDCAN_RXF0S & 0xFu) {           /* F0FL: the fill level */
@@ -107,7 +126,7 @@ void board_can_poll(void (*rx)(const hal_can_frame_t *f))
         }
         hal_can_frame_t f = {.id = (w0 >> 18) & 0x7FFu, .dlc = (uint8_t)((w1 >> 16) & 0xFu)};
         if (f.dlc > 8u) {
-            continue;
+            f.dlc = 8u; /* a classic frame's DLC 9 to 15 means 8 bytes (ISO 11898-1) */
         }
         for (uint32_t k = 0; k < 4u; ++k) {
             f.data[k] = (uint8_t)(d0 >> (8u * k));
@@ -130,8 +149,9 @@ static void can_init(const uint32_t *ids, uint32_t n, bool irq)
     while (!(FDCAN_CCCR & FDCAN_CCCR_INIT)) {
     }
     FDCAN_CCCR |= FDCAN_CCCR_CCE; /* classic CAN: FDOE and BRSE stay clear */
-    /* 170 MHz / 10 = 17 MHz: 17 time quanta a bit, 1 + 13 + 3, sampled at 82 %, SJW 3 */
-    FDCAN_NBTP = (2u << 25) | (9u << 16) | (12u << 8) | 2u;
+    /* 170 MHz / 10 = 17 MHz: 17 time quanta a bit, 1 + 13 + 3, sampled at 82 %, SJW 3 (g474_silicon.h;
+     * its tolerance checked in tests/unit/test_boot_silicon.cpp) */
+    FDCAN_NBTP = G474_FDCAN_NBTP;
     for (uint32_t a = SRAMCAN_BASE; a < SRAMCAN_BASE + 0x350u; a += 4u) {
         REG(a) = 0;
     }
@@ -185,14 +205,41 @@ void board_reset(void)
     }
 }
 
+/* a fault resets the board (the bootloader then decides what runs: boot.h's tries), never spins */
+void HardFault_Handler(void) { board_reset(); }
+void MemManage_Handler(void) { board_reset(); }
+void BusFault_Handler(void) { board_reset(); }
+void UsageFault_Handler(void) { board_reset(); }
+
+volatile uint32_t g474_ecc_errors;
+
+/* The NMI: a flash read with two bits wrong in a double word (ECCD), which a power cut inside an erase or
+ * a programming leaves: cleared and counted, so that the read that caused it fails (g474_flash.c) and the
+ * bootloader stays in charge; any other NMI resets */
+void NMI_Handler(void)
+{
+    if (FLASH_ECCR & FLASH_ECCR_ECCD) {
+        FLASH_ECCR = FLASH_ECCR_ECCD; /* write 1 to clear */
+        ++g474_ecc_errors;
+        return;
+    }
+    board_reset();
+}
+
+int g474_flash_read(uint32_t addr, uint8_t *d, uint32_t n)
+{
+    const uint32_t before = g474_ecc_errors;
+    for (uint32_t k = 0; k < n; ++k) {
+        d[k] = *(const volatile uint8_t *)(addr + k); /* memory-mapped */
+    }
+    return g474_ecc_errors == before ? 0 : -1;
+}
+
 /* the key slot read as the bootloader reads it: memory-mapped (g474_layout.h) */
 static int slot_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
 {
     (void)ctx;
-    for (uint32_t k = 0; k < n; ++k) {
-        d[k] = *(const volatile uint8_t *)(addr + k);
-    }
-    return 0;
+    return g474_flash_read(addr, d, n);
 }
 
 bool board_bus_key(uint8_t key[16])

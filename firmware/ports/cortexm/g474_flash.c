@@ -11,8 +11,24 @@
 
 #define BANK_SIZE (256u * 1024u)
 
-/* unlocked, no error left from before, the ART caches off (they would keep
- * what an erase or programming changes); false in single-bank mode, whose
+/* the part this layout is for: 512 KiB (the chip says how much it has); a 128 or 256 KiB G474 has its
+ * second bank elsewhere and no page where the descriptor would be: nothing is read or written there, so
+ * the bootloader stays, answers, and refuses to erase (7F 31 72) */
+static bool this_part(void) { return (uint32_t)FLASHSIZE_KIB * 1024u == BOOT_G474_SIZE; }
+
+/* [addr, addr + n) inside the flash; with write, outside the bootloader's code (its last page, the key
+ * slot, is the one it writes): the driver keeps to the layout whatever its caller asks */
+static bool may(uint32_t addr, uint32_t n, bool write)
+{
+    const uint32_t off = addr - BOOT_G474_BASE;
+    if (!this_part() || off >= BOOT_G474_SIZE || n > BOOT_G474_SIZE - off) {
+        return false;
+    }
+    return !write || addr >= BOOT_G474_KEY_ADDR;
+}
+
+/* unlocked, no error left from before, the data cache off (it would keep what an erase or programming
+ * changes; ST's HAL does the same: the instruction cache stays on); false in single-bank mode, whose
  * 4 KiB pages this layout does not know */
 static bool begin(void)
 {
@@ -26,7 +42,7 @@ static bool begin(void)
     while (FLASH_SR & FLASH_SR_BSY) {
     }
     FLASH_SR = FLASH_SR_ERRORS | FLASH_SR_EOP; /* write 1 to clear */
-    FLASH_ACR &= ~(FLASH_ACR_ICEN | FLASH_ACR_DCEN);
+    FLASH_ACR &= ~FLASH_ACR_DCEN;
     return true;
 }
 
@@ -36,13 +52,16 @@ static void end(void)
     FLASH_CR = FLASH_CR_LOCK;
     FLASH_ACR |= FLASH_ACR_ICRST | FLASH_ACR_DCRST;
     FLASH_ACR &= ~(FLASH_ACR_ICRST | FLASH_ACR_DCRST);
-    FLASH_ACR |= FLASH_ACR_ICEN | FLASH_ACR_DCEN;
+    FLASH_ACR |= FLASH_ACR_DCEN;
 }
 
 static int wait_done(void)
 {
+    /* an operation on bank 1 (the bootloader's, and the application's first 224 KiB) stalls the CPU's
+     * fetch until it ends, so this loop runs only for bank 2: the kick before each operation
+     * (boot_flash_t.kick) is what keeps the watchdog fed (docs/bootloader.md) */
     while (FLASH_SR & FLASH_SR_BSY) {
-        board_watchdog_kick(); /* a page erase is about 20 ms */
+        board_watchdog_kick();
     }
     const uint32_t sr = FLASH_SR;
     FLASH_SR = sr & (FLASH_SR_ERRORS | FLASH_SR_EOP); /* write 1 to clear */
@@ -53,7 +72,7 @@ static int g474_erase(void *ctx, uint32_t addr)
 {
     (void)ctx;
     const uint32_t off = addr - BOOT_G474_BASE;
-    if (off >= BOOT_G474_SIZE || off % BOOT_G474_SECTOR) {
+    if (!may(addr, BOOT_G474_SECTOR, true) || off % BOOT_G474_SECTOR) {
         return -1;
     }
     if (!begin()) {
@@ -70,7 +89,7 @@ static int g474_erase(void *ctx, uint32_t addr)
 static int g474_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
 {
     (void)ctx;
-    if ((addr - BOOT_G474_BASE) >= BOOT_G474_SIZE || n > BOOT_G474_BASE + BOOT_G474_SIZE - addr || addr % 8u) {
+    if (!may(addr, n, true) || addr % 8u) {
         return -1;
     }
     if (!begin()) {
@@ -95,13 +114,13 @@ static int g474_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
 static int g474_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
 {
     (void)ctx;
-    if ((addr - BOOT_G474_BASE) >= BOOT_G474_SIZE || n > BOOT_G474_BASE + BOOT_G474_SIZE - addr) {
-        return -1;
-    }
-    for (uint32_t k = 0; k < n; ++k) {
-        d[k] = *(const volatile uint8_t *)(addr + k); /* memory-mapped */
-    }
-    return 0;
+    return may(addr, n, false) ? g474_flash_read(addr, d, n) : -1; /* -1 too on an ECC error (the NMI's) */
+}
+
+static void kick(void *ctx)
+{
+    (void)ctx;
+    board_watchdog_kick();
 }
 
 const boot_flash_t g474_flash = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
@@ -109,4 +128,4 @@ const boot_flash_t g474_flash = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTO
                                  BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE,
                                  /* no seed source yet (the RNG needs its 48 MHz clock set up): a provisioned key is
                                   * not replaced over the bus on this board (docs/bootloader.md) */
-                                 BOOT_G474_KEY_ADDR, 0, TANDEM_BOARD_G474};
+                                 BOOT_G474_KEY_ADDR, 0, TANDEM_BOARD_G474, kick};

@@ -20,6 +20,9 @@ static fw_app_t app;
 __attribute__((section(".noinit"))) volatile uint32_t boot_request;
 /* the session's seed over resets (main); the bootloader reserves the same word (boot_g474.c) */
 __attribute__((section(".noinit.session"))) volatile uint32_t session_word;
+/* the bootloader's count of starts that never came up (boot.h): cleared once the node has run a second */
+__attribute__((section(".noinit.tries"))) volatile uint32_t boot_tries;
+static uint32_t ticks;
 
 static void queue_frame(void *ctx, const hal_can_frame_t *f)
 {
@@ -43,6 +46,9 @@ void SysTick_Handler(void)
 {
     fw_app_tick(&app);
     board_watchdog_kick();
+    if (ticks < FW_TICK_HZ && ++ticks == FW_TICK_HZ) {
+        boot_tries = 0; /* up for a second: this image starts */
+    }
 }
 
 int main(void)

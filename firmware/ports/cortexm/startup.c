@@ -1,6 +1,7 @@
-/* startup.c - Cortex-M reset and vector table: copy .data from flash, zero
- * .bss, enable the FPU where there is one, call main. Only the core's
- * exceptions and SysTick have handlers; every other vector traps. */
+/* startup.c - Cortex-M reset and vector table: enable the FPU where there is
+ * one, copy .data from flash, zero .bss, unmask interrupts, call main. A port
+ * gives the core's faults, the NMI, SysTick and its CAN interrupt their
+ * handlers (g474_board.c: a fault resets); whatever it does not define traps. */
 #include <stdint.h>
 
 #include "image_header.h"
@@ -22,10 +23,15 @@ void Default_Handler(void)
 }
 
 /* what a port does not define traps */
+void NMI_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void HardFault_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void MemManage_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void BusFault_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void UsageFault_Handler(void) __attribute__((weak, alias("Default_Handler")));
 void SysTick_Handler(void) __attribute__((weak, alias("Default_Handler")));
 void FDCAN1_IT0_IRQHandler(void) __attribute__((weak, alias("Default_Handler")));
 
-#define VECTORS (16 + 22) /* the core's, then the device's up to FDCAN1_IT0 (21 on the G474) */
+#define VECTORS (16 + 102) /* the core's, then all of the G474's 102 (FDCAN1_IT0 is 21): no code word as a handler */
 __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void);
 
 void Reset_Handler(void)
@@ -34,6 +40,11 @@ void Reset_Handler(void)
     /* VTOR: this image's vector table, wherever it was linked (behind the bootloader on the g474) */
     *(volatile uint32_t *)0xE000ED08u = (uint32_t)(uintptr_t)vectors;
 #endif
+#if defined(__ARM_FP)
+    /* CPACR: full access to CP10 and CP11 (the FPU) before any float instruction */
+    *(volatile uint32_t *)0xE000ED88u |= (0xFu << 20);
+    __asm volatile("dsb\n\tisb");
+#endif
     const uint32_t *src = &_data_load;
     for (uint32_t *dst = &_data_start; dst < &_data_end;) {
         *dst++ = *src++;
@@ -41,11 +52,7 @@ void Reset_Handler(void)
     for (uint32_t *dst = &_bss_start; dst < &_bss_end;) {
         *dst++ = 0;
     }
-#if defined(__ARM_FP)
-    /* CPACR: full access to CP10 and CP11 (the FPU) before any float instruction */
-    *(volatile uint32_t *)0xE000ED88u |= (0xFu << 20);
-    __asm volatile("dsb\n\tisb");
-#endif
+    __asm volatile("cpsie i"); /* the bootloader masks them before it jumps here */
     (void)main();
     for (;;) {
     }
@@ -60,11 +67,11 @@ __attribute__((section(".image_header"), used)) static const tandem_image_header
 __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void) = {
     (void (*)(void))(uintptr_t)&_stack_top,
     Reset_Handler,
-    Default_Handler, /* NMI */
-    Default_Handler, /* HardFault */
-    Default_Handler, /* MemManage */
-    Default_Handler, /* BusFault */
-    Default_Handler, /* UsageFault */
+    NMI_Handler,
+    HardFault_Handler,
+    MemManage_Handler,
+    BusFault_Handler,
+    UsageFault_Handler,
     (void (*)(void))(uintptr_t)&header, 0, 0, 0,
     Default_Handler, /* SVCall */
     Default_Handler, /* DebugMon */
@@ -73,4 +80,5 @@ __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])
     SysTick_Handler,
     [16 ... 16 + 20] = Default_Handler,
     [16 + 21] = FDCAN1_IT0_IRQHandler,
+    [16 + 22 ... 16 + 101] = Default_Handler,
 };

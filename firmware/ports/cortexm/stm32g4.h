@@ -12,6 +12,8 @@
 #define RCC_CR REG(RCC_BASE + 0x00u)
 #define RCC_CR_HSION (1u << 8)
 #define RCC_CR_HSIRDY (1u << 10)
+#define RCC_CR_HSEON (1u << 16)
+#define RCC_CR_HSERDY (1u << 17)
 #define RCC_CR_PLLON (1u << 24)
 #define RCC_CR_PLLRDY (1u << 25)
 #define RCC_CFGR REG(RCC_BASE + 0x08u)
@@ -22,6 +24,7 @@
 #define RCC_CFGR_HPRE_DIV2 (8u << 4)
 #define RCC_PLLCFGR REG(RCC_BASE + 0x0Cu)
 #define RCC_PLLCFGR_SRC_HSI16 2u /* PLLSRC[1:0] */
+#define RCC_PLLCFGR_SRC_HSE 3u
 #define RCC_PLLCFGR_M(m) (((m) - 1u) << 4)
 #define RCC_PLLCFGR_N(n) ((n) << 8)
 #define RCC_PLLCFGR_REN (1u << 24)
@@ -32,6 +35,10 @@
 #define RCC_APB1ENR1_FDCANEN (1u << 25)
 #define RCC_APB1ENR1_PWREN (1u << 28)
 #define RCC_CCIPR REG(RCC_BASE + 0x88u)
+#define RCC_CSR REG(RCC_BASE + 0x94u)
+#define RCC_CSR_RMVF (1u << 23)    /* write 1: clear the reset flags */
+#define RCC_CSR_BORRSTF (1u << 27) /* a power-on (or brown-out) reset */
+#define RCC_CSR_IWDGRSTF (1u << 29)
 #define RCC_CCIPR_FDCANSEL_MASK (3u << 24)
 #define RCC_CCIPR_FDCANSEL_PCLK1 (2u << 24)
 
@@ -63,8 +70,13 @@
 #define FLASH_CR_BKER (1u << 11)
 #define FLASH_CR_STRT (1u << 16)
 #define FLASH_CR_LOCK (1u << 31)
+#define FLASH_ECCR REG(FLASH_BASE_R + 0x18u)
+#define FLASH_ECCR_ECCD (1u << 31) /* two bits wrong in a double word read: raises the NMI; write 1 to clear */
 #define FLASH_OPTR REG(FLASH_BASE_R + 0x20u)
 #define FLASH_OPTR_DBANK (1u << 22) /* 1: two banks of 2 KiB pages (the default) */
+
+/* the flash size in KiB, from the factory (a 16-bit word in system memory) */
+#define FLASHSIZE_KIB (*(const volatile uint16_t *)0x1FFF75E0u)
 
 /* GPIOA: PA11 FDCAN1_RX, PA12 FDCAN1_TX (alternate function 9) */
 #define GPIOA_BASE 0x48000000u
@@ -86,6 +98,7 @@
 #define FDCAN_ILS REG(FDCAN1_BASE + 0x058u)
 #define FDCAN_ILE REG(FDCAN1_BASE + 0x05Cu)
 #define FDCAN_IR_RF0N (1u << 0)
+#define FDCAN_IR_RF0L (1u << 2) /* a frame lost: Rx FIFO 0 was full */
 #define FDCAN_IR_TC (1u << 7)
 #define FDCAN_IR_BO (1u << 19) /* bus-off status changed */
 #define FDCAN_RXGFC REG(FDCAN1_BASE + 0x080u)
@@ -100,6 +113,7 @@
 #define FDCAN_TXFQS REG(FDCAN1_BASE + 0x0C4u)
 #define FDCAN_TXFQS_TFQF (1u << 21)
 #define FDCAN_TXBAR REG(FDCAN1_BASE + 0x0CCu)
+#define FDCAN_TXBCR REG(FDCAN1_BASE + 0x0D8u) /* cancel pending transmissions */
 #define FDCAN_TXBTIE REG(FDCAN1_BASE + 0x0DCu)
 #define SRAMCAN_BASE 0x4000A400u
 #define SRAMCAN_FLS (SRAMCAN_BASE + 0x000u) /* standard filters, a word each */
@@ -124,5 +138,8 @@
 #define SCB_VTOR REG(0xE000ED08u)
 #define SCB_AIRCR REG(0xE000ED0Cu)
 #define SCB_SHPR3 REG(0xE000ED20u)
+/* debug: the independent watchdog stopped while the core is halted (at a breakpoint) */
+#define DBGMCU_APB1FZR1 REG(0xE0042008u)
+#define DBGMCU_APB1FZR1_IWDG_STOP (1u << 12)
 
 #endif

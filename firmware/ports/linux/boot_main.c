@@ -1,9 +1,11 @@
 /* tandem_boot: the bootloader (firmware/boot) as a Linux process on a CAN bus,
- * on a file that behaves as the board's NOR flash: it is the flash's size,
- * an erase sets a sector to 0xFF, programming can only clear bits (what is
- * written is ANDed into what is there), and every change is in the file
- * before the frame that caused it is answered. Killing this process between
- * any two frames is a power cut.
+ * on a file that behaves as the board's flash as its silicon does (flash_file.h,
+ * ports/sim/sim_flash.h): erases and programming take the datasheet's time on
+ * a simulated clock, a double word programs once after an erase, a power cut
+ * (--cut-in-op, or killing the process) can fall inside an operation and
+ * leave a torn double word that fails its ECC, and the watchdog runs on the
+ * same clock. Every change is in the file before the frame that caused it is
+ * answered.
  *
  * A host cannot run the Cortex-M image it holds: when the image checks, this
  * process execs the command after --app in its place (the controller's
@@ -18,56 +20,16 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "boot.h"
-#include "g474_layout.h" /* the board this host bootloader stands in for */
+#include "flash_file.h"
+#include "g474_layout.h"
+#include "g474_silicon.h" /* the board this host bootloader stands in for */
 #include "tandem_bus.h"
 #include "tandem_key.h"
 #include "tandem_proto.h"
-
-typedef struct {
-    int fd;
-    const boot_flash_t *fl;
-} file_flash_t;
-
-static int at(const file_flash_t *ff, uint32_t addr, uint32_t n, off_t *off)
-{
-    if (addr < ff->fl->base || n > ff->fl->size || addr - ff->fl->base > ff->fl->size - n) {
-        return -1;
-    }
-    *off = (off_t)(addr - ff->fl->base);
-    return 0;
-}
-
-static int f_read(void *ctx, uint32_t addr, uint8_t *d, uint32_t n)
-{
-    off_t off;
-    return at(ctx, addr, n, &off) == 0 && pread(((file_flash_t *)ctx)->fd, d, n, off) == (ssize_t)n ? 0 : -1;
-}
-
-static int f_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
-{
-    uint8_t old[4096];
-    off_t off;
-    if ((addr - ((file_flash_t *)ctx)->fl->base) % 8u) {
-        return -1; /* as the STM32: programming starts on a double word */
-    }
-    for (uint32_t done = 0; done < n;) {
-        const uint32_t k = n - done < sizeof old ? n - done : (uint32_t)sizeof old;
-        if (at(ctx, addr + done, k, &off) != 0 || pread(((file_flash_t *)ctx)->fd, old, k, off) != (ssize_t)k) {
-            return -1;
-        }
-        for (uint32_t i = 0; i < k; ++i) {
-            old[i] &= d[done + i]; /* NOR: a 0 stays 0 until the sector is erased */
-        }
-        if (pwrite(((file_flash_t *)ctx)->fd, old, k, off) != (ssize_t)k) {
-            return -1;
-        }
-        done += k;
-    }
-    return 0;
-}
 
 /* a SecurityAccess seed: the system's random source */
 static uint32_t f_random(void *ctx)
@@ -101,22 +63,13 @@ static const char *key_for_app(const boot_flash_t *fl, char *arg, size_t n)
     return arg;
 }
 
-static int f_erase(void *ctx, uint32_t addr)
+/* --wall-clock: an operation's time passes in real time too, as it would on a board */
+static void sleep_for(void *user, uint64_t ns)
 {
-    const file_flash_t *ff = ctx;
-    uint8_t ones[4096];
-    off_t off;
-    if ((addr - ff->fl->base) % ff->fl->sector != 0 || at(ctx, addr, ff->fl->sector, &off) != 0) {
-        return -1;
+    (void)user;
+    struct timespec ts = {(time_t)(ns / 1000000000u), (long)(ns % 1000000000u)};
+    while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
     }
-    memset(ones, 0xFF, sizeof ones);
-    for (uint32_t done = 0; done < ff->fl->sector; done += sizeof ones) {
-        const uint32_t k = ff->fl->sector - done < sizeof ones ? ff->fl->sector - done : (uint32_t)sizeof ones;
-        if (pwrite(ff->fd, ones, k, off + (off_t)done) != (ssize_t)k) {
-            return -1;
-        }
-    }
-    return 0;
 }
 
 static tandem_bus_t *g_bus;
@@ -151,9 +104,11 @@ static void on_send(void *ctx, const hal_can_frame_t *f)
 static void usage(FILE *o)
 {
     fprintf(o, "usage: tandem_boot --flash FILE --bus URL [--stay] [--die-after-frames N] [--lose-frame N]\n"
-               "                   [--loss N] [--app PROGRAM ARGS...]\n"
-               "  The Tandem bootloader (UDS over ISO-TP, docs/bootloader.md) on a file-backed NOR flash\n"
-               "  (the STM32G474's 512 KiB in 2 KiB sectors; created erased if missing).\n"
+               "                   [--loss N] [--flash-times typ|max] [--wall-clock] [--cut-in-op N]\n"
+               "                   [--lsi-hz F] [--app PROGRAM ARGS...]\n"
+               "  The Tandem bootloader (UDS over ISO-TP, docs/bootloader.md) on a file that behaves as the\n"
+               "  STM32G474's flash (512 KiB in 2 KiB pages; created erased if missing; FILE.ecc beside it\n"
+               "  holds which double words a power cut tore).\n"
                "  --bus URL              socketcan:IF | hub:HOST:PORT\n"
                "  --stay                 stay in the bootloader and answer the programming session\n"
                "                         (how the application hands over on a UDS 10 02)\n"
@@ -161,6 +116,15 @@ static void usage(FILE *o)
                "  --lose-frame N         never take the N-th request frame (lost on the bus; for tests)\n"
                "  --loss N               lose N in 1000 frames, requests and answers (a noisy bus; the same\n"
                "                         frames every run; for tests)\n"
+               "  --flash-times typ|max  the datasheet's typical or slowest erase and programming times\n"
+               "                         (default typ: 22.0 ms a page, 81.7 us a double word)\n"
+               "  --wall-clock           erases and programming also take their time in real time, as on a\n"
+               "                         board (else only on the flash's simulated clock)\n"
+               "  --cut-in-op N          the power goes a third of the way into the N-th erase or double\n"
+               "                         word's programming since the start (a torn page or double word);\n"
+               "                         exits 9 (for tests)\n"
+               "  --lsi-hz F             the watchdog's LSI clock, 29500 to 34000 Hz (default 34000: the\n"
+               "                         500 ms watchdog at its shortest, 470 ms)\n"
                "  --app PROGRAM ARGS...  what runs when the image checks (the rest of the line)\n"
                "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus cannot be opened or goes.\n");
 }
@@ -177,11 +141,27 @@ static bool count_arg(const char *opt, const char *text, long min, long *out)
     return true;
 }
 
+/* the flash lost its power: a cut (the process ends, as the board's power does) or the watchdog's reset
+ * (the bootloader starts again: said, and on) */
+static void power_gone(sim_flash_t *sim)
+{
+    if (!sim->wdg_fired) {
+        fprintf(stderr, "tandem_boot: power cut in operation %u, at %.3f ms on the flash's clock\n", sim->ops,
+                (double)sim->now_ns / 1e6);
+        _exit(9);
+    }
+    fprintf(stderr, "tandem_boot: the watchdog reset the board at %.3f ms on the flash's clock\n",
+            (double)sim->now_ns / 1e6);
+    sim_flash_power_up(sim);
+}
+
 int main(int argc, char **argv)
 {
     const char *path = NULL, *url = NULL;
     int stay = 0, app_at = 0;
-    long die_after = -1, lose = -1;
+    long die_after = -1, lose = -1, cut_op = 0, lsi_hz = G474_LSI_HZ_MAX;
+    int wall = 0;
+    sim_flash_times_t times = sim_flash_typical();
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--flash") && i + 1 < argc) {
             path = argv[++i];
@@ -205,6 +185,30 @@ int main(int argc, char **argv)
             }
             if (g_loss_pm > 1000) {
                 fprintf(stderr, "tandem_boot: --loss is frames lost in 1000, from 0 to 1000, got %ld\n", g_loss_pm);
+                return 2;
+            }
+            ++i;
+        } else if (!strcmp(argv[i], "--flash-times") && i + 1 < argc) {
+            ++i;
+            if (strcmp(argv[i], "typ") && strcmp(argv[i], "max")) {
+                fprintf(stderr, "tandem_boot: --flash-times is typ or max, got '%s'\n", argv[i]);
+                return 2;
+            }
+            times = strcmp(argv[i], "typ") ? sim_flash_slowest() : sim_flash_typical();
+        } else if (!strcmp(argv[i], "--wall-clock")) {
+            wall = 1;
+        } else if (!strcmp(argv[i], "--cut-in-op") && i + 1 < argc) {
+            if (!count_arg(argv[i], argv[i + 1], 1, &cut_op)) {
+                return 2;
+            }
+            ++i;
+        } else if (!strcmp(argv[i], "--lsi-hz") && i + 1 < argc) {
+            if (!count_arg(argv[i], argv[i + 1], 1, &lsi_hz)) {
+                return 2;
+            }
+            if (lsi_hz < (long)G474_LSI_HZ_MIN || lsi_hz > (long)G474_LSI_HZ_MAX) {
+                fprintf(stderr, "tandem_boot: --lsi-hz is the LSI's %u to %u Hz (the datasheet's range), got %ld\n",
+                        G474_LSI_HZ_MIN, G474_LSI_HZ_MAX, lsi_hz);
                 return 2;
             }
             ++i;
@@ -236,33 +240,28 @@ int main(int argc, char **argv)
         return 1;
     }
     static const boot_flash_t geometry = {BOOT_G474_BASE, BOOT_G474_SIZE, BOOT_G474_SECTOR, BOOT_G474_APP_START,
-                                          BOOT_G474_BASE + BOOT_G474_SIZE, f_erase, f_program, f_read, NULL,
+                                          BOOT_G474_BASE + BOOT_G474_SIZE, NULL, NULL, NULL, NULL,
                                           BOOT_G474_RAM_BASE, BOOT_G474_RAM_SIZE, BOOT_G474_KEY_ADDR, f_random,
-                                          TANDEM_BOARD_G474};
+                                          TANDEM_BOARD_G474, NULL};
     boot_flash_t fl = geometry;
-    /* private: the flash holds the bus key's slot */
-    file_flash_t ff = {open(path, O_RDWR | O_CREAT, 0600), &fl};
-    struct stat st;
-    if (ff.fd < 0 || fchmod(ff.fd, 0600) != 0 || fstat(ff.fd, &st) != 0) {
-        fprintf(stderr, "tandem_boot: cannot open the flash file '%s': %s\n", path, strerror(errno));
+    static flash_file_t ff;
+    if (flash_file_open(&ff, path, &fl, times, err, sizeof err) != 0) {
+        fprintf(stderr, "tandem_boot: %s\n", err);
         return 2;
     }
-    fl.ctx = &ff;
-    if (st.st_size == 0) { /* a new part: erased */
-        for (uint32_t a = fl.base; a < fl.base + fl.size; a += fl.sector) {
-            if (f_erase(&ff, a) != 0) {
-                fprintf(stderr, "tandem_boot: cannot write the flash file '%s': %s\n", path, strerror(errno));
-                return 2;
-            }
-        }
-    } else if (st.st_size != (off_t)fl.size) {
-        fprintf(stderr, "tandem_boot: '%s' is %lld bytes, not a %u-byte flash: refused\n", path, (long long)st.st_size,
-                fl.size);
-        return 2;
-    }
+    sim_flash_bind(&ff.sim, &fl);
+    ff.sim.on_time = wall ? sleep_for : NULL;
+    ff.sim.cut_in_op = (uint32_t)cut_op;
+    /* the bootloader's watchdog at its nominal reload (boot_g474.c), on this LSI */
+    const uint32_t reload = G474_BOOT_WATCHDOG_MS * G474_LSI_HZ_NOMINAL / G474_IWDG_PRESCALER / 1000u;
     for (;;) {
         boot_desc_t d;
+        sim_flash_watchdog(&ff.sim, reload, G474_IWDG_PRESCALER, (uint32_t)lsi_hz); /* first, as on the board */
         const boot_app_state_t s = boot_app_check(&fl, &d);
+        if (ff.sim.off) {
+            power_gone(&ff.sim);
+            continue;
+        }
         if (!stay && s == BOOT_APP_VALID && app_at) {
             fprintf(stderr, "tandem_boot: %s (%u bytes, CRC 0x%08x): booting %s\n", boot_app_state_text(s), d.size,
                     d.crc, argv[app_at]);
@@ -290,7 +289,7 @@ int main(int argc, char **argv)
             app_argv[na] = NULL;
             tandem_bus_close(g_bus);
             g_bus = NULL;
-            close(ff.fd);
+            flash_file_close(&ff);
             execvp(app_argv[0], app_argv);
             fprintf(stderr, "tandem_boot: cannot run %s: %s\n", argv[app_at], strerror(errno));
             return 2;
@@ -313,10 +312,18 @@ int main(int argc, char **argv)
                 if (++frames != lose && !lost_on_the_bus()) { /* a lost one never arrives */
                     boot_on_frame(&b, &f);
                 }
+                sim_flash_kick(&ff.sim); /* the main loop's kick, after each frame (boot_g474.c) */
+                if (ff.sim.off) {
+                    break; /* a power cut (gone) or the watchdog's reset (it starts again) */
+                }
                 if (frames == die_after) {
                     _exit(9); /* the power goes: whatever is in the file stays */
                 }
             }
+        }
+        if (ff.sim.off) {
+            power_gone(&ff.sim);
+            continue;
         }
         fprintf(stderr, "tandem_boot: reset after %u requests\n", (unsigned)b.requests);
     }
