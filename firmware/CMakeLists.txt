@@ -67,6 +67,6 @@ add_library(tandem_sim_flash STATIC ports/sim/sim_flash.c)
 target_include_directories(tandem_sim_flash PUBLIC ports/sim ports/cortexm)  # g474_silicon.h, g474_layout.h
 target_link_libraries(tandem_sim_flash PUBLIC tandem_boot_core)
 target_compile_options(tandem_sim_flash PRIVATE ${CORE_WARN})
-add_executable(tandem_boot ports/linux/boot_main.c ports/linux/flash_file.c)
+add_executable(tandem_boot ports/linux/boot_main.c ports/linux/boot_start.c ports/linux/flash_file.c)
 target_link_libraries(tandem_boot PRIVATE tandem_sim_flash tandem_host)
 target_compile_options(tandem_boot PRIVATE -Wall -Wextra -Werror)

@@ -200,6 +200,13 @@ static tandem_bus_t *open_socketcan(const char *ifname, char *err, size_t errlen
         set_err(err, errlen, "cannot bind to CAN interface '%s'", ifname);
         return NULL;
     }
+    /* room for what comes while the process is not scheduled (a loaded host): 4 MiB holds about a second
+     * of the 1 kHz traffic at the kernel's ~0.7 KiB per frame; the default (~200 KiB) drops frames after
+     * a stall of a quarter of that. Forced where permitted (root), else as far as rmem_max allows */
+    const int rcvbuf = 4 << 20;
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) != 0) {
+        (void)setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    }
     tandem_bus_t *b = calloc(1, sizeof *b);
     b->kind = K_SOCKETCAN;
     b->fd = fd;

@@ -160,3 +160,51 @@ def test_a_power_cut_inside_an_operation_leaves_a_board_that_comes_up_in_its_boo
         assert "a damaged application descriptor" in after or "no application" in after, after
     assert committed((tmp_path / "flash.bin").read_bytes(), image)
     assert (tmp_path / "flash.bin.ecc").read_bytes().count(2) == 0  # the erase wiped the torn cell
+
+
+def test_an_image_that_checks_but_never_comes_up_falls_back_to_the_bootloader_and_is_replaced_over_can(
+        tmp_path, hub, image):
+    # the host cannot run the Cortex-M image, so what the board "runs" is chosen here by what its flash
+    # holds (a test double for the image's behaviour): the hanging image (the good one with a byte of its
+    # body changed: its vector table and header still fit, its CRC is its own) never says it is up; any
+    # other is the controller's Linux build
+    hang = bytearray(image)
+    hang[-1] ^= 0xFF
+    (tmp_path / "hang.bin").write_bytes(hang)
+    bus = f"hub:127.0.0.1:{hub}"
+    runs = ("if cmp -s -i {skip}:0 -n {n} \"$1\" \"$2\"; then exec sleep 600; fi; shift 2; exec \"$@\""
+            .format(skip=APP - BASE, n=len(hang)))
+    log = open(tmp_path / "boot.log", "w")
+    proc = subprocess.Popen([str(BUILD / "firmware" / "tandem_boot"), "--flash", str(tmp_path / "flash.bin"),
+                             "--bus", bus, "--up-within", "3", "--app", "sh", "-c", runs, "sh",
+                             str(tmp_path / "flash.bin"), str(tmp_path / "hang.bin"),
+                             str(BUILD / "firmware" / "tandem_fw_float"), "--bus", bus],
+                            stdout=subprocess.DEVNULL, stderr=log)
+    tool = [sys.executable, "-m", "tandem_tools", "flash", "--bus", bus]
+    try:
+        time.sleep(0.3)
+        p = subprocess.run([*tool, str(tmp_path / "hang.bin")], capture_output=True, text=True, timeout=300)
+        assert p.returncode != 0, p.stdout  # committed, and then nothing answers as an application
+        # three starts of 3 s each, then the bootloader stays and answers
+        deadline = time.monotonic() + 60
+        while "staying in the bootloader" not in (tmp_path / "boot.log").read_text().split("booting")[-1]:
+            assert time.monotonic() < deadline, (tmp_path / "boot.log").read_text()
+            time.sleep(0.5)
+        said = (tmp_path / "boot.log").read_text()
+        assert said.count("did not come up within 3 s") == 3, said
+        assert "(start 3 of 3)" in said and "did not come up in 3 starts" in said, said
+        p = subprocess.run([*tool, str(image_path(tmp_path, image)), "--json", str(tmp_path / "r.json")],
+                           capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0, p.stderr
+        assert committed((tmp_path / "flash.bin").read_bytes(), image)
+        import json
+        assert json.loads((tmp_path / "r.json").read_text())["after_reset"] == "application CTLF"
+    finally:
+        proc.kill()
+        proc.wait(10)
+
+
+def image_path(tmp_path, image):
+    p = tmp_path / "app.bin"
+    p.write_bytes(image)
+    return p

@@ -192,7 +192,9 @@ def test_on_vcan0_a_lossy_bus_flashes_by_sending_again_or_fails_in_one_line_with
     assert res["requests_resent"] >= 1 and "Traceback" not in said, said
     rc, res, said = flash_case(out, "lossier")
     assert rc == 1 and "Traceback" not in said and res["message"] in said.strip().splitlines()[-1], said
-    assert int((out / "flash_lossier.seconds").read_text()) <= 15 + 10, said  # its deadline, and the start
+    assert res["took_s"] <= 15 + 5, said  # its deadline, from where it counts (and the timer's signal handled)
+    # and the whole command, Python's start under qemu's emulation on a loaded host included: no hang
+    assert int((out / "flash_lossier.seconds").read_text()) <= 15 + 120, said
 
 
 def test_on_vcan0_a_bit_flip_a_cut_off_transfer_and_a_power_cut_leave_the_target_flashable(guest_runs):

@@ -194,3 +194,25 @@ TEST(Boot, UnknownServicesAndMalformedRequestsGetTheirNegativeResponse)
     EXPECT_EQ(t.req({0x11, 0x01}), (std::vector<uint8_t>{0x51, 0x01}));
     EXPECT_TRUE(t.b.reset_requested);
 }
+
+TEST(Boot, AnImageThatNeverComesUpIsStartedThreeTimesThenTheBootloaderStaysAndTriesAgainAfterAReset)
+{
+    // boot.h: the bootloader steps the count before each start; the node clears it once up a second
+    volatile uint32_t tries = 0x12345678u;  // RAM as it powered up: noise
+    EXPECT_TRUE(boot_try_start(&tries, true));
+    EXPECT_TRUE(boot_try_start(&tries, false));  // the watchdog's reset: no power-up
+    EXPECT_TRUE(boot_try_start(&tries, false));
+    EXPECT_FALSE(boot_try_start(&tries, false));  // the fourth: stay, and answer UDS
+    EXPECT_TRUE(boot_try_start(&tries, false));   // the tester's reset after a new image: it is tried again
+    tries = 0;                                    // the node came up
+    for (int i = 0; i < 10; ++i) {
+        EXPECT_TRUE(boot_try_start(&tries, false));
+        tries = 0;
+    }
+    EXPECT_TRUE(boot_try_start(&tries, false));
+    EXPECT_TRUE(boot_try_start(&tries, false));
+    EXPECT_TRUE(boot_try_start(&tries, true));  // a power-up starts the count afresh
+    EXPECT_TRUE(boot_try_start(&tries, false));
+    EXPECT_TRUE(boot_try_start(&tries, false));
+    EXPECT_FALSE(boot_try_start(&tries, false));
+}

@@ -50,12 +50,18 @@ kill -INT $LG; sleep 1
 # process on vcan0; candump records the commands it answers with
 "$PY" -m tandem_tools log params --format firmware "$OUT/transport.lcm" > "$OUT/fw.params"
 # (the run's session: the HIL derives it from the seed, and the host commands' MACs cover it)
+candump -r 8388608 -L vcan0,200:7FF,7E8:7FF > "$OUT/replay.cmds.log" &
+CD=$!
 "$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 --params "$OUT/fw.params" \
   --session "$("$HIL" session --seed "$SEED")" &
 FW=$!
-candump -r 8388608 -L vcan0,200:7FF > "$OUT/replay.cmds.log" &
-CD=$!
-sleep 1
+# both listening before the replay starts (a fixed sleep was not enough on a loaded host, and a firmware
+# that missed the first SYNCs answered every later one otherwise): the firmware answers a UDS read of its
+# build (22 F1 81, which changes nothing), and candump has recorded the answer
+i=0
+until grep -q " 7E8#" "$OUT/replay.cmds.log" 2>/dev/null || [ $i -ge 240 ]; do
+  cansend vcan0 7E0#0322F181; sleep 0.5; i=$((i + 1))
+done
 grep -v -E ' (200|300|580|581|701|709)#' "$OUT/transport.candump.log" > "$OUT/plant_only.log"
 canplayer -I "$OUT/plant_only.log" vcan0=vcan0
 echo $? > "$OUT/canplayer.rc"

@@ -8,9 +8,11 @@
  * answered.
  *
  * A host cannot run the Cortex-M image it holds: when the image checks, this
- * process execs the command after --app in its place (the controller's
- * Linux build stands for the image), with TANDEM_BOOT_ARGV telling the
- * application how to hand the bus back (a UDS 10 02 to it, fw_diag.c). */
+ * process runs the command after --app (the controller's Linux build stands
+ * for the image) as its child and waits for it to say it is up, as a
+ * board's bootloader counts a start until the node confirms it
+ * (boot_start.h); with TANDEM_BOOT_ARGV telling the application how to hand
+ * the bus back (a UDS 10 02 to it, fw_diag.c). */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <stdbool.h>
@@ -24,6 +26,7 @@
 #include <unistd.h>
 
 #include "boot.h"
+#include "boot_start.h"
 #include "flash_file.h"
 #include "g474_layout.h"
 #include "g474_silicon.h" /* the board this host bootloader stands in for */
@@ -105,7 +108,7 @@ static void usage(FILE *o)
 {
     fprintf(o, "usage: tandem_boot --flash FILE --bus URL [--stay] [--die-after-frames N] [--lose-frame N]\n"
                "                   [--loss N] [--flash-times typ|max] [--wall-clock] [--cut-in-op N]\n"
-               "                   [--lsi-hz F] [--app PROGRAM ARGS...]\n"
+               "                   [--lsi-hz F] [--up-within S] [--app PROGRAM ARGS...]\n"
                "  The Tandem bootloader (UDS over ISO-TP, docs/bootloader.md) on a file that behaves as the\n"
                "  STM32G474's flash (512 KiB in 2 KiB pages; created erased if missing; FILE.ecc beside it\n"
                "  holds which double words a power cut tore).\n"
@@ -125,6 +128,9 @@ static void usage(FILE *o)
                "                         exits 9 (for tests)\n"
                "  --lsi-hz F             the watchdog's LSI clock, 29500 to 34000 Hz (default 34000: the\n"
                "                         500 ms watchdog at its shortest, 470 ms)\n"
+               "  --up-within S          the application must say it is up (TANDEM_BOOT_UP_FD) within S\n"
+               "                         seconds of its start, else the watchdog resets the board; after 3\n"
+               "                         such starts the bootloader stays (default 5)\n"
                "  --app PROGRAM ARGS...  what runs when the image checks (the rest of the line)\n"
                "  Exits 2 on bad arguments or an unusable flash file, 1 when the bus cannot be opened or goes.\n");
 }
@@ -139,6 +145,45 @@ static bool count_arg(const char *opt, const char *text, long min, long *out)
         return false;
     }
     return true;
+}
+
+/* the application's command line: PROGRAM ARGS... after --app, with the slot's key where one is
+ * provisioned; and how it comes back here (TANDEM_BOOT_ARGV: this command line, which it runs with --stay) */
+static char **app_command(const boot_flash_t *fl, int argc, char **argv, int app_at)
+{
+    size_t len = 1;
+    for (int i = 0; i < argc; ++i) {
+        len += strlen(argv[i]) + 1;
+    }
+    char *env = calloc(1, len);
+    for (int i = 0; env && i < argc; ++i) {
+        strcat(env, argv[i]);
+        strcat(env, i + 1 < argc ? "\x1f" : "");
+    }
+    setenv("TANDEM_BOOT_ARGV", env ? env : "", 1);
+    free(env);
+    static char *app_argv[256], key_arg[64];
+    int na = 0;
+    for (int i = app_at; i < argc && na < 253; ++i) {
+        app_argv[na++] = argv[i];
+    }
+    if (key_for_app(fl, key_arg, sizeof key_arg)) {
+        app_argv[na++] = "--key";
+        app_argv[na++] = key_arg;
+    }
+    app_argv[na] = NULL;
+    return app_argv;
+}
+
+/* the key's memory file closed here once the application has had it (a board reads its slot each start) */
+static void drop_key(char **app_argv)
+{
+    for (int i = 0; app_argv[i] && app_argv[i + 1]; ++i) {
+        int fd;
+        if (!strcmp(app_argv[i], "--key") && sscanf(app_argv[i + 1], "/proc/self/fd/%d", &fd) == 1 && fd > 2) {
+            close(fd);
+        }
+    }
 }
 
 /* the flash lost its power: a cut (the process ends, as the board's power does) or the watchdog's reset
@@ -161,6 +206,9 @@ int main(int argc, char **argv)
     int stay = 0, app_at = 0;
     long die_after = -1, lose = -1, cut_op = 0, lsi_hz = G474_LSI_HZ_MAX;
     int wall = 0;
+    double up_within = 5.0;
+    bool power_on = true;          /* the process's start is the board's power-up */
+    static volatile uint32_t tries; /* the starts' count (boot.h), kept over the board's resets */
     sim_flash_times_t times = sim_flash_typical();
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--flash") && i + 1 < argc) {
@@ -195,6 +243,13 @@ int main(int argc, char **argv)
                 return 2;
             }
             times = strcmp(argv[i], "typ") ? sim_flash_slowest() : sim_flash_typical();
+        } else if (!strcmp(argv[i], "--up-within") && i + 1 < argc) {
+            char *end;
+            up_within = strtod(argv[++i], &end);
+            if (!*argv[i] || *end || !(up_within > 0 && up_within <= 3600)) {
+                fprintf(stderr, "tandem_boot: --up-within is seconds, more than 0 and up to 3600, got '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--wall-clock")) {
             wall = 1;
         } else if (!strcmp(argv[i], "--cut-in-op") && i + 1 < argc) {
@@ -262,41 +317,40 @@ int main(int argc, char **argv)
             power_gone(&ff.sim);
             continue;
         }
-        if (!stay && s == BOOT_APP_VALID && app_at) {
+        bool gave_up = false;
+        if (!stay && s == BOOT_APP_VALID && app_at && !boot_try_start(&tries, power_on)) {
+            gave_up = true; /* three starts that never came up: the bootloader stays (boot.h) */
+        } else if (!stay && s == BOOT_APP_VALID && app_at) {
             fprintf(stderr, "tandem_boot: %s (%u bytes, CRC 0x%08x): booting %s\n", boot_app_state_text(s), d.size,
                     d.crc, argv[app_at]);
-            /* how the application comes back here: this command line with --stay */
-            size_t len = 1;
-            for (int i = 0; i < argc; ++i) {
-                len += strlen(argv[i]) + 1;
-            }
-            char *env = calloc(1, len);
-            for (int i = 0; i < argc; ++i) {
-                strcat(env, argv[i]);
-                strcat(env, i + 1 < argc ? "\x1f" : "");
-            }
-            setenv("TANDEM_BOOT_ARGV", env, 1);
-            /* the application's command line, with the slot's key where one is provisioned */
-            static char *app_argv[256], key_arg[64];
-            int na = 0;
-            for (int i = app_at; i < argc && na < 253; ++i) {
-                app_argv[na++] = argv[i];
-            }
-            if (key_for_app(&fl, key_arg, sizeof key_arg)) {
-                app_argv[na++] = "--key";
-                app_argv[na++] = key_arg;
-            }
-            app_argv[na] = NULL;
-            tandem_bus_close(g_bus);
+            char **app_argv = app_command(&fl, argc, argv, app_at);
+            tandem_bus_close(g_bus); /* the application's now */
             g_bus = NULL;
-            flash_file_close(&ff);
-            execvp(app_argv[0], app_argv);
-            fprintf(stderr, "tandem_boot: cannot run %s: %s\n", argv[app_at], strerror(errno));
-            return 2;
+            int status;
+            char why[512];
+            const bool up = boot_start_app(app_argv, up_within, &status, why, sizeof why);
+            drop_key(app_argv);
+            if (up) {
+                flash_file_close(&ff);
+                return status; /* it ran and ended: so does the board */
+            }
+            fprintf(stderr, "tandem_boot: %s (start %u of %u): the watchdog resets the board\n", why,
+                    (unsigned)(tries & 0xFFu), BOOT_TRIES_MAX);
+            power_on = false;
+            if (!(g_bus = tandem_bus_open(url, err, sizeof err))) {
+                fprintf(stderr, "tandem_boot: %s\n", err);
+                return 1;
+            }
+            continue;
         }
-        fprintf(stderr, "tandem_boot: %s: staying in the bootloader%s\n",
-                stay ? "asked to" : boot_app_state_text(s),
-                !stay && s == BOOT_APP_VALID ? " (no --app to run)" : "");
+        power_on = false;
+        if (gave_up) {
+            fprintf(stderr, "tandem_boot: the image did not come up in %u starts: staying in the bootloader\n",
+                    BOOT_TRIES_MAX);
+        } else {
+            fprintf(stderr, "tandem_boot: %s: staying in the bootloader%s\n", stay ? "asked to" : boot_app_state_text(s),
+                    !stay && s == BOOT_APP_VALID ? " (no --app to run)" : "");
+        }
         static boot_t b;
         boot_init(&b, &fl, on_send, NULL, stay);
         stay = 0;
@@ -313,6 +367,11 @@ int main(int argc, char **argv)
                     boot_on_frame(&b, &f);
                 }
                 sim_flash_kick(&ff.sim); /* the main loop's kick, after each frame (boot_g474.c) */
+                if (ff.write_failed) {
+                    fprintf(stderr, "tandem_boot: cannot write the flash file '%s' (a full disk?): it no longer "
+                                    "holds what the board does; stopped\n", path);
+                    return 2;
+                }
                 if (ff.sim.off) {
                     break; /* a power cut (gone) or the watchdog's reset (it starts again) */
                 }

@@ -1,5 +1,7 @@
 /* tandem_fw_<numeric>: the controller as a Linux process on a CAN bus. */
 #include <errno.h>
+#include <time.h>
+#include <fcntl.h>
 #include <stdbool.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -203,9 +205,29 @@ int main(int argc, char **argv)
                         .session = session >= 0 ? (uint32_t)session : tandem_key_session()};
     fw_app_init(&app, &hooks, &p);
     memset(key, 0, sizeof key); /* the node holds its expanded copy */
+    /* started by tandem_boot: it waits for a byte once this node has run a second, as a board's bootloader
+     * counts the start until the node clears its count (ports/cortexm/main.c); not passed on by an exec */
+    int up_fd = -1;
+    const char *up_env = getenv("TANDEM_BOOT_UP_FD");
+    if (up_env && sscanf(up_env, "%d", &up_fd) == 1 && up_fd > 2 && fcntl(up_fd, F_SETFD, FD_CLOEXEC) == 0) {
+        unsetenv("TANDEM_BOOT_UP_FD");
+    } else {
+        up_fd = -1;
+    }
+    struct timespec started;
+    clock_gettime(CLOCK_MONOTONIC, &started);
     while (!g_stop) {
         hal_can_frame_t f;
-        int r = tandem_bus_recv(h.bus, &f, 1000);
+        int r = tandem_bus_recv(h.bus, &f, up_fd >= 0 ? 100 : 1000);
+        if (up_fd >= 0) {
+            struct timespec t;
+            clock_gettime(CLOCK_MONOTONIC, &t);
+            if ((t.tv_sec - started.tv_sec) * 1000 + (t.tv_nsec - started.tv_nsec) / 1000000 >= 1000) {
+                (void)!write(up_fd, "u", 1);
+                close(up_fd);
+                up_fd = -1;
+            }
+        }
         if (r < 0 || h.bus_dead) {
             break;
         }

@@ -36,6 +36,13 @@ static uint32_t noise(sim_flash_t *s)
     return s->noise;
 }
 
+static void changed(sim_flash_t *s, uint32_t off, uint32_t n)
+{
+    if (s->on_change && n) {
+        s->on_change(s->change_user, off, n);
+    }
+}
+
 /* a double word left between states: noise, its ECC failing */
 static void tear(sim_flash_t *s, uint32_t k)
 {
@@ -113,9 +120,9 @@ static int sim_erase(void *ctx, uint32_t addr)
     }
     if (stop != UINT64_MAX) {
         tear(s, first + (done < n ? done : n - 1u));
-        return -1;
     }
-    return 0;
+    changed(s, DW * first, s->sector);
+    return stop != UINT64_MAX ? -1 : 0;
 }
 
 static int sim_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
@@ -132,19 +139,23 @@ static int sim_program(void *ctx, uint32_t addr, const uint8_t *d, uint32_t n)
         static const uint8_t zeros[DW] = {0};
         if (s->cell[k] != SIM_DW_ERASED && memcmp(w, zeros, DW) != 0) {
             ++s->prog_errors; /* PROGERR: not erased; nothing written */
+            changed(s, addr - s->base, at);
             return -1;
         }
         if (never_starts(s)) {
+            changed(s, addr - s->base, at);
             return -1;
         }
         ++s->programs;
         if (run_for(s, s->t.program_dw_ns, true) != UINT64_MAX) {
             tear(s, k);
+            changed(s, addr - s->base, at + DW);
             return -1;
         }
         memcpy(s->mem + DW * k, w, DW);
         s->cell[k] = SIM_DW_WRITTEN;
     }
+    changed(s, addr - s->base, (n + DW - 1u) / DW * DW);
     return 0;
 }
 

@@ -52,6 +52,10 @@ typedef struct sim_flash {
     void *op_user;
     /* each operation's time passing, in real time too (or NULL): the host bootloader's --wall-clock */
     void (*on_time)(void *user, uint64_t ns);
+    /* bytes [off, off + n) of mem (and their double words' cells) changed (or NULL): where the host keeps
+     * them in a file, written through before the operation returns */
+    void (*on_change)(void *user, uint32_t off, uint32_t n);
+    void *change_user;
 } sim_flash_t;
 
 /* mem and cell as the caller keeps them (memory, or a file's mapping); cell states from the bytes where

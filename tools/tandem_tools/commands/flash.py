@@ -304,6 +304,7 @@ def run(a):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
     res["rc"] = rc
+    res["took_s"] = round(time.monotonic() - T0[0], 3)  # from where --deadline counts: the deadline it kept
     if rc:
         res["message"] = LAST["said"]
     if a.json:
