@@ -31,7 +31,7 @@ target_link_libraries(test_lcm_read PRIVATE tandem_lcmread)
 
 tandem_unit_test(test_boot boot unit/test_boot.cpp unit/test_boot_key.cpp)
 target_link_libraries(test_boot PRIVATE tandem_sim_flash)
-# the bootloader on the flash as silicon fails (seconds: 16 000 power cuts), labelled "silicon", not run again
+# the bootloader on the flash as silicon fails (seconds: 22 800 power cuts), labelled "silicon", not run again
 # under the sanitizers
 add_executable(test_boot_silicon unit/test_boot_silicon.cpp)
 target_link_libraries(test_boot_silicon PRIVATE GTest::gtest_main tandem_sim_flash)

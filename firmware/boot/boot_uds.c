@@ -203,8 +203,8 @@ static void transfer(boot_t *b, const uint8_t *d, uint32_t n)
         boot_refuse(b, 0x36, NRC_SEQUENCE);
         return;
     }
-    if (n < 2) {
-        boot_refuse(b, 0x36, NRC_LENGTH);
+    if (n < 3) {
+        boot_refuse(b, 0x36, NRC_LENGTH); /* no counter, or no data */
         return;
     }
     const uint8_t r[2] = {0x76, d[1]};

@@ -216,3 +216,25 @@ TEST(Boot, AnImageThatNeverComesUpIsStartedThreeTimesThenTheBootloaderStaysAndTr
     EXPECT_TRUE(boot_try_start(&tries, false));
     EXPECT_FALSE(boot_try_start(&tries, false));
 }
+
+TEST(Boot, ABlockIsRefusedBeforeAnythingIsWrittenWhenEmptyTooLongOrEndingInsideADoubleWordBeforeTheLast)
+{
+    // ISO 14229-1 TransferData: 13 for a wrong length (none, or past maxNumberOfBlockLength); a block that
+    // is not the download's last must be whole double words, the G4's programming unit (else the next
+    // block could not program the rest of its last double word): 31, nothing programmed
+    Tester t;
+    const auto img = image(8000);
+    ASSERT_EQ(t.req({0x10, 0x02}), kProgramming);
+    ASSERT_EQ(t.erase(BOOT_G474_APP_START, 8000)[0], 0x71);
+    ASSERT_EQ(t.download(BOOT_G474_APP_START, 8000)[0], 0x74);
+    EXPECT_EQ(t.req({0x36, 0x01}), (std::vector<uint8_t>{0x7F, 0x36, 0x13}));
+    std::vector<uint8_t> big(BOOT_BLOCK_MAX - 1, 0xAA);  // 4089 bytes of data: one past the limit
+    EXPECT_EQ(t.block(1, big.data(), big.size()), (std::vector<uint8_t>{0x7F, 0x36, 0x13}));
+    EXPECT_EQ(t.block(1, img.data(), 1001), (std::vector<uint8_t>{0x7F, 0x36, 0x31}));
+    EXPECT_TRUE(std::all_of(t.nor.at(BOOT_G474_APP_START), t.nor.at(BOOT_G474_APP_START) + 8000,
+                            [](uint8_t b) { return b == 0xFF; }));
+    EXPECT_EQ(t.block(1, img.data(), 4000), (std::vector<uint8_t>{0x76, 0x01}));
+    EXPECT_EQ(t.block(2, img.data() + 4000, 4000), (std::vector<uint8_t>{0x76, 0x02}));  // the last: any length
+    EXPECT_EQ(t.req({0x37}), (std::vector<uint8_t>{0x77}));
+    EXPECT_EQ(t.check(crc_of(img))[4], 0x00);
+}

@@ -37,6 +37,7 @@ struct Silicon {
     static void on_sent(void *ctx, const hal_can_frame_t *f)
     {
         auto *me = static_cast<Silicon *>(ctx);
+        if (me->s.off) return;  // the power went: a board says nothing more
         me->t.out.emplace_back(f->data, f->data + f->dlc);
         me->sent.emplace_back(me->s.now_ns, me->t.out.back());
     }

@@ -60,6 +60,7 @@ int main(void)
     if (!asked && boot_app_check(&g474_flash, &d) == BOOT_APP_VALID && boot_try_start(&boot_tries, power_on)) {
         start_application();
     }
+    boot_tries = BOOT_TRIES_MAGIC; /* in charge: after the next reset (a new image's) three starts again */
     board_init(ids, 1, false); /* polled: the bootloader has no CAN interrupt handler */
     boot_init(&b, &g474_flash, send, 0, asked);
     for (;;) {

@@ -27,7 +27,7 @@ static void clock_init(void)
     }
     /* the crystal (g474_silicon.h: 24 MHz on the NUCLEO-G474RE): CAN at 1 Mbit/s with this bit timing
      * tolerates 0.69 % of clock error, HSI16's +-1 % is more (docs/bootloader.md). Without it (no crystal
-     * fitted, a broken one) the node runs on HSI16: the bus may see error frames, and says so in no way
+     * fitted, a broken one: no HSERDY within about 20 ms) the node runs on HSI16: the bus may see error frames, and says so in no way
      * but those; a board that must run on HSI16 needs another bit timing */
     RCC_CR |= RCC_CR_HSEON;
     for (uint32_t i = 0; i < G474_HSE_START_POLLS && !(RCC_CR & RCC_CR_HSERDY); ++i) {
@@ -106,7 +106,7 @@ void board_can_poll(void (*rx)(const hal_can_frame_t *f))
         /* bus-off: the controller left the bus and waits. What waits to be sent is stale by the time it
          * is back (a SYNC or more later): cancelled, the queue's frames counted as dropped. Rejoin (after
          * 129 x 11 recessive bits), and wait for INIT to read 0 so that the next poll does not count it
-         * again */
+         * again. TXBCR cancels the three hardware buffers */
         ++bus_offs;
         FDCAN_TXBCR = 7u;
         dropped += txq_n;
@@ -232,6 +232,7 @@ int g474_flash_read(uint32_t addr, uint8_t *d, uint32_t n)
     for (uint32_t k = 0; k < n; ++k) {
         d[k] = *(const volatile uint8_t *)(addr + k); /* memory-mapped */
     }
+    __asm volatile("dsb\n\tisb" : : : "memory"); /* the last load's NMI taken before the count is read */
     return g474_ecc_errors == before ? 0 : -1;
 }
 

@@ -27,9 +27,9 @@ static bool may(uint32_t addr, uint32_t n, bool write)
     return !write || addr >= BOOT_G474_KEY_ADDR;
 }
 
-/* unlocked, no error left from before, the data cache off (it would keep what an erase or programming
- * changes; ST's HAL does the same: the instruction cache stays on); false in single-bank mode, whose
- * 4 KiB pages this layout does not know */
+/* unlocked, no error left from before, the ART caches off (they would keep what an erase or programming
+ * changes; ST's HAL turns both off for an erase, and the instruction cache can be reset only while it is
+ * off); false in single-bank mode, whose 4 KiB pages this layout does not know */
 static bool begin(void)
 {
     if (!(FLASH_OPTR & FLASH_OPTR_DBANK)) {
@@ -42,7 +42,7 @@ static bool begin(void)
     while (FLASH_SR & FLASH_SR_BSY) {
     }
     FLASH_SR = FLASH_SR_ERRORS | FLASH_SR_EOP; /* write 1 to clear */
-    FLASH_ACR &= ~FLASH_ACR_DCEN;
+    FLASH_ACR &= ~(FLASH_ACR_ICEN | FLASH_ACR_DCEN);
     return true;
 }
 
@@ -52,7 +52,7 @@ static void end(void)
     FLASH_CR = FLASH_CR_LOCK;
     FLASH_ACR |= FLASH_ACR_ICRST | FLASH_ACR_DCRST;
     FLASH_ACR &= ~(FLASH_ACR_ICRST | FLASH_ACR_DCRST);
-    FLASH_ACR |= FLASH_ACR_DCEN;
+    FLASH_ACR |= FLASH_ACR_ICEN | FLASH_ACR_DCEN;
 }
 
 static int wait_done(void)

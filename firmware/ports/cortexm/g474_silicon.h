@@ -1,6 +1,6 @@
 /* g474_silicon.h - what the STM32G474's silicon does, in figures (datasheet DS12288, RM0440), and the
  * settings Tandem derives from them: one definition for the board code (g474_board.c, g474_flash.c,
- * boot_g474.c), its host model (ports/linux/sim_flash.c: flash timings, ECC, the watchdog on the LSI)
+ * boot_g474.c), its host model (ports/sim/sim_flash.c: flash timings, ECC, the watchdog on the LSI)
  * and the tests that check the one against the other (tests/unit/test_boot_silicon.cpp). */
 #ifndef G474_SILICON_H
 #define G474_SILICON_H
@@ -33,7 +33,7 @@
 #define G474_HSE_HZ 24000000u
 #define G474_PLL_M 6u
 #define G474_PLL_N 85u
-#define G474_HSE_START_POLLS 200000u /* HSERDY within ~2 ms (datasheet: 2 ms max at 24 MHz); else HSI16 */
+#define G474_HSE_START_POLLS 50000u /* ~20 ms of polls at 16 MHz, ten times the crystal's 2 ms start-up */
 #define G474_FDCAN_NBRP 10u
 #define G474_FDCAN_NTSEG1 13u
 #define G474_FDCAN_NTSEG2 3u

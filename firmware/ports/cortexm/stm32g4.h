@@ -38,7 +38,6 @@
 #define RCC_CSR REG(RCC_BASE + 0x94u)
 #define RCC_CSR_RMVF (1u << 23)    /* write 1: clear the reset flags */
 #define RCC_CSR_BORRSTF (1u << 27) /* a power-on (or brown-out) reset */
-#define RCC_CSR_IWDGRSTF (1u << 29)
 #define RCC_CCIPR_FDCANSEL_MASK (3u << 24)
 #define RCC_CCIPR_FDCANSEL_PCLK1 (2u << 24)
 
@@ -98,7 +97,6 @@
 #define FDCAN_ILS REG(FDCAN1_BASE + 0x058u)
 #define FDCAN_ILE REG(FDCAN1_BASE + 0x05Cu)
 #define FDCAN_IR_RF0N (1u << 0)
-#define FDCAN_IR_RF0L (1u << 2) /* a frame lost: Rx FIFO 0 was full */
 #define FDCAN_IR_TC (1u << 7)
 #define FDCAN_IR_BO (1u << 19) /* bus-off status changed */
 #define FDCAN_RXGFC REG(FDCAN1_BASE + 0x080u)
@@ -113,7 +111,7 @@
 #define FDCAN_TXFQS REG(FDCAN1_BASE + 0x0C4u)
 #define FDCAN_TXFQS_TFQF (1u << 21)
 #define FDCAN_TXBAR REG(FDCAN1_BASE + 0x0CCu)
-#define FDCAN_TXBCR REG(FDCAN1_BASE + 0x0D8u) /* cancel pending transmissions */
+#define FDCAN_TXBCR REG(FDCAN1_BASE + 0x0D0u) /* cancel pending transmissions */
 #define FDCAN_TXBTIE REG(FDCAN1_BASE + 0x0DCu)
 #define SRAMCAN_BASE 0x4000A400u
 #define SRAMCAN_FLS (SRAMCAN_BASE + 0x000u) /* standard filters, a word each */
@@ -138,8 +136,5 @@
 #define SCB_VTOR REG(0xE000ED08u)
 #define SCB_AIRCR REG(0xE000ED0Cu)
 #define SCB_SHPR3 REG(0xE000ED20u)
-/* debug: the independent watchdog stopped while the core is halted (at a breakpoint) */
-#define DBGMCU_APB1FZR1 REG(0xE0042008u)
-#define DBGMCU_APB1FZR1_IWDG_STOP (1u << 12)
 
 #endif

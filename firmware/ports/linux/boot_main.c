@@ -93,10 +93,13 @@ static bool lost_on_the_bus(void)
     return x % 1000u < (uint32_t)g_loss_pm;
 }
 
+/* the board's flash (its power: a board whose power went sends nothing more) */
+static const sim_flash_t *g_sim;
+
 static void on_send(void *ctx, const hal_can_frame_t *f)
 {
     (void)ctx;
-    if (lost_on_the_bus()) {
+    if ((g_sim && g_sim->off) || lost_on_the_bus()) {
         return;
     }
     if (tandem_bus_send(g_bus, f) != 0) {
@@ -305,6 +308,7 @@ int main(int argc, char **argv)
         return 2;
     }
     sim_flash_bind(&ff.sim, &fl);
+    g_sim = &ff.sim;
     ff.sim.on_time = wall ? sleep_for : NULL;
     ff.sim.cut_in_op = (uint32_t)cut_op;
     /* the bootloader's watchdog at its nominal reload (boot_g474.c), on this LSI */
@@ -344,6 +348,7 @@ int main(int argc, char **argv)
             continue;
         }
         power_on = false;
+        tries = 0; /* the bootloader in charge: the next reset tries the image afresh (boot.h) */
         if (gave_up) {
             fprintf(stderr, "tandem_boot: the image did not come up in %u starts: staying in the bootloader\n",
                     BOOT_TRIES_MAX);

@@ -21,6 +21,19 @@ static double now_s(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
 }
 
+/* the application's group, while it runs: a signal that ends the bootloader ends it too (its group is its
+ * own, so a terminal's Ctrl-C reaches only the bootloader) */
+static volatile pid_t g_group;
+
+static void end_with_group(int sig)
+{
+    if (g_group > 0) {
+        kill(-g_group, SIGKILL);
+    }
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
 static int exit_status(int st) { return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st); }
 
 bool boot_start_app(char *const argv[], double up_within_s, int *status, char *why, size_t n)
@@ -30,6 +43,7 @@ bool boot_start_app(char *const argv[], double up_within_s, int *status, char *w
         snprintf(why, n, "cannot make the application's pipe: %s", strerror(errno));
         return false;
     }
+    const pid_t parent = getpid();
     const pid_t child = fork();
     if (child < 0) {
         snprintf(why, n, "cannot start %s: %s", argv[0], strerror(errno));
@@ -38,9 +52,13 @@ bool boot_start_app(char *const argv[], double up_within_s, int *status, char *w
         return false;
     }
     if (child == 0) {
+        setpgid(0, 0); /* a group of its own: the watchdog's reset takes whatever it started too */
         prctl(PR_SET_PDEATHSIG, SIGKILL); /* the board goes with its bootloader: no orphan on the bus */
+        if (getppid() != parent) {
+            _exit(127); /* the bootloader went before that was set */
+        }
         close(up[0]);
-        const int fd = dup(up[1]); /* without close-on-exec: the application's to write */
+        const int fd = fcntl(up[1], F_DUPFD, 3); /* without close-on-exec, above the standard three */
         char text[16];
         snprintf(text, sizeof text, "%d", fd);
         setenv("TANDEM_BOOT_UP_FD", text, 1);
@@ -49,6 +67,10 @@ bool boot_start_app(char *const argv[], double up_within_s, int *status, char *w
         _exit(127);
     }
     close(up[1]);
+    g_group = child;
+    signal(SIGTERM, end_with_group);
+    signal(SIGINT, end_with_group);
+    signal(SIGHUP, end_with_group);
     const double until = now_s() + up_within_s;
     int st;
     for (;;) {
@@ -59,8 +81,9 @@ bool boot_start_app(char *const argv[], double up_within_s, int *status, char *w
             continue;
         }
         if (r == 0) {
-            kill(child, SIGKILL); /* the watchdog's reset */
+            kill(-child, SIGKILL); /* the watchdog's reset: the application and what it started */
             waitpid(child, &st, 0);
+            g_group = 0;
             close(up[0]);
             snprintf(why, n, "%s did not come up within %g s", argv[0], up_within_s);
             return false;
@@ -72,10 +95,11 @@ bool boot_start_app(char *const argv[], double up_within_s, int *status, char *w
         }
         /* closed without a word: it ended, or it exec'd something that does not say (the bootloader, on a
          * programming session): which, its state shows within a moment */
-        for (int i = 0; i < 50 && waitpid(child, &st, WNOHANG) == 0; ++i) {
+        for (int i = 0; i < 250 && waitpid(child, &st, WNOHANG) == 0; ++i) {
             usleep(2000);
         }
         if (waitpid(child, &st, WNOHANG) == child || kill(child, 0) != 0) {
+            g_group = 0;
             close(up[0]);
             snprintf(why, n, "%s ended (status %d) before it came up", argv[0], exit_status(st));
             return false;
@@ -85,6 +109,7 @@ bool boot_start_app(char *const argv[], double up_within_s, int *status, char *w
     close(up[0]);
     while (waitpid(child, &st, 0) < 0 && errno == EINTR) {
     }
+    g_group = 0;
     *status = exit_status(st);
     return true;
 }

@@ -52,7 +52,7 @@ static void tear(sim_flash_t *s, uint32_t k)
     s->cell[k] = SIM_DW_TORN;
 }
 
-/* The operation (an erase or a programming: op; else a read or the CPU's time) that takes dur from now: the instant it is stopped (a cut, the watchdog's reset), or
+/* The operation (an erase or a programming: op; else a read) that takes dur from now: the instant it is stopped (a cut, the watchdog's reset), or
  * UINT64_MAX when it completes. The clock moves on either way. */
 static uint64_t run_for(sim_flash_t *s, uint64_t dur, bool op)
 {
@@ -201,13 +201,6 @@ void sim_flash_watchdog(sim_flash_t *s, uint32_t reload, uint32_t prescaler, uin
     s->wdg_timeout_ns = (uint64_t)reload * prescaler * 1000000000ull / lsi_hz;
     s->wdg_kicked_ns = s->now_ns;
     s->wdg_fired = false;
-}
-
-void sim_flash_advance(sim_flash_t *s, uint64_t ns)
-{
-    if (!s->off) {
-        (void)run_for(s, ns, false);
-    }
 }
 
 void sim_flash_power_up(sim_flash_t *s)

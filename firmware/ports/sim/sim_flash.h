@@ -12,6 +12,8 @@
  *  - the independent watchdog on the same clock, from its reload, prescaler and the LSI's frequency:
  *    where an operation runs past its timeout, the reset cuts the operation there (the CPU cannot kick
  *    while it stalls on the bank being written).
+ * The clock moves only with the flash's operations and reads: the CPU's time between frames is not
+ * modelled (the bootloader kicks the watchdog after each frame).
  * What it does not model: single-bit ECC corrections (ECCC), read-while-write between the banks (every
  * operation stalls the CPU here, as it does for bank 1, which the bootloader runs from), option bytes,
  * write protection, the flash's endurance and data retention. */
@@ -67,8 +69,6 @@ void sim_flash_bind(sim_flash_t *s, boot_flash_t *fl);
 /* the watchdog started: a reset reload * prescaler / lsi_hz seconds after the last kick */
 void sim_flash_watchdog(sim_flash_t *s, uint32_t reload, uint32_t prescaler, uint32_t lsi_hz);
 void sim_flash_kick(void *s);
-/* time the CPU spends elsewhere (between frames): the watchdog counts it */
-void sim_flash_advance(sim_flash_t *s, uint64_t ns);
 /* power back (after a cut or a reset): no cut pending, the watchdog stopped, as at a reset */
 void sim_flash_power_up(sim_flash_t *s);
 
