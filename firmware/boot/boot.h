@@ -2,7 +2,8 @@
  * on classic CAN that puts an application image into its own region of a NOR
  * flash, and the rule that decides whether that image may run. Portable C11
  * with no library beyond <stdint.h>/<stdbool.h>: the board's bootloader and
- * the host's (ports/linux/boot_main.c, a file-backed flash) are this code.
+ * the host's (ports/linux/boot_main.c, on ports/sim's model of the G474's
+ * flash) are this code.
  *
  * The flash (docs/bootloader.md has the picture):
  *   [base, app_start)            the bootloader itself: never written by it

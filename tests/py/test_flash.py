@@ -1,5 +1,5 @@
 """./tandem flash over the hub, against the host bootloader (tandem_boot) on a
-file-backed NOR flash, with the controller's Linux build standing for the
+model of the G474's flash (firmware/ports/sim), with the controller's Linux build standing for the
 image it boots: a good image flashes, verifies, boots and gets its
 parameters back; a bit flip, a cut-off transfer and a power cut between any
 two frames never leave the target without a way to be flashed again; a

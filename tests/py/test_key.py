@@ -1,5 +1,5 @@
 """The bus key provisioned over UDS into the host bootloader's slot (tandem_boot
-on a file-backed flash standing for the board): an empty slot takes a key, a
+on its model of the board's flash): an empty slot takes a key, a
 held key is replaced only with SecurityAccess made with it, never otherwise,
 the application the bootloader starts commands only with the slot's key, and
 only the key's holder may flash the board.

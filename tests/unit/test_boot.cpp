@@ -1,8 +1,9 @@
 // The bootloader's UDS server (firmware/boot) on an in-memory NOR flash with
 // the STM32G474's geometry: what ISO 14229 and the design say it must do.
 // The flash here is a test double (a byte array with NOR rules: erase to
-// 0xFF by sector, programming only clears bits); the host bootloader's
-// file-backed flash and the real bus are exercised by tests/py/test_flash.py.
+// 0xFF by sector, programming only clears bits); the flash as the G474's silicon
+// fails (timings, tears, ECC, the watchdog) is test_boot_silicon.cpp's, and the
+// host bootloader on it with the real bus tests/py/test_flash*.py's.
 #include "boot_tester.hpp"
 
 TEST(Boot, Crc32IsIeee8023AsZlibComputesIt)
