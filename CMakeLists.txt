@@ -35,7 +35,9 @@ set(TANDEM_GEN ${CMAKE_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${TANDEM_GEN})
 
 # --- parameter schema -> C tables ------------------------------------------
-set(PARAMS_CSV ${CMAKE_SOURCE_DIR}/firmware/params/params.csv)
+# (TANDEM_PARAMS_CSV: another schema, for a build whose parameter table differs: tests/py/test_external.py)
+set(TANDEM_PARAMS_CSV ${CMAKE_SOURCE_DIR}/firmware/params/params.csv CACHE FILEPATH "the parameter schema")
+set(PARAMS_CSV ${TANDEM_PARAMS_CSV})
 add_custom_command(
   OUTPUT ${TANDEM_GEN}/ctl_params_gen.h ${TANDEM_GEN}/tandem_params_all.h
   COMMAND ${TANDEM_PYTHON} ${CMAKE_SOURCE_DIR}/firmware/params/gen_params.py ${PARAMS_CSV} ${TANDEM_GEN}

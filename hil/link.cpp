@@ -115,7 +115,7 @@ private:
 // The firmware as its own process on a real transport.
 class ProcessLink : public Link {
 public:
-    explicit ProcessLink(const LinkOptions &o) : keyed_(o.key != nullptr)
+    explicit ProcessLink(const LinkOptions &o) : keyed_(o.key != nullptr), external_(o.external)
     {
         std::string url = o.bus;
         if (url == "hub") {
@@ -131,6 +131,9 @@ public:
         if (!bus_) {
             stop_hub();
             throw std::runtime_error(err);
+        }
+        if (external_) {
+            return;  // the controller is whatever node answers on this bus
         }
         std::string exe = o.firmware_dir + "/tandem_fw_" + o.numeric;
         // --parent: the firmware ends with this process, however it ends (a SIGKILL too)
@@ -192,8 +195,13 @@ public:
         }
     }
 
+    int recv(hal_can_frame_t &f, int timeout_ms) override { return bus_ ? tandem_bus_recv(bus_, &f, timeout_ms) : -1; }
+
     bool firmware_gone() override
     {
+        if (external_) {
+            return false;  // not ours to know: a controller that stops answering misses its deadlines
+        }
         if (pid_ <= 0) {
             return true;
         }
@@ -329,6 +337,7 @@ private:
     tandem_hub_t *hub_ = nullptr;
     tandem_bus_t *bus_ = nullptr;
     bool keyed_;  // the controller has a key: its heartbeats come with their MAC frame
+    bool external_;  // no firmware process of ours
     pid_t pid_ = -1;
     int status_ = 0;
     int trace_fd_ = -1;
@@ -358,7 +367,7 @@ ParamsHandoff::~ParamsHandoff()
 
 std::unique_ptr<Link> open_link(const LinkOptions &o)
 {
-    if (o.bus == "inproc") {
+    if (o.bus == "inproc" && !o.external) {
         return std::make_unique<InprocLink>(o);
     }
     if (o.bus == "hub" || o.bus.rfind("hub:", 0) == 0 || o.bus.rfind("socketcan:", 0) == 0) {

@@ -60,8 +60,11 @@ public:
     virtual void kill_firmware() {}
     // Replay: tell an in-process controller which currents were applied.
     virtual void set_applied(int32_t, int32_t) {}
-    // Close the bus and reap the firmware; returns its exit status (0 for inproc).
+    // Close the bus and reap the firmware; returns its exit status (0 for inproc and an external controller).
     virtual int finish() { return 0; }
+    // One frame off the bus, waiting up to timeout_ms: 1 a frame, 0 none, -1 the bus is gone (the pre-flight
+    // of an external controller talks to it before the run: external.hpp).
+    virtual int recv(hal_can_frame_t &, int) { return -1; }
 };
 
 struct LinkOptions {
@@ -72,6 +75,7 @@ struct LinkOptions {
     bool trace = false;         // ask the host build for its debug trace
     const BusKey *key = nullptr;  // the bus key the controller is given (auth.hpp); none: it takes no command
     uint32_t session = 0;       // the controller's session (auth.hpp's run_session)
+    bool external = false;      // start no controller: the one on the bus is the run's (--controller external)
 };
 
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.

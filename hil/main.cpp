@@ -44,7 +44,13 @@ void usage(FILE *o)
                  "                         or params.csv's nominal testbed (nominal: the plant off it, uncalibrated)\n"
                  "  --params FILE          load the controller's parameters (ctl.*, model.*: a calibration,\n"
                  "                         tandem_calibrate --out) before --set; the plant keeps its truth\n"
-                 "  --numeric float|fixed  controller build (default float)\n"
+                 "  --numeric float|fixed  controller build (default float; an external controller says its own)\n"
+                 "  --controller spawn|external   spawn (default): the HIL starts the host build on the bus;\n"
+                 "                         external: it starts none and runs the node that answers on --bus\n"
+                 "                         (hub:HOST:PORT or socketcan:IF; a flashed board, a process started\n"
+                 "                         by hand): found by its heartbeat, IDLE required, its parameter schema\n"
+                 "                         checked over UDS, the run's ctl.*/model.* written over the bus and\n"
+                 "                         read back, then run and judged as a spawned one\n"
                  "  --bus inproc|hub|hub:HOST:PORT|socketcan:IF   (default hub: a loopback hub this run starts)\n"
                  "  --log FILE.lcm         write the run's LCM log (simulated time stamps)\n"
                  "  --json FILE|-          the report (verdict, figures) as JSON into FILE, or on stdout instead\n"
@@ -164,6 +170,8 @@ bool writable(const std::string &path)
 // what can be known bad before a run is refused before it (exit 2, nothing lost): the bus named, the
 // firmware that a process bus starts, and the report and log files, which are written once here (an
 // writable() check) so that a path that cannot be written (a folder, /dev/full) fails now, not at the end
+void check_outputs(const RunOptions &o);
+
 void check_run_options(const RunOptions &o)
 {
     if (o.bus.rfind("hub:", 0) == 0) {
@@ -176,11 +184,24 @@ void check_run_options(const RunOptions &o)
     } else if (o.bus != "inproc" && o.bus != "hub" && !(o.bus.rfind("socketcan:", 0) == 0 && o.bus.size() > 10)) {
         throw BadInput{"--bus", "unknown --bus '" + o.bus + "' (want inproc, hub, hub:HOST:PORT or socketcan:IF)"};
     }
+    if (o.controller == "external") {
+        if (o.bus == "inproc" || o.bus == "hub") {
+            throw BadInput{"--bus", "--controller external runs the controller on a bus that is already there: "
+                                    "--bus hub:HOST:PORT or socketcan:IF, not '" + o.bus + "'"};
+        }
+        check_outputs(o);
+        return;
+    }
     const std::string fw = o.firmware_dir + "/tandem_fw_" + o.numeric + (o.bus == "inproc" ? ".so" : "");
     if (access(fw.c_str(), o.bus == "inproc" ? R_OK : X_OK) != 0) {
         throw BadInput{"--firmware-dir", "no firmware '" + fw + "' (" + std::strerror(errno) +
                                              "): --firmware-dir names the folder of the tandem_fw_* builds"};
     }
+    check_outputs(o);
+}
+
+void check_outputs(const RunOptions &o)
+{
     for (const auto &out : {std::make_pair(o.report, o.report_option.c_str()), std::make_pair(o.log, "--log")}) {
         if (!out.first.empty() && out.first != "-" && !writable(out.first)) {
             throw BadInput{out.second, std::string(out.second) + ": cannot write '" + out.first + "'" +
@@ -215,6 +236,11 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.params_file = a.value(opt);
         } else if (opt == "--numeric") {
             o.numeric = numeric_option(a, opt);
+        } else if (opt == "--controller") {
+            o.controller = a.value(opt);
+            if (o.controller != "spawn" && o.controller != "external") {
+                throw cli::UsageError{"--controller takes spawn or external, not '" + o.controller + "'"};
+            }
         } else if (opt == "--bus") {
             o.bus = a.value(opt);
         } else if (opt == "--log") {
@@ -269,6 +295,10 @@ int run(int argc, char **argv, const std::string &fw_dir)
     }
     params.resolve_model(o.model_nominal);
     check_run_options(o);
+    if (o.controller == "external" && params.get("scenario.kill_at") >= 0) {
+        throw BadInput{"scenario.kill_at", "scenario.kill_at kills the controller process the HIL started: "
+                                           "not with --controller external"};
+    }
     const Derived derived = derive_scenario(params, *sc.kind, sc.checks);
     if (o.realtime) {
         realtime_priority();  // before the hub's thread and the firmware's process start
@@ -303,6 +333,7 @@ void realtime_priority()
 int main(int argc, char **argv)
 {
     signal(SIGPIPE, SIG_IGN);
+    setvbuf(stdout, nullptr, _IOLBF, 0);  // the run's event lines as they happen, through a pipe too
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? TANDEM_EXIT_BAD_INPUT : TANDEM_EXIT_OK;

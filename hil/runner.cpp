@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "param_file.hpp"
+#include "tandem_exit.h"
 #include "timing.hpp"
 
 extern "C" {
@@ -22,7 +23,8 @@ extern "C" {
 namespace tandem {
 
 Runner::Runner(const RunOptions &o, Params &p, const Scenario &sc)
-    : o_(o), p_(p), sc_(sc), log_(o.log, o.lcm_url), plant_(p), nodes_(p, plant_), faults_(p), rec_(p)
+    : o_(o), p_(p), sc_(sc), log_(o.log, o.lcm_url), plant_(p), nodes_(p, plant_), faults_(p), rec_(p),
+      numeric_(o.numeric)
 {
 }
 
@@ -192,6 +194,9 @@ ControllerOutput Runner::bus_in(int cycle)
         log_.frame(utime_, f, 1);
         on_controller_frame(cycle, f);
     }
+    if (out.command) {
+        missed_in_row_ = 0;
+    }
     if (!out.command && g_stop_signal) {
         // stopped by a signal while waiting: the run ends at this cycle, no deadline was missed
     } else if (!out.command) {
@@ -200,6 +205,9 @@ ControllerOutput Runner::bus_in(int cycle)
             missed_ == 1 ? event("fault", text) : log_.event(utime_, "fault", text);
         }
         first_missed_ = first_missed_ < 0 ? cycle : first_missed_;
+        if (++missed_in_row_ == 1) {
+            silent_from_ = cycle;
+        }
         last_missed_ = cycle;
         in_step_from_ = -1;
     } else if (last_missed_ >= 0 && in_step_from_ < 0) {
@@ -257,7 +265,12 @@ int Runner::run()
     sigaction(SIGTERM, &sa, nullptr);
     // the firmware's parameters: the run's ctl.* and model.* values
     bool booted = false;
-    {
+    if (o_.controller == "external") {
+        if (!start_external()) {
+            return TANDEM_EXIT_REFUSED;
+        }
+        booted = true;
+    } else {
         const ParamsHandoff params("tandem_fw_params", p_.firmware_file_text());
         key_ = load_bus_key(o_.key_path, true);
         auth_ = std::make_unique<FrameAuth>(key_, run_session(p_.get("plant.seed")));
@@ -287,6 +300,11 @@ int Runner::run()
         record(cycle_, out);
         if (timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
             break;  // the drives are off; nothing more to learn
+        }
+        if (o_.controller == "external" && !o_.realtime && missed_in_row_ >= kSilentCycles) {
+            event("fault", strf("the controller stopped answering: no command since cycle %d (t = %.3f s)",
+                                silent_from_, silent_from_ * kPeriod));
+            break;  // lock-step with a controller that is gone: each further cycle would only wait it out
         }
         if (g_stop_signal) {  // SIGINT or SIGTERM: the run ends here, its report and log written
             interrupted_ = g_stop_signal;

@@ -32,6 +32,7 @@ namespace tandem {
 struct RunOptions {
     std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir, params_file;
     std::string lcm_url;  // publish the log's messages live here too
+    std::string controller = "spawn";  // spawn: the HIL starts the host build; external: the one on --bus
     std::string key_path;  // the bus key (auth.hpp; empty: tandem_key.h's default, created on first use)
     std::string report_option = "--json";  // the name the report's option was given by (--json or --report)
     bool model_nominal = false;  // --model nominal
@@ -93,6 +94,10 @@ private:
     void foreign(const std::string &what);
     void host_cmd(int opcode, int index, double value);
     int report(double wall_s, int fw_status);
+    // --controller external: the link to the bus and the controller's pre-flight (external.hpp); false where
+    // it refused the run (said, and the report written)
+    bool start_external();
+    int refused_external(const std::string &why);
     // where the run's text goes: stdout, or stderr where the report does (--json -)
     std::FILE *text_out() const { return o_.report == "-" ? stderr : stdout; }
 
@@ -117,6 +122,9 @@ private:
     // and late commands discarded after it (a skew would show here)
     int first_missed_ = -1, last_missed_ = -1, in_step_from_ = -1, stale_after_ = 0;
     int interrupted_ = 0;  // the signal that ended the run early, or 0
+    std::string numeric_;   // the controller's numeric build (an external one says its own)
+    std::string external_build_;  // an external controller's identity (22 F181), empty for one started here
+    int missed_in_row_ = 0, silent_from_ = -1;  // an external controller that stopped answering: from when
     bool missed_fails() const { return missed_ > 0 && (!o_.realtime || timeout_cycle_ >= 0); }
     int mode_ = -1, fault_ = 0;       // as the controller's heartbeat says
     // the authenticated host traffic (auth.hpp): the key, the session, the HIL's freshness, the frames
@@ -126,6 +134,9 @@ private:
     uint32_t fresh_ = 0, hb_fresh_ = 0;
     // the latest few frames waiting for their MAC (a forged one between a frame and its MAC costs nothing)
     static constexpr size_t kMacWindow = 4;
+    // lock-step with an external controller: this many cycles in a row without its command (each waited
+    // --cycle-timeout-ms for) and it is taken for gone
+    static constexpr int kSilentCycles = 3;
     std::deque<hal_can_frame_t> reply_wait_, hb_wait_;
     int since_action_ = 0;
     std::unique_ptr<Action> action_;  // the kind's run from its action on

@@ -71,6 +71,10 @@ int Runner::report(double wall_s, int fw_status)
                              (timeout_cycle_ >= 0 ? "; the drives timed out at cycle " + std::to_string(timeout_cycle_) +
                                                         " (" + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout)"
                                                   : "");
+        if (o_.controller == "external" && missed_in_row_ >= kSilentCycles) {
+            rep.check(false, strf("the controller stopped answering: no command from cycle %d (t = %.3f s) on",
+                                  silent_from_, silent_from_ * kPeriod));
+        }
         if (missed_fails()) {
             rep.check(false, line);
         } else {
@@ -106,7 +110,11 @@ int Runner::report(double wall_s, int fw_status)
     j["scenario"] = sc_.name;
     j["kind"] = sc_.kind->name();
     j["passed"] = passed;
-    j["numeric"] = o_.numeric;
+    j["numeric"] = numeric_;
+    j["controller"] = {{"kind", o_.controller}, {"build", external_build_}};
+    if (silent_from_ >= 0 && o_.controller == "external" && missed_in_row_ >= kSilentCycles) {
+        j["controller"]["silent_from_cycle"] = silent_from_;
+    }
     j["bus"] = o_.bus;
     j["sim_s"] = rec_.size() * kPeriod;
     j["wall_s"] = wall_s;
@@ -136,7 +144,7 @@ int Runner::report(double wall_s, int fw_status)
     }
     std::FILE *const out = text_out();
     std::fprintf(out, "\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(),
-                 passed ? "PASSED" : refused ? "REFUSED" : "FAILED", o_.numeric.c_str(), o_.bus.c_str());
+                 passed ? "PASSED" : refused ? "REFUSED" : "FAILED", numeric_.c_str(), o_.bus.c_str());
     std::fprintf(out, "  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
                 rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
     for (const auto &l : rep.lines()) {

@@ -267,6 +267,7 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
             run_step(app); /* last cycle's inputs never completed, and no deadline came */
         }
         app->synced = true;
+        app->quiet_clocks = 0;
         app->sync = s.counter;
         app->have = 0;
         app->stepped = false;
@@ -345,6 +346,15 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f)
     if (app->synced && !app->stepped && app->have == HAVE_ALL) {
         run_step(app);
     }
+}
+
+void fw_app_clock(fw_app_t *app)
+{
+    if (app->quiet_clocks < FW_HB_QUIET_MS / FW_HB_CLOCK_MS) {
+        app->quiet_clocks++;
+        return;
+    }
+    heartbeat(app, true); /* no SYNC master on the bus: the heartbeat on the node's own clock */
 }
 
 void fw_app_tick(fw_app_t *app)

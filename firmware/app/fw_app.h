@@ -28,6 +28,7 @@ struct fw_app {
     uint32_t foreign_cmds;   /* HOST_CMDs that did not carry ctl.host_node: refused */
     uint32_t repeated;       /* input frames not taken: a second one in a cycle, or one that answers another SYNC */
     uint32_t steps;
+    uint16_t quiet_clocks;   /* fw_app_clock calls since the last SYNC (port.h) */
     struct tandem_proto_host_cmd_t move_cmd; /* the move whose check is under way (st.job) */
     /* the authenticated host traffic (tandem_mac.h, docs/protocol.md) */
     tandem_mac_key_t key;

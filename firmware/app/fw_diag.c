@@ -10,6 +10,11 @@
  *   22 F1 81   applicationSoftwareIdentification: "CTL" and the numeric build
  *              ('F' float, 'X' fixed): how a tester tells the node from its
  *              bootloader (which answers 22 F1 80 and refuses F1 81)
+ *   22 F1 A1   the parameter schema this node was built with: CTL_PARAM_SCHEMA_HASH
+ *              (4 bytes, big-endian; gen_params.py schema_hash), so that a host
+ *              with another params.csv refuses to write values whose indices
+ *              mean other things here
+ *   22 other   7F 22 31 requestOutOfRange (ISO 14229-1: a DID not supported)
  *   anything else: 7F SID 11 (serviceNotSupported); multi-frame requests are
  *   not taken (the bootloader's services need the programming session). */
 #include "fw_app.h"
@@ -48,6 +53,13 @@ void fw_diag_on_frame(fw_app_t *app, const hal_can_frame_t *f)
     } else if (sid == 0x22 && n == 3 && f->data[2] == 0xF1 && f->data[3] == 0x81) {
         const uint8_t r[7] = {0x62, 0xF1, 0x81, 'C', 'T', 'L', CTL_FIXED ? 'X' : 'F'};
         respond(app, r, 7);
+    } else if (sid == 0x22 && n == 3 && f->data[2] == 0xF1 && f->data[3] == 0xA1) {
+        const uint32_t h = CTL_PARAM_SCHEMA_HASH;
+        const uint8_t r[7] = {0x62, 0xF1, 0xA1, (uint8_t)(h >> 24), (uint8_t)(h >> 16), (uint8_t)(h >> 8), (uint8_t)h};
+        respond(app, r, 7);
+    } else if (sid == 0x22 && n == 3) {
+        const uint8_t out_of_range[3] = {0x7F, 0x22, 0x31};
+        respond(app, out_of_range, 3);
     } else if (sid == 0x3E && n == 2 && sub == 0) {
         const uint8_t r[2] = {0x7E, 0x00};
         if (!quiet) {

@@ -73,4 +73,13 @@ void fw_app_on_frame(fw_app_t *app, const hal_can_frame_t *f);
 /* At the cycle's deadline (above). */
 void fw_app_tick(fw_app_t *app);
 
+/* The node's own clock, every FW_HB_CLOCK_MS (the DBC's HB_CTRL cycle time), from the one context: a bus
+ * with no SYNC master steps no cycle, so the heartbeat, which rides on the steps, would stop; once no SYNC has
+ * come for FW_HB_QUIET_MS the node sends it on this clock instead (as a CANopen heartbeat producer does on its
+ * own timer), so that a host finds an idle node and reads its mode on a bus nobody drives. A bus with its
+ * SYNC master (a lock-step HIL waits at most a second for a command) never sees one of these. */
+#define FW_HB_CLOCK_MS TANDEM_PROTO_HB_CTRL_CYCLE_TIME_MS
+#define FW_HB_QUIET_MS 1500u
+void fw_app_clock(fw_app_t *app);
+
 #endif

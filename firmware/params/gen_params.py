@@ -39,6 +39,21 @@ def to_decimal(text):
     return m, exp
 
 
+def schema_hash(rows):
+    """The firmware table's identity: FNV-1a (32 bits) over each ctl.*/model.* row's index order, name,
+    unit and exact range ("name,unit,min_m,min_e,max_m,max_e\\n"). A board and a host that agree on it
+    agree on what every PARAM_WRITE index means and takes; defaults and descriptions are left out (a run
+    writes every value). The HIL reads it from the board over UDS (22 F1A1) before it writes any value."""
+    h = 0x811C9DC5
+    for r in rows:
+        if r["name"].split(".")[0] not in ("ctl", "model"):
+            continue
+        lo, hi = to_decimal(r["min"]), to_decimal(r["max"])
+        for b in f"{r['name']},{r['unit']},{lo[0]},{lo[1]},{hi[0]},{hi[1]}\n".encode():
+            h = ((h ^ b) * 0x01000193) & 0xFFFFFFFF
+    return h
+
+
 def cid(name):
     return name.replace(".", "_").upper()
 
@@ -67,7 +82,8 @@ def main(csv_path, out_dir):
         lines.append(
             f"    X(P_{cid(r['name'])}, \"{r['name']}\", \"{r['unit']}\", "
             f"{d[0]}, {d[1]}, {lo[0]}, {lo[1]}, {hi[0]}, {hi[1]}) \\")
-    lines += ["", "#endif", ""]
+    lines += ["", "/* the table's identity (gen_params.py schema_hash): UDS 22 F1A1 */",
+              f"#define CTL_PARAM_SCHEMA_HASH 0x{schema_hash(rows):08X}u", "", "#endif", ""]
     (out / "ctl_params_gen.h").write_text("\n".join(lines))
 
     lines = [
@@ -78,6 +94,7 @@ def main(csv_path, out_dir):
         "typedef struct { const char *name, *unit; double def, min, max; const char *description; int fw_index; } tandem_param_info_t;",
         "",
         f"#define TANDEM_PARAM_COUNT {len(rows)}",
+        f"#define TANDEM_PARAM_SCHEMA_HASH 0x{schema_hash(rows):08X}u  /* the firmware table's (UDS 22 F1A1) */",
         "static const tandem_param_info_t tandem_params_all[TANDEM_PARAM_COUNT] = {",
     ]
     fw_names = [r["name"] for r in fw]

@@ -45,6 +45,11 @@ void FDCAN1_IT0_IRQHandler(void) { board_can_poll(on_frame); }
 void SysTick_Handler(void)
 {
     fw_app_tick(&app);
+    static uint32_t clock_ticks;
+    if (++clock_ticks == FW_HB_CLOCK_MS * FW_TICK_HZ / 1000u) {
+        clock_ticks = 0;
+        fw_app_clock(&app); /* the heartbeat where no SYNC comes (port.h) */
+    }
     board_watchdog_kick();
     if (ticks < FW_TICK_HZ && ++ticks == FW_TICK_HZ) {
         boot_tries = 0; /* up for a second: this image starts */

@@ -216,13 +216,22 @@ int main(int argc, char **argv)
     }
     struct timespec started;
     clock_gettime(CLOCK_MONOTONIC, &started);
+    long long next_clock_ms = FW_HB_CLOCK_MS; /* the node's own clock (port.h fw_app_clock), from the start */
     while (!g_stop) {
         hal_can_frame_t f;
-        int r = tandem_bus_recv(h.bus, &f, up_fd >= 0 ? 100 : 1000);
+        struct timespec t;
+        clock_gettime(CLOCK_MONOTONIC, &t);
+        const long long now_ms = (t.tv_sec - started.tv_sec) * 1000LL + (t.tv_nsec - started.tv_nsec) / 1000000;
+        if (now_ms >= next_clock_ms) {
+            fw_app_clock(&app);
+            next_clock_ms += FW_HB_CLOCK_MS;
+            if (next_clock_ms <= now_ms) { /* a stall (a stopped process): on from now, no burst */
+                next_clock_ms = now_ms + FW_HB_CLOCK_MS;
+            }
+        }
+        int r = tandem_bus_recv(h.bus, &f, (int)(next_clock_ms - now_ms));
         if (up_fd >= 0) {
-            struct timespec t;
-            clock_gettime(CLOCK_MONOTONIC, &t);
-            if ((t.tv_sec - started.tv_sec) * 1000 + (t.tv_nsec - started.tv_nsec) / 1000000 >= 1000) {
+            if (now_ms >= 1000) {
                 (void)!write(up_fd, "u", 1);
                 close(up_fd);
                 up_fd = -1;

@@ -1,0 +1,41 @@
+// external.hpp - a controller the HIL did not start (--controller external: a flashed board, a process
+// started by hand). Before the first SYNC the HIL finds it on the bus by its heartbeat, reads its identity
+// over UDS (22 F181: application and numeric build; 22 F1A1: the hash of the parameter schema it was built
+// with), learns its session and the freshness it expects, checks that it is IDLE, then writes the run's
+// ctl.* and model.* values over the bus and reads each back (docs/hil.md "A board in the loop").
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+#include "auth.hpp"
+#include "link.hpp"
+#include "params.hpp"
+
+namespace tandem {
+
+struct ExternalController {
+    std::string build;         // what 22 F181 answered ("CTL" and the numeric build's letter)
+    std::string numeric;       // float | fixed
+    uint32_t schema_hash = 0;  // 22 F1A1
+    uint32_t session = 0;      // the controller's session (its NOT_AUTHENTICATED replies say it)
+    uint32_t fresh = 0;        // the last host freshness used: the run's commands go on above it
+    uint32_t hb_fresh = 0;     // the last heartbeat counter taken
+    int mode = -1, fault = 0;  // as its authenticated heartbeat says
+    int written = 0, unchanged = 0;  // values written and read back equal; values that already were
+};
+
+// The controller cannot take this run (exit 4): the reason, and nothing written on it (or what was written
+// is restored).
+struct ExternalRefused {
+    std::string reason;
+};
+
+// The pre-flight over `link` (opened with LinkOptions::external). `say` gets one line per step done.
+// Throws ExternalRefused, or std::runtime_error where the bus broke or the controller stopped answering.
+ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, const Params &p,
+                                      const std::function<void(const std::string &)> &say);
+
+}  // namespace tandem

@@ -1,0 +1,61 @@
+// runner_external.cpp - a run against a controller the HIL did not start (--controller external): the
+// link to the bus, the pre-flight (external.hpp), and a refusal's report.
+#include <cerrno>
+#include <cstring>
+
+#include "cli.hpp"
+#include "external.hpp"
+#include "runner.hpp"
+#include "tandem_exit.h"
+
+namespace tandem {
+
+bool Runner::start_external()
+{
+    // the key the controller was given: a new one made here could not be the controller's
+    key_ = load_bus_key(o_.key_path, false);
+    LinkOptions lo;
+    lo.bus = o_.bus;
+    lo.numeric = o_.numeric;
+    lo.key = &key_;
+    lo.external = true;
+    link_ = open_link(lo);
+    try {
+        const ExternalController ec =
+            preflight_external(*link_, o_.bus, key_, p_, [this](const std::string &t) { event("external", t); });
+        auth_ = std::make_unique<FrameAuth>(key_, ec.session);
+        fresh_ = ec.fresh;
+        hb_fresh_ = ec.hb_fresh;
+        mode_ = ec.mode;
+        fault_ = ec.fault;
+        numeric_ = ec.numeric;
+        external_build_ = ec.build;
+        return true;
+    } catch (const ExternalRefused &r) {
+        refused_external(r.reason);
+        return false;
+    }
+}
+
+// refused before the run: said, and a report that says why (exit 4; nothing written on the controller)
+int Runner::refused_external(const std::string &why)
+{
+    std::fprintf(stderr, "tandem_hil: refused: %s\n", why.c_str());
+    nlohmann::json j;
+    j["scenario"] = sc_.name;
+    j["kind"] = sc_.kind->name();
+    j["passed"] = false;
+    j["refused"] = true;
+    j["refusals"] = {"refused (the external controller): " + why};
+    j["controller"] = {{"kind", "external"}, {"bus", o_.bus}};
+    j["cycles"] = 0;
+    if (o_.report == "-") {
+        std::printf("%s\n", j.dump(1).c_str());
+    } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
+        std::fprintf(stderr, "tandem_hil: cannot write the report '%s' (%s)\n", o_.report.c_str(), std::strerror(errno));
+    }
+    link_->finish();
+    return TANDEM_EXIT_REFUSED;
+}
+
+}  // namespace tandem
