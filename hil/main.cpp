@@ -37,6 +37,7 @@ void usage(FILE *o)
                  "                         [--export STREAM [--export-applied]]  (a target replay's input stream)\n"
                  "                         [--key FILE]  (the run's bus key; default as for run)\n"
                  "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
+                 "       tandem_hil plant --bus URL [options]   the testbed as plant nodes only (plant --help)\n"
                  "       tandem_hil session [--seed N]   the session a run of seed N (default 1) gives its controller\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
@@ -363,6 +364,9 @@ int main(int argc, char **argv)
             }
             std::printf("%u\n", (unsigned)run_session(seed));
             return TANDEM_EXIT_OK;
+        }
+        if (cmd == "plant") {
+            return plant_command(argc, argv, realtime_priority);
         }
         if (cmd == "run" && argc >= 3 && (!std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h"))) {
             usage(stdout);

@@ -124,6 +124,8 @@ void Plant::command(int axis, double amps, bool enabled)
 
 void Plant::remove_stand() { stand_ = false; }
 
+void Plant::restore_stand() { stand_ = true; }
+
 namespace {
 // contact compliance, m/N per substep-scaled unit (ODE's CFM): about 1e-5 um per N
 constexpr double kContactCfm = 1e-6;

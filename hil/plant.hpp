@@ -43,6 +43,7 @@ public:
     // Advance one control period.
     void step(double period);
     void remove_stand();
+    void restore_stand();  // the support back under the payload (tandem_hil plant: the operator's hand)
     void set_external_force(double f) { f_ext_ = f; }
     // The pads' friction coefficient from now on (contamination).
     void set_pad_friction(double mu) { mu_ = mu; }

@@ -90,6 +90,9 @@ bool Runner::at_rest(int cycle) const
 
 bool Runner::host_phase(int cycle)
 {
+    if (o_.plant_only) {
+        return plant_phase(cycle);
+    }
     if (o_.realtime) {
         std::this_thread::sleep_until(wall0_ + std::chrono::microseconds(utime_));
     }
@@ -189,6 +192,10 @@ ControllerOutput Runner::bus_in(int cycle)
     if (last_missed_ >= 0 && in_step_from_ >= 0) {
         stale_after_ += out.stale;
     }
+    if (o_.plant_only) {
+        plant_frames(cycle, out);
+        return out;
+    }
     foreign_.cycle_starts(cycle & 0xFF);
     for (auto &f : out.frames) {
         log_.frame(utime_, f, 1);
@@ -265,7 +272,14 @@ int Runner::run()
     sigaction(SIGTERM, &sa, nullptr);
     // the firmware's parameters: the run's ctl.* and model.* values
     bool booted = false;
-    if (o_.controller == "external") {
+    if (o_.plant_only) {
+        LinkOptions lo;
+        lo.bus = o_.bus;
+        lo.external = true;
+        link_ = open_link(lo);
+        booted = true;
+        event("plant", "the testbed's drives, sensor node and SYNC master on " + o_.bus + ", 1 kHz on the wall clock");
+    } else if (o_.controller == "external") {
         if (!start_external()) {
             return TANDEM_EXIT_REFUSED;
         }
@@ -284,7 +298,9 @@ int Runner::run()
         throw std::runtime_error("the controller did not come up on bus '" + o_.bus + "' within 10 s");
     }
     log_.params(p_);
-    event("scenario", sc_.name + " (" + sc_.kind->name() + "): " + sc_.description);
+    if (!o_.plant_only) {
+        event("scenario", sc_.name + " (" + sc_.kind->name() + "): " + sc_.description);
+    }
     for (const auto &d : derived) {
         event("derived", d);
     }
@@ -298,7 +314,7 @@ int Runner::run()
         const ControllerOutput out = bus_in(cycle_);
         physics(cycle_);
         record(cycle_, out);
-        if (timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
+        if (!o_.plant_only && timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
             break;  // the drives are off; nothing more to learn
         }
         if (o_.controller == "external" && !o_.realtime && missed_in_row_ >= kSilentCycles) {
@@ -314,6 +330,10 @@ int Runner::run()
         }
     }
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
+    if (o_.plant_only) {
+        link_->finish();
+        return plant_report(wall_s);
+    }
     return report(wall_s, link_->finish());
 }
 

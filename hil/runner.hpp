@@ -37,9 +37,14 @@ struct RunOptions {
     std::string report_option = "--json";  // the name the report's option was given by (--json or --report)
     bool model_nominal = false;  // --model nominal
     bool realtime = false, quiet = false;
+    bool plant_only = false;   // tandem_hil plant: plant nodes and SYNC master only (plant_run.cpp)
+    double duration_s = 0;     // ... for this long (0: until SIGINT or SIGTERM)
     int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only
     int cycle_timeout_ms = 1000;
 };
+
+// tandem_hil plant's command line (plant_run.cpp); realtime asks for the real-time scheduling class
+int plant_command(int argc, char **argv, void (*realtime)());
 
 class Runner : public Host {
 public:
@@ -98,6 +103,11 @@ private:
     // it refused the run (said, and the report written)
     bool start_external();
     int refused_external(const std::string &why);
+    // tandem_hil plant (plant_run.cpp): the cycle's pacing and the stand; the drives' command; the summary
+    bool plant_phase(int cycle);
+    void plant_frames(int cycle, const ControllerOutput &out);
+    int plant_report(double wall_s);
+    int commands_ = 0, overruns_ = 0, gripped_ = 0;
     // where the run's text goes: stdout, or stderr where the report does (--json -)
     std::FILE *text_out() const { return o_.report == "-" ? stderr : stdout; }
 

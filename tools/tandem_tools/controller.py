@@ -102,6 +102,7 @@ class Controller:
         self.session, self.fresh = 0, secrets.randbelow(1 << 30)
         self.seq = secrets.randbelow(16)
         self.hb_fresh = 0  # the last heartbeat counter taken: a recorded heartbeat is not taken again
+        self.fault = None  # the fault code's name the last heartbeat taken gave
 
     def _authentic(self, frame, mac_msg, session):
         """whether a MAC frame authenticates frame (a can.Message) under session: (ok, its freshness)"""
@@ -124,14 +125,24 @@ class Controller:
             if m.arbitration_id == HB.frame_id:
                 hb = m
                 if self.key is None:
-                    return str(HB.decode(m.data)["state"])
+                    return self._heartbeat(m)
             elif m.arbitration_id == HB_MAC.frame_id and hb is not None:
                 ok, fresh = self._authentic(hb, m, self.session)
                 if ok and fresh > self.hb_fresh:
                     self.hb_fresh = fresh
-                    return str(HB.decode(hb.data)["state"])
+                    return self._heartbeat(hb)
                 self.forged += 1
         return None
+
+    def _heartbeat(self, frame):
+        """a heartbeat taken: its state's name (its fault's in self.fault)"""
+        hb = HB.decode(frame.data)
+        self.fault = str(hb["fault"])
+        return str(hb["state"])
+
+    def follow_up(self, opcode_, index=0, mantissa=0, exp10=0):
+        """the next reply to the request last sent (a refusal's REFUSAL_AT), or None"""
+        return self._answer(opcode_, index, mantissa, exp10)
 
     def _send(self, opcode_, index, mantissa, exp10):
         import can
