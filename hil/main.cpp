@@ -4,6 +4,7 @@
 // outside: the plant's truth, the bus traffic and the parameters.
 #include <sched.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -26,8 +27,6 @@
 using namespace tandem;
 
 namespace {
-
-void realtime_priority();
 
 void usage(FILE *o)
 {
@@ -302,31 +301,12 @@ int run(int argc, char **argv, const std::string &fw_dir)
     }
     const Derived derived = derive_scenario(params, *sc.kind, sc.checks);
     if (o.realtime) {
-        realtime_priority();  // before the hub's thread and the firmware's process start
+        o.sched = realtime_priority();  // before the hub's thread and the firmware's process start
     }
     Runner r(o, params, sc);
     r.derived = derived.lines;
     r.scenario_refusal = derived.refusal;
     return r.run();
-}
-
-// --realtime paces the cycles by the wall clock, as a rig's host does: the run, the hub thread it starts and
-// the firmware it forks (both inherit it) ask for a real-time scheduling class, so that other work on a busy
-// machine does not make them miss the drives' deadline. Where that is not permitted, it is said once.
-void realtime_priority()
-{
-    struct sched_param sp {};
-    sp.sched_priority = 20;  // above every ordinary process, below the kernel's own real-time threads
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) {
-        return;
-    }
-    const int err = errno;
-    if (setpriority(PRIO_PROCESS, 0, -10) == 0) {
-        std::fprintf(stderr, "tandem_hil: --realtime at nice -10 (SCHED_FIFO not permitted: %s)\n", std::strerror(err));
-    } else {
-        std::fprintf(stderr, "tandem_hil: --realtime at an ordinary priority (%s): on a busy machine the run can "
-                             "miss the drives' deadline\n", std::strerror(err));
-    }
 }
 
 }  // namespace
@@ -366,7 +346,7 @@ int main(int argc, char **argv)
             return TANDEM_EXIT_OK;
         }
         if (cmd == "plant") {
-            return plant_command(argc, argv, realtime_priority);
+            return plant_command(argc, argv);
         }
         if (cmd == "run" && argc >= 3 && (!std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h"))) {
             usage(stdout);

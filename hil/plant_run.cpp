@@ -27,7 +27,7 @@ bool Runner::plant_phase(int cycle)
 {
     std::this_thread::sleep_until(wall0_ + std::chrono::microseconds(utime_));
     const auto late = std::chrono::steady_clock::now() - (wall0_ + std::chrono::microseconds(utime_ + kPeriodUs));
-    overruns_ += late.count() > 0;
+    overruns_ += late.count() > 0;  // (the cycle before ran past its period: counted again in timing_)
     faults_.tick(cycle, plant_, [this](const std::string &t) { event("fault", t); });
     const Truth t = plant_.truth();
     const double need = p_.get("plant.payload_mass") * p_.get("plant.gravity") / (2 * p_.get("plant.mu"));
@@ -82,6 +82,7 @@ int Runner::plant_report(double wall_s)
     j["payload_dropped"] = rec_.drop_cycle >= 0;
     j["drive_timeout_cycle"] = timeout_cycle_;
     j["log_lost"] = log_lost;
+    j["timing"] = timing_.json(o_.sched);
     if (!o_.report.empty() && o_.report != "-" && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
         std::fprintf(stderr, "tandem_hil plant: cannot write the report '%s'\n", o_.report.c_str());
         return TANDEM_EXIT_BROKE;
@@ -91,6 +92,7 @@ int Runner::plant_report(double wall_s)
     std::fprintf(text_out(), "plant on %s: %d cycles in %.3f s wall, %d with a command (%d without), %d overran "
                              "their 1 ms, payload %s\n", o_.bus.c_str(), n, wall_s, commands_, n - commands_,
                  overruns_, rec_.drop_cycle >= 0 ? "DROPPED" : "not dropped");
+    std::fprintf(text_out(), "%s (%s)\n", timing_.line().c_str(), o_.sched.c_str());
     return log_lost.empty() ? TANDEM_EXIT_OK : TANDEM_EXIT_BROKE;
 }
 
@@ -117,7 +119,7 @@ void plant_usage(std::FILE *o)
 }
 }  // namespace
 
-int plant_command(int argc, char **argv, void (*realtime)())
+int plant_command(int argc, char **argv)
 {
     RunOptions o;
     o.plant_only = o.realtime = true;
@@ -160,7 +162,7 @@ int plant_command(int argc, char **argv, void (*realtime)())
     }
     params.resolve_model(false);
     const Scenario sc{"plant", "the testbed as plant nodes", nullptr, {}};
-    realtime();
+    o.sched = realtime_priority();
     Runner r(o, params, sc);
     return r.run();
 }

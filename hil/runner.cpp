@@ -167,6 +167,7 @@ void Runner::bus_out(int cycle)
         struct tandem_proto_sync_end_t e {(uint8_t)(cycle & 0xFF)};
         tx.push_back(make_frame(TANDEM_PROTO_SYNC_END_FRAME_ID, buf, tandem_proto_sync_end_pack(buf, &e, sizeof buf)));
     }
+    timing_.sync_sent(std::chrono::steady_clock::now(), wall0_ + std::chrono::microseconds(utime_));
     link_->send_all(tx);
     for (auto &f : tx) {
         log_.frame(utime_, f, 0);
@@ -186,7 +187,9 @@ ControllerOutput Runner::bus_in(int cycle)
             const auto left = std::chrono::duration_cast<std::chrono::microseconds>(due - std::chrono::steady_clock::now());
             timeout_ms = std::max(1, (int)((left.count() + 999) / 1000));
         }
-        link_->wait_command(out, timeout_ms, cycle & 0xFF);
+        if (link_->wait_command(out, timeout_ms, cycle & 0xFF)) {
+            timing_.command_in(std::chrono::steady_clock::now());
+        }
     }
     stale_ += out.stale;
     if (last_missed_ >= 0 && in_step_from_ >= 0) {
@@ -233,7 +236,9 @@ ControllerOutput Runner::bus_in(int cycle)
 void Runner::physics(int cycle)
 {
     // the plant over [t_n, t_n+1] with the command that arrived last cycle, then the new one
+    const auto t0 = std::chrono::steady_clock::now();
     plant_.step(kPeriod);
+    timing_.physics(std::chrono::steady_clock::now() - t0);
     if (nodes_.boundary() && timeout_cycle_ < 0) {
         timeout_cycle_ = cycle;
         event("fault", "drives heard no command for " + dec(p_.get("plant.cmd_timeout")) +
@@ -314,6 +319,7 @@ int Runner::run()
         const ControllerOutput out = bus_in(cycle_);
         physics(cycle_);
         record(cycle_, out);
+        timing_.cycle_done(std::chrono::steady_clock::now(), wall0_ + std::chrono::microseconds(utime_ + kPeriodUs));
         if (!o_.plant_only && timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
             break;  // the drives are off; nothing more to learn
         }

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "cycle_timing.hpp"
 #include "faults.hpp"
 #include "foreign.hpp"
 #include "link.hpp"
@@ -41,10 +42,14 @@ struct RunOptions {
     double duration_s = 0;     // ... for this long (0: until SIGINT or SIGTERM)
     int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only
     int cycle_timeout_ms = 1000;
+    std::string sched = "lock-step";  // --realtime: the scheduling class and memory locking got (main.cpp)
 };
 
-// tandem_hil plant's command line (plant_run.cpp); realtime asks for the real-time scheduling class
-int plant_command(int argc, char **argv, void (*realtime)());
+// tandem_hil plant's command line (plant_run.cpp)
+int plant_command(int argc, char **argv);
+// --realtime: the real-time scheduling class and locked memory where permitted, said where not; what was got
+// (realtime.cpp)
+std::string realtime_priority();
 
 class Runner : public Host {
 public:
@@ -108,6 +113,7 @@ private:
     void plant_frames(int cycle, const ControllerOutput &out);
     int plant_report(double wall_s);
     int commands_ = 0, overruns_ = 0, gripped_ = 0;
+    CycleTiming timing_;
     // where the run's text goes: stdout, or stderr where the report does (--json -)
     std::FILE *text_out() const { return o_.report == "-" ? stderr : stdout; }
 

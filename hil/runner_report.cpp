@@ -135,6 +135,7 @@ int Runner::report(double wall_s, int fw_status)
     j["derived"] = derived;
     j["figures"] = rep.figures();
     j["log_lost"] = log_lost;
+    j["timing"] = timing_.json(o_.sched);
     if (o_.report == "-") {
         std::printf("%s\n", j.dump(1).c_str());  // on stdout, the text on stderr (--json -)
     } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
@@ -149,6 +150,9 @@ int Runner::report(double wall_s, int fw_status)
                 rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
     for (const auto &l : rep.lines()) {
         std::fprintf(out, "%s\n", l.c_str());
+    }
+    if (o_.realtime) {
+        std::fprintf(out, "%s (%s)\n", timing_.line().c_str(), o_.sched.c_str());
     }
     if (plant_.solver_messages() > 0) {
         std::fprintf(out, "  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),

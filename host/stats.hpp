@@ -43,3 +43,20 @@ inline double mean_tail(const std::vector<double> &v, int n)
 }
 
 }  // namespace tandem
+
+namespace tandem {
+
+// the p-th percentile (0-100) by nearest rank: the smallest value with at least p % of the values at or below
+// it (0 for none); the sequence is copied
+inline double percentile(std::vector<double> v, double p)
+{
+    if (v.empty()) {
+        return 0;
+    }
+    const size_t rank = (size_t)std::ceil(p / 100.0 * (double)v.size());
+    const size_t k = rank == 0 ? 0 : std::min(v.size(), rank) - 1;
+    std::nth_element(v.begin(), v.begin() + (long)k, v.end());
+    return v[k];
+}
+
+}  // namespace tandem

@@ -160,3 +160,24 @@ def test_a_controller_killed_mid_run_breaks_it_and_the_report_says_from_when(tmp
     silent = j["controller"]["silent_from_cycle"]
     assert 0 < silent < j["cycles"] and not j["passed"]
     assert f"no command from cycle {silent}" in out and "stopped answering" in out
+
+
+def test_in_real_time_an_external_controller_passes_and_the_report_carries_the_timing(tmp_path, hub):
+    # the controller is a board on its own clock here: a process under the real-time class where permitted
+    # (a board has a CPU of its own; this one shares two cores), the HIL the SYNC master on the wall clock
+    fifo = ["chrt", "-f", "30"] if subprocess.run(["chrt", "-f", "30", "true"]).returncode == 0 else []
+    fw = subprocess.Popen([*fifo, str(BUILD / "firmware" / "tandem_fw_float"), "--bus", f"hub:127.0.0.1:{hub}"])
+    try:
+        r = run_hil(tmp_path, "step-force", "--controller", "external", "--bus", f"hub:127.0.0.1:{hub}",
+                    "--realtime")
+    finally:
+        stop(fw)
+    assert r.rc == 0, r.out
+    t, n = r.report["timing"], r.report["cycles"]
+    for name, count in (("sync_jitter_us", n - 1), ("sync_late_us", n), ("step_us", n)):
+        q = t[name]
+        assert q["n"] == count and 0 <= q["p50"] <= q["p99"] <= q["max"], (name, q)
+    q = t["command_latency_us"]
+    assert n - r.report["missed_cycles"] - 1 <= q["n"] <= n and 0 < q["p50"] <= q["p99"] <= q["max"]
+    assert 0 <= t["overruns"] <= n and t["cycles"] == n and t["scheduling"]
+    assert "timing  SYNC jitter" in r.out and "us (p50/p99/max)" in r.out
