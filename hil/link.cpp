@@ -1,4 +1,5 @@
 #include "link.hpp"
+#include "child.hpp"
 #include "foreign.hpp"
 
 #include <sys/mman.h>
@@ -170,7 +171,7 @@ public:
         posix_spawnattr_init(&attr);
         posix_spawnattr_setpgroup(&attr, 0);
         posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
-        const int rc = posix_spawn(&pid_, exe.c_str(), &fa, &attr, argv.data(), environ);
+        const int rc = posix_spawn(&child_.pid, exe.c_str(), &fa, &attr, argv.data(), environ);
         posix_spawnattr_destroy(&attr);
         posix_spawn_file_actions_destroy(&fa);
         if (fds[1] >= 0) {
@@ -202,24 +203,10 @@ public:
         if (external_) {
             return false;  // not ours to know: a controller that stops answering misses its deadlines
         }
-        if (pid_ <= 0) {
-            return true;
-        }
-        int st;
-        if (waitpid(pid_, &st, WNOHANG) == pid_) {
-            status_ = st;
-            pid_ = -1;
-            return true;
-        }
-        return false;
+        return child_.gone();
     }
 
-    void kill_firmware() override
-    {
-        if (pid_ > 0) {
-            ::kill(pid_, SIGKILL);
-        }
-    }
+    void kill_firmware() override { child_.kill_now(); }
 
     bool wait_boot(int timeout_ms) override
     {
@@ -288,24 +275,13 @@ public:
             tandem_bus_close(bus_);
             bus_ = nullptr;
         }
-        if (pid_ > 0) {
-            // the run is over: ask the firmware to stop (it exits 0 on SIGTERM), then insist
-            ::kill(pid_, SIGTERM);
-            for (int i = 0; i < 400 && !firmware_gone(); ++i) {
-                usleep(500);
-            }
-            if (pid_ > 0) {
-                ::kill(pid_, SIGKILL);
-                waitpid(pid_, &status_, 0);
-                pid_ = -1;
-            }
-        }
+        const int status = child_.stop();  // the run is over: the firmware is asked to stop, then insisted
         if (trace_fd_ >= 0) {
             close(trace_fd_);
             trace_fd_ = -1;
         }
         stop_hub();
-        return WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_);
+        return status;
     }
 
 private:
@@ -338,8 +314,7 @@ private:
     tandem_bus_t *bus_ = nullptr;
     bool keyed_;  // the controller has a key: its heartbeats come with their MAC frame
     bool external_;  // no firmware process of ours
-    pid_t pid_ = -1;
-    int status_ = 0;
+    Child child_;
     int trace_fd_ = -1;
 };
 
@@ -367,6 +342,9 @@ ParamsHandoff::~ParamsHandoff()
 
 std::unique_ptr<Link> open_link(const LinkOptions &o)
 {
+    if (!o.qemu_image.empty()) {
+        return open_qemu_link(o);
+    }
     if (o.bus == "inproc" && !o.external) {
         return std::make_unique<InprocLink>(o);
     }

@@ -65,6 +65,10 @@ public:
     // One frame off the bus, waiting up to timeout_ms: 1 a frame, 0 none, -1 the bus is gone (the pre-flight
     // of an external controller talks to it before the run: external.hpp).
     virtual int recv(hal_can_frame_t &, int) { return -1; }
+    // What the node measured of itself, where a link carries it (the PIL board's pil.cost: qemu_link.cpp).
+    virtual std::string node_costs() const { return ""; }
+    // Where the controller is, for messages (the bus, or the emulated board).
+    virtual std::string where() const { return ""; }
 };
 
 struct LinkOptions {
@@ -76,10 +80,14 @@ struct LinkOptions {
     const BusKey *key = nullptr;  // the bus key the controller is given (auth.hpp); none: it takes no command
     uint32_t session = 0;       // the controller's session (auth.hpp's run_session)
     bool external = false;      // start no controller: the one on the bus is the run's (--controller external)
+    std::string qemu_image = "";  // --controller qemu: the image QEMU's mps2-an386 runs, over an SLCAN link
+    bool qemu_lockstep = false; // ... with the bus as the cycle's deadline, under -icount
 };
 
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.
 std::unique_ptr<Link> open_link(const LinkOptions &o);
+// The processor-in-the-loop link (qemu_link.cpp).
+std::unique_ptr<Link> open_qemu_link(const LinkOptions &o);
 
 // The signal (SIGINT, SIGTERM) that asked the run to stop, or 0 (hil/runner.cpp sets it).
 extern volatile sig_atomic_t g_stop_signal;

@@ -45,12 +45,16 @@ void usage(FILE *o)
                  "  --params FILE          load the controller's parameters (ctl.*, model.*: a calibration,\n"
                  "                         tandem_calibrate --out) before --set; the plant keeps its truth\n"
                  "  --numeric float|fixed  controller build (default float; an external controller says its own)\n"
-                 "  --controller spawn|external   spawn (default): the HIL starts the host build on the bus;\n"
+                 "  --controller spawn|external|qemu   spawn (default): the HIL starts the host build on the bus;\n"
                  "                         external: it starts none and runs the node that answers on --bus\n"
                  "                         (hub:HOST:PORT or socketcan:IF; a flashed board, a process started\n"
                  "                         by hand): found by its heartbeat, IDLE required, its parameter schema\n"
                  "                         checked over UDS, the run's ctl.*/model.* written over the bus and\n"
-                 "                         read back, then run and judged as a spawned one\n"
+                 "                         read back, then run and judged as a spawned one; qemu: the controller's\n"
+                 "                         Cortex-M4 image on QEMU's mps2-an386 (processor in the loop), its bus an\n"
+                 "                         SLCAN link on the emulated UART, then as external (--bus unused)\n"
+                 "  --image FILE           the image for --controller qemu (default: ./tandem build --target an386's\n"
+                 "                         build-an386-NUMERIC/tandem_pil_an386.elf)\n"
                  "  --bus inproc|hub|hub:HOST:PORT|socketcan:IF   (default hub: a loopback hub this run starts)\n"
                  "  --log FILE.lcm         write the run's LCM log (simulated time stamps)\n"
                  "  --json FILE|-          the report (verdict, figures) as JSON into FILE, or on stdout instead\n"
@@ -184,6 +188,14 @@ void check_run_options(const RunOptions &o)
     } else if (o.bus != "inproc" && o.bus != "hub" && !(o.bus.rfind("socketcan:", 0) == 0 && o.bus.size() > 10)) {
         throw BadInput{"--bus", "unknown --bus '" + o.bus + "' (want inproc, hub, hub:HOST:PORT or socketcan:IF)"};
     }
+    if (o.controller == "qemu") {
+        if (access(o.image.c_str(), R_OK) != 0) {
+            throw BadInput{"--image", "no image '" + o.image + "' for --controller qemu (" + std::strerror(errno) +
+                                          "): ./tandem build --target an386 --numeric " + o.numeric + " makes it"};
+        }
+        check_outputs(o);
+        return;
+    }
     if (o.controller == "external") {
         if (o.bus == "inproc" || o.bus == "hub") {
             throw BadInput{"--bus", "--controller external runs the controller on a bus that is already there: "
@@ -238,9 +250,11 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.numeric = numeric_option(a, opt);
         } else if (opt == "--controller") {
             o.controller = a.value(opt);
-            if (o.controller != "spawn" && o.controller != "external") {
-                throw cli::UsageError{"--controller takes spawn or external, not '" + o.controller + "'"};
+            if (o.controller != "spawn" && o.controller != "external" && o.controller != "qemu") {
+                throw cli::UsageError{"--controller takes spawn, external or qemu, not '" + o.controller + "'"};
             }
+        } else if (opt == "--image") {
+            o.image = a.value(opt);
         } else if (opt == "--bus") {
             o.bus = a.value(opt);
         } else if (opt == "--log") {
@@ -270,6 +284,9 @@ int run(int argc, char **argv, const std::string &fw_dir)
             throw BadInput{opt, "unknown option '" + opt + "'"};
         }
     }
+    if (o.controller == "qemu" && o.image.empty()) {  // the image of the --numeric build, ./tandem build's
+        o.image = o.firmware_dir + "/../../build-an386-" + o.numeric + "/tandem_pil_an386.elf";
+    }
     Params params;
     Scenario sc = load_scenario(o.scenario_path, params);
     if (!o.params_file.empty()) {  // the controller's model and gains, before --set (which wins)
@@ -295,7 +312,7 @@ int run(int argc, char **argv, const std::string &fw_dir)
     }
     params.resolve_model(o.model_nominal);
     check_run_options(o);
-    if (o.controller == "external" && params.get("scenario.kill_at") >= 0) {
+    if (o.controller != "spawn" && params.get("scenario.kill_at") >= 0) {
         throw BadInput{"scenario.kill_at", "scenario.kill_at kills the controller process the HIL started: "
                                            "not with --controller external"};
     }

@@ -284,7 +284,7 @@ int Runner::run()
         link_ = open_link(lo);
         booted = true;
         event("plant", "the testbed's drives, sensor node and SYNC master on " + o_.bus + ", 1 kHz on the wall clock");
-    } else if (o_.controller == "external") {
+    } else if (o_.controller == "external" || o_.controller == "qemu") {
         if (!start_external()) {
             return TANDEM_EXIT_REFUSED;
         }
@@ -323,7 +323,7 @@ int Runner::run()
         if (!o_.plant_only && timeout_cycle_ >= 0 && cycle_ > timeout_cycle_ + 200) {
             break;  // the drives are off; nothing more to learn
         }
-        if (o_.controller == "external" && !o_.realtime && missed_in_row_ >= kSilentCycles) {
+        if (o_.controller != "spawn" && !o_.realtime && missed_in_row_ >= kSilentCycles) {
             event("fault", strf("the controller stopped answering: no command since cycle %d (t = %.3f s)",
                                 silent_from_, silent_from_ * kPeriod));
             break;  // lock-step with a controller that is gone: each further cycle would only wait it out

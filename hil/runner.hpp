@@ -33,7 +33,9 @@ namespace tandem {
 struct RunOptions {
     std::string scenario_path, bus = "hub", numeric = "float", log, report, firmware_dir, params_file;
     std::string lcm_url;  // publish the log's messages live here too
-    std::string controller = "spawn";  // spawn: the HIL starts the host build; external: the one on --bus
+    std::string controller = "spawn";  // spawn: the HIL starts the host build; external: the one on --bus;
+                                       // qemu: the Cortex-M4 image on QEMU's mps2-an386 (qemu_link.cpp)
+    std::string image;                 // --controller qemu: the image
     std::string key_path;  // the bus key (auth.hpp; empty: tandem_key.h's default, created on first use)
     std::string report_option = "--json";  // the name the report's option was given by (--json or --report)
     bool model_nominal = false;  // --model nominal
@@ -44,6 +46,9 @@ struct RunOptions {
     int cycle_timeout_ms = 1000;
     std::string sched = "lock-step";  // --realtime: the scheduling class and memory locking got (main.cpp)
 };
+
+// the PIL board's instruction counts per cycle as the report gives them (runner_external.cpp)
+nlohmann::json node_instructions(const std::string &raw);
 
 // tandem_hil plant's command line (plant_run.cpp)
 int plant_command(int argc, char **argv);

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "cli.hpp"
+#include "stats.hpp"
 #include "external.hpp"
 #include "runner.hpp"
 #include "tandem_exit.h"
@@ -19,10 +20,15 @@ bool Runner::start_external()
     lo.numeric = o_.numeric;
     lo.key = &key_;
     lo.external = true;
+    if (o_.controller == "qemu") {
+        lo.qemu_image = o_.image;
+        lo.qemu_lockstep = !o_.realtime;
+    }
     link_ = open_link(lo);
+    const std::string where = link_->where().empty() ? o_.bus : link_->where();
     try {
         const ExternalController ec =
-            preflight_external(*link_, o_.bus, key_, p_, [this](const std::string &t) { event("external", t); });
+            preflight_external(*link_, where, key_, p_, [this](const std::string &t) { event("external", t); });
         auth_ = std::make_unique<FrameAuth>(key_, ec.session);
         fresh_ = ec.fresh;
         hb_fresh_ = ec.hb_fresh;
@@ -41,21 +47,52 @@ bool Runner::start_external()
 int Runner::refused_external(const std::string &why)
 {
     std::fprintf(stderr, "tandem_hil: refused: %s\n", why.c_str());
+    link_->finish();
     nlohmann::json j;
     j["scenario"] = sc_.name;
     j["kind"] = sc_.kind->name();
     j["passed"] = false;
     j["refused"] = true;
     j["refusals"] = {"refused (the external controller): " + why};
-    j["controller"] = {{"kind", "external"}, {"bus", o_.bus}};
+    j["controller"] = {{"kind", o_.controller}, {"bus", o_.bus}};
     j["cycles"] = 0;
     if (o_.report == "-") {
         std::printf("%s\n", j.dump(1).c_str());
     } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
         std::fprintf(stderr, "tandem_hil: cannot write the report '%s' (%s)\n", o_.report.c_str(), std::strerror(errno));
     }
-    link_->finish();
     return TANDEM_EXIT_REFUSED;
+}
+
+}  // namespace tandem
+
+namespace tandem {
+
+// the PIL board's own instruction counts per cycle (an386_board.c's pil.cost: the clock's scale, then a u32 of
+// SysTick counts a cycle), as instructions: mean, p50, p99, max; null where there are none
+nlohmann::json node_instructions(const std::string &raw)
+{
+    if (raw.size() < 12) {
+        return nullptr;
+    }
+    uint32_t scale[2];
+    std::memcpy(scale, raw.data(), sizeof scale);
+    if (scale[0] == 0) {
+        return nullptr;
+    }
+    std::vector<double> v;
+    for (size_t off = 8; off + 4 <= raw.size(); off += 4) {
+        uint32_t c;
+        std::memcpy(&c, raw.data() + off, 4);
+        v.push_back((double)c * scale[1] / scale[0]);
+    }
+    double sum = 0;
+    for (double x : v) {
+        sum += x;
+    }
+    return {{"cycles", v.size()}, {"mean", sum / (double)v.size()}, {"p50", percentile(v, 50)},
+            {"p99", percentile(v, 99)}, {"max", percentile(v, 100)},
+            {"instructions_per_count", (double)scale[1] / scale[0]}};
 }
 
 }  // namespace tandem

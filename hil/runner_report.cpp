@@ -71,7 +71,7 @@ int Runner::report(double wall_s, int fw_status)
                              (timeout_cycle_ >= 0 ? "; the drives timed out at cycle " + std::to_string(timeout_cycle_) +
                                                         " (" + dec(p_.get("plant.cmd_timeout")) + "-cycle timeout)"
                                                   : "");
-        if (o_.controller == "external" && missed_in_row_ >= kSilentCycles) {
+        if (o_.controller != "spawn" && missed_in_row_ >= kSilentCycles) {
             rep.check(false, strf("the controller stopped answering: no command from cycle %d (t = %.3f s) on",
                                   silent_from_, silent_from_ * kPeriod));
         }
@@ -112,10 +112,11 @@ int Runner::report(double wall_s, int fw_status)
     j["passed"] = passed;
     j["numeric"] = numeric_;
     j["controller"] = {{"kind", o_.controller}, {"build", external_build_}};
-    if (silent_from_ >= 0 && o_.controller == "external" && missed_in_row_ >= kSilentCycles) {
+    if (silent_from_ >= 0 && o_.controller != "spawn" && missed_in_row_ >= kSilentCycles) {
         j["controller"]["silent_from_cycle"] = silent_from_;
     }
-    j["bus"] = o_.bus;
+    const std::string bus = o_.controller == "qemu" ? "qemu:mps2-an386 SLCAN" : o_.bus;
+    j["bus"] = bus;
     j["sim_s"] = rec_.size() * kPeriod;
     j["wall_s"] = wall_s;
     j["cycles"] = rec_.size();
@@ -136,6 +137,7 @@ int Runner::report(double wall_s, int fw_status)
     j["figures"] = rep.figures();
     j["log_lost"] = log_lost;
     j["timing"] = timing_.json(o_.sched);
+    j["node_instructions"] = node_instructions(link_->node_costs());
     if (o_.report == "-") {
         std::printf("%s\n", j.dump(1).c_str());  // on stdout, the text on stderr (--json -)
     } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
@@ -145,7 +147,7 @@ int Runner::report(double wall_s, int fw_status)
     }
     std::FILE *const out = text_out();
     std::fprintf(out, "\n%s: %s  (%s build, bus %s)\n", sc_.name.c_str(),
-                 passed ? "PASSED" : refused ? "REFUSED" : "FAILED", numeric_.c_str(), o_.bus.c_str());
+                 passed ? "PASSED" : refused ? "REFUSED" : "FAILED", numeric_.c_str(), bus.c_str());
     std::fprintf(out, "  %.3f s simulated in %.3f s wall, %d cycles, %d missed, payload %s, min pad force %.2f N\n",
                 rec_.size() * kPeriod, wall_s, rec_.size(), missed_, dropped ? "DROPPED" : "held", min_pad);
     for (const auto &l : rep.lines()) {
@@ -153,6 +155,11 @@ int Runner::report(double wall_s, int fw_status)
     }
     if (o_.realtime) {
         std::fprintf(out, "%s (%s)\n", timing_.line().c_str(), o_.sched.c_str());
+    }
+    if (!j["node_instructions"].is_null()) {
+        const auto &ni = j["node_instructions"];
+        std::fprintf(out, "  node  %.0f instructions a cycle on the emulated Cortex-M4 (p99 %.0f, max %.0f; %d cycles)\n",
+                     ni["mean"].get<double>(), ni["p99"].get<double>(), ni["max"].get<double>(), ni["cycles"].get<int>());
     }
     if (plant_.solver_messages() > 0) {
         std::fprintf(out, "  note  ODE's solver complained %ld times (first: %s); the run went on\n", plant_.solver_messages(),

@@ -47,25 +47,6 @@ else()
   message(FATAL_ERROR "TANDEM_NUMERIC is float or fixed, not '${TANDEM_NUMERIC}'")
 endif()
 
-include(${FW}/core/sources.cmake)
-list(TRANSFORM TANDEM_CORE_SOURCES PREPEND ${FW}/core/ OUTPUT_VARIABLE CORE_SRC)
-add_executable(tandem_fw_${TANDEM_BOARD}
-  ${CORE_SRC}
-  ${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${TANDEM_GEN}/tandem_proto.c
-  ${FW}/proto/tandem_mac.c
-  ${FW}/ports/cortexm/startup.c ${PORT_SRC})
-set_target_properties(tandem_fw_${TANDEM_BOARD} PROPERTIES SUFFIX ".elf")
-target_include_directories(tandem_fw_${TANDEM_BOARD} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${FW}/proto ${TANDEM_GEN})
-string(TOUPPER ${TANDEM_BOARD} BOARD_UPPER)
-target_compile_definitions(tandem_fw_${TANDEM_BOARD} PRIVATE ${NUMERIC_DEF} ${BOARD_DEFS}
-                           TANDEM_IMAGE_BOARD=TANDEM_BOARD_${BOARD_UPPER})
-if(TANDEM_BOARD STREQUAL "m0plus")
-  # its 128 KiB are nearly full: the node's frame handling and the MAC for size, the core for speed
-  set_source_files_properties(${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${FW}/proto/tandem_mac.c
-                              PROPERTIES COMPILE_OPTIONS -Os)
-endif()
-target_compile_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
-                       -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
 # a board's linker script: NAME.ld as it is, or NAME.ld.in through the C preprocessor (its layout header,
 # g474_layout.h, is the one definition of where the images live) into this build as NAME.ld
 function(tandem_linker_script target name)
@@ -84,13 +65,45 @@ function(tandem_linker_script target name)
   target_link_options(${target} PRIVATE -L${FW}/ports/cortexm -T${src})
 endfunction()
 
-target_link_options(tandem_fw_${TANDEM_BOARD} PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs
-                    -Wl,--gc-sections -Wl,-Map=tandem_fw_${TANDEM_BOARD}.map)
-tandem_linker_script(tandem_fw_${TANDEM_BOARD} ${TANDEM_BOARD})
-add_custom_command(TARGET tandem_fw_${TANDEM_BOARD} POST_BUILD
-  COMMAND arm-none-eabi-objcopy -O binary tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.bin
-  COMMAND arm-none-eabi-objcopy -O ihex tandem_fw_${TANDEM_BOARD}.elf tandem_fw_${TANDEM_BOARD}.hex
-  COMMENT "bin and hex of tandem_fw_${TANDEM_BOARD}")
+include(${FW}/core/sources.cmake)
+list(TRANSFORM TANDEM_CORE_SOURCES PREPEND ${FW}/core/ OUTPUT_VARIABLE CORE_SRC)
+string(TOUPPER ${TANDEM_BOARD} BOARD_UPPER)
+# an image: the core, the node and the port's sources, with the board's options
+function(tandem_image name)
+  add_executable(${name}
+    ${CORE_SRC}
+    ${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c ${TANDEM_GEN}/tandem_proto.c
+    ${FW}/proto/tandem_mac.c
+    ${FW}/ports/cortexm/startup.c ${ARGN})
+  set_target_properties(${name} PROPERTIES SUFFIX ".elf")
+  target_include_directories(${name} PRIVATE ${FW}/core ${FW}/app ${FW}/hal ${FW}/boot ${FW}/proto ${TANDEM_GEN})
+  target_compile_definitions(${name} PRIVATE ${NUMERIC_DEF} ${BOARD_DEFS}
+                             TANDEM_IMAGE_BOARD=TANDEM_BOARD_${BOARD_UPPER})
+  if(TANDEM_BOARD STREQUAL "m0plus")
+    # its 128 KiB are nearly full: the node's frame handling and the MAC for size, the core for speed
+    set_source_files_properties(${FW}/app/fw_app.c ${FW}/app/fw_host_cmd.c ${FW}/app/fw_diag.c
+                                ${FW}/proto/tandem_mac.c PROPERTIES COMPILE_OPTIONS -Os)
+  endif()
+  target_compile_options(${name} PRIVATE ${CPU} -O2 -g -ffreestanding -ffunction-sections
+                         -fdata-sections -fstack-usage -fcallgraph-info=su -Wall -Wextra -Werror -Wdouble-promotion)
+  target_link_options(${name} PRIVATE ${CPU} -nostartfiles --specs=nano.specs --specs=nosys.specs
+                      -Wl,--gc-sections -Wl,-Map=${name}.map)
+  tandem_linker_script(${name} ${TANDEM_BOARD})
+  add_custom_command(TARGET ${name} POST_BUILD
+    COMMAND arm-none-eabi-objcopy -O binary ${name}.elf ${name}.bin
+    COMMAND arm-none-eabi-objcopy -O ihex ${name}.elf ${name}.hex
+    COMMENT "bin and hex of ${name}")
+endfunction()
+
+tandem_image(tandem_fw_${TANDEM_BOARD} ${PORT_SRC})
+# an386 also builds the controller's image for the processor-in-the-loop runs (tandem_hil run --controller
+# qemu): main.c, the same node port a board runs, on an386_board.c (its bus an SLCAN link on UART0, IRQ 0)
+if(TANDEM_BOARD STREQUAL "an386")
+  tandem_image(tandem_pil_an386 ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/an386_board.c)
+  target_compile_definitions(tandem_pil_an386 PRIVATE TANDEM_CAN_IRQ=0)
+endif()
+
+
 
 # the bootloader (firmware/boot) for the g474, in the first 32 KiB: its own image, flashed once with a debugger
 if(TANDEM_BOARD STREQUAL "g474")

@@ -15,6 +15,7 @@ import pytest
 from calib import NOMINAL, TRUTH, bound, calibrate, sets, truth_values
 from conftest import BUILD, HIL, ROOT, run_hil
 from flashcheck import committed, payload_share
+from tandem_tools import lcmlog
 
 DBC = ROOT / "firmware" / "proto" / "tandem.dbc"
 SEED = 5
@@ -94,6 +95,18 @@ def test_scenarios_over_vcan_match_the_hub_figures_and_logs(guest_runs, tmp_path
             assert vm["figures"][k] == pytest.approx(v, rel=0.01), k
     # lock-step: the same seed gives the same log, whatever the transport
     assert (out / f"{scenario}.lcm").read_bytes() == hub.log.read_bytes()
+
+
+def test_an_external_controller_on_vcan0_gets_the_spawned_runs_figures_and_drive_commands(guest_runs):
+    # tandem_fw_float started by the guest suite, not by the HIL: found on vcan0 by its heartbeat, its
+    # parameters written over the bus; the spawned step-force run of the same seed is the reference
+    out, _ = guest_runs
+    assert (out / "external.rc").read_text().strip() == "0", (out / "external.out").read_text()
+    ext, spawned = (json.loads((out / f"{n}.json").read_text()) for n in ("external", "step-force"))
+    assert ext["controller"]["kind"] == "external" and ext["figures"] == spawned["figures"]
+    cmds = [[bytes(f.data[:f.dlc]) for f in lcmlog.read(out / f"{n}.lcm")[0]["TANDEM_CAN"] if f.id == 0x200]
+            for n in ("external", "step-force")]
+    assert len(cmds[0]) == spawned["cycles"] and cmds[0] == cmds[1]
 
 
 def test_a_candump_capture_decodes_to_the_signals_the_lcm_log_holds(guest_runs):

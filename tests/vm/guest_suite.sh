@@ -26,6 +26,14 @@ for s in step-force drop; do
      --log "$OUT/$s.lcm" --report "$OUT/$s.json" > "$OUT/$s.out" 2>&1
   echo $? > "$OUT/$s.rc"
 done
+# a controller the HIL did not start: another process on vcan0, run with --controller external (the same
+# seed as the spawned step-force run above: the same DRIVE_CMD bytes are due)
+"$ROOT/build/firmware/tandem_fw_float" --bus socketcan:vcan0 &
+FW=$!
+"$HIL" run "$ROOT/hil/scenarios/step-force.scn" --controller external --bus socketcan:vcan0 --seed "$SEED" --quiet \
+   --log "$OUT/external.lcm" --report "$OUT/external.json" > "$OUT/external.out" 2>&1
+echo $? > "$OUT/external.rc"
+kill $FW; wait $FW 2>/dev/null
 # the identify run as a bench records it: candump on the bus, nothing else
 if [ -f "$OUT/identify.args" ]; then
   candump -r 8388608 -L vcan0 > "$OUT/identify.candump.log" &

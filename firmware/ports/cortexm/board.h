@@ -1,7 +1,8 @@
 /* board.h - what the Cortex-M ports (main.c: the controller node,
  * boot_g474.c: the bootloader) need of a board. g474_board.c is the
- * STM32G474's; generic_board.c stands in where there is no board (the
- * Cortex-M0+ image of the no-FPU proof): a clock, no bus. */
+ * STM32G474's; an386_board.c QEMU's mps2-an386, its bus an SLCAN link on a
+ * UART (the processor-in-the-loop runs); generic_board.c stands in where there
+ * is no board (the Cortex-M0+ image of the no-FPU proof): a clock, no bus. */
 #ifndef BOARD_H
 #define BOARD_H
 
@@ -16,6 +17,9 @@
  * the caller polls (the bootloader: no handler there) */
 void board_init(const uint32_t *ids, uint32_t n_ids, bool irq);
 uint32_t board_core_hz(void);
+/* whether the SysTick is the cycle's deadline (a board on its own clock: always), or the bus gives it (the
+ * lock-step HIL's SYNC_END: the emulated board in a lock-step run, an386_board.c) */
+bool board_tick_is_deadline(void);
 /* the interrupt priority frames and the tick share (they must not preempt
  * each other: port.h) */
 #define BOARD_NODE_PRIORITY 0x80u

@@ -49,6 +49,8 @@ static void clock_init(void)
     RCC_CFGR &= ~RCC_CFGR_HPRE_MASK;
 }
 
+bool board_tick_is_deadline(void) { return true; }
+
 uint32_t board_core_hz(void) { return CORE_HZ; }
 
 /* frames waiting for a free Tx buffer (the hardware has three) */

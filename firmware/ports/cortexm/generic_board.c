@@ -12,6 +12,8 @@ void board_init(const uint32_t *ids, uint32_t n_ids, bool irq)
     (void)irq;
 }
 
+bool board_tick_is_deadline(void) { return true; }
+
 uint32_t board_core_hz(void) { return 16000000u; }
 
 void board_can_poll(void (*rx)(const hal_can_frame_t *f)) { (void)rx; }

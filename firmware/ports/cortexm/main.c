@@ -10,7 +10,7 @@
 #include "board.h"
 #include "boot.h"
 #include "fw_app.h" /* the node, whose contract with a port (port.h) this honours */
-#include "stm32g4.h"
+#include "cortexm_core.h"
 
 #define WATCHDOG_MS 20u /* twenty periods without a tick: the node hangs, the board resets */
 
@@ -44,7 +44,9 @@ void FDCAN1_IT0_IRQHandler(void) { board_can_poll(on_frame); }
 
 void SysTick_Handler(void)
 {
-    fw_app_tick(&app);
+    if (board_tick_is_deadline()) {
+        fw_app_tick(&app);
+    }
     static uint32_t clock_ticks;
     if (++clock_ticks == FW_HB_CLOCK_MS * FW_TICK_HZ / 1000u) {
         clock_ticks = 0;
@@ -70,11 +72,15 @@ int main(void)
     const bool keyed = board_bus_key(key);
     session_word = session_word * 1664525u + 1013904223u;
     const fw_hooks_t hooks = {queue_frame, 0, 0, enter_boot, keyed ? key : 0, session_word};
+    /* the bus first, so that the node's boot-up heartbeat goes out on it (before, it went into a controller
+     * not yet initialised, and was lost); no frame is taken before the node is (interrupts masked) */
+    __asm volatile("cpsid i");
+    board_init(ids, sizeof ids / sizeof ids[0], true);
     fw_app_init(&app, &hooks, 0);
+    __asm volatile("cpsie i");
     for (unsigned i = 0; i < sizeof key; ++i) {
         key[i] = 0; /* the node holds its expanded copy */
     }
-    board_init(ids, sizeof ids / sizeof ids[0], true);
     board_watchdog_start(WATCHDOG_MS);
     SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | (BOARD_NODE_PRIORITY << 24); /* SysTick at the CAN interrupt's priority */
     SYST_RVR = board_core_hz() / FW_TICK_HZ - 1u;

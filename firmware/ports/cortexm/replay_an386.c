@@ -15,55 +15,20 @@
 
 #include "fw_replay.h"
 #include "port.h" /* the contract this port honours */
+#include "semihost.h"
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
-
-/* semihosting operations (ARM's semihosting specification) */
-enum { SYS_OPEN = 0x01, SYS_CLOSE = 0x02, SYS_WRITE0 = 0x04, SYS_WRITE = 0x05, SYS_READ = 0x06, SYS_EXIT = 0x18 };
-enum { MODE_RB = 1, MODE_WB = 5 };
-enum { EXIT_OK = 0x20026, EXIT_ERROR = 0x20023 }; /* ApplicationExit, RunTimeErrorUnknown */
-
-static int32_t semihost(uint32_t op, const void *arg)
-{
-    register uint32_t r0 __asm("r0") = op;
-    register const void *r1 __asm("r1") = arg;
-    __asm volatile("bkpt 0xAB" : "+r"(r0) : "r"(r1) : "memory");
-    return (int32_t)r0;
-}
-
-static uint32_t length(const char *s)
-{
-    uint32_t n = 0;
-    while (s[n]) {
-        ++n;
-    }
-    return n;
-}
-
-static int32_t sh_open(const char *name, uint32_t mode)
-{
-    const uint32_t a[3] = {(uint32_t)(uintptr_t)name, mode, length(name)};
-    return semihost(SYS_OPEN, a);
-}
 
 typedef struct {
     int32_t in, out[2];
     uint32_t last, count;
 } io_t;
 
-static int rd(void *ctx, void *buf, uint32_t n)
-{
-    const uint32_t a[3] = {(uint32_t)((io_t *)ctx)->in, (uint32_t)(uintptr_t)buf, n};
-    return semihost(SYS_READ, a) == 0 ? 0 : -1; /* it returns the bytes not read */
-}
+static int rd(void *ctx, void *buf, uint32_t n) { return sh_read(((io_t *)ctx)->in, buf, n); }
 
-static int wr(void *ctx, int which, const void *buf, uint32_t n)
-{
-    const uint32_t a[3] = {(uint32_t)((io_t *)ctx)->out[which], (uint32_t)(uintptr_t)buf, n};
-    return n == 0 || semihost(SYS_WRITE, a) == 0 ? 0 : -1;
-}
+static int wr(void *ctx, int which, const void *buf, uint32_t n) { return sh_write(((io_t *)ctx)->out[which], buf, n); }
 
 /* SysTick counts down over 24 bits: the elapsed counts, as a rising number */
 static uint32_t clock_counts(void *ctx)
@@ -111,7 +76,7 @@ int main(void)
     uint32_t cycles = 0;
     const fw_replay_status_t s = fw_replay_run(&app, &rio, &cycles);
     for (int k = 0; k < 3; ++k) {
-        semihost(SYS_CLOSE, (const uint32_t[]){(uint32_t)(k == 0 ? io.in : io.out[k - 1])});
+        sh_close(k == 0 ? io.in : io.out[k - 1]);
     }
     stop(s == FW_REPLAY_OK ? 0 : fw_replay_status_text(s));
     return 0;

@@ -32,6 +32,11 @@ void SysTick_Handler(void) __attribute__((weak, alias("Default_Handler")));
 void FDCAN1_IT0_IRQHandler(void) __attribute__((weak, alias("Default_Handler")));
 
 #define VECTORS (16 + 102) /* the core's, then all of the G474's 102 (FDCAN1_IT0 is 21): no code word as a handler */
+/* the interrupt the board's bus raises (its handler keeps the G474's name): FDCAN1_IT0 on the G474, UART0's
+ * receive on QEMU's mps2-an386 (an386_board.c) */
+#ifndef TANDEM_CAN_IRQ
+#define TANDEM_CAN_IRQ 21
+#endif
 __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void);
 
 void Reset_Handler(void)
@@ -78,7 +83,12 @@ __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])
     0,
     Default_Handler, /* PendSV */
     SysTick_Handler,
-    [16 ... 16 + 20] = Default_Handler,
-    [16 + 21] = FDCAN1_IT0_IRQHandler,
-    [16 + 22 ... 16 + 101] = Default_Handler,
+#if TANDEM_CAN_IRQ == 0
+    [16] = FDCAN1_IT0_IRQHandler,
+    [17 ... 16 + 101] = Default_Handler,
+#else
+    [16 ... 16 + TANDEM_CAN_IRQ - 1] = Default_Handler,
+    [16 + TANDEM_CAN_IRQ] = FDCAN1_IT0_IRQHandler,
+    [16 + TANDEM_CAN_IRQ + 1 ... 16 + 101] = Default_Handler,
+#endif
 };

@@ -127,14 +127,6 @@
 #define IWDG_RLR REG(IWDG_BASE + 0x08u)
 #define IWDG_SR REG(IWDG_BASE + 0x0Cu)
 
-/* the core (ARMv7-M): SysTick, NVIC, the system control block */
-#define SYST_CSR REG(0xE000E010u)
-#define SYST_RVR REG(0xE000E014u)
-#define SYST_CVR REG(0xE000E018u)
-#define NVIC_ISER0 REG(0xE000E100u)
-#define NVIC_IPR_BYTE(n) (*(volatile uint8_t *)(0xE000E400u + (n)))
-#define SCB_VTOR REG(0xE000ED08u)
-#define SCB_AIRCR REG(0xE000ED0Cu)
-#define SCB_SHPR3 REG(0xE000ED20u)
+#include "cortexm_core.h" /* the core (ARMv7-M): SysTick, NVIC, the system control block */
 
 #endif

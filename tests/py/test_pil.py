@@ -1,0 +1,105 @@
+"""Processor in the loop (--controller qemu): the controller's own Cortex-M4 image (tandem_pil_an386.elf: the
+startup, vector table, SysTick and interrupt priorities of ports/cortexm/main.c, the board driver behind
+board.h) on QEMU's mps2-an386, its CAN bus an SLCAN link on the emulated UART0. The HIL finds it, writes its
+parameters and judges it as any external controller (tests/py/test_external.py). In lock-step every scenario
+kind passes in both numeric builds, on the default testbed and on another (stiffer and softer springs, a
+lighter payload, another squeeze); the fixed-point image's commands are the host fixed build's, byte for
+byte, over each whole run (the float image computes in single precision, the host's float build in double:
+their commands differ in the last bits, and each is judged on its own). The image measures its own
+instructions per cycle (SysTick counts under -icount: the report's node_instructions)."""
+import concurrent.futures
+import subprocess
+
+import pytest
+
+from conftest import ROOT, SCENARIOS, run_hil
+from tandem_tools import lcmlog
+
+KINDS = sorted(p.stem for p in SCENARIOS.glob("*.scn"))
+TESTBEDS = {"default": [], "other": ["--set", "plant.k1=1500", "--set", "plant.k2=600",
+                                     "--set", "plant.payload_mass=0.3", "--set", "ctl.f_in=6"]}
+
+
+@pytest.fixture(scope="module")
+def images():
+    for numeric in ("float", "fixed"):
+        b = subprocess.run([str(ROOT / "tandem"), "build", "--target", "an386", "--numeric", numeric],
+                           capture_output=True, text=True, timeout=900)
+        assert b.returncode == 0, b.stdout + b.stderr
+        assert (ROOT / f"build-an386-{numeric}" / "tandem_pil_an386.elf").is_file()
+
+
+def drive_commands(log):
+    return [bytes(f.data[:f.dlc]) for f in lcmlog.read(log)[0]["TANDEM_CAN"] if f.id == 0x200]
+
+
+def pil_run(tmp_path, kind, numeric, testbed):
+    """one kind with the image in the loop, and (fixed) the host fixed build's run of it: (kind, PIL run, host run)"""
+    # (identify holds 20 s on the default testbed; 12 s on the other, enough for its excitation, keeps the time)
+    sets = TESTBEDS[testbed] + (["--set", "scenario.hold=12"] if kind == "identify" and testbed == "other" else [])
+    r = run_hil(tmp_path, kind, "--controller", "qemu", "--numeric", numeric, *sets, name=f"pil-{kind}")
+    host = run_hil(tmp_path, kind, "--bus", "inproc", "--numeric", "fixed", *sets, name=f"host-{kind}") \
+        if numeric == "fixed" else None
+    return kind, r, host
+
+
+@pytest.mark.parametrize("testbed", sorted(TESTBEDS))
+@pytest.mark.parametrize("numeric", ["float", "fixed"])
+def test_every_kind_passes_in_lock_step_with_the_cortex_m4_image_in_the_loop(images, tmp_path, numeric, testbed):
+    # two runs at a time: each is a QEMU and a HIL, mostly waiting on each other (lock-step)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        runs = list(pool.map(lambda k: pil_run(tmp_path, k, numeric, testbed), KINDS))
+    for kind, r, host in runs:
+        assert r.rc == 0, (kind, r.out)
+        assert r.report["controller"] == {"kind": "qemu", "build": "CTLX" if numeric == "fixed" else "CTLF"}
+        ni = r.report["node_instructions"]
+        # every cycle's counts came (the last few may be in the image's unflushed buffer) at 40 instructions a
+        # count: the 25 MHz SysTick against one instruction a virtual nanosecond
+        assert 39.5 <= ni["instructions_per_count"] <= 40.5, (kind, ni)
+        assert r.report["cycles"] - 33 <= ni["cycles"] <= r.report["cycles"], (kind, r.report["cycles"], ni)
+        assert 0 < ni["p50"] <= ni["p99"] <= ni["max"]
+        if host is not None:
+            assert host.rc == 0, host.out
+            a, b = drive_commands(r.log), drive_commands(host.log)
+            assert len(a) == r.report["cycles"] and a == b, kind
+
+
+def test_the_image_answers_a_stock_slcan_host_through_its_uart(images, tmp_path):
+    # python-can's own slcan interface (pyserial, by its socket:// URL, on QEMU's UART as a TCP chardev)
+    # asks the image who it is over UDS: the link is SLCAN as the tools people have speak it
+    import socket
+    import time
+
+    import can
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    q = subprocess.Popen(["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none",
+                          "-semihosting-config", "enable=on,target=native", "-kernel",
+                          str(ROOT / "build-an386-float" / "tandem_pil_an386.elf"), "-chardev",
+                          f"socket,id=can,host=127.0.0.1,port={port},server=on,wait=on", "-serial", "chardev:can"],
+                         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        bus = None
+        for _ in range(500):  # QEMU listens once it has started
+            try:
+                bus = can.Bus(interface="slcan", channel=f"socket://127.0.0.1:{port}", bitrate=1000000)
+                break
+            except Exception:  # noqa: BLE001 - not listening yet
+                time.sleep(0.02)
+        assert bus is not None, "QEMU's UART never listened"
+        try:
+            bus.send(can.Message(arbitration_id=0x7E0, is_extended_id=False,
+                                 data=[3, 0x22, 0xF1, 0x81, 0xCC, 0xCC, 0xCC, 0xCC]))
+            t0, got = time.monotonic(), None
+            while time.monotonic() - t0 < 10 and got is None:
+                m = bus.recv(0.5)
+                if m is not None and m.arbitration_id == 0x7E8:
+                    got = bytes(m.data)
+        finally:
+            bus.shutdown()
+        assert got is not None and got[:8] == bytes([7, 0x62, 0xF1, 0x81]) + b"CTLF"
+    finally:
+        q.kill()
+        q.wait()
