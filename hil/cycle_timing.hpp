@@ -36,6 +36,7 @@ public:
         ++cycles_;
         overruns_ += t > period_end;
     }
+    int overruns() const { return overruns_; }
     nlohmann::json json(const std::string &sched) const
     {
         return {{"sync_jitter_us", three(jitter_)}, {"sync_late_us", three(late_)}, {"step_us", three(step_)},

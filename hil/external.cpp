@@ -43,10 +43,21 @@ std::pair<int64_t, int> normal(int64_t m, int e)
 
 std::string hex32(uint32_t v) { return strf("%08X", v); }
 
+// a firmware table index's parameter name
+std::string fw_name(int index)
+{
+    for (const auto &pi : tandem_params_all) {
+        if (pi.fw_index == index) {
+            return pi.name;
+        }
+    }
+    return "#" + std::to_string(index);
+}
+
 class Preflight {
 public:
-    Preflight(Link &link, const std::string &bus, const BusKey &key, int host)
-        : link_(link), bus_(bus), key_(key), host_(host)
+    Preflight(Link &link, const std::string &bus, const BusKey &key, int host, uint32_t start)
+        : link_(link), bus_(bus), key_(key), host_(host), seq_((int)(start & 0xF)), fresh_((start >> 4) & 0x3FFFFFFu)
     {
     }
 
@@ -59,6 +70,9 @@ public:
                                  until - std::chrono::steady_clock::now()).count();
             if (left <= 0) {
                 return false;
+            }
+            if (g_stop_signal) {
+                throw std::runtime_error("interrupted during the pre-flight (nothing left written)");
             }
             hal_can_frame_t f;
             const int r = link_.recv(f, std::min(left, 50));
@@ -76,20 +90,24 @@ public:
 
     bool heard() const { return !hbs_.empty(); }
 
-    // the newest heartbeat whose MAC checks under the session: its state and fault, its counter
+    // of the heartbeats whose MAC checks under the session, the one with the highest counter (a heartbeat
+    // recorded earlier and sent again cannot outrank the controller's latest): its state and fault
     bool heartbeat(uint32_t session, int *mode, int *fault, uint32_t *counter) const
     {
         const FrameAuth auth(key_, session);
-        for (auto it = hbs_.rbegin(); it != hbs_.rend(); ++it) {
+        bool found = false;
+        for (const auto &h : hbs_) {
             struct tandem_proto_hb_ctrl_t hb;
-            if (it->second.id == TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID && auth.checks(it->first, it->second, counter) &&
-                tandem_proto_hb_ctrl_unpack(&hb, it->first.data, it->first.dlc) == 0) {
+            uint32_t c = 0;
+            if (h.second.id == TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID && auth.checks(h.first, h.second, &c) &&
+                tandem_proto_hb_ctrl_unpack(&hb, h.first.data, h.first.dlc) == 0 && (!found || c > *counter)) {
                 *mode = hb.state;
                 *fault = hb.fault;
-                return true;
+                *counter = c;
+                found = true;
             }
         }
-        return false;
+        return found;
     }
 
     // a UDS ReadDataByIdentifier (a single frame each way): the data after the DID, or the negative
@@ -153,6 +171,12 @@ public:
             std::deque<hal_can_frame_t> waiting;
             const bool answered = wait(kAnswerMs, [&](const hal_can_frame_t &g) {
                 if (g.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
+                    struct tandem_proto_host_reply_t r;
+                    if (tandem_proto_host_reply_unpack(&r, g.data, g.dlc) == 0 && r.seq == c.seq &&
+                        r.opcode == c.opcode && r.status == TANDEM_PROTO_HOST_REPLY_STATUS_NO_KEY_CHOICE) {
+                        got.status = r.status;  // a controller without a key makes no MAC (docs/protocol.md)
+                        return true;
+                    }
                     waiting.push_back(g);
                     return false;
                 }
@@ -173,6 +197,7 @@ public:
                         got = {r.status, r.index, r.mantissa, r.exp10};
                         return true;
                     }
+                    ++unchecked_;
                 }
                 waiting.clear();
                 return false;
@@ -195,12 +220,15 @@ public:
                 return got;
             }
         }
-        throw std::runtime_error(strf("the controller on bus '%s' did not answer %s (%d tries, %d ms each)%s",
+        if (unchecked_ > 0) {
+            throw ExternalRefused{strf("the controller on bus '%s' answers, but none of its %d replies checks under the "
+                                       "run's key %s: it was given another key (--key FILE, or provision this one: "
+                                       "./tandem key provision)", bus_.c_str(), unchecked_, key_.path.c_str())};
+        }
+        throw std::runtime_error(strf("the controller on bus '%s' did not answer %s (%d tries, %d ms each)",
                                       bus_.c_str(),
                                       name_or(tandem_proto_host_cmd_opcode_name((uint8_t)opcode), "a command"),
-                                      kTries + 2, kAnswerMs,
-                                      session_ ? "" : ": none of its replies checked under the run's key "
-                                                      "(is it the key the controller was given? --key FILE)"));
+                                      kTries + 2, kAnswerMs));
     }
 
     uint32_t session() const { return session_; }
@@ -223,18 +251,19 @@ private:
     const std::string &bus_;
     const BusKey &key_;
     int host_;
-    int seq_ = 0;
-    uint32_t session_ = 0, fresh_ = 0;
+    int seq_;
+    uint32_t session_ = 0, fresh_;
+    int unchecked_ = 0;  // replies to a request of ours, by sequence and opcode, whose MAC did not check
     std::deque<std::pair<hal_can_frame_t, hal_can_frame_t>> hbs_;  // heartbeats with their MAC frames
 };
 
 }  // namespace
 
 ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, const Params &p,
-                                      const std::function<void(const std::string &)> &say)
+                                      uint32_t start, const std::function<void(const std::string &)> &say)
 {
     ExternalController ec;
-    Preflight pf(link, bus, key, (int)std::lround(p.get("ctl.host_node")));
+    Preflight pf(link, bus, key, (int)std::lround(p.get("ctl.host_node")), start);
     if (!pf.wait(kFindMs, [&](const hal_can_frame_t &) { return pf.heard(); })) {
         throw ExternalRefused{strf("no controller on bus '%s': no heartbeat (HB_CTRL 0x%03X) within %d ms (is it "
                                    "running, on this bus, at 1 Mbit/s?)", bus.c_str(), TANDEM_PROTO_HB_CTRL_FRAME_ID,
@@ -285,12 +314,32 @@ ExternalController preflight_external(Link &link, const std::string &bus, const 
     // what it holds now, every value: a refusal restores them
     for (int i = 1; i < CTL_PARAM_COUNT; ++i) {
         old[i] = pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE, i, 0, 0);
+        if (old[i].status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
+            throw ExternalRefused{strf("the controller did not read out its parameter %d: %s; nothing written", i,
+                                       name_or(tandem_proto_host_reply_status_name((uint8_t)old[i].status), "?"))};
+        }
     }
     std::vector<int> written;
+    // the values written so far back as they were: what could not be, named
     auto restore = [&]() {
+        std::string lost;
         for (auto it = written.rbegin(); it != written.rend(); ++it) {
-            pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, *it, old[*it].mantissa, old[*it].exp10);
+            bool ok = false;
+            try {
+                ok = pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, *it, old[*it].mantissa,
+                                old[*it].exp10).status == TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE;
+            } catch (const std::exception &) {
+                ok = false;
+            } catch (const ExternalRefused &) {
+                ok = false;
+            }
+            if (!ok) {
+                lost += (lost.empty() ? "" : ", ") + fw_name(*it);
+            }
         }
+        return written.empty() ? std::string("nothing was written")
+                               : lost.empty() ? strf("the %zu value(s) written were restored", written.size())
+                                              : strf("%zu value(s) written, not restored: ", written.size()) + lost;
     };
     for (const auto &pi : tandem_params_all) {
         if (pi.fw_index < 0 || std::string(pi.name) == "ctl.host_node") {
@@ -305,22 +354,25 @@ ExternalController preflight_external(Link &link, const std::string &bus, const 
             ++ec.unchanged;
             continue;
         }
-        const Reply w = pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, pi.fw_index, m, e);
-        const Reply r = w.status == TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE
-                            ? pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE, pi.fw_index, 0, 0) : w;
-        if (w.status == TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
-            written.push_back(pi.fw_index);
+        Reply w, r;
+        try {
+            w = pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, pi.fw_index, m, e);
+            if (w.status == TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
+                written.push_back(pi.fw_index);
+                r = pf.request(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_READ_CHOICE, pi.fw_index, 0, 0);
+            }
+        } catch (const std::runtime_error &err) {  // it stopped answering: what was written goes back if it can
+            throw std::runtime_error(std::string(err.what()) + " while writing " + pi.name + "; " + restore());
+        }
+        if (w.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE) {
+            throw ExternalRefused{std::string("the controller refused ") + pi.name + " = " + p.text(pi.name) + ": " +
+                                  name_or(tandem_proto_host_reply_status_name((uint8_t)w.status), "?") + "; " +
+                                  restore()};
         }
         if (r.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE || normal(r.mantissa, r.exp10) != normal(m, e)) {
-            restore();
-            throw ExternalRefused{
-                std::string("the controller ") +
-                (w.status != TANDEM_PROTO_HOST_REPLY_STATUS_OK_CHOICE
-                     ? std::string("refused ") + pi.name + " = " + p.text(pi.name) + ": " +
-                           name_or(tandem_proto_host_reply_status_name((uint8_t)w.status), "?")
-                     : std::string("read back ") + pi.name + " as " + dec(r.mantissa * std::pow(10.0, r.exp10)) +
-                           " after " + p.text(pi.name) + " was written") +
-                strf("; the %zu value(s) written before it were restored", written.size())};
+            throw ExternalRefused{std::string("the controller read back ") + pi.name + " as " +
+                                  dec(r.mantissa * std::pow(10.0, r.exp10)) + " after " + p.text(pi.name) +
+                                  " was written; " + restore()};
         }
         ++ec.written;
     }

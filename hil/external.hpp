@@ -33,9 +33,12 @@ struct ExternalRefused {
     std::string reason;
 };
 
-// The pre-flight over `link` (opened with LinkOptions::external). `say` gets one line per step done.
+// The pre-flight over `link` (opened with LinkOptions::external). `start` sets where its sequence numbers
+// and freshness begin: random for a controller on a bus, so that no recording of an earlier pre-flight
+// answers this one (docs/protocol.md); the run's seed's for the emulated board, whose session is the same at
+// every start, so that a lock-step run's log is too. `say` gets one line per step done.
 // Throws ExternalRefused, or std::runtime_error where the bus broke or the controller stopped answering.
 ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, const Params &p,
-                                      const std::function<void(const std::string &)> &say);
+                                      uint32_t start, const std::function<void(const std::string &)> &say);
 
 }  // namespace tandem

@@ -26,8 +26,6 @@ namespace tandem {
 bool Runner::plant_phase(int cycle)
 {
     std::this_thread::sleep_until(wall0_ + std::chrono::microseconds(utime_));
-    const auto late = std::chrono::steady_clock::now() - (wall0_ + std::chrono::microseconds(utime_ + kPeriodUs));
-    overruns_ += late.count() > 0;  // (the cycle before ran past its period: counted again in timing_)
     faults_.tick(cycle, plant_, [this](const std::string &t) { event("fault", t); });
     const Truth t = plant_.truth();
     const double need = p_.get("plant.payload_mass") * p_.get("plant.gravity") / (2 * p_.get("plant.mu"));
@@ -77,7 +75,7 @@ int Runner::plant_report(double wall_s)
     j["wall_s"] = wall_s;
     j["commands"] = commands_;
     j["missed_cycles"] = n - commands_;
-    j["overruns"] = overruns_;
+    j["overruns"] = timing_.overruns();
     j["stale_commands"] = stale_;
     j["payload_dropped"] = rec_.drop_cycle >= 0;
     j["drive_timeout_cycle"] = timeout_cycle_;
@@ -91,7 +89,7 @@ int Runner::plant_report(double wall_s)
     }
     std::fprintf(text_out(), "plant on %s: %d cycles in %.3f s wall, %d with a command (%d without), %d overran "
                              "their 1 ms, payload %s\n", o_.bus.c_str(), n, wall_s, commands_, n - commands_,
-                 overruns_, rec_.drop_cycle >= 0 ? "DROPPED" : "not dropped");
+                 timing_.overruns(), rec_.drop_cycle >= 0 ? "DROPPED" : "not dropped");
     std::fprintf(text_out(), "%s (%s)\n", timing_.line().c_str(), o_.sched.c_str());
     return log_lost.empty() ? TANDEM_EXIT_OK : TANDEM_EXIT_BROKE;
 }

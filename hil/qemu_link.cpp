@@ -12,10 +12,10 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,11 +28,11 @@
 
 #include "tandem_proto.h"
 
-extern char **environ;
-
 namespace tandem {
 
 namespace {
+
+constexpr int kLargestId = (1 << 11) - 1;  // classic CAN's 11-bit identifiers (SLCAN's 't' frames)
 
 int hexval(char c)
 {
@@ -91,23 +91,28 @@ public:
             argv.push_back(a.data());
         }
         argv.push_back(nullptr);
-        posix_spawn_file_actions_t fa;
-        posix_spawn_file_actions_init(&fa);
-        posix_spawn_file_actions_addchdir_np(&fa, dir_.c_str());
         const std::string err_path = dir_ + "/qemu.err";
-        posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-        posix_spawn_file_actions_addopen(&fa, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        posix_spawnattr_t attr;
-        posix_spawnattr_init(&attr);
-        posix_spawnattr_setpgroup(&attr, 0);  // a terminal's Ctrl-C reaches the HIL alone (it stops QEMU)
-        posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
-        const int rc = posix_spawnp(&qemu_.pid, "qemu-system-arm", &fa, &attr, argv.data(), environ);
-        posix_spawnattr_destroy(&attr);
-        posix_spawn_file_actions_destroy(&fa);
-        if (rc != 0) {
+        const pid_t parent = getpid();
+        qemu_.pid = fork();
+        if (qemu_.pid == 0) {
+            // QEMU ends with the HIL however the HIL ends (a SIGKILL too), in a process group of its own (a
+            // terminal's Ctrl-C reaches the HIL alone, which stops QEMU), in its folder, quiet on stdout
+            prctl(PR_SET_PDEATHSIG, SIGKILL);
+            if (getppid() != parent) {
+                _exit(127);
+            }
+            setpgid(0, 0);
+            const int out = open("/dev/null", O_WRONLY), err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            if (out < 0 || err < 0 || chdir(dir_.c_str()) != 0 || dup2(out, 1) < 0 || dup2(err, 2) < 0) {
+                _exit(127);
+            }
+            execvp(argv[0], argv.data());
+            dprintf(2, "cannot start qemu-system-arm: %s (./tandem installs qemu-system-arm)\n", std::strerror(errno));
+            _exit(127);
+        }
+        if (qemu_.pid < 0) {
             cleanup();
-            throw std::runtime_error(std::string("cannot start qemu-system-arm: ") + std::strerror(rc) +
-                                     " (./tandem installs qemu-system-arm)");
+            throw std::runtime_error(std::string("cannot start qemu-system-arm: ") + std::strerror(errno));
         }
         // QEMU makes the socket and waits for its client before the image runs
         for (int k = 0; k < 1000 && fd_ < 0; ++k) {
@@ -127,9 +132,11 @@ public:
         }
         if (fd_ < 0) {
             const std::string why = qemu_said();
+            qemu_.stop();
             cleanup();
             throw std::runtime_error("QEMU did not open its CAN link within 10 s" + (why.empty() ? "" : ": " + why));
         }
+        fcntl(fd_, F_SETFL, fcntl(fd_, F_GETFL) | O_NONBLOCK);
     }
     ~QemuLink() override { finish(); }
 
@@ -171,6 +178,9 @@ public:
             }
             char buf[4096];
             const ssize_t n = read(fd_, buf, sizeof buf);
+            if (n < 0 && (errno == EAGAIN || errno == EINTR)) {
+                continue;
+            }
             if (n <= 0) {
                 close(fd_);
                 fd_ = -1;
@@ -178,6 +188,11 @@ public:
             }
             for (ssize_t k = 0; k < n; ++k) {
                 take(buf[k]);
+            }
+            if (!key_gone_ && !frames_.empty()) {
+                // the image read its key before its first frame: the copy goes (as a board's provisioning)
+                unlink((dir_ + "/pil.key").c_str());
+                key_gone_ = true;
             }
         }
     }
@@ -251,7 +266,7 @@ public:
 private:
     void take(char c)
     {
-        if (c == '\r' || c == '\n') {
+        if (c == '\r' || c == '\n' || c == '\a') {  // (a bell: the image refused a command line)
             if (!line_.empty() && line_[0] == 't' && line_.size() >= 5) {
                 hal_can_frame_t f{};
                 int id = 0;
@@ -260,7 +275,7 @@ private:
                     id = v < 0 ? -1 : id * 16 + v;
                 }
                 const int dlc = hexval(line_[4]);
-                bool ok = id >= 0 && dlc >= 0 && dlc <= 8 && line_.size() == 5u + 2u * (size_t)dlc;
+                bool ok = id >= 0 && id <= kLargestId && dlc >= 0 && dlc <= 8 && line_.size() == 5u + 2u * (size_t)dlc;
                 for (int k = 0; ok && k < dlc; ++k) {
                     const int hi = hexval(line_[5 + 2 * k]), lo = hexval(line_[6 + 2 * k]);
                     ok = hi >= 0 && lo >= 0;
@@ -277,18 +292,27 @@ private:
             line_ += c;
         }
     }
+    // a cycle's frames into the link, waiting 1 s at most for QEMU to take them (a guest that stopped reading
+    // its UART: a fault's endless loop) and never past a SIGINT or SIGTERM: what does not go is dropped and
+    // counted, the controller then misses its deadline
     void write_all(const std::string &s)
     {
         size_t off = 0;
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
         while (fd_ >= 0 && off < s.size()) {
             const ssize_t w = write(fd_, s.data() + off, s.size() - off);
-            if (w < 0 && errno == EINTR) {
+            if (w > 0) {
+                off += (size_t)w;
                 continue;
             }
-            if (w <= 0) {
+            if (w < 0 && errno != EAGAIN && errno != EINTR) {
                 return;  // QEMU is gone: the next receive says so
             }
-            off += (size_t)w;
+            struct pollfd p = {fd_, POLLOUT, 0};
+            if (g_stop_signal || std::chrono::steady_clock::now() > until || (poll(&p, 1, 20) < 0 && errno != EINTR)) {
+                ++dropped_;
+                return;
+            }
         }
     }
     void write_file(const std::string &name, const std::string &text, mode_t mode)
@@ -332,6 +356,8 @@ private:
     std::deque<hal_can_frame_t> frames_;
     int fd_ = -1;
     Child qemu_;
+    bool key_gone_ = false;
+    long dropped_ = 0;  // writes given up on (the guest did not read its UART for a second)
 };
 
 }  // namespace

@@ -117,7 +117,7 @@ private:
     bool plant_phase(int cycle);
     void plant_frames(int cycle, const ControllerOutput &out);
     int plant_report(double wall_s);
-    int commands_ = 0, overruns_ = 0, gripped_ = 0;
+    int commands_ = 0, gripped_ = 0;
     CycleTiming timing_;
     // where the run's text goes: stdout, or stderr where the report does (--json -)
     std::FILE *text_out() const { return o_.report == "-" ? stderr : stdout; }

@@ -1,5 +1,7 @@
 // runner_external.cpp - a run against a controller the HIL did not start (--controller external): the
 // link to the bus, the pre-flight (external.hpp), and a refusal's report.
+#include <sys/random.h>
+
 #include <cerrno>
 #include <cstring>
 
@@ -26,9 +28,15 @@ bool Runner::start_external()
     }
     link_ = open_link(lo);
     const std::string where = link_->where().empty() ? o_.bus : link_->where();
+    // a bus's controller: the pre-flight starts where no recording of an earlier one can answer it; the emulated
+    // board (its session the same at every start): where the seed says, so that the run's log is the seed's
+    uint32_t start = run_session(p_.get("plant.seed")) ^ 0x5A5A5A5Au;
+    if (o_.controller == "external" && getrandom(&start, sizeof start, 0) != (ssize_t)sizeof start) {
+        throw std::runtime_error("no random numbers for the pre-flight (getrandom)");
+    }
     try {
-        const ExternalController ec =
-            preflight_external(*link_, where, key_, p_, [this](const std::string &t) { event("external", t); });
+        const ExternalController ec = preflight_external(*link_, where, key_, p_, start,
+                                                         [this](const std::string &t) { event("external", t); });
         auth_ = std::make_unique<FrameAuth>(key_, ec.session);
         fresh_ = ec.fresh;
         hb_fresh_ = ec.hb_fresh;
@@ -54,7 +62,7 @@ int Runner::refused_external(const std::string &why)
     j["passed"] = false;
     j["refused"] = true;
     j["refusals"] = {"refused (the external controller): " + why};
-    j["controller"] = {{"kind", o_.controller}, {"bus", o_.bus}};
+    j["controller"] = {{"kind", o_.controller}, {"bus", o_.controller == "qemu" ? link_->where() : o_.bus}};
     j["cycles"] = 0;
     if (o_.report == "-") {
         std::printf("%s\n", j.dump(1).c_str());

@@ -68,13 +68,15 @@ def test_a_refused_move_prints_the_controllers_reason_and_exits_4(bench):
     assert r.returncode == 4 and "WRONG_STATE (the controller is in HOLD)" in r.stderr
 
 
-@pytest.mark.parametrize("bench", [["fault.burst_at=3", "fault.burst_cycles=60"]], indirect=True)
+# the burst 8 s into the plant's run: well after the grasp has come to HOLD, on a loaded machine too
+@pytest.mark.parametrize("bench", [["fault.burst_at=8", "fault.burst_cycles=60"]], indirect=True)
 def test_a_payload_in_safe_hold_is_released_by_ctl_release(bench):
     # 60 cycles without inputs, longer than ctl.sensor_timeout: the held payload goes to SAFE_HOLD (held on,
     # never let go by the fault); only the host's RELEASE ends it
-    assert ctl(bench, "grasp").returncode == 0
+    r = ctl(bench, "grasp")
+    assert r.returncode == 0 and r.stdout.strip().endswith("mode HOLD"), (r.stdout, r.stderr)
     t0, mode = time.monotonic(), ""
-    while time.monotonic() - t0 < 20 and not mode.startswith("mode SAFE_HOLD"):
+    while time.monotonic() - t0 < 40 and not mode.startswith("mode SAFE_HOLD"):
         mode = ctl(bench, "status").stdout
     assert mode.startswith("mode SAFE_HOLD ("), mode  # INPUT_TIMEOUT, or DRIVE where the drives timed out too
     time.sleep(1.0)

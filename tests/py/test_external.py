@@ -175,9 +175,61 @@ def test_in_real_time_an_external_controller_passes_and_the_report_carries_the_t
     assert r.rc == 0, r.out
     t, n = r.report["timing"], r.report["cycles"]
     for name, count in (("sync_jitter_us", n - 1), ("sync_late_us", n), ("step_us", n)):
-        q = t[name]
-        assert q["n"] == count and 0 <= q["p50"] <= q["p99"] <= q["max"], (name, q)
+        assert t[name]["n"] == count, (name, t[name])
     q = t["command_latency_us"]
-    assert n - r.report["missed_cycles"] - 1 <= q["n"] <= n and 0 < q["p50"] <= q["p99"] <= q["max"]
-    assert 0 <= t["overruns"] <= n and t["cycles"] == n and t["scheduling"]
+    assert n - r.report["missed_cycles"] - 1 <= q["n"] <= n
+    # a passing run in real time: the typical command came inside its 1 ms period, and the typical SYNC went
+    # out within a period of its schedule (each a figure of the period, not of this machine)
+    assert 0 < q["p50"] < 1000 and 0 <= t["sync_jitter_us"]["p50"] < 1000 and t["step_us"]["p50"] < 1000, t
+    assert 0 <= t["overruns"] < n and t["cycles"] == n and t["scheduling"]
     assert "timing  SYNC jitter" in r.out and "us (p50/p99/max)" in r.out
+
+
+def test_a_controller_without_a_key_or_with_another_is_refused_with_the_reason(tmp_path, hub):
+    url = f"hub:127.0.0.1:{hub}"
+    other = tmp_path / "other.key"
+    other.write_text(os.urandom(16).hex() + "\n")
+    other.chmod(0o600)
+    for args, said in ((["--no-key"], "has no bus key"), (["--key", str(other)], "checks under the run's key")):
+        fw = subprocess.Popen([str(BUILD / "firmware" / "tandem_fw_float"), "--bus", url, *args])
+        try:
+            r = run_hil(tmp_path, "transport", "--controller", "external", "--bus", url, name=args[0][2:])
+        finally:
+            stop(fw)
+        assert r.rc == 4 and said in r.out and r.report["refused"], r.out
+
+
+def test_a_controller_that_obeys_another_host_node_is_refused(tmp_path, hub):
+    url = f"hub:127.0.0.1:{hub}"
+    params = tmp_path / "fw.params"
+    params.write_text("ctl.host_node 17\n")  # who may command comes with the controller's start
+    fw = subprocess.Popen([str(BUILD / "firmware" / "tandem_fw_float"), "--bus", url, "--params", str(params)])
+    try:
+        r = run_hil(tmp_path, "transport", "--controller", "external", "--bus", url)
+    finally:
+        stop(fw)
+    assert r.rc == 4 and "does not obey host node 16" in r.out, r.out
+
+
+def test_no_two_pre_flights_send_the_same_requests_so_a_recording_cannot_answer_one(tmp_path, hub):
+    # a recording of an earlier pre-flight's answers matches a new one only where the new one asks the same:
+    # each starts its sequence numbers and freshness at random, so its first request and MAC frame differ
+    import can
+    url = f"hub:127.0.0.1:{hub}"
+    firsts = []
+    for k in range(2):
+        fw = controller(hub)
+        spy = can.Bus(interface="socketcand", host="127.0.0.1", port=hub, channel="can0")
+        try:
+            r = run_hil(tmp_path, "grasp", "--controller", "external", "--bus", url, name=f"r{k}")
+            frames = []
+            while (m := spy.recv(0.5)) is not None:
+                frames.append(m)
+        finally:
+            spy.shutdown()
+            stop(fw)
+        assert r.rc == 0, r.out
+        cmd = next(i for i, m in enumerate(frames) if m.arbitration_id == 0x600)
+        assert frames[cmd + 1].arbitration_id == 0x601
+        firsts.append((bytes(frames[cmd].data), bytes(frames[cmd + 1].data)))
+    assert firsts[0][1] != firsts[1][1]  # the MAC frames (freshness and MAC) differ

@@ -109,6 +109,20 @@ def test_an_external_controller_on_vcan0_gets_the_spawned_runs_figures_and_drive
     assert len(cmds[0]) == spawned["cycles"] and cmds[0] == cmds[1]
 
 
+def test_a_real_time_run_on_vcan0_reports_its_cycles_timing(guest_runs, request):
+    # measured, not judged by the clock: the guest is emulated (TCG), its run may miss deadlines; the report
+    # carries the timing whatever the verdict, and the figures go to the terminal for BENCHMARKS.md
+    out, where = guest_runs
+    rep = json.loads((out / "realtime.json").read_text())
+    t = rep["timing"]
+    assert t["cycles"] == rep["cycles"] > 0 and t["sync_jitter_us"]["n"] == rep["cycles"] - 1
+    progress(request, f"real time on vcan0 ({where}): SYNC jitter p50/p99 {t['sync_jitter_us']['p50']:.0f}/"
+                      f"{t['sync_jitter_us']['p99']:.0f} us, command latency p50/p99 "
+                      f"{t['command_latency_us']['p50']:.0f}/{t['command_latency_us']['p99']:.0f} us, "
+                      f"{t['overruns']} of {t['cycles']} cycles overran, {rep['missed_cycles']} missed "
+                      f"({t['scheduling']}); exit {(out / 'realtime.rc').read_text().strip()}")
+
+
 def test_a_candump_capture_decodes_to_the_signals_the_lcm_log_holds(guest_runs):
     out, _ = guest_runs
     db = cantools.database.load_file(str(DBC))

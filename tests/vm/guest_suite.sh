@@ -34,6 +34,11 @@ FW=$!
    --log "$OUT/external.lcm" --report "$OUT/external.json" > "$OUT/external.out" 2>&1
 echo $? > "$OUT/external.rc"
 kill $FW; wait $FW 2>/dev/null
+# real time on vcan0: the HIL the SYNC master on the guest's wall clock (its report's per-cycle timing, a
+# measurement for BENCHMARKS.md: the guest is emulated, TCG, and its timing says so)
+"$HIL" run "$ROOT/hil/scenarios/transport.scn" --bus socketcan:vcan0 --seed "$SEED" --quiet --realtime \
+   --report "$OUT/realtime.json" > "$OUT/realtime.out" 2>&1
+echo $? > "$OUT/realtime.rc"
 # the identify run as a bench records it: candump on the bus, nothing else
 if [ -f "$OUT/identify.args" ]; then
   candump -r 8388608 -L vcan0 > "$OUT/identify.candump.log" &

@@ -16,8 +16,9 @@ mode it ends in, from its authenticated heartbeat.
 The controller steps on its SYNC: a bench needs its SYNC master running (a
 rig's, or `tandem_hil plant`). A refusal prints the controller's reason (the
 limit, the shortfall, when along the plan). Exit: 0 taken, and the mode
-reached printed; 1 taken, but the controller ended in FAULT or SAFE_HOLD; 2
-bad input; 3 no answer; 4 refused (WRONG_STATE or a limit), nothing done.
+reached printed; 1 taken, but the controller ended in FAULT or SAFE_HOLD (a
+release still backing off when --wait ran out, too); 2 bad input; 3 no
+answer; 4 refused (WRONG_STATE or a limit), nothing done.
 """
 import sys
 import time
@@ -135,7 +136,7 @@ def command(a, ctl):
     print(f"{said}: taken; mode {mode or 'unknown (no heartbeat)'}{fault}")
     if mode is None:
         return exits.BROKE
-    return exits.FAILED if mode in ("FAULT", "SAFE_HOLD") and a.verb not in ("idle", "release") else exits.OK
+    return exits.FAILED if mode in ("FAULT", "SAFE_HOLD") else exits.OK
 
 
 def run(a):
