@@ -9,6 +9,21 @@ extern "C" {
 
 namespace tandem {
 
+hal_can_frame_t host_cmd_frame(int opcode, int seq, int index, int32_t mantissa, int8_t exp10, int host)
+{
+    struct tandem_proto_host_cmd_t c {};
+    c.opcode = (uint8_t)opcode;
+    c.seq = (uint8_t)(seq & 0xF);
+    c.index = (uint8_t)index;
+    c.exp10 = exp10;
+    c.mantissa = mantissa;
+    c.host = (uint8_t)host;
+    hal_can_frame_t f{};
+    f.id = TANDEM_PROTO_HOST_CMD_FRAME_ID;
+    f.dlc = (uint8_t)tandem_proto_host_cmd_pack(f.data, &c, sizeof f.data);
+    return f;
+}
+
 BusKey load_bus_key(const std::string &given, bool create)
 {
     BusKey k;

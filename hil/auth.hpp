@@ -28,6 +28,10 @@ BusKey load_bus_key(const std::string &given, bool create);
 // into another run of the same seed: docs/protocol.md says so.
 uint32_t run_session(double seed);
 
+// A HOST_CMD frame (tandem.dbc) as the host node `host` sends it: the run's commands and the external
+// pre-flight's; its MAC frame follows (FrameAuth::mac_frame).
+hal_can_frame_t host_cmd_frame(int opcode, int seq, int index, int32_t mantissa, int8_t exp10, int host);
+
 // A frame followed by its MAC frame (HOST_REPLY, HB_CTRL from the controller; HOST_CMD from the HIL),
 // under one key and session.
 class FrameAuth {

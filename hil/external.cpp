@@ -153,16 +153,8 @@ public:
     Reply request(int opcode, int index, int32_t mantissa, int8_t exp10)
     {
         for (int k = 0; k < kTries + 2; ++k) {
-            struct tandem_proto_host_cmd_t c {};
-            c.opcode = (uint8_t)opcode;
-            c.seq = (uint8_t)(seq_++ & 0xF);
-            c.index = (uint8_t)index;
-            c.exp10 = exp10;
-            c.mantissa = mantissa;
-            c.host = (uint8_t)host_;
-            hal_can_frame_t f{};
-            f.id = TANDEM_PROTO_HOST_CMD_FRAME_ID;
-            f.dlc = (uint8_t)tandem_proto_host_cmd_pack(f.data, &c, sizeof f.data);
+            const int seq = seq_++ & 0xF;
+            const hal_can_frame_t f = host_cmd_frame(opcode, seq, index, mantissa, exp10, host_);
             const uint32_t fresh = ++fresh_;
             const FrameAuth auth(key_, session_);
             link_.send(f);
@@ -172,8 +164,8 @@ public:
             const bool answered = wait(kAnswerMs, [&](const hal_can_frame_t &g) {
                 if (g.id == TANDEM_PROTO_HOST_REPLY_FRAME_ID) {
                     struct tandem_proto_host_reply_t r;
-                    if (tandem_proto_host_reply_unpack(&r, g.data, g.dlc) == 0 && r.seq == c.seq &&
-                        r.opcode == c.opcode && r.status == TANDEM_PROTO_HOST_REPLY_STATUS_NO_KEY_CHOICE) {
+                    if (tandem_proto_host_reply_unpack(&r, g.data, g.dlc) == 0 && r.seq == seq &&
+                        r.opcode == opcode && r.status == TANDEM_PROTO_HOST_REPLY_STATUS_NO_KEY_CHOICE) {
                         got.status = r.status;  // a controller without a key makes no MAC (docs/protocol.md)
                         return true;
                     }
@@ -185,8 +177,8 @@ public:
                 }
                 for (const auto &w : waiting) {
                     struct tandem_proto_host_reply_t r;
-                    if (tandem_proto_host_reply_unpack(&r, w.data, w.dlc) != 0 || r.seq != c.seq ||
-                        r.opcode != c.opcode) {
+                    if (tandem_proto_host_reply_unpack(&r, w.data, w.dlc) != 0 || r.seq != seq ||
+                        r.opcode != opcode) {
                         continue;
                     }
                     // a NOT_AUTHENTICATED reply is made under the session it carries
@@ -259,8 +251,9 @@ private:
 
 }  // namespace
 
-ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, const Params &p,
-                                      uint32_t start, const std::function<void(const std::string &)> &say)
+ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, Params &p,
+                                      uint32_t start, const std::function<void(const std::string &)> &say,
+                                      const std::function<void()> &adopted)
 {
     ExternalController ec;
     Preflight pf(link, bus, key, (int)std::lround(p.get("ctl.host_node")), start);
@@ -318,6 +311,18 @@ ExternalController preflight_external(Link &link, const std::string &bus, const 
             throw ExternalRefused{strf("the controller did not read out its parameter %d: %s; nothing written", i,
                                        name_or(tandem_proto_host_reply_status_name((uint8_t)old[i].status), "?"))};
         }
+    }
+    if (adopted) {
+        // a rig's run: the controller's own values, but for those the run sets (its scenario, --set)
+        for (const auto &pi : tandem_params_all) {
+            if (pi.fw_index >= 0 && !p.was_set(pi.name)) {
+                char text[64];
+                decimal_format(old[pi.fw_index].mantissa, old[pi.fw_index].exp10, text, sizeof text);
+                p.set(pi.name, text);
+                ++ec.adopted;
+            }
+        }
+        adopted();
     }
     std::vector<int> written;
     // the values written so far back as they were: what could not be, named

@@ -25,6 +25,7 @@ struct ExternalController {
     uint32_t hb_fresh = 0;     // the last heartbeat counter taken
     int mode = -1, fault = 0;  // as its authenticated heartbeat says
     int written = 0, unchanged = 0;  // values written and read back equal; values that already were
+    int adopted = 0;                 // values taken from the controller (a rig's run)
 };
 
 // The controller cannot take this run (exit 4): the reason, and nothing written on it (or what was written
@@ -37,8 +38,12 @@ struct ExternalRefused {
 // and freshness begin: random for a controller on a bus, so that no recording of an earlier pre-flight
 // answers this one (docs/protocol.md); the run's seed's for the emulated board, whose session is the same at
 // every start, so that a lock-step run's log is too. `say` gets one line per step done.
+// With `adopted` (a rig's run: tandem_hil rig), every ctl.* and model.* value the run did not set (p.was_set)
+// is first taken into p from the controller, then `adopted` is called (the scenario's derivation runs on the
+// controller's model), then what differs is written as for any run.
 // Throws ExternalRefused, or std::runtime_error where the bus broke or the controller stopped answering.
-ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, const Params &p,
-                                      uint32_t start, const std::function<void(const std::string &)> &say);
+ExternalController preflight_external(Link &link, const std::string &bus, const BusKey &key, Params &p,
+                                      uint32_t start, const std::function<void(const std::string &)> &say,
+                                      const std::function<void()> &adopted = nullptr);
 
 }  // namespace tandem

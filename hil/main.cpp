@@ -37,6 +37,7 @@ void usage(FILE *o)
                  "                         [--key FILE]  (the run's bus key; default as for run)\n"
                  "                         [--candump CAPTURE.log] [--json FILE]  (a capture's parameters from LOG)\n"
                  "       tandem_hil plant --bus URL [options]   the testbed as plant nodes only (plant --help)\n"
+                 "       tandem_hil rig SCENARIO.scn --bus URL [options]   the host alone on a live testbed (rig --help)\n"
                  "       tandem_hil session [--seed N]   the session a run of seed N (default 1) gives its controller\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
@@ -132,6 +133,10 @@ int replay(int argc, char **argv, const std::string &fw_dir)
     return replay_main(ro);
 }
 
+}  // namespace
+
+namespace tandem {
+
 // whether a file can be written, trying it without harm: a file that is there is not touched (only
 // its permission asked), a new one is made and removed again, a FIFO is opened without waiting and not
 // written, a device (/dev/full) is written a newline
@@ -170,11 +175,6 @@ bool writable(const std::string &path)
     }
     return ok;
 }
-
-// what can be known bad before a run is refused before it (exit 2, nothing lost): the bus named, the
-// firmware that a process bus starts, and the report and log files, which are written once here (an
-// writable() check) so that a path that cannot be written (a folder, /dev/full) fails now, not at the end
-void check_outputs(const RunOptions &o);
 
 void check_run_options(const RunOptions &o)
 {
@@ -222,6 +222,10 @@ void check_outputs(const RunOptions &o)
     }
 }
 
+}  // namespace tandem
+
+namespace {
+
 int run(int argc, char **argv, const std::string &fw_dir)
 {
     RunOptions o;
@@ -255,17 +259,9 @@ int run(int argc, char **argv, const std::string &fw_dir)
             }
         } else if (opt == "--image") {
             o.image = a.value(opt);
-        } else if (opt == "--bus") {
-            o.bus = a.value(opt);
-        } else if (opt == "--log") {
-            o.log = a.value(opt);
-        } else if (opt == "--report" || opt == "--json") {
-            o.report = a.value(opt);
-            o.report_option = opt;
+        } else if (run_output_option(a, opt, o)) {
         } else if (opt == "--lcm-url") {
             o.lcm_url = a.value(opt);
-        } else if (opt == "--key") {
-            o.key_path = a.value(opt);
         } else if (opt == "--seed") {
             sets.emplace_back("plant.seed", std::to_string(a.integer(opt, 0, 2147483647)));
         } else if (opt == "--realtime") {
@@ -274,8 +270,6 @@ int run(int argc, char **argv, const std::string &fw_dir)
             o.trace = 1;
         } else if (opt == "--no-trace") {
             o.trace = 0;
-        } else if (opt == "--quiet") {
-            o.quiet = true;
         } else if (opt == "--firmware-dir") {
             o.firmware_dir = a.value(opt);
         } else if (opt == "--cycle-timeout-ms") {
@@ -296,20 +290,10 @@ int run(int argc, char **argv, const std::string &fw_dir)
             throw BadInput{e.key, "--params: " + e.message};
         }
     }
-    for (auto &kv : sets) {
-        check_scenario_key(*sc.kind, kv.first, "--set " + kv.first + ": ");
-        try {
-            params.set(kv.first, kv.second);
-        } catch (const ParamError &e) {
-            throw BadInput{e.key, "--set: " + e.message};
-        }
-    }
+    apply_sets(params, *sc.kind, sets);
     // the move the scenario asks for is the controller's move
     params.set_number("ctl.move_duration", params.get("scenario.duration"));
     params.set_number("ctl.move_transition", params.get("scenario.transition"));
-    if (params.get("scenario.transition") * 2 > params.get("scenario.duration")) {
-        throw BadInput{"scenario.transition", "scenario.transition must be at most half of scenario.duration"};
-    }
     params.resolve_model(o.model_nominal);
     check_run_options(o);
     if (o.controller != "spawn" && params.get("scenario.kill_at") >= 0) {
@@ -364,6 +348,9 @@ int main(int argc, char **argv)
         }
         if (cmd == "plant") {
             return plant_command(argc, argv);
+        }
+        if (cmd == "rig") {
+            return rig_command(argc, argv);
         }
         if (cmd == "run" && argc >= 3 && (!std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h"))) {
             usage(stdout);

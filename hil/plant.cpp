@@ -124,7 +124,13 @@ void Plant::command(int axis, double amps, bool enabled)
 
 void Plant::remove_stand() { stand_ = false; }
 
-void Plant::restore_stand() { stand_ = true; }
+void Plant::restore_stand()
+{
+    // wherever the payload is now: a hand goes under it, not back where the stand first stood
+    const dReal *pm = dBodyGetPosition(payload_);
+    dGeomSetPosition(stand_geom_, pm[0], 0, pm[2] - payload_h_ / 2 - 0.01);
+    stand_ = true;
+}
 
 namespace {
 // contact compliance, m/N per substep-scaled unit (ODE's CFM): about 1e-5 um per N

@@ -18,11 +18,14 @@ extern "C" {
 
 namespace tandem {
 
-// The support under the payload is an operator's hand, as on a bench: taken away once both pads have pressed
-// the payload for kStandAfterHold with at least what friction needs to carry it (half its weight each over
-// plant.mu), and put back under it once the grip falls below that again (the pads opening on a release), so
-// that a released payload is set down, not dropped. A run's host takes it away after HOLD and never puts it
-// back; a plant reads no heartbeat.
+// The support under the payload is an operator's hand, as on a bench: taken away once both drives are enabled
+// and both pads have pressed the payload for kStandAfterHold with at least what friction needs to carry it
+// (half its weight each over plant.mu), and put back under it, where it is, once the payload has sunk
+// kCatchDrop below where it was held (the pads opening on a release: the hand catches it as it starts to
+// slide), so that a released payload is set down, not dropped. A run's host takes it away after HOLD and
+// never puts it back; a plant reads no heartbeat.
+constexpr double kCatchDrop = 1e-4;  // m
+
 bool Runner::plant_phase(int cycle)
 {
     std::this_thread::sleep_until(wall0_ + std::chrono::microseconds(utime_));
@@ -30,19 +33,32 @@ bool Runner::plant_phase(int cycle)
     const Truth t = plant_.truth();
     const double need = p_.get("plant.payload_mass") * p_.get("plant.gravity") / (2 * p_.get("plant.mu"));
     if (!stand_removed_) {
-        gripped_ = t.n[0] >= need && t.n[1] >= need ? gripped_ + 1 : 0;
+        gripped_ = t.n[0] >= need && t.n[1] >= need && nodes_.enabled(0) && nodes_.enabled(1) ? gripped_ + 1 : 0;
         if (gripped_ >= cycles(kStandAfterHold)) {
             plant_.remove_stand();
             stand_removed_ = true;
+            stand_off_cycle_ = cycle;
+            held_z_ = t.z_m;
             event("plant", strf("stand removed: both pads press the payload with %.2f N and %.2f N (friction needs "
                                 "%.2f N each)", t.n[0], t.n[1], need));
         }
-    } else if (!t.dropped && (t.n[0] < need || t.n[1] < need)) {
+    } else if (!t.dropped && t.z_m < held_z_ - kCatchDrop) {
         plant_.restore_stand();
         stand_removed_ = false;
         gripped_ = 0;
+        if (pushing_) {
+            plant_.set_external_force(0);
+            pushing_ = false;
+            event("plant", "the operator's push ends with the grip");
+        }
         event("plant", strf("stand put back under the payload: the pads press it with %.2f N and %.2f N", t.n[0],
                             t.n[1]));
+    }
+    if (stand_removed_ && o_.push_after_s >= 0 && !pushing_ && cycle == stand_off_cycle_ + cycles(o_.push_after_s)) {
+        plant_.set_external_force(o_.push_n);
+        pushing_ = true;
+        event("plant", strf("the operator pushes the payload with %g N along the rail (--push), until the grip opens",
+                            o_.push_n));
     }
     return o_.duration_s <= 0 || cycle < cycles(o_.duration_s);
 }
@@ -81,11 +97,8 @@ int Runner::plant_report(double wall_s)
     j["drive_timeout_cycle"] = timeout_cycle_;
     j["log_lost"] = log_lost;
     j["timing"] = timing_.json(o_.sched);
-    if (!o_.report.empty() && o_.report != "-" && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
-        std::fprintf(stderr, "tandem_hil plant: cannot write the report '%s'\n", o_.report.c_str());
+    if (!write_report(j, log_lost)) {
         return TANDEM_EXIT_BROKE;
-    } else if (o_.report == "-") {
-        std::printf("%s\n", j.dump(1).c_str());
     }
     std::fprintf(text_out(), "plant on %s: %d cycles in %.3f s wall, %d with a command (%d without), %d overran "
                              "their 1 ms, payload %s\n", o_.bus.c_str(), n, wall_s, commands_, n - commands_,
@@ -110,6 +123,8 @@ void plant_usage(std::FILE *o)
                  "  --set KEY=VALUE        a plant.* or fault.* parameter (repeatable; firmware/params/params.csv)\n"
                  "  --seed N               sensor noise seed (plant.seed)\n"
                  "  --duration S           run for S seconds (default: until SIGINT or SIGTERM)\n"
+                 "  --push F@T             an operator's push: F newtons on the payload along the rail, from T s\n"
+                 "                         after the stand was taken away until the grip opens (a rig's step-force)\n"
                  "  --log FILE.lcm         the plant's truth and the bus, as a run's log\n"
                  "  --json FILE|-          the summary as JSON\n"
                  "  --quiet                no event lines\n"
@@ -144,6 +159,15 @@ int plant_command(int argc, char **argv)
             o.bus = a.value(opt);
         } else if (opt == "--duration") {
             o.duration_s = a.number(opt, 0.001, 1e6);
+        } else if (opt == "--push") {
+            const std::string v = a.value(opt);
+            const auto at = v.find('@');
+            if (at == std::string::npos) {
+                throw cli::UsageError{"plant: --push takes F@T (newtons, seconds after the stand is taken away), not '" +
+                                      v + "'"};
+            }
+            o.push_n = cli::parse_number(v.substr(0, at), "--push's force", -50, 50);
+            o.push_after_s = cli::parse_number(v.substr(at + 1), "--push's time", 0, 1e5);
         } else if (opt == "--log") {
             o.log = a.value(opt);
         } else if (opt == "--json" || opt == "--report") {

@@ -20,6 +20,8 @@ struct Sample {
     int mode, fault;       // the controller's state and fault code, by its heartbeat
     bool drive_enabled[2];
     double sensed_defl[2], sensed_xm;  // the sensor readings the HIL put on the bus this cycle (m)
+    // a rig's run (no truth): the sensor node's frame came this cycle, and said the payload is there
+    bool sensors = true, present = true;
 };
 
 struct Record {

@@ -43,17 +43,10 @@ void Runner::host_cmd(int opcode, int index, double value)
     if (!decimal_parse(dec(value).c_str(), &m, &e)) {
         throw std::runtime_error("not a number for a host command: " + dec(value));
     }
-    struct tandem_proto_host_cmd_t c {};
-    c.opcode = (uint8_t)opcode;
-    c.seq = (uint8_t)(seq_++ & 0xF);
-    c.index = (uint8_t)index;
-    c.exp10 = e;
-    c.mantissa = m;
-    c.host = (uint8_t)std::lround(p_.get("ctl.host_node"));  // the run's host is the configured host node
-    pending_[c.seq] = {opcode, index, cycle_, value, "", ++fresh_};
-    uint8_t buf[8];
-    const int n = tandem_proto_host_cmd_pack(buf, &c, sizeof buf);
-    outbox_.push_back(make_frame(TANDEM_PROTO_HOST_CMD_FRAME_ID, buf, n));
+    const int seq = seq_++ & 0xF;
+    pending_[seq] = {opcode, index, cycle_, value, "", ++fresh_};
+    // the run's host is the configured host node
+    outbox_.push_back(host_cmd_frame(opcode, seq, index, m, e, (int)std::lround(p_.get("ctl.host_node"))));
     outbox_.push_back(auth_->mac_frame(outbox_.back(), TANDEM_PROTO_HOST_CMD_MAC_FRAME_ID, fresh_));
 }
 
@@ -74,14 +67,33 @@ void Runner::param_write(const std::string &name, double value)
     host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE, pi->fw_index, value);
 }
 
-void Runner::external_force(double newtons) { plant_.set_external_force(newtons); }
+void Runner::external_force(double newtons)
+{
+    if (o_.rig) {  // a rig's host cannot push: its operator does, told here
+        event("operator", strf("push the payload with %g N along the rail now and hold it to the end (a hand, a "
+                               "weight over a pulley): the rig measures the response", newtons));
+        return;
+    }
+    plant_.set_external_force(newtons);
+}
 
 void Runner::pad_friction(double mu) { plant_.set_pad_friction(mu); }
 
 bool Runner::at_rest(int cycle) const
 {
+    const int from = std::max(0, cycle - cycles(kRestWindow)), to = std::min(cycle, rec_.size());
+    if (o_.rig) {
+        // the payload sensor's noise (micrometres) spans the band: at rest where the window's two halves
+        // have the same mean within it
+        const int mid = (from + to) / 2;
+        double a = 0, b = 0;
+        for (int k = from; k < to; ++k) {
+            (k < mid ? a : b) += rec_.samples[k].sensed_xm;
+        }
+        return to - from >= 2 && std::fabs(a / (mid - from) - b / (to - mid)) <= kRestBand;
+    }
     double lo = 1e9, hi = -1e9;
-    for (int k = std::max(0, cycle - cycles(kRestWindow)); k < cycle && k < rec_.size(); ++k) {
+    for (int k = from; k < to; ++k) {
         lo = std::min(lo, rec_.samples[k].truth.x_m);
         hi = std::max(hi, rec_.samples[k].truth.x_m);
     }
@@ -111,7 +123,7 @@ bool Runner::host_phase(int cycle)
         return false;  // refused up front: nothing more will happen
     }
     const int hold = rec_.hold_cycle;
-    if (hold >= 0 && !stand_removed_ && cycle >= hold + cycles(kStandAfterHold)) {
+    if (hold >= 0 && !stand_removed_ && !o_.rig && cycle >= hold + cycles(kStandAfterHold)) {
         plant_.remove_stand();
         stand_removed_ = true;
         event("scenario", "stand removed: friction alone holds the payload");
@@ -124,7 +136,7 @@ bool Runner::host_phase(int cycle)
             event("scenario", strf("the payload has not come to rest %g s after the grasp; acting anyway", kActLatest));
         }
         // the reference every commanded move starts from: where the payload rests
-        auto xs = rec_.slice(cycle - cycles(kRestWindow), cycle, [](const Sample &s, int) { return s.truth.x_m; });
+        auto xs = rec_.slice(cycle - cycles(kRestWindow), cycle, [this](const Sample &s, int) { return rest_position(s); });
         double sum = 0;
         for (double x : xs) {
             sum += x;
@@ -277,7 +289,9 @@ int Runner::run()
     sigaction(SIGTERM, &sa, nullptr);
     // the firmware's parameters: the run's ctl.* and model.* values
     bool booted = false;
-    if (o_.plant_only) {
+    if (o_.rig) {
+        return start_external() ? rig_loop() : TANDEM_EXIT_REFUSED;
+    } else if (o_.plant_only) {
         LinkOptions lo;
         lo.bus = o_.bus;
         lo.external = true;

@@ -11,13 +11,16 @@
 
 #include <chrono>
 #include <deque>
+#include <functional>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "cycle_timing.hpp"
+#include "derive.hpp"
 #include "faults.hpp"
 #include "foreign.hpp"
 #include "link.hpp"
@@ -41,6 +44,9 @@ struct RunOptions {
     bool model_nominal = false;  // --model nominal
     bool realtime = false, quiet = false;
     bool plant_only = false;   // tandem_hil plant: plant nodes and SYNC master only (plant_run.cpp)
+    bool rig = false;          // tandem_hil rig: the host alone on a live testbed, on the bus's SYNC (rig.cpp)
+    std::string capture;       // ... a candump -l capture of the bus as the rig saw it
+    double push_n = 0, push_after_s = -1;  // tandem_hil plant --push F@T: an operator's sustained push (plant_run.cpp)
     double duration_s = 0;     // ... for this long (0: until SIGINT or SIGTERM)
     int trace = -1;  // the host build's debug trace: 1 on, 0 off, -1 with --log only
     int cycle_timeout_ms = 1000;
@@ -50,8 +56,23 @@ struct RunOptions {
 // the PIL board's instruction counts per cycle as the report gives them (runner_external.cpp)
 nlohmann::json node_instructions(const std::string &raw);
 
-// tandem_hil plant's command line (plant_run.cpp)
+// whether a file can be written, tried without harm (main.cpp)
+bool writable(const std::string &path);
+// what can be known bad before a run is refused before it (exit 2, nothing lost): the bus named, the
+// firmware that a process bus starts, and the report and log files, which are written once here (a
+// writable() check) so that a path that cannot be written (a folder, /dev/full) fails now, not at the end
+void check_run_options(const RunOptions &o);
+void check_outputs(const RunOptions &o);
+
+// what tandem_hil run's and rig's command lines share (run_cli.cpp): an option of the bus and the outputs
+// (--bus, --log, --json/--report, --key, --quiet) taken into o, or false; the --set values into params,
+// each checked against the kind (BadInput)
+bool run_output_option(cli::Args &a, const std::string &opt, RunOptions &o);
+void apply_sets(Params &params, const Kind &kind, const std::vector<std::pair<std::string, std::string>> &sets);
+
+// tandem_hil plant's and tandem_hil rig's command lines (plant_run.cpp, rig.cpp)
 int plant_command(int argc, char **argv);
+int rig_command(int argc, char **argv);
 // --realtime: the real-time scheduling class and locked memory where permitted, said where not; what was got
 // (realtime.cpp)
 std::string realtime_priority();
@@ -67,6 +88,8 @@ public:
     // Not empty: the scenario cannot be judged on this testbed (why); the run
     // goes as far as the grasp, so that the controller's own refusals come first.
     std::string scenario_refusal;
+    // tandem_hil rig: the scenario's derivation, run once the controller's own values are in the parameters
+    std::function<void()> rig_derive;
 
     void move(double distance, bool insert) override;
     void step(double distance) override;
@@ -99,7 +122,8 @@ private:
     ControllerOutput bus_in(int cycle);
     void physics(int cycle);
     void record(int cycle, const ControllerOutput &out);
-    void on_controller_frame(int cycle, const hal_can_frame_t &f);
+    // whether f was the controller's drive command for this cycle
+    bool on_controller_frame(int cycle, const hal_can_frame_t &f);
     void on_reply(int cycle, const hal_can_frame_t &f, uint32_t fresh);
     void on_heartbeat(int cycle, const hal_can_frame_t &f);
     // the HOST_REPLY or HB_CTRL among those waiting that MAC frame mac authenticates (taken out of the
@@ -109,6 +133,25 @@ private:
     void foreign(const std::string &what);
     void host_cmd(int opcode, int index, double value);
     int report(double wall_s, int fw_status);
+    // the checks every run's report makes of what the bus showed: refusals, failed commands, an interruption,
+    // commands another node sent or obeyed
+    void bus_checks(Report &rep) const;
+    // the report as JSON where --json says (stdout for -); false where it could not be written (said)
+    bool write_report(const nlohmann::json &j, const std::string &log_lost) const;
+    // the payload's position a rest is judged on: the plant's truth, or on a rig the payload sensor's
+    double rest_position(const Sample &s) const { return o_.rig ? s.sensed_xm : s.truth.x_m; }
+    // tandem_hil rig (rig.cpp): each cycle from the bus's SYNC to the next; the verdict from the bus alone
+    int rig_loop();
+    bool rig_cycle(int cycle, const std::vector<hal_can_frame_t> &frames);
+    void rig_send();
+    double rig_judge(Report &rep) const;
+    void rig_tracking(Report &rep, const Testbed &t) const;
+    int rig_report(double wall_s);
+    void capture(const hal_can_frame_t &f);
+    std::FILE *capture_ = nullptr;
+    int sync_offset_ = 0;  // the bus's SYNC counter at cycle 0 (a rig's run: the bus's cycles are not ours)
+    int sensors_missing_ = 0, sensors_silent_from_ = -1, syncs_lost_ = 0, commands_missing_ = 0;
+    std::string bus_broke_;  // a rig's run: why the bus ended it (empty: it did not)
     // --controller external: the link to the bus and the controller's pre-flight (external.hpp); false where
     // it refused the run (said, and the report written)
     bool start_external();
@@ -117,7 +160,9 @@ private:
     bool plant_phase(int cycle);
     void plant_frames(int cycle, const ControllerOutput &out);
     int plant_report(double wall_s);
-    int commands_ = 0, gripped_ = 0;
+    int commands_ = 0, gripped_ = 0, stand_off_cycle_ = -1;
+    double held_z_ = 0;  // tandem_hil plant: the payload's height when the stand was taken away
+    bool pushing_ = false;
     CycleTiming timing_;
     // where the run's text goes: stdout, or stderr where the report does (--json -)
     std::FILE *text_out() const { return o_.report == "-" ? stderr : stdout; }

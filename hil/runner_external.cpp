@@ -35,8 +35,9 @@ bool Runner::start_external()
         throw std::runtime_error("no random numbers for the pre-flight (getrandom)");
     }
     try {
-        const ExternalController ec = preflight_external(*link_, where, key_, p_, start,
-                                                         [this](const std::string &t) { event("external", t); });
+        const ExternalController ec = preflight_external(
+            *link_, where, key_, p_, start, [this](const std::string &t) { event("external", t); },
+            o_.rig ? rig_derive : std::function<void()>());
         auth_ = std::make_unique<FrameAuth>(key_, ec.session);
         fresh_ = ec.fresh;
         hb_fresh_ = ec.hb_fresh;
@@ -61,14 +62,10 @@ int Runner::refused_external(const std::string &why)
     j["kind"] = sc_.kind->name();
     j["passed"] = false;
     j["refused"] = true;
-    j["refusals"] = {"refused (the external controller): " + why};
+    j["refusals"] = {std::string(o_.rig ? "refused (the rig's controller): " : "refused (the external controller): ") + why};
     j["controller"] = {{"kind", o_.controller}, {"bus", o_.controller == "qemu" ? link_->where() : o_.bus}};
     j["cycles"] = 0;
-    if (o_.report == "-") {
-        std::printf("%s\n", j.dump(1).c_str());
-    } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
-        std::fprintf(stderr, "tandem_hil: cannot write the report '%s' (%s)\n", o_.report.c_str(), std::strerror(errno));
-    }
+    write_report(j, "");
     return TANDEM_EXIT_REFUSED;
 }
 

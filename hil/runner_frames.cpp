@@ -15,12 +15,14 @@ namespace tandem {
 
 // what the controller sent: its command goes to the drives, its replies and
 // heartbeat tell the HIL what it did
-void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
+bool Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
 {
     const bool command = foreign_.classify(
-        f, (uint8_t)(cycle & 0xFF), [this](const std::string &t) { log_.event(utime_, "foreign", t); },
+        f, (uint8_t)((cycle + sync_offset_) & 0xFF), [this](const std::string &t) { log_.event(utime_, "foreign", t); },
         [this](const std::string &t) { event("foreign", t); });
-    if (command) {
+    if (command && o_.rig) {
+        return true;  // a rig's drives take it on their own
+    } else if (command) {
         struct tandem_proto_drive_cmd_t c;
         if (tandem_proto_drive_cmd_unpack(&c, f.data, f.dlc) == 0 &&
             !faults_.command_lost(cycle, [this](const std::string &t) { log_.event(utime_, "inject", t); })) {
@@ -53,6 +55,7 @@ void Runner::on_controller_frame(int cycle, const hal_can_frame_t &f)
             }
         }
     }
+    return command;
 }
 
 bool Runner::authentic(const hal_can_frame_t &mac, std::deque<hal_can_frame_t> &waiting, const char *what,

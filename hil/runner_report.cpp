@@ -18,13 +18,20 @@ extern "C" {
 
 namespace tandem {
 
-int Runner::report(double wall_s, int fw_status)
+bool Runner::write_report(const nlohmann::json &j, const std::string &log_lost) const
 {
-    Report rep;
-    const bool refused = refused_cycle_ >= 0;
-    if (!gave_up_ && rec_.action_cycle >= 0 && !refused) {
-        sc_.kind->judge(rec_, Checks(sc_.checks), rep);
+    if (o_.report == "-") {
+        std::printf("%s\n", j.dump(1).c_str());  // on stdout, the text on stderr (--json -)
+    } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
+        std::fprintf(stderr, "tandem_hil: cannot write the report '%s' (%s)%s\n", o_.report.c_str(), std::strerror(errno),
+                     log_lost.empty() ? "" : ("; " + log_lost).c_str());
+        return false;
     }
+    return true;
+}
+
+void Runner::bus_checks(Report &rep) const
+{
     for (const auto &r : rec_.refusals) {
         rep.check(false, r);
     }
@@ -48,6 +55,16 @@ int Runner::report(double wall_s, int fw_status)
                               "client on the bus sent them as the host node (the host byte is a label, not an "
                               "authentication: docs/protocol.md)", obeyed_.size(), obeyed_.front().c_str()));
     }
+}
+
+int Runner::report(double wall_s, int fw_status)
+{
+    Report rep;
+    const bool refused = refused_cycle_ >= 0;
+    if (!gave_up_ && rec_.action_cycle >= 0 && !refused) {
+        sc_.kind->judge(rec_, Checks(sc_.checks), rep);
+    }
+    bus_checks(rep);
     // a log lost in part (a full disk): the run's record is not whole, and says so
     const std::string log_lost = log_.finish();
     if (!log_lost.empty()) {
@@ -138,11 +155,7 @@ int Runner::report(double wall_s, int fw_status)
     j["log_lost"] = log_lost;
     j["timing"] = timing_.json(o_.sched);
     j["node_instructions"] = node_instructions(link_->node_costs());
-    if (o_.report == "-") {
-        std::printf("%s\n", j.dump(1).c_str());  // on stdout, the text on stderr (--json -)
-    } else if (!o_.report.empty() && !cli::write_whole(o_.report, j.dump(1) + "\n")) {
-        std::fprintf(stderr, "tandem_hil: cannot write the report '%s' (%s)%s\n", o_.report.c_str(), std::strerror(errno),
-                     log_lost.empty() ? "" : ("; " + log_lost).c_str());
+    if (!write_report(j, log_lost)) {
         return TANDEM_EXIT_BROKE;
     }
     std::FILE *const out = text_out();

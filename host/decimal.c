@@ -1,6 +1,7 @@
 #include "decimal.h"
 
 #include <ctype.h>
+#include <stdio.h>
 #include <stdlib.h>
 
 int decimal_parse(const char *s, int32_t *mantissa, int8_t *exp10)
@@ -64,4 +65,24 @@ int decimal_parse(const char *s, int32_t *mantissa, int8_t *exp10)
     *mantissa = (int32_t)(neg ? -m : m);
     *exp10 = (int8_t)e;
     return 1;
+}
+
+int decimal_format(int32_t mantissa, int8_t exp10, char *out, size_t n)
+{
+    char digits[16];
+    const long long mag = mantissa < 0 ? -(long long)mantissa : (long long)mantissa;
+    const int nd = snprintf(digits, sizeof digits, "%lld", mag);
+    const char *sign = mantissa < 0 ? "-" : "";
+    int w;
+    if (exp10 >= 0) {
+        w = snprintf(out, n, "%s%s%.*s", sign, digits, mantissa == 0 ? 0 : exp10, "000000000000000000000000000000");
+        return w > 0 && (size_t)w < n && exp10 <= 30;
+    }
+    const int frac = -exp10;
+    if (nd > frac) {
+        w = snprintf(out, n, "%s%.*s.%s", sign, nd - frac, digits, digits + nd - frac);
+    } else {
+        w = snprintf(out, n, "%s0.%.*s%s", sign, frac - nd, "00000000000000000000000000000000000000", digits);
+    }
+    return w > 0 && (size_t)w < n && frac <= 38;
 }

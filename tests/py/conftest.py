@@ -26,6 +26,19 @@ os.environ["TANDEM_KEY"] = str(KEY)
 HIL = BUILD / "hil" / "tandem_hil"
 SCENARIOS = ROOT / "hil" / "scenarios"
 
+# A board has a CPU of its own; here a bench's controller and hub share two cores with the test's tools (each
+# `ctl` a Python start-up), and ten cycles in a row without a command disable the drives (plant.cmd_timeout):
+# a bench's real-time parts get the real-time class where it is permitted (tandem_hil plant asks for it
+# itself), as a rig's host would give them.
+FIFO = ["chrt", "-f", "30"] if subprocess.run(["chrt", "-f", "30", "true"], capture_output=True).returncode == 0 \
+    else []
+
+
+def ctl(url, *args, timeout=60):
+    """./tandem ctl --bus URL ARGS..."""
+    return subprocess.run([sys.executable, "-m", "tandem_tools", "ctl", "--bus", url, *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
 
 class Run:
     def __init__(self, proc, report, log):

@@ -5,25 +5,11 @@ the reply and the mode the controller ends in (from its authenticated heartbeat)
 the modes come from the controller's own heartbeat, as on a real bench."""
 import re
 import subprocess
-import sys
 import time
 
 import pytest
 
-from conftest import BUILD, HIL, ROOT
-
-
-def ctl(url, *args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "tandem_tools", "ctl", "--bus", url, *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
-
-
-# A board has a CPU of its own; here the controller and the hub share two cores with the test's tools (each
-# `ctl` a Python start-up), and ten cycles in a row without a command disable the drives (plant.cmd_timeout):
-# the rig's real-time parts get the real-time class where it is permitted (tandem_hil plant asks for it
-# itself), as a rig's host would give them.
-FIFO = ["chrt", "-f", "30"] if subprocess.run(["chrt", "-f", "30", "true"], capture_output=True).returncode == 0 \
-    else []
+from conftest import BUILD, FIFO, HIL, ctl
 
 
 @pytest.fixture

@@ -1,6 +1,8 @@
 // Host transports and the controller node's frame handling.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <unistd.h>
 
 #include <cstring>
@@ -50,6 +52,26 @@ TEST(Decimal, parses_exactly_and_rejects_garbage)
     EXPECT_FALSE(decimal_parse("8x", &m, &e));
     EXPECT_FALSE(decimal_parse("", &m, &e));
     EXPECT_FALSE(decimal_parse("99999999999", &m, &e));
+}
+
+TEST(Decimal, formats_as_plain_text_that_parses_back_to_the_same_value)
+{
+    char b[64];
+    const struct {
+        int32_t m;
+        int8_t e;
+        const char *text;
+    } cases[] = {{-125, -4, "-0.0125"}, {8, 2, "800"}, {0, 3, "0"}, {12345, -2, "123.45"}, {5, -1, "0.5"},
+                 {-2147483647, 0, "-2147483647"}, {7, -9, "0.000000007"}};
+    for (const auto &c : cases) {
+        ASSERT_TRUE(decimal_format(c.m, c.e, b, sizeof b)) << c.text;
+        EXPECT_STREQ(b, c.text);
+        int32_t m;
+        int8_t e;
+        ASSERT_TRUE(decimal_parse(b, &m, &e));
+        EXPECT_EQ((double)m * std::pow(10.0, e), (double)c.m * std::pow(10.0, c.e)) << c.text;
+    }
+    EXPECT_FALSE(decimal_format(123456, -2, b, 4));  // "1234.56" does not fit 4 bytes
 }
 
 TEST(Hub, frames_reach_every_other_client_in_order_and_not_the_sender)

@@ -37,3 +37,14 @@ def scenario(name):
 
 def scenario_names():
     return sorted(p.stem for p in SCENARIOS.glob("*.scn"))
+
+
+def scenario_args(verb, rest):
+    """the scenario a verb's arguments name first (its file) and the options after it; SystemExit saying
+    which scenarios there are where none is named or the name is none of them"""
+    if not rest or rest[0].startswith("-"):
+        raise SystemExit(f"{verb}: name a scenario first (one of: {', '.join(scenario_names())}, or a .scn file)")
+    sc = scenario(rest[0])
+    if sc is None:
+        raise SystemExit(f"{verb}: no scenario '{rest[0]}'; there are: {' '.join(scenario_names())}")
+    return sc, rest[1:]

@@ -27,13 +27,7 @@ def run(a):
               "  --plot DIR             the run's picture (log plot) in DIR, from --log or a log written there\n" +
               "\n".join(own[start:]))
         return 0
-    if not a.rest or a.rest[0].startswith("-"):
-        raise SystemExit(f"hil run: name a scenario first (one of: {', '.join(paths.scenario_names())}, "
-                         "or a .scn file)")
-    name, opts = a.rest[0], a.rest[1:]
-    sc = paths.scenario(name)
-    if sc is None:
-        raise SystemExit(f"hil run: no scenario '{name}'; there are: {' '.join(paths.scenario_names())}")
+    sc, opts = paths.scenario_args("hil run", a.rest)
     log = a.log
     if a.plot:
         try:
