@@ -317,7 +317,9 @@ ExternalController preflight_external(Link &link, const std::string &bus, const 
         for (const auto &pi : tandem_params_all) {
             if (pi.fw_index >= 0 && !p.was_set(pi.name)) {
                 char text[64];
-                decimal_format(old[pi.fw_index].mantissa, old[pi.fw_index].exp10, text, sizeof text);
+                if (!decimal_format(old[pi.fw_index].mantissa, old[pi.fw_index].exp10, text, sizeof text)) {
+                    throw ExternalRefused{std::string("the controller's ") + pi.name + " reads as no decimal number"};
+                }
                 p.set(pi.name, text);
                 ++ec.adopted;
             }

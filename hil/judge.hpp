@@ -20,6 +20,10 @@ namespace tandem {
 constexpr double kTrackingAfterMove = 0.5;
 constexpr double kSettledAfterMove = 0.1;
 constexpr double kSteadyWindow = 0.5;
+// On a rig (Kind::judge_on_rig) the sensors' readings are judged as means of kSensorMean samples (their
+// noise), a change against the level of the kBeforeChange before it.
+constexpr int kSensorMean = 10;
+constexpr double kBeforeChange = 0.1;
 
 // arm 1's share of the net force: feedforward and feedback (3.4, eq. 3-12/3-13)
 struct Shares {

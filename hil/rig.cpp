@@ -41,8 +41,9 @@ bool plant_frame(uint32_t id)
 // come a cycle late, so the rig's window is wider than a lock-step run's).
 constexpr int kSyncTimeoutMs = 500;
 constexpr int kRigSilentCycles = 100;
-// the pads' grip is judged on the mean of this many samples (the deflection sensors' noise)
-constexpr int kGripSamples = 10;
+// the SYNCs a rig may find lost between two it reads beyond what the wall clock says went by (frames read in
+// a burst after a stall)
+constexpr int kSyncSlack = 5;
 
 }  // namespace
 
@@ -107,13 +108,13 @@ int Runner::rig_loop()
                                " at cycle " + std::to_string(cycle));
             break;
         }
+        if (now - last_sync > std::chrono::milliseconds(kSyncTimeoutMs)) {  // (other nodes' heartbeats go on)
+            bus_broke_ = strf("no SYNC on %s for %d ms: the testbed's SYNC master stopped (or was never there)",
+                              o_.bus.c_str(), kSyncTimeoutMs);
+            event("fault", bus_broke_);
+            break;
+        }
         if (r == 0) {
-            if (now - last_sync > std::chrono::milliseconds(kSyncTimeoutMs)) {
-                bus_broke_ = strf("no SYNC on %s for %d ms: the testbed's SYNC master stopped (or was never there)",
-                                  o_.bus.c_str(), kSyncTimeoutMs);
-                event("fault", bus_broke_);
-                break;
-            }
             continue;
         }
         capture(f);
@@ -122,21 +123,32 @@ int Runner::rig_loop()
             log_.frame(utime_, f, plant_frame(f.id) ? 0 : 1);
             continue;
         }
-        last_sync = now;
         if (cycle >= 0) {
-            go = rig_cycle(cycle, frames);
-            // a SYNC lost on the way (a busy adapter): the cycles it stood for go by with this one's sample
+            // the counter moves on by one a period: a SYNC lost on the way (a busy adapter) makes it more, and
+            // its cycles go by with the sample of the cycle they merged into; one that stands still or jumps
+            // past what the wall clock allows is another master's, or a master that restarted
             const int step = (f.data[0] - counter) & 0xFF;
+            const auto periods = std::chrono::duration_cast<std::chrono::microseconds>(now - last_sync).count() /
+                                 kPeriodUs;
+            if (step == 0 || step > periods + kSyncSlack) {
+                bus_broke_ = strf("the SYNC counter went from %d to %d in %.1f ms: another SYNC master on the bus, "
+                                  "or the master restarted", counter, f.data[0],
+                                  std::chrono::duration<double, std::milli>(now - last_sync).count());
+                event("fault", bus_broke_);
+                break;
+            }
+            go = rig_cycle(cycle, frames);
             for (int k = 1; k < step; ++k) {
                 rec_.samples.push_back(rec_.samples.back());
                 ++syncs_lost_;
             }
-            cycle += step == 0 ? 256 : step;
+            cycle += step;
         } else {
             cycle = 0;
             sync_offset_ = f.data[0];
         }
         counter = f.data[0];
+        last_sync = now;
         frames.clear();
         cycle_ = cycle;
         utime_ = (int64_t)cycle * kPeriodUs;
@@ -191,8 +203,9 @@ bool Runner::rig_cycle(int cycle, const std::vector<hal_can_frame_t> &frames)
     }
     if (commands_missing_ == kRigSilentCycles && rec_.hold_cycle >= 0) {
         silent_from_ = cycle - kRigSilentCycles + 1;
-        event("fault", strf("the controller stopped answering: no command since cycle %d (t = %.3f s)", silent_from_,
-                            silent_from_ * kPeriod));
+        bus_broke_ = strf("the controller stopped answering: no command from cycle %d (t = %.3f s) on", silent_from_,
+                          silent_from_ * kPeriod);
+        event("fault", bus_broke_);
         return false;
     }
     if (sensors_silent_from_ >= 0) {
@@ -203,10 +216,9 @@ bool Runner::rig_cycle(int cycle, const std::vector<hal_can_frame_t> &frames)
     return go;
 }
 
-// The rig's verdict, from the bus (it returns the least grip it saw): the grasp kept (the sensor sees the payload; each pad presses it, by its
-// spring's deflection and the model's stiffness, with at least what friction needs to carry it), the
-// deflections inside ctl's limit, no fault; step-force's compliance from the payload sensor and the
-// deflections.
+// The rig's verdict, from the bus (it returns the least grip it saw): the grasp kept (the sensor sees the
+// payload; each pad presses it, by its spring's deflection and the model's stiffness, with at least what
+// friction needs to carry it), the deflections inside ctl's limit; then the kind's own (Kind::judge_on_rig).
 double Runner::rig_judge(Report &rep) const
 {
     const Testbed t(p_);
@@ -220,11 +232,11 @@ double Runner::rig_judge(Report &rep) const
         if (!s.present && absent < 0) {
             absent = k;
         }
-        if (k + kGripSamples <= n && k >= hold + cycles(kStandAfterHold)) {
+        if (k + kSensorMean <= n && k >= hold + cycles(kStandAfterHold)) {
             double f[2] = {0, 0};
-            for (int j = k; j < k + kGripSamples; ++j) {
+            for (int j = k; j < k + kSensorMean; ++j) {
                 for (int i = 0; i < 2; ++i) {
-                    f[i] += t.k[i] * std::fabs(rec_.samples[j].sensed_defl[i]) / kGripSamples;
+                    f[i] += t.k[i] * std::fabs(rec_.samples[j].sensed_defl[i]) / kSensorMean;
                 }
             }
             grip = std::min({grip, f[0], f[1]});
@@ -240,93 +252,20 @@ double Runner::rig_judge(Report &rep) const
     if (!pending_.empty()) {
         rep.check(false, strf("%zu host command(s) never answered", pending_.size()));
     }
-    if (sc_.kind->name() == "transport") {
-        rig_tracking(rep, t);
-    }
-    if (sc_.kind->name() != "step-force") {
-        return grip;
-    }
-    // the push comes from the operator: found where the springs' net force leaves its level before it by
-    // half the push; the deviation from the rest just before, against the set compliance F / (M K_pmd) of
-    // the controller's model, and each spring's deflection against its share of F on top of the squeeze
-    const double F = p_.get("scenario.force"), M = t.M, f_in = t.f_in;
-    auto net = [&](int from, int to) {
-        double sum = 0;
-        for (int k = from; k < to; ++k) {
-            sum += t.k[0] * rec_.samples[k].sensed_defl[0] + t.k[1] * rec_.samples[k].sensed_defl[1];
-        }
-        return sum / std::max(1, to - from);
-    };
-    const int a = rec_.action_cycle, w = cycles(kRestWindow);
-    const double before = net(std::max(0, a - w), a);
-    int onset = -1;
-    for (int k = a; k + kGripSamples <= n && onset < 0; ++k) {
-        if (std::fabs(net(k, k + kGripSamples) - before) >= 0.5 * std::fabs(F)) {
-            onset = k;
-        }
-    }
-    const int steady = cycles(kSteadyWindow);
-    if (onset < 0 || onset + steady > n - steady) {
-        rep.check(false, strf("no push of %g N seen on the springs after the action (their net force moved %.3f N); "
-                              "a push must come once told and be held to the end",
-                              F, net(std::max(a, n - steady), n) - before));
-        return grip;
-    }
-    auto mean = [&](int from, int to, int what) {
-        double sum = 0;
-        for (int k = from; k < to; ++k) {
-            sum += what == 2 ? rec_.samples[k].sensed_xm : rec_.samples[k].sensed_defl[what];
-        }
-        return sum / (to - from);
-    };
-    const double dev = mean(n - steady, n, 2) - mean(onset - w, onset, 2), dev_exp = F / (M * p_.get("ctl.kpmd"));
-    const double a_fb = allocation(p_).fb;
-    const double d_exp[2] = {(a_fb * (-F) + f_in) / t.k[0], ((1 - a_fb) * (-F) - f_in) / t.k[1]};
-    const double d[2] = {mean(n - steady, n, 0), mean(n - steady, n, 1)};
-    rep.figure(fig::steady_deviation_m, dev);
-    rep.figure(fig::expected_deviation_m, dev_exp);
-    rep.figure(fig::spring_deflection_m, {d[0], d[1]});
-    rep.figure(fig::expected_spring_deflection_m, {d_exp[0], d_exp[1]});
-    const double tol = sc_.checks.at("deviation_rel"), tol_d = sc_.checks.at("deflection_rel");
-    rep.check(std::fabs(dev - dev_exp) <= tol * std::fabs(dev_exp),
-              strf("compliance: the payload sensor moved %.4f mm under the push, F/(M K_pmd) = %.4f mm on the model "
-                   "(within %.0f %%)", dev * 1e3, dev_exp * 1e3, tol * 100));
-    rep.check(std::fabs(d[0] - d_exp[0]) <= tol_d * std::fabs(d_exp[0]) &&
-                  std::fabs(d[1] - d_exp[1]) <= tol_d * std::fabs(d_exp[1]),
-              strf("spring deflections %.4f / %.4f mm, expected %.4f / %.4f mm (within %.0f %%)", d[0] * 1e3,
-                   d[1] * 1e3, d_exp[0] * 1e3, d_exp[1] * 1e3, tol_d * 100));
+    sc_.kind->judge_on_rig(rec_, Checks(sc_.checks), rep);
     return grip;
-}
-
-// transport on a rig: the payload sensor against the commanded target over the move and half a second after
-// it (the sensor's noise included), and the squeeze by the deflections on the model's stiffnesses
-void Runner::rig_tracking(Report &rep, const Testbed &t) const
-{
-    const int a = rec_.action_cycle + 1, n = rec_.size();
-    const int end = std::min(n, a + cycles(p_.get("scenario.duration")) + cycles(kTrackingAfterMove));
-    const double share = allocation(p_).ff;
-    double mx = 0, dev = 0;
-    for (int k = a; k < end; ++k) {
-        const Sample &s = rec_.samples[k];
-        mx = std::max(mx, std::fabs(rec_.target.at(k).x - s.sensed_xm));
-        const double f_in = (1 - share) * t.k[0] * s.sensed_defl[0] - share * t.k[1] * s.sensed_defl[1];
-        dev = std::max(dev, std::fabs(f_in - t.f_in));
-    }
-    rep.figure(fig::max_tracking_error_m, mx);
-    rep.figure(fig::internal_force_max_dev_n, dev);
-    const double tol = sc_.checks.at("max_tracking_error_m"), rel = sc_.checks.at("internal_force_rel");
-    rep.check(mx <= tol, strf("max tracking error %.1f um by the payload sensor (<= %.0f um)", mx * 1e6, tol * 1e6));
-    rep.check(dev <= rel * t.f_in, strf("internal force deviation %.3f N by the deflections (<= %.0f %% of %.1f N)",
-                                        dev, 100 * rel, t.f_in));
 }
 
 int Runner::rig_report(double wall_s)
 {
-    if (capture_ && (std::fflush(capture_) != 0 || std::fclose(capture_) != 0)) {
+    std::string capture_lost;
+    if (capture_) {
+        const bool flushed = std::fflush(capture_) == 0 && !std::ferror(capture_);
+        if (std::fclose(capture_) != 0 || !flushed) {
+            capture_lost = "the capture '" + o_.capture + "' was not written whole";
+        }
         capture_ = nullptr;
-        command_errors_.push_back("the capture '" + o_.capture + "' was not written whole");
     }
-    capture_ = nullptr;
     Report rep;
     const bool refused = refused_cycle_ >= 0, silent = sensors_silent_from_ >= 0;
     double grip = 0;
@@ -348,11 +287,8 @@ int Runner::rig_report(double wall_s)
     if (!bus_broke_.empty()) {
         rep.check(false, bus_broke_);
     }
-    if (silent_from_ >= 0) {
-        rep.check(false, strf("the controller stopped answering: no command from cycle %d (t = %.3f s) on",
-                              silent_from_, silent_from_ * kPeriod));
-    }
-    const std::string log_lost = log_.finish();
+    std::string log_lost = log_.finish();
+    log_lost += (log_lost.empty() || capture_lost.empty() ? "" : "; ") + capture_lost;
     if (!log_lost.empty()) {
         rep.check(false, log_lost);
     }

@@ -30,9 +30,10 @@ void rig_usage(std::FILE *o)
                  "  --json FILE|-          the report as JSON\n"
                  "  --key FILE             the bus key the controller was given (default: the tree's)\n"
                  "  --quiet                no event lines\n"
-                 "  Kinds: every one but drop (which changes the pads' friction: only a simulated plant can).\n"
+                 "  Kinds: every one but drop (the pads' friction) and insert (the simulated wall).\n"
                  "  Exit: 0 passed, 1 failed (a payload sensor gone silent too: nothing claimed), 2 bad input,\n"
-                 "  3 the bus broke (no SYNC, interrupted, the log lost), 4 refused up front.\n");
+                 "  3 the bus broke (no SYNC, another master, a silent controller, interrupted, the log or the\n"
+                 "  capture lost), 4 refused up front.\n");
 }
 
 }  // namespace
@@ -115,9 +116,9 @@ int rig_command(int argc, char **argv)
     }
     Params params;
     Scenario sc = load_scenario(o.scenario_path, params);
-    if (sc.kind->loses_grasp()) {
-        throw BadInput{"kind", "rig: " + sc.kind->name() + " changes the pads' friction under the payload, which "
-                               "only a simulated plant can do: not on a rig (tandem_hil run " + o.scenario_path + ")"};
+    if (!sc.kind->rig_refusal().empty()) {
+        throw BadInput{"kind", "rig: not " + sc.kind->name() + " on a rig: " + sc.kind->rig_refusal() +
+                                   " (tandem_hil run " + o.scenario_path + " runs it on the simulated testbed)"};
     }
     if (params.get("scenario.kill_at") >= 0) {
         throw BadInput{"scenario.kill_at", "scenario.kill_at kills a controller the HIL started: not on a rig"};

@@ -69,9 +69,11 @@ void Runner::param_write(const std::string &name, double value)
 
 void Runner::external_force(double newtons)
 {
-    if (o_.rig) {  // a rig's host cannot push: its operator does, told here
-        event("operator", strf("push the payload with %g N along the rail now and hold it to the end (a hand, a "
-                               "weight over a pulley): the rig measures the response", newtons));
+    if (o_.rig) {  // a rig's host cannot push: its operator does, told here (--quiet or not)
+        const std::string text = strf("push the payload with %g N along the rail now and hold it to the end (a "
+                                      "hand, a weight over a pulley): the rig measures the response", newtons);
+        log_.event(utime_, "operator", text);
+        std::fprintf(stderr, "  t=%7.3f s  operator %s\n", cycle_ * kPeriod, text.c_str());
         return;
     }
     plant_.set_external_force(newtons);
@@ -115,7 +117,8 @@ bool Runner::host_phase(int cycle)
         event("fault", "firmware process killed (scenario.kill_at)");
     }
     faults_.tick(cycle, plant_, [this](const std::string &t) { event("fault", t); });
-    if (cycle == cycles(kGraspAt)) {
+    if (!grasp_sent_ && cycle >= cycles(kGraspAt)) {  // (a rig's cycle may skip a lost SYNC's)
+        grasp_sent_ = true;
         host_cmd(TANDEM_PROTO_HOST_CMD_OPCODE_MODE_CHOICE, 0, TANDEM_PROTO_HB_CTRL_STATE_GRASP_CHOICE);
         event("scenario", "grasp requested");
     }

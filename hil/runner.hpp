@@ -145,7 +145,6 @@ private:
     bool rig_cycle(int cycle, const std::vector<hal_can_frame_t> &frames);
     void rig_send();
     double rig_judge(Report &rep) const;
-    void rig_tracking(Report &rep, const Testbed &t) const;
     int rig_report(double wall_s);
     void capture(const hal_can_frame_t &f);
     std::FILE *capture_ = nullptr;
@@ -206,7 +205,7 @@ private:
     std::deque<hal_can_frame_t> reply_wait_, hb_wait_;
     int since_action_ = 0;
     std::unique_ptr<Action> action_;  // the kind's run from its action on
-    bool stand_removed_ = false, killed_ = false, gave_up_ = false;
+    bool stand_removed_ = false, killed_ = false, gave_up_ = false, grasp_sent_ = false;
     std::chrono::steady_clock::time_point wall0_;
 };
 

@@ -93,6 +93,11 @@ public:
     // This kind loses the grasp on purpose (the generic "never dropped" and
     // "never FAULT" checks do not apply to it).
     virtual bool loses_grasp() const { return false; }
+    // On a real rig (tandem_hil rig: no truth in the record, the sensors' readings only, the model for the
+    // testbed): why this kind cannot run there (empty: it can), and its own figures from what the bus shows
+    // (the rig's generic checks come first: docs/hil.md "A real rig"). Nothing claimed by default.
+    virtual std::string rig_refusal() const { return ""; }
+    virtual void judge_on_rig(const Record &, const Checks &, Report &) const {}
 };
 
 // Every kind, by name (their names in order).

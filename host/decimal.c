@@ -74,9 +74,13 @@ int decimal_format(int32_t mantissa, int8_t exp10, char *out, size_t n)
     const int nd = snprintf(digits, sizeof digits, "%lld", mag);
     const char *sign = mantissa < 0 ? "-" : "";
     int w;
+    if (exp10 > 0 && nd + exp10 > 9) {  /* more digits than decimal_parse's mantissa takes: "8e9" */
+        w = snprintf(out, n, "%s%se%d", sign, digits, exp10);
+        return w > 0 && (size_t)w < n;
+    }
     if (exp10 >= 0) {
-        w = snprintf(out, n, "%s%s%.*s", sign, digits, mantissa == 0 ? 0 : exp10, "000000000000000000000000000000");
-        return w > 0 && (size_t)w < n && exp10 <= 30;
+        w = snprintf(out, n, "%s%s%.*s", sign, digits, mantissa == 0 ? 0 : exp10, "000000000");
+        return w > 0 && (size_t)w < n;
     }
     const int frac = -exp10;
     if (nd > frac) {

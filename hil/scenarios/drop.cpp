@@ -20,6 +20,10 @@ public:
     std::vector<std::string> scenario_keys() const override { return {"mu_drop"}; }
     std::vector<std::string> check_keys() const override { return {}; }
     bool loses_grasp() const override { return true; }
+    std::string rig_refusal() const override
+    {
+        return "it lowers the pads' friction under the payload, which only a simulated plant can do";
+    }
     void derive(Derivation &d) const override
     {
         // the pads' friction falls to half of what the squeeze needs to carry the weight

@@ -57,6 +57,11 @@ private:
 class Insert : public Kind {
 public:
     std::string name() const override { return "insert"; }
+    std::string rig_refusal() const override
+    {
+        return "its wall is the simulated plant's (plant.wall_x, plant.wall_k, plant.payload_width), which a rig's "
+               "host cannot know: a real fixture would be driven at where the simulation has it";
+    }
     std::vector<std::string> scenario_keys() const override { return {"duration", "transition", "force", "hold"}; }
     std::vector<std::string> check_keys() const override { return {"contact_force_rel"}; }
     void derive(Derivation &d) const override

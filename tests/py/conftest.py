@@ -14,13 +14,18 @@ BUILD = Path(os.environ.get("TANDEM_BUILD", ROOT / "build"))
 # the bus key every test's controller, HIL and tool share (docs/protocol.md "Authenticated host traffic"): one
 # for the test build, never the user's own; made here so that tests which start no HIL find it too
 KEY = BUILD / "test-bus.key"
+# (written whole under another name, then linked into place: pytest-xdist's workers start at once, and none
+# may read a key half written)
+KEY.parent.mkdir(parents=True, exist_ok=True)
+_tmp = KEY.with_name(f"{KEY.name}.{os.getpid()}")
+_fd = os.open(_tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+os.write(_fd, (os.urandom(16).hex() + "\n").encode())
+os.close(_fd)
 try:
-    KEY.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(KEY, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    os.write(fd, (os.urandom(16).hex() + "\n").encode())
-    os.close(fd)
+    os.link(_tmp, KEY)
 except FileExistsError:
     pass
+os.unlink(_tmp)
 os.environ["TANDEM_KEY"] = str(KEY)
 
 HIL = BUILD / "hil" / "tandem_hil"

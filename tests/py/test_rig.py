@@ -99,7 +99,7 @@ def test_identify_calibrate_write_then_step_force_shows_the_set_compliance(rig, 
                        text=True, timeout=300)
     assert c.returncode == 0, c.stdout + c.stderr
     fitted = json.loads(c.stdout[c.stdout.index("{"):])["parameters"]
-    for k, t in truth_values(base=RIG).items():  # issue 9's bounds
+    for k, t in truth_values(base=RIG).items():  # the calibration's own bounds (calib.py)
         assert fitted[k]["value"] == pytest.approx(t, rel=bound(k)), (k, fitted[k], t)
     w = subprocess.run([sys.executable, "-m", "tandem_tools", "params", "write", str(cal), "--bus", rig.url],
                        capture_output=True, text=True, timeout=120, cwd=ROOT)
@@ -118,8 +118,10 @@ def test_identify_calibrate_write_then_step_force_shows_the_set_compliance(rig, 
 
 
 def test_a_rig_run_whose_payload_sensor_goes_silent_fails_and_claims_nothing(rig, tmp_path):
-    rig.plant("--set", "fault.sensor_stop_at=3")  # in the plant's time: during or after the move
-    p, j = rig_run(tmp_path, rig.url, "transport")
+    # in the plant's time, from its start: the rig's start-up and grasp take a few seconds on a busy machine,
+    # identify's excitation some twenty more
+    rig.plant("--set", "fault.sensor_stop_at=8")
+    p, j = rig_run(tmp_path, rig.url, "identify")
     assert p.returncode == 1 and not j["passed"], p.stdout + p.stderr
     assert j["figures"] == {} and j["sensors_silent_from_cycle"] is not None
     assert "the payload sensor went silent" in p.stdout and "nothing is claimed" in p.stdout
@@ -143,6 +145,8 @@ def test_rig_refuses_what_a_rig_cannot_do_up_front(hub, tmp_path):
     url = f"hub:127.0.0.1:{hub}"
     p, _ = rig_run(tmp_path, url, "drop")
     assert p.returncode == 2 and "only a simulated plant can do" in p.stderr
+    p, _ = rig_run(tmp_path, url, "insert")
+    assert p.returncode == 2 and "its wall is the simulated plant's" in p.stderr
     p, _ = rig_run(tmp_path, url, "grasp", "--set", "plant.k1=900")
     assert p.returncode == 2 and "the rig's plant is real" in p.stderr
     p, j = rig_run(tmp_path, url, "grasp")  # nobody on the bus

@@ -62,7 +62,8 @@ TEST(Decimal, formats_as_plain_text_that_parses_back_to_the_same_value)
         int8_t e;
         const char *text;
     } cases[] = {{-125, -4, "-0.0125"}, {8, 2, "800"}, {0, 3, "0"}, {12345, -2, "123.45"}, {5, -1, "0.5"},
-                 {-2147483647, 0, "-2147483647"}, {7, -9, "0.000000007"}};
+                 {-2147483647, 0, "-2147483647"}, {7, -9, "0.000000007"},
+                 {8, 9, "8e9"}, {-123456789, 0, "-123456789"}};
     for (const auto &c : cases) {
         ASSERT_TRUE(decimal_format(c.m, c.e, b, sizeof b)) << c.text;
         EXPECT_STREQ(b, c.text);

@@ -64,6 +64,14 @@ def build():
     why = ensure_jdk()
     if why:
         raise SystemExit(f"log spy: {why}")
+    import fcntl
+    OUT.mkdir(parents=True, exist_ok=True)
+    with open(OUT / ".lock", "w") as lock:  # two tools at once take turns, not both writing the jar
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return _build()
+
+
+def _build():
     share = share_java()
     lcm_jar = share / "lcm.jar"
     types = sorted(paths.LCMTYPES.glob("*.lcm"))
