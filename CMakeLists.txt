@@ -69,8 +69,9 @@ add_custom_command(
   COMMENT "Generating CAN scalings and value names from tandem.dbc")
 # with the MAC of the authenticated host traffic (tandem_mac.h)
 add_library(tandem_proto STATIC ${TANDEM_GEN}/tandem_proto.c ${TANDEM_GEN}/tandem_proto_meta.h
-            firmware/proto/tandem_mac.c)
-target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/firmware/proto)
+            firmware/proto/tandem_mac.c firmware/proto/slcan.c)
+target_include_directories(tandem_proto PUBLIC ${TANDEM_GEN} ${CMAKE_SOURCE_DIR}/firmware/proto
+                           ${CMAKE_SOURCE_DIR}/firmware/hal)
 
 add_subdirectory(host)
 add_subdirectory(firmware)

@@ -80,7 +80,7 @@ struct LinkOptions {
     const BusKey *key = nullptr;  // the bus key the controller is given (auth.hpp); none: it takes no command
     uint32_t session = 0;       // the controller's session (auth.hpp's run_session)
     bool external = false;      // start no controller: the one on the bus is the run's (--controller external)
-    std::string qemu_image = "";  // --controller qemu: the image QEMU's mps2-an386 runs, over an SLCAN link
+    std::string qemu_image = "";  // --controller qemu: the image QEMU's mps2-an386 runs (qemu_link.cpp)
     bool qemu_lockstep = false; // ... with the bus as the cycle's deadline, under -icount
 };
 

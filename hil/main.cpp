@@ -53,7 +53,7 @@ void usage(FILE *o)
                  "                         checked over UDS, the run's ctl.*/model.* written over the bus and\n"
                  "                         read back, then run and judged as a spawned one; qemu: the controller's\n"
                  "                         Cortex-M4 image on QEMU's mps2-an386 (processor in the loop), its bus an\n"
-                 "                         SLCAN link on the emulated UART, then as external (--bus unused)\n"
+                 "                         SLCAN link on its emulated Ethernet, then as external (--bus unused)\n"
                  "  --image FILE           the image for --controller qemu (default: ./tandem build --target an386's\n"
                  "                         build-an386-NUMERIC/tandem_pil_an386.elf)\n"
                  "  --bus inproc|hub|hub:HOST:PORT|socketcan:IF   (default hub: a loopback hub this run starts)\n"

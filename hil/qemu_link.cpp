@@ -1,7 +1,9 @@
 // qemu_link.cpp - the processor-in-the-loop link (--controller qemu): the controller's Cortex-M4 image
-// (tandem_pil_an386.elf: ports/cortexm/main.c on an386_board.c) on QEMU's mps2-an386, its CAN bus an SLCAN
-// link on the emulated UART0, whose other end is a QEMU character device (a Unix socket) this link speaks
-// SLCAN on: "tIIILDD..\r" each way, a classic frame with an 11-bit id. The HIL is the only other node on
+// (tandem_pil_an386.elf: ports/cortexm/main.c on an386_board.c) on QEMU's mps2-an386, its CAN bus SLCAN
+// ("tIIILDD..\r" each way, a classic frame with an 11-bit id) in raw Ethernet frames on the board's LAN9118,
+// whose other end is a QEMU datagram backend on a Unix socket this link holds: a cycle's frames go in one
+// packet, which QEMU puts into the controller's receive FIFO at once (its UART, the board's other carrier,
+// moves a byte per pass of QEMU's main loop: too slow for real time). The HIL is the only other node on
 // that bus. QEMU runs in a folder of its own, where semihosting finds what a board's flash and jumpers would
 // hold: pil.key (the bus key) and, in lock-step, pil.lockstep (the cycle's deadline is the bus's) and
 // pil.cost (the node's own instruction counts per cycle, written there; a benchmark's figure, no verdict's).
@@ -26,34 +28,18 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "slcan.h"
 #include "tandem_proto.h"
 
 namespace tandem {
 
 namespace {
 
-constexpr int kLargestId = (1 << 11) - 1;  // classic CAN's 11-bit identifiers (SLCAN's 't' frames)
-
-int hexval(char c)
-{
-    return c >= '0' && c <= '9' ? c - '0' : (c >= 'A' && c <= 'F' ? c - 'A' + 10 : (c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1));
-}
-
-void slcan_put(std::string &out, const hal_can_frame_t &f)
-{
-    static const char hex[] = "0123456789ABCDEF";
-    const int dlc = f.dlc > 8 ? 8 : f.dlc;
-    out += 't';
-    out += hex[(f.id >> 8) & 7];
-    out += hex[(f.id >> 4) & 15];
-    out += hex[f.id & 15];
-    out += hex[dlc];
-    for (int k = 0; k < dlc; ++k) {
-        out += hex[f.data[k] >> 4];
-        out += hex[f.data[k] & 15];
-    }
-    out += '\r';
-}
+// the Ethernet carrier (an386_board.c): broadcast frames of IEEE's local experimental type, SLCAN lines in
+// their payload, NUL-padded to Ethernet's shortest payload, at most Ethernet's longest
+constexpr size_t kEthHeader = 14, kEthMinPayload = 46, kEthMaxPayload = 1500;
+constexpr uint8_t kEthType[2] = {0x88, 0xB5};
+constexpr uint8_t kHostMac[6] = {0x02, 0x54, 0x4E, 0x44, 0x00, 0x02};  // locally administered, "TND" 2
 
 class QemuLink : public Link {
 public:
@@ -76,11 +62,19 @@ public:
         if (o.qemu_lockstep) {
             write_file("pil.lockstep", "", 0644);
         }
-        const std::string sock = dir_ + "/can.sock";
+        const std::string ours = dir_ + "/hil.sock", theirs = dir_ + "/qemu.sock";
+        fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+        if (fd_ < 0 || !bind_to(fd_, ours)) {
+            const std::string why = std::strerror(errno);
+            cleanup();
+            throw std::runtime_error("cannot make the PIL link's socket: " + why);
+        }
         std::vector<std::string> args = {"qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none",
                                          "-semihosting-config", "enable=on,target=native", "-kernel", image_,
-                                         "-chardev", "socket,id=can,path=" + sock + ",server=on,wait=on",
-                                         "-serial", "chardev:can"};
+                                         "-serial", "null", "-netdev",
+                                         "dgram,id=can,local.type=unix,local.path=" + theirs +
+                                             ",remote.type=unix,remote.path=" + ours,
+                                         "-net", "nic,model=lan9118,netdev=can"};
         if (o.qemu_lockstep) {
             // one instruction a virtual nanosecond: SysTick's counts are instructions (pil.cost); while the
             // core sleeps, virtual time goes at the wall clock's pace
@@ -114,25 +108,23 @@ public:
             cleanup();
             throw std::runtime_error(std::string("cannot start qemu-system-arm: ") + std::strerror(errno));
         }
-        // QEMU makes the socket and waits for its client before the image runs
-        for (int k = 0; k < 1000 && fd_ < 0; ++k) {
-            const int s = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        // QEMU makes its socket as it starts; the link's datagrams go there
+        bool linked = false;
+        for (int k = 0; k < 1000 && !linked; ++k) {
             sockaddr_un a{};
             a.sun_family = AF_UNIX;
-            std::snprintf(a.sun_path, sizeof a.sun_path, "%s", sock.c_str());
-            if (connect(s, reinterpret_cast<sockaddr *>(&a), sizeof a) == 0) {
-                fd_ = s;
-                break;
-            }
-            close(s);
-            if (firmware_gone()) {
+            std::snprintf(a.sun_path, sizeof a.sun_path, "%s", theirs.c_str());
+            linked = connect(fd_, reinterpret_cast<sockaddr *>(&a), sizeof a) == 0;
+            if (linked || firmware_gone()) {
                 break;
             }
             usleep(10000);
         }
-        if (fd_ < 0) {
+        if (!linked) {
             const std::string why = qemu_said();
             qemu_.stop();
+            close(fd_);
+            fd_ = -1;
             cleanup();
             throw std::runtime_error("QEMU did not open its CAN link within 10 s" + (why.empty() ? "" : ": " + why));
         }
@@ -140,19 +132,23 @@ public:
     }
     ~QemuLink() override { finish(); }
 
-    void send(const hal_can_frame_t &f) override
-    {
-        std::string out;
-        slcan_put(out, f);
-        write_all(out);
-    }
+    void send(const hal_can_frame_t &f) override { send_all({f}); }
+    // a cycle's frames in one packet (as many as Ethernet's longest payload takes, then the next)
     void send_all(const std::vector<hal_can_frame_t> &frames) override
     {
-        std::string out;
+        std::string lines;
         for (const auto &f : frames) {
-            slcan_put(out, f);
+            char text[SLCAN_LINE_MAX];
+            const std::string line(text, slcan_format(&f, text));
+            if (lines.size() + line.size() > kEthMaxPayload) {
+                send_packet(lines);
+                lines.clear();
+            }
+            lines += line;
         }
-        write_all(out);
+        if (!lines.empty()) {
+            send_packet(lines);
+        }
     }
     int recv(hal_can_frame_t &f, int timeout_ms) override
     {
@@ -176,19 +172,23 @@ public:
             if (r <= 0) {
                 return r < 0 ? -1 : 0;
             }
-            char buf[4096];
-            const ssize_t n = read(fd_, buf, sizeof buf);
+            uint8_t buf[2048];
+            const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
             if (n < 0 && (errno == EAGAIN || errno == EINTR)) {
                 continue;
             }
-            if (n <= 0) {
+            if (n < 0) {
                 close(fd_);
                 fd_ = -1;
                 return -1;
             }
-            for (ssize_t k = 0; k < n; ++k) {
-                take(buf[k]);
+            if ((size_t)n < kEthHeader || buf[12] != kEthType[0] || buf[13] != kEthType[1]) {
+                continue;  // not the CAN link's
             }
+            for (ssize_t k = (ssize_t)kEthHeader; k < n && buf[k] != 0; ++k) {  // up to the padding
+                take((char)buf[k]);
+            }
+            take('\r');  // a line ends with its packet
             if (!key_gone_ && !frames_.empty()) {
                 // the image read its key before its first frame: the copy goes (as a board's provisioning)
                 unlink((dir_ + "/pil.key").c_str());
@@ -267,45 +267,34 @@ private:
     void take(char c)
     {
         if (c == '\r' || c == '\n' || c == '\a') {  // (a bell: the image refused a command line)
-            if (!line_.empty() && line_[0] == 't' && line_.size() >= 5) {
-                hal_can_frame_t f{};
-                int id = 0;
-                for (int k = 1; k <= 3 && id >= 0; ++k) {
-                    const int v = hexval(line_[k]);
-                    id = v < 0 ? -1 : id * 16 + v;
-                }
-                const int dlc = hexval(line_[4]);
-                bool ok = id >= 0 && id <= kLargestId && dlc >= 0 && dlc <= 8 && line_.size() == 5u + 2u * (size_t)dlc;
-                for (int k = 0; ok && k < dlc; ++k) {
-                    const int hi = hexval(line_[5 + 2 * k]), lo = hexval(line_[6 + 2 * k]);
-                    ok = hi >= 0 && lo >= 0;
-                    f.data[k] = (uint8_t)(hi * 16 + lo);
-                }
-                if (ok) {
-                    f.id = (uint32_t)id;
-                    f.dlc = (uint8_t)dlc;
-                    frames_.push_back(f);
-                }
+            hal_can_frame_t f{};
+            if (slcan_parse(line_.data(), (uint32_t)line_.size(), &f)) {
+                frames_.push_back(f);
             }
             line_.clear();
         } else if (line_.size() < 64) {
             line_ += c;
         }
     }
-    // a cycle's frames into the link, waiting 1 s at most for QEMU to take them (a guest that stopped reading
-    // its UART: a fault's endless loop) and never past a SIGINT or SIGTERM: what does not go is dropped and
-    // counted, the controller then misses its deadline
-    void write_all(const std::string &s)
+    // SLCAN lines into the link, one packet, waiting 1 s at most for QEMU to take it (a guest that stopped
+    // reading its FIFO: a fault's endless loop) and never past a SIGINT or SIGTERM: a packet that does not
+    // go is dropped and counted, the controller then misses its deadline
+    void send_packet(const std::string &lines)
     {
-        size_t off = 0;
+        std::string pkt(kEthHeader + std::max(lines.size(), kEthMinPayload), '\0');
+        for (size_t k = 0; k < 6; ++k) {
+            pkt[k] = (char)0xFF;  // broadcast: a bus
+            pkt[6 + k] = (char)kHostMac[k];
+        }
+        pkt[12] = (char)kEthType[0];
+        pkt[13] = (char)kEthType[1];
+        pkt.replace(kEthHeader, lines.size(), lines);
         const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
-        while (fd_ >= 0 && off < s.size()) {
-            const ssize_t w = write(fd_, s.data() + off, s.size() - off);
-            if (w > 0) {
-                off += (size_t)w;
-                continue;
+        while (fd_ >= 0) {
+            if (::send(fd_, pkt.data(), pkt.size(), MSG_DONTWAIT) == (ssize_t)pkt.size()) {
+                return;
             }
-            if (w < 0 && errno != EAGAIN && errno != EINTR) {
+            if (errno != EAGAIN && errno != EINTR) {
                 return;  // QEMU is gone: the next receive says so
             }
             struct pollfd p = {fd_, POLLOUT, 0};
@@ -314,6 +303,17 @@ private:
                 return;
             }
         }
+    }
+    static bool bind_to(int fd, const std::string &path)
+    {
+        sockaddr_un a{};
+        a.sun_family = AF_UNIX;
+        if (path.size() >= sizeof a.sun_path) {
+            errno = ENAMETOOLONG;
+            return false;
+        }
+        std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
+        return bind(fd, reinterpret_cast<sockaddr *>(&a), sizeof a) == 0;
     }
     void write_file(const std::string &name, const std::string &text, mode_t mode)
     {
@@ -345,7 +345,7 @@ private:
         if (dir_.empty()) {
             return;
         }
-        for (const char *n : {"pil.key", "pil.lockstep", "pil.cost", "can.sock", "qemu.err"}) {
+        for (const char *n : {"pil.key", "pil.lockstep", "pil.cost", "hil.sock", "qemu.sock", "qemu.err"}) {
             unlink((dir_ + "/" + n).c_str());
         }
         rmdir(dir_.c_str());
@@ -357,7 +357,7 @@ private:
     int fd_ = -1;
     Child qemu_;
     bool key_gone_ = false;
-    long dropped_ = 0;  // writes given up on (the guest did not read its UART for a second)
+    long dropped_ = 0;  // packets given up on (the guest did not read its FIFO for a second)
 };
 
 }  // namespace

@@ -132,7 +132,7 @@ int Runner::report(double wall_s, int fw_status)
     if (silent_from_ >= 0 && o_.controller != "spawn" && missed_in_row_ >= kSilentCycles) {
         j["controller"]["silent_from_cycle"] = silent_from_;
     }
-    const std::string bus = o_.controller == "qemu" ? "qemu:mps2-an386 SLCAN" : o_.bus;
+    const std::string bus = o_.controller == "qemu" ? "qemu:mps2-an386 SLCAN/Ethernet" : o_.bus;
     j["bus"] = bus;
     j["sim_s"] = rec_.size() * kPeriod;
     j["wall_s"] = wall_s;

@@ -50,6 +50,9 @@ tandem_unit_test(test_mac_small mac_small unit/test_mac.cpp ${CMAKE_SOURCE_DIR}/
 target_include_directories(test_mac_small PRIVATE ${CMAKE_SOURCE_DIR}/firmware/proto)
 target_compile_definitions(test_mac_small PRIVATE TANDEM_MAC_SMALL)
 
+tandem_unit_test(test_slcan slcan unit/test_slcan.cpp)
+target_link_libraries(test_slcan PRIVATE tandem_proto)
+
 # helper for the Python tests: packs signal values with the generated C code
 add_executable(proto_pack unit/proto_pack.c)
 target_link_libraries(proto_pack PRIVATE tandem_proto)

@@ -97,10 +97,12 @@ endfunction()
 
 tandem_image(tandem_fw_${TANDEM_BOARD} ${PORT_SRC})
 # an386 also builds the controller's image for the processor-in-the-loop runs (tandem_hil run --controller
-# qemu): main.c, the same node port a board runs, on an386_board.c (its bus an SLCAN link on UART0, IRQ 0)
+# qemu): main.c, the same node port a board runs, on an386_board.c (its bus an SLCAN link on UART0, IRQ 0,
+# and on the LAN9118 Ethernet, IRQ 13)
 if(TANDEM_BOARD STREQUAL "an386")
-  tandem_image(tandem_pil_an386 ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/an386_board.c)
-  target_compile_definitions(tandem_pil_an386 PRIVATE TANDEM_CAN_IRQ=0)
+  tandem_image(tandem_pil_an386 ${FW}/ports/cortexm/main.c ${FW}/ports/cortexm/an386_board.c
+               ${FW}/ports/cortexm/lan9118.c ${FW}/proto/slcan.c)
+  target_compile_definitions(tandem_pil_an386 PRIVATE TANDEM_CAN_IRQ=0 TANDEM_CAN_IRQ2=13)
 endif()
 
 

@@ -1,12 +1,15 @@
 """Processor in the loop (--controller qemu): the controller's own Cortex-M4 image (tandem_pil_an386.elf: the
 startup, vector table, SysTick and interrupt priorities of ports/cortexm/main.c, the board driver behind
-board.h) on QEMU's mps2-an386, its CAN bus an SLCAN link on the emulated UART0. The HIL finds it, writes its
-parameters and judges it as any external controller (tests/py/test_external.py). In lock-step every scenario
+board.h) on QEMU's mps2-an386, its CAN bus SLCAN in Ethernet frames on the board's LAN9118 (a cycle's frames a
+packet; its UART0 the other carrier, for stock SLCAN hosts). The HIL finds it, writes its parameters and judges
+it as any external controller (tests/py/test_external.py). In lock-step every scenario
 kind passes in both numeric builds, on the default testbed and on another (stiffer and softer springs, a
 lighter payload, another squeeze); the fixed-point image's commands are the host fixed build's, byte for
 byte, over each whole run (the float image computes in single precision, the host's float build in double:
 their commands differ in the last bits, and each is judged on its own). The image measures its own
-instructions per cycle (SysTick counts under -icount: the report's node_instructions)."""
+instructions per cycle (SysTick counts under -icount: the report's node_instructions). In real time (the HIL
+the SYNC master on the wall clock, QEMU at the host's pace, the node on its own SysTick) transport and
+step-force pass in both builds."""
 import concurrent.futures
 import subprocess
 
@@ -67,6 +70,20 @@ def test_every_kind_passes_in_lock_step_with_the_cortex_m4_image_in_the_loop(ima
             assert host.rc == 0, host.out
             a, b = drive_commands(r.log), drive_commands(host.log)
             assert len(a) == r.report["cycles"] and a == b, kind
+
+
+@pytest.mark.parametrize("numeric", ["float", "fixed"])
+def test_transport_and_step_force_pass_in_real_time_with_the_cortex_m4_image_in_the_loop(images, tmp_path, numeric):
+    for kind in ("transport", "step-force"):
+        r = run_hil(tmp_path, kind, "--controller", "qemu", "--numeric", numeric, "--realtime", name=f"rt-{kind}")
+        assert r.rc == 0, (kind, r.out)
+        assert r.report["controller"] == {"kind": "qemu", "build": "CTLX" if numeric == "fixed" else "CTLF"}
+        t = r.report["timing"]
+        # the run went on the wall clock (a cycle a millisecond: the DBC's period) and the node answered its
+        # SYNC inside the period in most cycles: the deadline is the end of the 1 ms period (ARCHITECTURE's
+        # timing), which the UART carrier missed in every cycle (about 2 ms a cycle's frames)
+        assert t["cycles"] == r.report["cycles"] and t["sync_jitter_us"]["n"] == t["cycles"] - 1, (kind, t)
+        assert t["command_latency_us"]["p50"] < 1000, (kind, t)
 
 
 def test_the_image_answers_a_stock_slcan_host_through_its_uart(images, tmp_path):

@@ -77,15 +77,18 @@ int main(void)
     __asm volatile("cpsid i");
     board_init(ids, sizeof ids / sizeof ids[0], true);
     fw_app_init(&app, &hooks, 0);
-    __asm volatile("cpsie i");
     for (unsigned i = 0; i < sizeof key; ++i) {
         key[i] = 0; /* the node holds its expanded copy */
     }
+    /* the tick and the watchdog running before the first frame is taken: a cycle taken with no tick behind
+     * it has no deadline (on QEMU, with the tick set up after the unmasking, the frames' interrupts ran
+     * first and the SysTick started as late as the 8th cycle of a lock-step run) */
     board_watchdog_start(WATCHDOG_MS);
     SCB_SHPR3 = (SCB_SHPR3 & 0x00FFFFFFu) | (BOARD_NODE_PRIORITY << 24); /* SysTick at the CAN interrupt's priority */
     SYST_RVR = board_core_hz() / FW_TICK_HZ - 1u;
     SYST_CVR = 0;
     SYST_CSR = 7u; /* core clock, interrupt, enable */
+    __asm volatile("cpsie i");
     for (;;) {
         __asm volatile("wfi");
     }

@@ -33,7 +33,7 @@ void FDCAN1_IT0_IRQHandler(void) __attribute__((weak, alias("Default_Handler")))
 
 #define VECTORS (16 + 102) /* the core's, then all of the G474's 102 (FDCAN1_IT0 is 21): no code word as a handler */
 /* the interrupt the board's bus raises (its handler keeps the G474's name): FDCAN1_IT0 on the G474, UART0's
- * receive on QEMU's mps2-an386 (an386_board.c) */
+ * receive on QEMU's mps2-an386 (an386_board.c), and TANDEM_CAN_IRQ2 a second one (the mps2's Ethernet) */
 #ifndef TANDEM_CAN_IRQ
 #define TANDEM_CAN_IRQ 21
 #endif
@@ -68,7 +68,10 @@ __attribute__((section(".image_header"), used)) static const tandem_image_header
     TANDEM_IMAGE_MAGIC, TANDEM_IMAGE_BOARD, (uint32_t)(uintptr_t)vectors, TANDEM_IMAGE_VERSION};
 
 /* the core's exceptions (0-15), then the device's interrupts: those a driver
- * uses have handlers, the others trap; entry 7 (reserved by the core) points at the image's header */
+ * uses have handlers, the others trap (the range first, then the bus's over it); entry 7 (reserved by the
+ * core) points at the image's header */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Woverride-init"
 __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])(void) = {
     (void (*)(void))(uintptr_t)&_stack_top,
     Reset_Handler,
@@ -83,12 +86,10 @@ __attribute__((section(".vectors"), used)) static void (*const vectors[VECTORS])
     0,
     Default_Handler, /* PendSV */
     SysTick_Handler,
-#if TANDEM_CAN_IRQ == 0
-    [16] = FDCAN1_IT0_IRQHandler,
-    [17 ... 16 + 101] = Default_Handler,
-#else
-    [16 ... 16 + TANDEM_CAN_IRQ - 1] = Default_Handler,
+    [16 ... 16 + 101] = Default_Handler,
     [16 + TANDEM_CAN_IRQ] = FDCAN1_IT0_IRQHandler,
-    [16 + TANDEM_CAN_IRQ + 1 ... 16 + 101] = Default_Handler,
+#ifdef TANDEM_CAN_IRQ2
+    [16 + TANDEM_CAN_IRQ2] = FDCAN1_IT0_IRQHandler,
 #endif
 };
+#pragma GCC diagnostic pop

@@ -1,12 +1,14 @@
 """The controller's Cortex-M4 image in the closed loop (BENCHMARKS.md): `python -m tandem_tools.bench.pil`.
 
-`transport` in lock-step with --controller qemu (QEMU's mps2-an386 under -icount shift=0, the image's bus an
-SLCAN link on UART0), both numeric builds, side by side in one run. The image sums the SysTick counts its
+`transport` in lock-step with --controller qemu (QEMU's mps2-an386 under -icount shift=0, the image's bus
+SLCAN in Ethernet frames on its LAN9118), both numeric builds, side by side in one run. The image sums the SysTick counts its
 frame handling takes per cycle (the step among them, the host requests' cycles whole), 40 instructions a
 count (measured by the image on a loop of known length); the report's node_instructions give the mean, p50,
 p99 and largest, printed here with the time at 170 MHz and CPI 1.5 as the rest of BENCHMARKS.md has it, and
-the wall clock a run took (the emulated UART moves one byte per QEMU main-loop pass: the link, not the core,
-sets the pace). Instruction counts do not depend on the machine's load; the wall clock does.
+the wall clock a run took. Instruction counts do not depend on the machine's load; the wall clock does.
+Then `transport` and `step-force` in real time (--realtime: the HIL the SYNC master on the wall clock, QEMU at
+the host's pace, the node on its own SysTick): the report's timing, SYNC jitter and the command latency (SYNC
+to DRIVE_CMD) as p50/p99/max, and the cycles that overran their period or missed their deadline.
 """
 import json
 import subprocess
@@ -38,6 +40,22 @@ def main():
             print(f"{numeric:6} {ni['cycles']:7d} {ni['mean']:7.0f} {ni['p50']:7.0f} {ni['p99']:7.0f} "
                   f"{ni['max']:7.0f}  {'':20}  {ni['max'] * US_PER_INSTR:11.1f} us {j['wall_s']:7.2f}"
                   f"  ({'PASSED' if j['passed'] else 'FAILED'})")
+        print("\nreal time (--realtime), --controller qemu (mps2-an386 at the host's pace)")
+        print(f"{'run':22} {'SYNC jitter us p50/p99/max':>27} {'command latency us p50/p99/max':>31} "
+              f"{'overran':>8} {'missed':>7}")
+        for numeric in ("float", "fixed"):
+            for kind in ("transport", "step-force"):
+                rep = Path(d) / f"rt-{numeric}-{kind}.json"
+                subprocess.run([str(paths.HIL), "run", str(paths.SCENARIOS / f"{kind}.scn"), "--controller", "qemu",
+                                "--numeric", numeric, "--realtime", "--quiet", "--json", str(rep)],
+                               capture_output=True)
+                j = json.loads(rep.read_text())
+                t = j["timing"]
+                jit, lat = t["sync_jitter_us"], t["command_latency_us"]
+                print(f"{numeric + ' ' + kind:22} {jit['p50']:9.0f}/{jit['p99']:.0f}/{jit['max']:.0f}".ljust(50)
+                      + f"{lat['p50']:9.0f}/{lat['p99']:.0f}/{lat['max']:.0f}".ljust(32)
+                      + f"{t['overruns']:5d}/{t['cycles']} {j['missed_cycles']:5}"
+                      + f"  ({'PASSED' if j['passed'] else 'FAILED'})")
     return 0
 
 
