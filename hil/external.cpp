@@ -8,6 +8,8 @@
 
 #include "report.hpp"
 
+#include "param_file.hpp"
+
 extern "C" {
 #include "ctl_params_gen.h"
 #include "decimal.h"
@@ -46,12 +48,8 @@ std::string hex32(uint32_t v) { return strf("%08X", v); }
 // a firmware table index's parameter name
 std::string fw_name(int index)
 {
-    for (const auto &pi : tandem_params_all) {
-        if (pi.fw_index == index) {
-            return pi.name;
-        }
-    }
-    return "#" + std::to_string(index);
+    const tandem_param_info_t *pi = param_info_at(index);
+    return pi ? pi->name : "#" + std::to_string(index);
 }
 
 class Preflight {

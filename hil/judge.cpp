@@ -52,11 +52,16 @@ std::array<double, 2> arm_errors(const Record &r, int k)
     return out;
 }
 
+int tracking_end(const Record &r)
+{
+    return r.action_cycle + 1 + cycles(r.p.get("scenario.duration")) + cycles(kTrackingAfterMove);
+}
+
 void judge_tracking(const Record &r, const Checks &c, Report &rep, int from, const char *note)
 {
     const Params &p = r.p;
     const int a = r.action_cycle + 1;
-    const int move_end = a + cycles(p.get("scenario.duration")), end = move_end + cycles(kTrackingAfterMove);
+    const int end = tracking_end(r), move_end = end - cycles(kTrackingAfterMove);
     const double f_in = p.get("ctl.f_in");
     auto err = r.slice(from, end, [&](const Sample &, int k) { return -payload_error(r, k); });
     auto fin = r.slice(a, end, [&](const Sample &s, int) { return internal_force(p, s); });

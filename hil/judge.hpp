@@ -65,6 +65,10 @@ void judge_settling(const Record &r, const Checks &c, Report &rep, int n, bool a
 // error e0 (at rest) under `below` for good (s; 10 s at most).
 double designed_decay_time(const Params &p, double e0, double below);
 
+// Where tracking is judged to: kTrackingAfterMove after the move (which starts
+// the cycle after the action's)
+int tracking_end(const Record &r);
+
 // The payload tracks the commanded target from sample `from` to half a second
 // after the move (max_tracking_error_m), the squeeze stays within
 // internal_force_rel of ctl.f_in from the action on.

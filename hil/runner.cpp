@@ -28,11 +28,13 @@ Runner::Runner(const RunOptions &o, Params &p, const Scenario &sc)
 {
 }
 
-void Runner::event(const std::string &kind, const std::string &text)
+void Runner::event(const std::string &kind, const std::string &text) { event_to(o_.quiet ? nullptr : text_out(), kind, text); }
+
+void Runner::event_to(std::FILE *out, const std::string &kind, const std::string &text)
 {
     log_.event(utime_, kind, text);
-    if (!o_.quiet) {
-        std::fprintf(text_out(), "  t=%7.3f s  %-8s %s\n", cycle_ * kPeriod, kind.c_str(), text.c_str());
+    if (out) {
+        std::fprintf(out, "  t=%7.3f s  %-8s %s\n", cycle_ * kPeriod, kind.c_str(), text.c_str());
     }
 }
 
@@ -72,8 +74,7 @@ void Runner::external_force(double newtons)
     if (o_.rig) {  // a rig's host cannot push: its operator does, told here (--quiet or not)
         const std::string text = strf("push the payload with %g N along the rail now and hold it to the end (a "
                                       "hand, a weight over a pulley): the rig measures the response", newtons);
-        log_.event(utime_, "operator", text);
-        std::fprintf(stderr, "  t=%7.3f s  operator %s\n", cycle_ * kPeriod, text.c_str());
+        event_to(stderr, "operator", text);
         return;
     }
     plant_.set_external_force(newtons);

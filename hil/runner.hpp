@@ -70,7 +70,7 @@ void check_outputs(const RunOptions &o);
 bool run_output_option(cli::Args &a, const std::string &opt, RunOptions &o);
 void apply_sets(Params &params, const Kind &kind, const std::vector<std::pair<std::string, std::string>> &sets);
 
-// tandem_hil plant's and tandem_hil rig's command lines (plant_run.cpp, rig.cpp)
+// tandem_hil plant's and tandem_hil rig's command lines (plant_run.cpp, run_cli.cpp)
 int plant_command(int argc, char **argv);
 int rig_command(int argc, char **argv);
 // --realtime: the real-time scheduling class and locked memory where permitted, said where not; what was got
@@ -110,6 +110,8 @@ public:
     static constexpr double kRestWindow = 0.1, kRestBand = 10e-6, kHoldDeadline = 4.0, kAfterRefusal = 0.05;
 
 private:
+    // an event logged, and printed to out where there is one (an operator's prompt: stderr, even with --quiet)
+    void event_to(std::FILE *out, const std::string &kind, const std::string &text);
     struct Pending {
         int opcode, index, cycle;
         double value;

@@ -4,6 +4,8 @@
 
 #include "runner.hpp"
 
+#include "param_file.hpp"
+
 extern "C" {
 #include "decimal.h"
 #include "tandem_params_all.h"
@@ -160,10 +162,8 @@ void Runner::on_reply(int cycle, const hal_can_frame_t &f, uint32_t fresh)
         rec_.target.step(cycle, accepted.value);
     } else if (accepted.opcode == TANDEM_PROTO_HOST_CMD_OPCODE_PARAM_WRITE_CHOICE) {
         // the run's parameters follow what the controller took
-        for (const auto &pi : tandem_params_all) {
-            if (pi.fw_index == accepted.index) {
-                p_.set_number(pi.name, accepted.value);
-            }
+        if (const tandem_param_info_t *pi = param_info_at(accepted.index)) {
+            p_.set_number(pi->name, accepted.value);
         }
     }
 }

@@ -16,6 +16,16 @@ const tandem_param_info_t *param_info(const std::string &name)
     return nullptr;
 }
 
+const tandem_param_info_t *param_info_at(int fw_index)
+{
+    for (const auto &p : tandem_params_all) {
+        if (p.fw_index >= 0 && p.fw_index == fw_index) {
+            return &p;
+        }
+    }
+    return nullptr;
+}
+
 std::vector<ParamRow> read_param_rows(const std::string &path)
 {
     std::error_code ec;

@@ -13,6 +13,8 @@ namespace tandem {
 
 // params.csv's row of that name, or nullptr
 const tandem_param_info_t *param_info(const std::string &name);
+// the row of the firmware table's index (a PARAM_WRITE's, a reply's), or nullptr
+const tandem_param_info_t *param_info_at(int fw_index);
 
 struct ParamRow {
     std::string name, value, where;  // where: "FILE:LINE"

@@ -38,7 +38,7 @@ public:
     {
         const Testbed t(r.p);
         const int a = r.action_cycle + 1;
-        const int end = std::min(r.size(), a + cycles(r.p.get("scenario.duration")) + cycles(kTrackingAfterMove));
+        const int end = std::min(r.size(), tracking_end(r));
         const double share = allocation(r.p).ff;
         double mx = 0, dev = 0;
         for (int k = a; k < end; ++k) {

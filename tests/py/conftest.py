@@ -56,6 +56,15 @@ class Run:
         return self.report["figures"]
 
 
+def build_target(board, *args):
+    """./tandem build --target BOARD [ARGS]: the image for a board (its build holds a lock, so that workers
+    asking for the same one wait for each other); fails the test where it does not build"""
+    p = subprocess.run([str(ROOT / "tandem"), "build", "--target", board, *args], capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p
+
+
 def run_hil(tmp_path, scenario, *args, name="run", timeout=300):
     report = tmp_path / f"{name}.json"
     log = tmp_path / f"{name}.lcm"

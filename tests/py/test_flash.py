@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from conftest import BUILD, ROOT, SCENARIOS
+from conftest import BUILD, ROOT, SCENARIOS, build_target
 from flashcheck import APP, BASE, SIZE, committed, payload_share
 
 TOOL = [sys.executable, "-m", "tandem_tools", "flash"]
@@ -23,8 +23,7 @@ TOOL = [sys.executable, "-m", "tandem_tools", "flash"]
 
 @pytest.fixture(scope="module")
 def image():
-    p = subprocess.run([str(ROOT / "tandem"), "build", "--target", "g474"], capture_output=True, text=True, timeout=900)
-    assert p.returncode == 0, p.stdout + p.stderr
+    build_target("g474")
     return (ROOT / "build-g474-float" / "tandem_fw_g474.bin").read_bytes()
 
 
@@ -243,9 +242,7 @@ def test_images_not_for_the_application_region_are_refused_before_the_bus(tmp_pa
         assert p.returncode == 2 and why in p.stderr and "Traceback" not in p.stderr, (name, p.stderr)
     # the Cortex-M0+ image (no bootloader: linked at 0x08000000) passes a vector-table check by chance (its
     # handlers lie beyond 32 KiB); its ELF says where it is linked, beside its .bin or given itself
-    b = subprocess.run([str(ROOT / "tandem"), "build", "--target", "m0plus"], capture_output=True, text=True,
-                       timeout=900)
-    assert b.returncode == 0, b.stderr
+    build_target("m0plus")
     for img in ("tandem_fw_m0plus.bin", "tandem_fw_m0plus.elf"):
         p = subprocess.run([*TOOL, str(ROOT / "build-m0plus-fixed" / img), "--bus", "hub:127.0.0.1:9"],
                            capture_output=True, text=True, timeout=30)

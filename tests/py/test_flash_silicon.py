@@ -15,7 +15,7 @@ import zlib
 
 import pytest
 
-from conftest import BUILD, ROOT
+from conftest import BUILD, ROOT, build_target
 from flashcheck import APP, BASE, SIZE, committed
 
 SECTOR = 2048
@@ -25,8 +25,7 @@ ERASE_TYP_S = int(re.search(r"G474_ERASE_PAGE_US_TYP (\d+)u", SILICON)[1]) / 1e6
 
 @pytest.fixture(scope="module")
 def image():
-    p = subprocess.run([str(ROOT / "tandem"), "build", "--target", "g474"], capture_output=True, text=True, timeout=900)
-    assert p.returncode == 0, p.stdout + p.stderr
+    build_target("g474")
     return (ROOT / "build-g474-float" / "tandem_fw_g474.bin").read_bytes()
 
 

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from conftest import BUILD, ROOT
+from conftest import BUILD, ROOT, build_target
 from flashcheck import slot_key
 
 TOOL = [sys.executable, "-m", "tandem_tools"]
@@ -54,8 +54,7 @@ def test_a_key_is_provisioned_replaced_only_with_the_old_one_and_commands_the_bo
     # bootloader, which hands it the slot's key
     img = ROOT / "build-g474-float" / "tandem_fw_g474.bin"
     if not img.exists():
-        subprocess.run([str(ROOT / "tandem"), "build", "--target", "g474"], check=True, capture_output=True,
-                       timeout=900)
+        build_target("g474")
     p = boot(tmp_path, url, str(BUILD / "firmware" / "tandem_fw_float"), "--bus", url, "--no-key")
     try:
         time.sleep(0.3)

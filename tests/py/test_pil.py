@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from conftest import ROOT, SCENARIOS, run_hil
+from conftest import ROOT, SCENARIOS, build_target, run_hil
 from tandem_tools import lcmlog
 
 KINDS = sorted(p.stem for p in SCENARIOS.glob("*.scn"))
@@ -26,9 +26,7 @@ TESTBEDS = {"default": [], "other": ["--set", "plant.k1=1500", "--set", "plant.k
 @pytest.fixture(scope="module")
 def images():
     for numeric in ("float", "fixed"):
-        b = subprocess.run([str(ROOT / "tandem"), "build", "--target", "an386", "--numeric", numeric],
-                           capture_output=True, text=True, timeout=900)
-        assert b.returncode == 0, b.stdout + b.stderr
+        build_target("an386", "--numeric", numeric)
         assert (ROOT / f"build-an386-{numeric}" / "tandem_pil_an386.elf").is_file()
 
 

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT
+from conftest import build_target
 
 TOOL = [sys.executable, "-m", "tandem_tools", "target-replay"]
 # a stiffer, lighter testbed with other gains and squeeze (the off-nominal set every scenario is run on)
@@ -22,9 +22,7 @@ OTHER = {"plant.payload_mass": 0.15, "plant.k1": 2500, "plant.k2": 4000, "plant.
 @pytest.fixture(scope="module")
 def images():
     for numeric in ("fixed", "float"):
-        p = subprocess.run([str(ROOT / "tandem"), "build", "--target", "an386", "--numeric", numeric],
-                           capture_output=True, text=True, timeout=900)
-        assert p.returncode == 0, p.stdout + p.stderr
+        build_target("an386", "--numeric", numeric)
 
 
 def replay(tmp_path, log, numeric):

@@ -13,7 +13,7 @@ import cantools
 import pytest
 
 from calib import NOMINAL, TRUTH, bound, calibrate, sets, truth_values
-from conftest import BUILD, HIL, ROOT, run_hil
+from conftest import BUILD, HIL, ROOT, build_target, run_hil
 from flashcheck import committed, payload_share
 from tandem_tools import lcmlog
 
@@ -55,8 +55,7 @@ def guest_runs(request):
     script = ROOT / "tests" / "vm" / "guest_suite.sh"
     (out / "identify.args").write_text(" ".join(sets(TRUTH) + sets(NOMINAL)) + "\n")
     # the board image the guest flashes onto its host bootloader
-    b = subprocess.run([str(ROOT / "tandem"), "build", "--target", "g474"], capture_output=True, text=True, timeout=900)
-    assert b.returncode == 0, b.stdout + b.stderr
+    build_target("g474")
     t0 = time.monotonic()
     if kernel_has_vcan():
         p = subprocess.run(["sh", str(script), str(out), str(SEED)], capture_output=True, text=True, timeout=900)
