@@ -233,12 +233,15 @@ public:
         auto deadline = clk::now() + std::chrono::milliseconds(timeout_ms);
         order_.cycle_starts(sync);
         for (;;) {
-            int left = (int)std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clk::now()).count();
-            if (left < 0) {
+            // to the microsecond: counted in milliseconds, the last part of one would be waited with 0, a spin
+            // that at a real-time priority starves the hub and the controller it waits for
+            const long left_us = (long)std::chrono::duration_cast<std::chrono::microseconds>(deadline - clk::now()).count();
+            if (left_us <= 0) {
                 return false;
             }
+            const int left = (int)(left_us / 1000);
             hal_can_frame_t f;
-            int r = tandem_bus_recv(bus_, &f, std::min(left, 20));
+            int r = tandem_bus_recv_us(bus_, &f, std::min(left_us, 20000L));
             if (r < 0) {
                 return false;
             }

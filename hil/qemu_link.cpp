@@ -57,7 +57,7 @@ public:
                 hex += h[b >> 4];
                 hex += h[b & 15];
             }
-            write_file("pil.key", hex, 0600);
+            write_file("pil.key", hex, 0600);  // (a failure removes the folder and what is in it: cleanup)
         }
         if (o.qemu_lockstep) {
             write_file("pil.lockstep", "", 0644);
@@ -110,10 +110,9 @@ public:
         }
         // QEMU makes its socket as it starts; the link's datagrams go there
         bool linked = false;
+        sockaddr_un a{};
+        unix_addr(theirs, a);  // (as long as ours, which bound)
         for (int k = 0; k < 1000 && !linked; ++k) {
-            sockaddr_un a{};
-            a.sun_family = AF_UNIX;
-            std::snprintf(a.sun_path, sizeof a.sun_path, "%s", theirs.c_str());
             linked = connect(fd_, reinterpret_cast<sockaddr *>(&a), sizeof a) == 0;
             if (linked || firmware_gone()) {
                 break;
@@ -122,11 +121,12 @@ public:
         }
         if (!linked) {
             const std::string why = qemu_said();
+            const bool gone = firmware_gone();
             qemu_.stop();
-            close(fd_);
-            fd_ = -1;
             cleanup();
-            throw std::runtime_error("QEMU did not open its CAN link within 10 s" + (why.empty() ? "" : ": " + why));
+            throw std::runtime_error(std::string(gone ? "QEMU ended before it opened its CAN link"
+                                                      : "QEMU did not open its CAN link within 10 s") +
+                                     (why.empty() ? "" : ": " + why));
         }
         fcntl(fd_, F_SETFL, fcntl(fd_, F_GETFL) | O_NONBLOCK);
     }
@@ -150,9 +150,11 @@ public:
             send_packet(lines);
         }
     }
-    int recv(hal_can_frame_t &f, int timeout_ms) override
+    int recv(hal_can_frame_t &f, int timeout_ms) override { return recv_us(f, timeout_ms * 1000L); }
+    // the same to the microsecond (a wait to a deadline inside a millisecond: ProcessLink's note)
+    int recv_us(hal_can_frame_t &f, long timeout_us)
     {
-        const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+        const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(timeout_us);
         for (;;) {
             if (!frames_.empty()) {
                 f = frames_.front();
@@ -162,10 +164,11 @@ public:
             if (fd_ < 0) {
                 return -1;
             }
-            const int left = (int)std::chrono::duration_cast<std::chrono::milliseconds>(
-                                 until - std::chrono::steady_clock::now()).count();
+            const long left = (long)std::chrono::duration_cast<std::chrono::microseconds>(
+                                  until - std::chrono::steady_clock::now()).count();
             struct pollfd p = {fd_, POLLIN, 0};
-            const int r = poll(&p, 1, std::max(left, 0));
+            const timespec ts = {std::max(left, 0L) / 1000000L, (std::max(left, 0L) % 1000000L) * 1000L};
+            const int r = ppoll(&p, 1, &ts, nullptr);
             if (r < 0 && errno == EINTR) {
                 return 0;
             }
@@ -216,13 +219,13 @@ public:
         const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
         order_.cycle_starts(sync);
         for (;;) {
-            const int left = (int)std::chrono::duration_cast<std::chrono::milliseconds>(
-                                 deadline - std::chrono::steady_clock::now()).count();
-            if (left < 0) {
+            const long left = (long)std::chrono::duration_cast<std::chrono::microseconds>(
+                                  deadline - std::chrono::steady_clock::now()).count();
+            if (left <= 0) {
                 return false;
             }
             hal_can_frame_t f;
-            const int r = recv(f, std::min(left, 20));
+            const int r = recv_us(f, std::min(left, 20000L));
             if (r < 0) {
                 return false;
             }
@@ -278,7 +281,7 @@ private:
     }
     // SLCAN lines into the link, one packet, waiting 1 s at most for QEMU to take it (a guest that stopped
     // reading its FIFO: a fault's endless loop) and never past a SIGINT or SIGTERM: a packet that does not
-    // go is dropped and counted, the controller then misses its deadline
+    // go is dropped, and the controller then misses its deadline (the run reports that)
     void send_packet(const std::string &lines)
     {
         std::string pkt(kEthHeader + std::max(lines.size(), kEthMinPayload), '\0');
@@ -299,21 +302,26 @@ private:
             }
             struct pollfd p = {fd_, POLLOUT, 0};
             if (g_stop_signal || std::chrono::steady_clock::now() > until || (poll(&p, 1, 20) < 0 && errno != EINTR)) {
-                ++dropped_;
                 return;
             }
         }
     }
-    static bool bind_to(int fd, const std::string &path)
+    // a Unix socket's address: false (ENAMETOOLONG) where the path does not fit
+    static bool unix_addr(const std::string &path, sockaddr_un &a)
     {
-        sockaddr_un a{};
+        a = sockaddr_un{};
         a.sun_family = AF_UNIX;
         if (path.size() >= sizeof a.sun_path) {
             errno = ENAMETOOLONG;
             return false;
         }
         std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
-        return bind(fd, reinterpret_cast<sockaddr *>(&a), sizeof a) == 0;
+        return true;
+    }
+    static bool bind_to(int fd, const std::string &path)
+    {
+        sockaddr_un a;
+        return unix_addr(path, a) && bind(fd, reinterpret_cast<sockaddr *>(&a), sizeof a) == 0;
     }
     void write_file(const std::string &name, const std::string &text, mode_t mode)
     {
@@ -323,7 +331,9 @@ private:
             if (fd >= 0) {
                 close(fd);
             }
-            throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+            const std::string why = std::strerror(errno);
+            cleanup();
+            throw std::runtime_error("cannot write " + path + ": " + why);
         }
         close(fd);
     }
@@ -342,6 +352,10 @@ private:
     }
     void cleanup()
     {
+        if (fd_ >= 0) {
+            close(fd_);
+            fd_ = -1;
+        }
         if (dir_.empty()) {
             return;
         }
@@ -357,7 +371,6 @@ private:
     int fd_ = -1;
     Child qemu_;
     bool key_gone_ = false;
-    long dropped_ = 0;  // packets given up on (the guest did not read its FIFO for a second)
 };
 
 }  // namespace

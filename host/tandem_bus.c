@@ -65,7 +65,17 @@ static int write_all(int fd, const char *s, size_t n)
 }
 
 /* read until buf holds a complete "< ... >" element; returns its length incl. '>' or -1 */
-static int read_element(tandem_bus_t *b, int timeout_ms)
+/* poll one descriptor for input, waiting timeout_us (< 0: forever) to the microsecond: a wait counted in
+ * whole milliseconds returns at once for the last part of one, and a caller that waits to a deadline would
+ * spin there (at a real-time priority it starves the threads that would bring what it waits for) */
+static int poll_in(int fd, long timeout_us)
+{
+    struct pollfd p = {.fd = fd, .events = POLLIN};
+    struct timespec ts = {timeout_us / 1000000L, (timeout_us % 1000000L) * 1000L};
+    return ppoll(&p, 1, timeout_us < 0 ? NULL : &ts, NULL);
+}
+
+static int read_element(tandem_bus_t *b, long timeout_us)
 {
     for (;;) {
         char *gt = memchr(b->buf, '>', b->len);
@@ -76,8 +86,7 @@ static int read_element(tandem_bus_t *b, int timeout_ms)
             b->len = 0; /* garbage without a closing bracket: drop it */
             b->bad_lines++;
         }
-        struct pollfd p = {.fd = b->fd, .events = POLLIN};
-        int r = poll(&p, 1, timeout_ms);
+        int r = poll_in(b->fd, timeout_us);
         if (r == 0) {
             return 0;
         }
@@ -103,7 +112,7 @@ static void consume(tandem_bus_t *b, int n)
 static int expect(tandem_bus_t *b, const char *want, char *got, size_t gotlen)
 {
     got[0] = 0;
-    int n = read_element(b, 5000);
+    int n = read_element(b, 5000000L);
     if (n <= 0) {
         return -1;
     }
@@ -297,10 +306,14 @@ int tandem_bus_send_many(tandem_bus_t *b, const hal_can_frame_t *f, int n)
 
 int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms)
 {
+    return tandem_bus_recv_us(b, f, timeout_ms < 0 ? -1L : timeout_ms * 1000L);
+}
+
+int tandem_bus_recv_us(tandem_bus_t *b, hal_can_frame_t *f, long timeout_us)
+{
     switch (b->kind) {
     case K_SOCKETCAN: {
-        struct pollfd p = {.fd = b->fd, .events = POLLIN};
-        int r = poll(&p, 1, timeout_ms);
+        int r = poll_in(b->fd, timeout_us);
         if (r <= 0) {
             return r < 0 && errno != EINTR ? -1 : 0;
         }
@@ -316,7 +329,7 @@ int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms)
     }
     case K_HUB:
         for (;;) {
-            int n = read_element(b, timeout_ms);
+            int n = read_element(b, timeout_us);
             if (n <= 0) {
                 return n;
             }

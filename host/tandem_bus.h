@@ -26,6 +26,8 @@ int tandem_bus_send_many(tandem_bus_t *b, const hal_can_frame_t *f, int n);
 /* Wait up to timeout_ms (-1 forever) for a frame: 1 got one, 0 timed out (or a
  * signal arrived), -1 bus gone. */
 int tandem_bus_recv(tandem_bus_t *b, hal_can_frame_t *f, int timeout_ms);
+/* The same to the microsecond (-1 forever), for a wait to a deadline inside a millisecond. */
+int tandem_bus_recv_us(tandem_bus_t *b, hal_can_frame_t *f, long timeout_us);
 /* Close and free. */
 void tandem_bus_close(tandem_bus_t *b);
 

@@ -1,7 +1,7 @@
 /* slcan.c - slcan.h */
 #include "slcan.h"
 
-static int hexval(char c)
+int slcan_hexval(char c)
 {
     return c >= '0' && c <= '9' ? c - '0' : (c >= 'A' && c <= 'F' ? c - 'A' + 10 : (c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1));
 }
@@ -31,16 +31,16 @@ bool slcan_parse(const char *line, uint32_t len, hal_can_frame_t *f)
     }
     int id = 0;
     for (uint32_t k = 1; k <= 3u && id >= 0; ++k) {
-        const int v = hexval(line[k]);
+        const int v = slcan_hexval(line[k]);
         id = v < 0 ? -1 : id * 16 + v;
     }
-    const int dlc = hexval(line[4]);
+    const int dlc = slcan_hexval(line[4]);
     if (id < 0 || id > 0x7FF || dlc < 0 || dlc > 8 || len != 5u + 2u * (uint32_t)dlc) {
         return false;
     }
     hal_can_frame_t g = {0};
     for (int k = 0; k < dlc; ++k) {
-        const int hi = hexval(line[5 + 2 * k]), lo = hexval(line[6 + 2 * k]);
+        const int hi = slcan_hexval(line[5 + 2 * k]), lo = slcan_hexval(line[6 + 2 * k]);
         if (hi < 0 || lo < 0) {
             return false;
         }

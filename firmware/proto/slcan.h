@@ -16,12 +16,15 @@
 extern "C" {
 #endif
 
-/* f as a line into out (SLCAN_LINE_MAX characters of room; a length above 8 is sent as 8): its length,
- * the '\r' included */
+/* f as a line into out (SLCAN_LINE_MAX characters of room; a length above 8 is sent as 8, an identifier
+ * above 0x7FF as its low 11 bits, as a CAN controller's standard-id register takes it): its length, the '\r'
+ * included */
 uint32_t slcan_format(const hal_can_frame_t *f, char *out);
 /* a line of len characters, its '\r' left off: true, and the frame in f, when it is a classic data frame whose
  * length matches its bytes (hex digits in either case) */
 bool slcan_parse(const char *line, uint32_t len, hal_can_frame_t *f);
+/* a hex digit's value (either case), or -1 */
+int slcan_hexval(char c);
 
 #ifdef __cplusplus
 }

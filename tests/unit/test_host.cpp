@@ -1,6 +1,7 @@
 // Host transports and the controller node's frame handling.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 
 #include <unistd.h>
@@ -102,6 +103,33 @@ TEST(Hub, frames_reach_every_other_client_in_order_and_not_the_sender)
     tandem_bus_close(a);
     tandem_bus_close(b);
     tandem_bus_close(c);
+    tandem_hub_stop(h);
+}
+
+TEST(Hub, a_wait_under_a_millisecond_waits_its_whole_time_and_a_frame_ends_it)
+{
+    // a wait to a deadline inside a millisecond (the HIL's last part of a period): counted in whole
+    // milliseconds it returned at once, and the caller spun there at a real-time priority
+    char err[256];
+    tandem_hub_t *h = tandem_hub_start("127.0.0.1", 0, err, sizeof err);
+    ASSERT_NE(h, nullptr) << err;
+    const std::string url = "hub:127.0.0.1:" + std::to_string(tandem_hub_port(h));
+    tandem_bus_t *a = tandem_bus_open(url.c_str(), err, sizeof err);
+    tandem_bus_t *b = tandem_bus_open(url.c_str(), err, sizeof err);
+    ASSERT_TRUE(a && b) << err;
+    hal_can_frame_t f{};
+    for (long us : {300L, 900L}) {
+        const auto t0 = std::chrono::steady_clock::now();
+        EXPECT_EQ(tandem_bus_recv_us(b, &f, us), 0);
+        const auto waited = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0);
+        EXPECT_GE(waited.count(), us);  // at least its time (a busy machine only adds to it)
+    }
+    const hal_can_frame_t g{0x123, 1, {7}};
+    ASSERT_EQ(tandem_bus_send(a, &g), 0);
+    ASSERT_EQ(tandem_bus_recv_us(b, &f, 2000000L), 1);
+    EXPECT_EQ(f.id, 0x123u);
+    tandem_bus_close(a);
+    tandem_bus_close(b);
     tandem_hub_stop(h);
 }
 

@@ -27,8 +27,9 @@ TEST(Slcan, FormatsAFrameAsTheProtocolSpellsIt)
     const std::string longest = line_of({0x080, 8, {1, 2, 3, 4, 5, 6, 7, 0xFF}});
     EXPECT_EQ(longest, "t080801020304050607FF\r");
     EXPECT_EQ(longest.size(), SLCAN_LINE_MAX);
-    // a length past classic CAN's 8 goes as 8
+    // a length past classic CAN's 8 goes as 8, an identifier past 11 bits as its low 11
     EXPECT_EQ(line_of({0x010, 12, {9, 9, 9, 9, 9, 9, 9, 9}}).size(), SLCAN_LINE_MAX);
+    EXPECT_EQ(line_of({0x923, 0, {}}), "t1230\r");
 }
 
 TEST(Slcan, EveryIdentifierAndLengthComesBackAsSent)
@@ -46,6 +47,17 @@ TEST(Slcan, EveryIdentifierAndLengthComesBackAsSent)
         EXPECT_EQ(g.id, id);
         ASSERT_EQ(g.dlc, dlc);
         EXPECT_EQ(std::memcmp(g.data, f.data, dlc), 0) << line;
+    }
+}
+
+TEST(Slcan, HexDigitsOfEitherCaseAndNothingElse)
+{
+    EXPECT_EQ(slcan_hexval('0'), 0);
+    EXPECT_EQ(slcan_hexval('9'), 9);
+    EXPECT_EQ(slcan_hexval('a'), 10);
+    EXPECT_EQ(slcan_hexval('F'), 15);
+    for (char c : {'g', 'G', '/', ':', '@', '`', ' ', '\r'}) {
+        EXPECT_EQ(slcan_hexval(c), -1) << c;
     }
 }
 

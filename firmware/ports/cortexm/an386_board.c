@@ -66,6 +66,7 @@ static slcan_in_t uart_in = {VIA_UART, {0}, 0}, eth_in = {VIA_ETH, {0}, 0};
 /* a locally administered address (the first byte's bit 1), the rest "TND" and 1 */
 static const uint8_t own_mac[6] = {0x02, 0x54, 0x4E, 0x44, 0x00, 0x01};
 /* the packet a frame goes out in: Ethernet's shortest, word aligned for the FIFO */
+_Static_assert(SLCAN_LINE_MAX <= ETH_MIN_PAYLOAD, "a line fits in the shortest packet");
 static union {
     uint32_t words[(ETH_HEADER + ETH_MIN_PAYLOAD) / 4u];
     uint8_t bytes[ETH_HEADER + ETH_MIN_PAYLOAD];
@@ -107,11 +108,6 @@ static void cycle_ends(void)
         }
         cost_n = 0;
     }
-}
-
-static int hexval(char c)
-{
-    return c >= '0' && c <= '9' ? c - '0' : (c >= 'A' && c <= 'F' ? c - 'A' + 10 : (c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1));
 }
 
 static bool put(char c)
@@ -257,7 +253,10 @@ void board_can_poll(void (*rx)(const hal_can_frame_t *f))
         for (int32_t k = ETH_HEADER; k < n && pkt[k] != 0; ++k) { /* up to the padding */
             take_char(&eth_in, (char)pkt[k], rx);
         }
-        eth_in.len = 0; /* a line ends with its packet */
+        if (eth_in.len != 0) {
+            malformed++; /* a line is whole in its packet: one cut off there is dropped */
+            eth_in.len = 0;
+        }
     }
 }
 
@@ -296,7 +295,7 @@ bool board_bus_key(uint8_t key[16])
     const bool whole = sh_read(f, text, sizeof text) == 0;
     sh_close(f);
     for (int k = 0; whole && k < 16; ++k) {
-        const int hi = hexval(text[2 * k]), lo = hexval(text[2 * k + 1]);
+        const int hi = slcan_hexval(text[2 * k]), lo = slcan_hexval(text[2 * k + 1]);
         if (hi < 0 || lo < 0) {
             return false;
         }

@@ -41,6 +41,10 @@
 #define TXA_LAST (1u << 12)
 #define SPINS 100000u /* the data sheet's reset takes microseconds; a controller that never comes back is absent */
 
+/* the data sheet's read-after-write rule: a register just written may not read back at once; a read of
+ * BYTE_TEST (harmless) spaces the next access out (QEMU's model needs none) */
+static void settle(uint32_t base) { (void)R(base, BYTE_TEST); }
+
 static bool mac_write(uint32_t base, uint32_t reg, uint32_t value)
 {
     for (uint32_t k = 0; R(base, MAC_CSR_CMD) & CSR_BUSY; ++k) {
@@ -50,6 +54,7 @@ static bool mac_write(uint32_t base, uint32_t reg, uint32_t value)
     }
     R(base, MAC_CSR_DATA) = value;
     R(base, MAC_CSR_CMD) = CSR_BUSY | reg; /* write (R/nW clear) */
+    settle(base);
     for (uint32_t k = 0; R(base, MAC_CSR_CMD) & CSR_BUSY; ++k) {
         if (k == SPINS) {
             return false;
@@ -64,6 +69,7 @@ bool lan9118_init(uint32_t base, const uint8_t mac[6])
         return false;
     }
     R(base, HW_CFG) = HW_SRST;
+    settle(base);
     for (uint32_t k = 0; (R(base, HW_CFG) & HW_SRST) || !(R(base, PMT_CTRL) & PMT_READY); ++k) {
         if (k == SPINS) {
             return false;
@@ -88,7 +94,8 @@ bool lan9118_init(uint32_t base, const uint8_t mac[6])
 
 bool lan9118_send(uint32_t base, const uint8_t *frame, uint32_t len)
 {
-    if (len < 14u || len > LAN9118_MTU || (R(base, TX_FIFO_INF) & 0xFFFFu) < len + 8u) {
+    /* the FIFO takes whole words: the frame's, rounded up, and the two commands */
+    if (len < 14u || len > LAN9118_MTU || (R(base, TX_FIFO_INF) & 0xFFFFu) < ((len + 3u) & ~3u) + 8u) {
         return false;
     }
     R(base, TX_DATA) = TXA_FIRST | TXA_LAST | len; /* command A: one buffer, the whole frame, word aligned */

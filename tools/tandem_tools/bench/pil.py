@@ -21,6 +21,16 @@ from tandem_tools import paths
 US_PER_INSTR = 1.5 / 170.0  # CPI 1.5 at 170 MHz
 
 
+def run_report(rep, kind, numeric, *extra):
+    """one HIL run with the image in the loop: its JSON report, or None (said on stderr) where it wrote none"""
+    r = subprocess.run([str(paths.HIL), "run", str(paths.SCENARIOS / f"{kind}.scn"), "--controller", "qemu",
+                        "--numeric", numeric, *extra, "--quiet", "--json", str(rep)], capture_output=True, text=True)
+    if not rep.exists():
+        print(f"{numeric} {kind}: no report (exit {r.returncode}): {r.stderr.strip()[:300]}", file=sys.stderr)
+        return None
+    return json.loads(rep.read_text())
+
+
 def main():
     print("transport, lock-step, --controller qemu (mps2-an386, -icount shift=0)")
     print(f"{'build':6} {'cycles':>7} {'mean':>7} {'p50':>7} {'p99':>7} {'max':>7}  instructions a cycle  "
@@ -33,10 +43,13 @@ def main():
                 print(b.stdout + b.stderr, file=sys.stderr)
                 return 1
             rep = Path(d) / f"{numeric}.json"
-            subprocess.run([str(paths.HIL), "run", str(paths.SCENARIOS / "transport.scn"), "--controller", "qemu",
-                            "--numeric", numeric, "--quiet", "--json", str(rep)], capture_output=True)
-            j = json.loads(rep.read_text())
+            j = run_report(rep, "transport", numeric)
+            if j is None:
+                return 1
             ni = j["node_instructions"]
+            if ni is None:
+                print(f"{numeric}: the image wrote no instruction counts (pil.cost)", file=sys.stderr)
+                return 1
             print(f"{numeric:6} {ni['cycles']:7d} {ni['mean']:7.0f} {ni['p50']:7.0f} {ni['p99']:7.0f} "
                   f"{ni['max']:7.0f}  {'':20}  {ni['max'] * US_PER_INSTR:11.1f} us {j['wall_s']:7.2f}"
                   f"  ({'PASSED' if j['passed'] else 'FAILED'})")
@@ -46,10 +59,9 @@ def main():
         for numeric in ("float", "fixed"):
             for kind in ("transport", "step-force"):
                 rep = Path(d) / f"rt-{numeric}-{kind}.json"
-                subprocess.run([str(paths.HIL), "run", str(paths.SCENARIOS / f"{kind}.scn"), "--controller", "qemu",
-                                "--numeric", numeric, "--realtime", "--quiet", "--json", str(rep)],
-                               capture_output=True)
-                j = json.loads(rep.read_text())
+                j = run_report(rep, kind, numeric, "--realtime")
+                if j is None:
+                    return 1
                 t = j["timing"]
                 jit, lat = t["sync_jitter_us"], t["command_latency_us"]
                 print(f"{numeric + ' ' + kind:22} {jit['p50']:9.0f}/{jit['p99']:.0f}/{jit['max']:.0f}".ljust(50)
