@@ -81,7 +81,8 @@ int Runner::report(double wall_s, int fw_status)
                                 : "; never in step again";
         // under --realtime a late command is what the drives' timeout is for: it fails the run only if they
         // timed out; in lock-step any missed deadline does
-        const std::string line = std::string("lock-step: the controller missed its deadline (") + deadline + ") in " +
+        const std::string line = std::string(o_.realtime ? "real time" : "lock-step") +
+                                 ": the controller missed its deadline (" + deadline + ") in " +
                              std::to_string(missed_) + " cycles, " + std::to_string(first_missed_) + " to " +
                              std::to_string(last_missed_) + "; " + std::to_string(stale_) +
                              " late commands discarded" + after +

@@ -31,6 +31,15 @@ os.environ["TANDEM_KEY"] = str(KEY)
 HIL = BUILD / "hil" / "tandem_hil"
 SCENARIOS = ROOT / "hil" / "scenarios"
 
+# the files that wait longest on an emulated guest, first: with two workers taking a file each in the order
+# collected (./tandem test: pytest-xdist --dist loadfile), the VM suite's 11 minutes of its TCG guest then go
+# by beside the rest, not after it (collected last by name, it ran alone at the end: a CI run of 2026-12-25)
+FIRST = ("test_vcan.py", "test_flash_silicon.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    items.sort(key=lambda item: FIRST.index(item.path.name) if item.path.name in FIRST else len(FIRST))
+
 # A board has a CPU of its own; here a bench's controller and hub share two cores with the test's tools (each
 # `ctl` a Python start-up), and ten cycles in a row without a command disable the drives (plant.cmd_timeout):
 # a bench's real-time parts get the real-time class where it is permitted (tandem_hil plant asks for it
