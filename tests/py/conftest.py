@@ -31,9 +31,10 @@ os.environ["TANDEM_KEY"] = str(KEY)
 HIL = BUILD / "hil" / "tandem_hil"
 SCENARIOS = ROOT / "hil" / "scenarios"
 
-# the files that wait longest on an emulated guest, first: with two workers taking a file each in the order
-# collected (./tandem test: pytest-xdist --dist loadfile), the VM suite's 11 minutes of its TCG guest then go
-# by beside the rest, not after it (collected last by name, it ran alone at the end: a CI run of 2026-12-25)
+# the files that wait longest on an emulated guest, first: two workers take a file each in the order
+# collected (./tandem test: pytest-xdist --dist loadfile), and the VM suite bounds the phase (its g474 image
+# built, then 12 minutes of its TCG guest: 994 s of pytest's 994 s in a CI run of 2026-12-25), so it starts
+# at once and the rest goes by beside it
 FIRST = ("test_vcan.py", "test_flash_silicon.py")
 
 
