@@ -29,6 +29,9 @@ double param_floor(int p);      // the smallest magnitude of it that matters (a 
 struct FitOptions {
     double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it (or of its floor) is not identified
     double max_correlation = 0.995;  // a correlation named in the reason where the 1 sigma is too large
+    double weak_eigen = 1e-4;  // a direction of the normalised normal matrix below this share of the largest is weak
+    double weak_vif = 10;      // a parameter whose variance such directions inflate more than this is not given,
+    double weak_share = 0.5;   // nor one whose variance is more than this share theirs
     bool robust = true;
 };
 
@@ -40,6 +43,7 @@ struct FitResult {
     std::string why[N_PARAMS];     // where not identified
     double rms[3];                 // residual rms per channel: axis 1, axis 2, payload (N)
     long samples[3];               // samples each channel used
+    double weakest;                // the normalised normal matrix's smallest eigenvalue, as a share of its largest
     double corr_time;              // the residuals' integrated autocorrelation (samples)
     int iterations;
     double solve_s;                // Ceres' solving time, both passes

@@ -1,7 +1,8 @@
 // judge.cpp - which parameters a fit's data pin, and how well: the 1 sigma
 // of each from the whitened Jacobian's normal matrix (by the residuals'
 // correlation time), the correlations, and for each parameter the data do
-// not pin, why (no data, rank, correlation, relative sigma).
+// not pin, why (no data, scale, rank, a weak direction, correlation,
+// relative sigma).
 #include "judge.hpp"
 
 #include <cmath>
@@ -9,8 +10,80 @@
 
 namespace tandem::calib {
 
+namespace {
+
+// A direction of the normalised normal matrix far weaker than the strongest,
+// though not null: the data pin that combination of parameters by a small
+// share of its signal (sqrt of the eigenvalue). The 1 sigma along it is
+// honest about the noise, but an effect the model lacks (a friction law a
+// little off, a delay) projects onto it amplified by 1/sqrt(eigenvalue), and
+// comes out as bias. Measured: a transport log (one move, one way) has one
+// at 4e-7 (the squeeze k_i d_i constant, the Coulomb term constant: k, M and
+// f_c 10 % off at 5 sigma); identify logs have none below 9e-4 (a light
+// payload's k1/k2, identified to 0.01 %).
+void weak_directions(FitResult &res, const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> &es,
+                     const std::vector<int> &live, const FitOptions &o)
+{
+    const Eigen::VectorXd ev = es.eigenvalues();
+    const int m = (int)live.size();
+    const double top = ev(m - 1);
+    res.weakest = ev(0) / top;
+    std::vector<double> inflation((size_t)m, 0.0);
+    double worst = 1;
+    for (int e = 0; e < m; ++e) {
+        if (ev(e) < 1e-10 * top || ev(e) >= o.weak_eigen * top) {
+            continue;  // null (the rank rule's) or strong enough
+        }
+        worst = std::min(worst, ev(e) / top);
+        for (int a = 0; a < m; ++a) {
+            inflation[(size_t)a] += es.eigenvectors()(a, e) * es.eigenvectors()(a, e) / ev(e);  // its share of the VIF
+        }
+    }
+    // refused: a parameter the weak directions inflate much, or one whose
+    // variance is mostly theirs (a transport log's W_i: inflated 3-8 times,
+    // 70-90 % of its variance, 0.6-0.8 % off at 4 sigma)
+    std::vector<char> weak((size_t)m, 0);
+    for (int a = 0; a < m; ++a) {
+        Eigen::VectorXd u = es.eigenvectors().row(a);
+        double vif = 0;
+        for (int e = 0; e < m; ++e) {
+            vif += ev(e) < 1e-10 * top ? 0.0 : u(e) * u(e) / ev(e);
+        }
+        weak[(size_t)a] = inflation[(size_t)a] > o.weak_vif || inflation[(size_t)a] > o.weak_share * vif;
+    }
+    std::string with;
+    for (int a = 0; a < m; ++a) {
+        if (weak[(size_t)a]) {
+            with += std::string(with.empty() ? "" : ", ") + param_key(live[a]);
+        }
+    }
+    for (int a = 0; a < m; ++a) {
+        const int p = live[a];
+        if (weak[(size_t)a] && res.identified[p]) {
+            char t[400];
+            std::snprintf(t, sizeof t, "weak: the recording pins %s only together, by %.2g %% of their signal (an "
+                          "eigenvalue %.2g of the normal matrix's largest); what the model lacks comes out there as "
+                          "bias the 1 sigma does not hold (record a designed excitation: ./tandem hil run identify)",
+                          with.c_str(), 100 * std::sqrt(worst), worst);
+            res.identified[p] = false;
+            res.why[p] = t;
+        }
+    }
+}
+
+}  // namespace
+
 void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
 {
+    if (res.samples[0] + res.samples[1] == 0 && res.samples[2] > 0) {
+        // the payload's equation alone is homogeneous in M, k_i, c_i: with no
+        // motion of the arms nothing sets the forces' scale (a fit finds 0)
+        for (int p : {K1, C1, K2, C2, M}) {
+            res.identified[p] = false;
+            res.why[p] = "scale: the arms never moved while holding, so nothing recorded sets the forces' scale; the "
+                         "payload's equation pins only the ratios k_i/M and c_i/M";
+        }
+    }
     const double tau = res.corr_time;
     // a parameter nothing depends on
     std::vector<int> live;
@@ -57,6 +130,7 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
             inv += u * u.transpose() / ev(e);
         }
     }
+    weak_directions(res, es, live, o);
     for (int a = 0; a < m; ++a) {
         const int pa = live[a];
         const double sq = std::sqrt(inv(a, a) * tau / JtJ(pa, pa));

@@ -255,6 +255,7 @@ int main(int argc, char **argv)
             j["fit_s"] = fit_s;  // building the problem, both passes and the covariance
             j["iterations"] = r.iterations;
             j["corr_time_samples"] = r.corr_time;
+            j["normal_min_eigenvalue"] = r.weakest;  // of the normalised normal matrix, as a share of its largest
             j["continuity"] = {{"syncs_lost", cont.syncs_lost}, {"cycles_lost_whole", cont.cycles_lost},
                                {"gaps", cont.gaps}, {"frames_out_of_place", cont.out_of_place}};
             for (int p = 0; p < N_PARAMS; ++p) {

@@ -367,3 +367,50 @@ def test_a_capture_that_lost_whole_cycles_leaves_them_out_and_still_fits(identif
     assert j["continuity"]["cycles_lost_whole"] == len(gone), j["continuity"]
     for k, t in truth_values().items():
         assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_transport_log_gives_what_it_pins_and_names_what_it_pins_only_together(tmp_path, seed):
+    """One move, one way, nothing designed: each axis's squeeze k_i d_i and its
+    Coulomb term f_c,i sign(v) are both constant while it moves, and the
+    payload's equation holds M and the k_i only in ratio. The recording pins
+    that combination by under 0.1 % of its signal; fitted anyway, k and M came
+    out about 10 % low at 5 sigma. The issue's bounds for such a log: k within
+    1 %, M and W within 3 %, or the parameter refused by name; and what is
+    given has the truth inside +-2 sigma."""
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--seed", seed, *sets(TRUTH), *sets(FINE), *sets(NOMINAL))
+    assert r.report is not None and r.log.exists(), r.out
+    p, j = calibrate(r.log)
+    assert p.returncode == 1, p.stdout + p.stderr  # some parameters not identified
+    assert j["normal_min_eigenvalue"] < 1e-4
+    truth = truth_values()
+    for k in ("model.k1", "model.k2", "model.M"):
+        e = j["parameters"][k]
+        assert not e["identified"] and e["why"].startswith("weak:") and k in e["why"], (k, e)
+    for k, t in truth.items():
+        e = j["parameters"][k]
+        if not e["identified"]:
+            continue
+        if k.startswith(("model.W", "model.k", "model.M")):
+            assert e["value"] == pytest.approx(t, rel=bound(k)), (k, e, t)
+        assert abs(e["value"] - t) <= 2 * e["sigma"], (k, e, t)
+
+
+def test_an_identify_log_has_no_weak_direction(identify_logs):
+    """The designed excitation pins every combination: the normal matrix's
+    smallest eigenvalue stays far above the weak threshold (1e-4)."""
+    for log in identify_logs[:2]:
+        _, j = calibrate(log)
+        assert j["normal_min_eigenvalue"] > 1e-3, j["normal_min_eigenvalue"]
+
+
+def test_a_log_where_only_the_payload_moves_gives_no_masses_or_springs(tmp_path):
+    """vibration: the arms hold still, the payload rings. Its equation alone is
+    homogeneous in M, k_i, c_i (a fit finds them all 0 with no residual):
+    nothing sets the forces' scale, and each is refused by name."""
+    r = run_hil(tmp_path, "vibration", "--bus", "inproc", *sets(TRUTH), *sets(NOMINAL))
+    p, j = calibrate(r.log)
+    assert p.returncode == 1, p.stdout + p.stderr
+    for k in ("model.k1", "model.k2", "model.c1", "model.c2", "model.M"):
+        e = j["parameters"][k]
+        assert not e["identified"] and e["why"].startswith("scale:"), (k, e)
