@@ -3,7 +3,7 @@
 find_package(Ceres REQUIRED)
 find_package(lcm REQUIRED)
 find_package(nlohmann_json REQUIRED)
-add_library(tandem_calib STATIC frames.cpp series.cpp fit.cpp judge.cpp)
+add_library(tandem_calib STATIC frames.cpp series.cpp fit.cpp judge.cpp oe.cpp oe_fit.cpp)
 add_dependencies(tandem_calib tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${TANDEM_GEN}/lcmtypes ${TANDEM_GEN})
 target_link_libraries(tandem_calib PUBLIC Ceres::ceres lcm tandem_proto tandem_host tandem_lcmread)

@@ -1,5 +1,6 @@
 #include "fit.hpp"
 #include "judge.hpp"
+#include "oe.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -111,11 +112,11 @@ struct Problem {
 };
 
 // the residual blocks of one pass, weighted 1 / sigma per channel
-void build(Problem &P, const Signals &s, const double sigma[3], bool robust)
+void build(Problem &P, const Signals &s, const double sigma[3], bool robust, int channels = 3)
 {
     P.robust = robust;
     const size_t n = s.am.size();
-    for (int ch = 0; ch < 3; ++ch) {
+    for (int ch = 0; ch < channels; ++ch) {
         const bool axis = ch < 2;
         const int *t = kTermsOf[ch];
         std::vector<double *> params;
@@ -222,32 +223,6 @@ std::vector<double> channel_residuals(Problem &P, int ch, double sigma)
     return out;
 }
 
-// integrated autocorrelation time of a residual sequence (samples)
-double corr_time(const std::vector<double> &r)
-{
-    const size_t n = r.size();
-    if (n < 100) {
-        return 1;
-    }
-    double var = 0;
-    for (double x : r) {
-        var += x * x;
-    }
-    double tau = 1;
-    for (size_t lag = 1; lag < std::min<size_t>(n / 4, 2000); ++lag) {
-        double c = 0;
-        for (size_t k = lag; k < n; ++k) {
-            c += r[k] * r[k - lag];
-        }
-        const double rho = c / var;
-        if (rho < 0.02) {
-            break;
-        }
-        tau += 2 * rho;
-    }
-    return tau;
-}
-
 }  // namespace
 
 const char *param_key(int p) { return kKeys[p]; }
@@ -307,31 +282,25 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     for (int ch = 0; ch < 3; ++ch) {
         res.rms[ch] = sigma[ch];
     }
-    // which parameters the data pin: the whitened Jacobian's normal matrix
+    // which parameters the data pin: the whitened Jacobian's normal matrix,
+    // each channel's rows by its residuals' correlation time
     Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(N_PARAMS, N_PARAMS);
     double tau = 1;
     if (P && res.samples[0] + res.samples[1] + res.samples[2] > 0) {
-        ceres::CRSMatrix J;
-        ceres::Problem::EvaluateOptions eo;
-        std::vector<int> col_of;  // Jacobian column -> parameter
+        P->robust = false;  // the covariance of the whitened residuals (Gaussian noise: Huber's quadratic part)
+        for (int ch = 0; ch < 3; ++ch) {
+            tau = std::max(tau, corr_time(channel_residuals(*P, ch, 1.0)));
+        }
+        BlockMap map;
         for (int p = 0; p < N_PARAMS; ++p) {
             if (P->problem.HasParameterBlock(&P->q[p])) {
-                eo.parameter_blocks.push_back(&P->q[p]);
-                col_of.push_back(p);
+                map.global.push_back(&P->q[p]);
+                map.param.push_back({p});
             }
         }
-        P->robust = false;  // the covariance of the whitened residuals (Gaussian noise: Huber's quadratic part)
-        P->problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
-        for (int r = 0; r < J.num_rows; ++r) {  // J^T J, row by row: each row has its equation's five terms
-            for (int a = J.rows[r]; a < J.rows[r + 1]; ++a) {
-                for (int b = J.rows[r]; b < J.rows[r + 1]; ++b) {
-                    JtJ(col_of[(size_t)J.cols[a]], col_of[(size_t)J.cols[b]]) += J.values[a] * J.values[b];
-                }
-            }
-        }
-        for (int ch = 0; ch < 3; ++ch) {
-            std::vector<double> r = channel_residuals(*P, ch, 1.0);
-            tau = std::max(tau, corr_time(r));
+        JtJ = normal_matrix(P->problem, map, [tau](ceres::ResidualBlockId, int) { return tau; });
+        if (o.method == FitOptions::OUTPUT_ERROR && res.samples[0] > 0 && res.samples[1] > 0 && res.samples[2] > 0) {
+            output_error(res, s, o, q0, JtJ);
         }
     }
     P.reset();

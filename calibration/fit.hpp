@@ -33,6 +33,16 @@ struct FitOptions {
     double weak_vif = 10;      // a parameter whose variance such directions inflate more than this is not given,
     double weak_share = 0.5;   // nor one whose variance is more than this share theirs
     bool robust = true;
+    // the model in equation-error form, or then in output-error form (oe.hpp)
+    // from the equation-error values
+    enum Method { EQUATION_ERROR, OUTPUT_ERROR } method = EQUATION_ERROR;
+    int oe_window = 250;       // samples each of its windows spans
+    // the output-error model's own error, a share of each value added to its
+    // 1 sigma (the rails' friction as a force capped per substep against the
+    // plant's, the current loop's shape, the dampers' substeps): measured,
+    // 0.3-0.5 % on the viscous terms of transport logs at 3 sigma without it
+    double oe_model_error = 0.003;
+    double current_bw_hz = 1500;  // the drives' current loop, first order (a datasheet figure, like the motor constant)
 };
 
 struct FitResult {
@@ -45,6 +55,10 @@ struct FitResult {
     long samples[3];               // samples each channel used
     double weakest;                // the normalised normal matrix's smallest eigenvalue, as a share of its largest
     double corr_time;              // the residuals' integrated autocorrelation (samples)
+    long oe_dropped = 0;           // its windows the model did not follow (dropped)
+    long oe_windows = 0;           // the output-error fit's windows (0: the equation-error fit's values stand)
+    double oe_rms[4] = {0, 0, 0, 0};  // there, each output's residual rms (m): encoders 1, 2, deflections 1, 2
+    double oe_corr_time[4] = {1, 1, 1, 1};  // and their correlation times (samples)
     int iterations;
     double solve_s;                // Ceres' solving time, both passes
     std::vector<std::vector<double>> correlation;

@@ -84,7 +84,6 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
                          "payload's equation pins only the ratios k_i/M and c_i/M";
         }
     }
-    const double tau = res.corr_time;
     // a parameter nothing depends on
     std::vector<int> live;
     for (int p = 0; p < N_PARAMS; ++p) {
@@ -133,8 +132,8 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
     weak_directions(res, es, live, o);
     for (int a = 0; a < m; ++a) {
         const int pa = live[a];
-        const double sq = std::sqrt(inv(a, a) * tau / JtJ(pa, pa));
-        res.sigma[pa] = sq * res.scale[pa];
+        const double sq = std::sqrt(inv(a, a) / JtJ(pa, pa));
+        res.sigma[pa] = std::hypot(sq * res.scale[pa], res.oe_windows ? o.oe_model_error * res.value[pa] : 0.0);
         for (int b = 0; b < m; ++b) {
             res.correlation[pa][live[b]] = inv(a, b) / std::sqrt(inv(a, a) * inv(b, b));
         }

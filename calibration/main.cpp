@@ -41,6 +41,11 @@ void usage(FILE *o)
                  "  --max-rel-sigma X   a parameter whose 1 sigma exceeds X of its value (or of the smallest\n"
                  "                      magnitude of it that matters, the larger) is not given\n"
                  "                      (1e-6 to 10, default 0.25)\n"
+                 "  --method ee|oe      ee (the default): the equations of motion in equation-error form, on\n"
+                 "                      low-passed signals; oe: then integrated over windows from the motor\n"
+                 "                      currents, the residuals on the encoders and deflection sensors (output\n"
+                 "                      error; slower, and see docs/calibration.md for where it is biased)\n"
+                 "  --window N          samples each output-error window spans (20-5000, default 250)\n"
                  "  --quiet             no progress lines\n"
                  "  Exit: 0 every parameter identified; 1 some not identified (named, no value given); 2 bad\n"
                  "  input, or a damaged recording (what could be read is fitted and written first).\n");
@@ -132,6 +137,14 @@ int main(int argc, char **argv)
                 so.cutoff_hz = a.number(o, 1, 200);
             } else if (o == "--max-rel-sigma") {
                 fo.max_rel_sigma = a.number(o, 1e-6, 10);
+            } else if (o == "--method") {
+                const std::string m = a.value(o);
+                if (m != "oe" && m != "ee") {
+                    throw tandem::cli::UsageError{"--method takes ee or oe, not '" + m + "'"};
+                }
+                fo.method = m == "oe" ? FitOptions::OUTPUT_ERROR : FitOptions::EQUATION_ERROR;
+            } else if (o == "--window") {
+                fo.oe_window = (int)a.number(o, 20, 5000);
             } else if (o == "--quiet") {
                 quiet = true;
             } else {
@@ -244,6 +257,12 @@ int main(int argc, char **argv)
         } else {
             std::fprintf(tab, "residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
                         r.rms[0], r.rms[1], r.rms[2], r.corr_time);
+            if (r.oe_windows) {
+                std::fprintf(tab, "output error (the values above): %ld windows of %d samples (%ld the model did not "
+                             "follow, dropped); residual rms: encoders %.2f, %.2f um, deflections %.2f, %.2f um\n",
+                             r.oe_windows, fo.oe_window, r.oe_dropped, 1e6 * r.oe_rms[0], 1e6 * r.oe_rms[1],
+                             1e6 * r.oe_rms[2], 1e6 * r.oe_rms[3]);
+            }
         }
         if (!json.empty()) {
             nlohmann::json j;
@@ -255,6 +274,14 @@ int main(int argc, char **argv)
             j["fit_s"] = fit_s;  // building the problem, both passes and the covariance
             j["iterations"] = r.iterations;
             j["corr_time_samples"] = r.corr_time;
+            j["method"] = r.oe_windows ? "output error" : "equation error";
+            if (r.oe_windows) {
+                j["output_error"] = {{"windows", r.oe_windows}, {"windows_dropped", r.oe_dropped},
+                                     {"window_samples", fo.oe_window},
+                                     {"encoder_rms_m", {r.oe_rms[0], r.oe_rms[1]}},
+                                     {"deflection_rms_m", {r.oe_rms[2], r.oe_rms[3]}},
+                                     {"corr_time_samples", {r.oe_corr_time[0], r.oe_corr_time[1], r.oe_corr_time[2], r.oe_corr_time[3]}}};
+            }
             j["normal_min_eigenvalue"] = r.weakest;  // of the normalised normal matrix, as a share of its largest
             j["continuity"] = {{"syncs_lost", cont.syncs_lost}, {"cycles_lost_whole", cont.cycles_lost},
                                {"gaps", cont.gaps}, {"frames_out_of_place", cont.out_of_place}};

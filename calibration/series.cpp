@@ -232,8 +232,9 @@ Signals signals_of(const std::vector<Cycle> &c, const SignalOptions &o)
     const size_t n = c.size();
     Signals s;
     const double h = s.period;
-    std::vector<double> x[2], d[2], u[2], y(n, 0.0);
+    std::vector<double> x[2], d[2], u[2], f[2], y(n, 0.0);
     for (int i = 0; i < 2; ++i) {
+        f[i].resize(n);
         x[i].resize(n);
         d[i].resize(n);
         u[i].resize(n);
@@ -248,6 +249,7 @@ Signals signals_of(const std::vector<Cycle> &c, const SignalOptions &o)
             const double prev = k > 1 && c[k - 2].cmd_on[i] ? c[k - 2].i_cmd[i] : 0.0;
             const double now = k > 0 && c[k - 1].cmd_on[i] ? c[k - 1].i_cmd[i] : 0.0;
             u[i][k] = o.force_per_amp * 0.5 * (prev + now);
+            f[i][k] = o.force_per_amp * now;
         }
     }
     for (size_t k = 0; k < n; ++k) {
@@ -324,9 +326,17 @@ Signals signals_of(const std::vector<Cycle> &c, const SignalOptions &o)
     }
     s.am.assign(n, 0.0);
     s.payload_ok = use;
+    s.y = yf;
+    s.vy.assign(n, 0.0);
+    for (int i = 0; i < 2; ++i) {
+        s.x_raw[i] = x[i];
+        s.d_raw[i] = d[i];
+        s.f_raw[i] = f[i];
+    }
     s.t.resize(n);
     for (size_t k = 1; k + 1 < n; ++k) {
         s.am[k] = dif2(yf, k);
+        s.vy[k] = dif(yf, k);
     }
     for (size_t k = 0; k < n; ++k) {
         s.t[k] = k * h;

@@ -49,6 +49,9 @@ struct Signals {
     double period = 1e-3;
     std::vector<double> a[2], v[2], d[2], dd[2], u[2], s[2], am;  // per sample
     std::vector<char> axis_ok[2], payload_ok;                    // where each equation holds and is used
+    std::vector<double> x_raw[2], d_raw[2];  // as measured (unfiltered): the encoders' positions, the deflections
+    std::vector<double> f_raw[2];            // the motor force over [t_k, t_k+1] (cycle k-1's command)
+    std::vector<double> y, vy;               // the payload through the arms (x_i - d_i), low-passed, and its rate
     std::vector<double> t;
 };
 

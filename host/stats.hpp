@@ -28,6 +28,33 @@ inline double rms(const std::vector<double> &v)
     return v.empty() ? 0 : std::sqrt(s / (double)v.size());
 }
 
+// the integrated autocorrelation time of a sequence (samples): 1 + 2 sum of its
+// autocorrelations, up to the first below 0.02 (1 for fewer than 100 values)
+inline double corr_time(const std::vector<double> &r)
+{
+    const size_t n = r.size();
+    if (n < 100) {
+        return 1;
+    }
+    double var = 0;
+    for (double x : r) {
+        var += x * x;
+    }
+    double tau = 1;
+    for (size_t lag = 1; lag < std::min<size_t>(n / 4, 2000); ++lag) {
+        double c = 0;
+        for (size_t k = lag; k < n; ++k) {
+            c += r[k] * r[k - lag];
+        }
+        const double rho = c / var;
+        if (rho < 0.02) {
+            break;
+        }
+        tau += 2 * rho;
+    }
+    return tau;
+}
+
 // the mean of the last n values (of all where there are fewer; 0 for none)
 inline double mean_tail(const std::vector<double> &v, int n)
 {

@@ -369,31 +369,85 @@ def test_a_capture_that_lost_whole_cycles_leaves_them_out_and_still_fits(identif
         assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_a_transport_log_gives_what_it_pins_and_names_what_it_pins_only_together(tmp_path, seed):
-    """One move, one way, nothing designed: each axis's squeeze k_i d_i and its
-    Coulomb term f_c,i sign(v) are both constant while it moves, and the
-    payload's equation holds M and the k_i only in ratio. The recording pins
-    that combination by under 0.1 % of its signal; fitted anyway, k and M came
-    out about 10 % low at 5 sigma. The issue's bounds for such a log: k within
-    1 %, M and W within 3 %, or the parameter refused by name; and what is
-    given has the truth inside +-2 sigma."""
-    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--seed", seed, *sets(TRUTH), *sets(FINE), *sets(NOMINAL))
-    assert r.report is not None and r.log.exists(), r.out
-    p, j = calibrate(r.log)
-    assert p.returncode == 1, p.stdout + p.stderr  # some parameters not identified
-    assert j["normal_min_eigenvalue"] < 1e-4
+@pytest.fixture(scope="module")
+def transport_logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("transport")
+    logs = []
+    for seed in (1, 2, 3):
+        r = run_hil(d, "transport", "--bus", "inproc", "--seed", seed, *sets(TRUTH), *sets(FINE), *sets(NOMINAL),
+                    name=f"tr{seed}")
+        assert r.report is not None and r.log.exists(), r.out  # fails its tracking on the nominal model, as it should
+        logs.append(r.log)
+    return logs
+
+
+# the issue's bounds for a fit from identify, and from a log with nothing designed
+IDENTIFY_BOUND = {"k": 0.005, "W": 0.02, "M": 0.02, "c": 0.05, "viscous": 0.05, "coulomb": 0.10}
+TRANSPORT_BOUND = {"k": 0.01, "W": 0.03, "M": 0.03}
+
+
+def test_the_output_error_fit_meets_the_issue_bounds_from_identify_and_its_sigma_covers_the_truth(identify_logs):
+    """--method oe: k within 0.5 %, W and M within 2 %, the viscous terms
+    within 5 %, Coulomb within 10 %, and the truth inside +-2 sigma for at
+    least 90 % of the values (a Gaussian: 95 %)."""
     truth = truth_values()
-    for k in ("model.k1", "model.k2", "model.M"):
-        e = j["parameters"][k]
-        assert not e["identified"] and e["why"].startswith("weak:") and k in e["why"], (k, e)
-    for k, t in truth.items():
-        e = j["parameters"][k]
-        if not e["identified"]:
-            continue
-        if k.startswith(("model.W", "model.k", "model.M")):
-            assert e["value"] == pytest.approx(t, rel=bound(k)), (k, e, t)
-        assert abs(e["value"] - t) <= 2 * e["sigma"], (k, e, t)
+    inside = total = 0
+    for log in identify_logs[:2]:
+        p, j = calibrate(log, "--method", "oe")
+        assert p.returncode == 0, p.stdout + p.stderr
+        assert j["method"] == "output error" and j["output_error"]["windows"] > 50, j.get("output_error")
+        for k, t in truth.items():
+            e = j["parameters"][k]
+            assert e["value"] == pytest.approx(t, rel=IDENTIFY_BOUND[k.split(".")[1].rstrip("12")]), (k, e, t)
+            inside += abs(e["value"] - t) <= 2 * e["sigma"]
+            total += 1
+        # its residuals near the sensors' own noise: the deflection sensors' 2 um (and their 1 um steps)
+        # within 10 %; the encoders' 2.44 um steps (0.70 um rms where the error is uniform) within 30 %: the
+        # fit integrates finer than the plant (32 substeps to its 8), and the carriages' positions show it
+        o = j["output_error"]
+        assert all(abs(r / (2.44e-6 / 12 ** 0.5) - 1) < 0.3 for r in o["encoder_rms_m"]), o
+        assert all(abs(r / (2e-6 ** 2 + 1e-12 / 12) ** 0.5 - 1) < 0.1 for r in o["deflection_rms_m"]), o
+    assert inside >= 0.9 * total, (inside, total)
+
+
+def test_a_transport_log_calibrates_the_masses_and_springs_by_output_error(transport_logs):
+    """One move, one way, nothing designed, fitted with --method oe. In
+    equation-error form each axis's
+    squeeze k_i d_i and its Coulomb term are both constant while it moves, and
+    k, M and f_c came out 10 % low at 5 sigma; integrated from the currents,
+    the holds before and after the move (friction holding the carriage) pin
+    them: the issue's bounds for such a log (k within 1 %, M and W within
+    3 %), every one given, and the truth inside +-2 sigma for 90 % of all."""
+    truth = truth_values()
+    inside = total = 0
+    for log in transport_logs:
+        p, j = calibrate(log, "--method", "oe")
+        assert j["method"] == "output error", j["method"]
+        for k, b in (("model.k1", "k"), ("model.k2", "k"), ("model.M", "M"), ("model.W1", "W"), ("model.W2", "W")):
+            e = j["parameters"][k]
+            assert e["identified"], (k, e)
+            assert e["value"] == pytest.approx(truth[k], rel=TRANSPORT_BOUND[b]), (k, e, truth[k])
+        for k, t in truth.items():
+            e = j["parameters"][k]
+            if e["identified"]:
+                inside += abs(e["value"] - t) <= 2 * e["sigma"]
+                total += 1
+            else:
+                assert e["why"], (k, e)
+    assert inside >= 0.9 * total, (inside, total)
+
+
+def test_in_equation_error_form_a_transport_log_names_what_it_pins_only_together(transport_logs):
+    """The default (equation error) on the same logs: the normal matrix's
+    weak direction (below 1e-4 of its largest) refuses k, M and the Coulomb
+    terms by name rather than printing them 10 % off."""
+    for log in transport_logs:
+        p, j = calibrate(log)
+        assert p.returncode == 1, p.stdout + p.stderr
+        assert j["method"] == "equation error" and j["normal_min_eigenvalue"] < 1e-4
+        for k in ("model.k1", "model.k2", "model.M", "model.coulomb1", "model.coulomb2"):
+            e = j["parameters"][k]
+            assert not e["identified"] and e["why"].startswith("weak:") and k in e["why"], (k, e)
 
 
 def test_an_identify_log_has_no_weak_direction(identify_logs):

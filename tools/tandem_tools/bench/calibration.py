@@ -5,6 +5,7 @@ scipy.optimize.least_squares, timed side by side, both held against the truth.
 """
 import json
 import math
+import os
 import statistics
 import subprocess
 import tempfile
@@ -75,7 +76,7 @@ def measure(build, tmp, repeats):
     for _ in range(repeats):
         time.sleep(1.0)  # numpy's BLAS threads spin a while after work: let them rest before Ceres' turn
         p = subprocess.run([str(build / "calibration" / "tandem_calibrate"), str(log), "--json", "-", "--quiet",
-                            "--regressors", str(reg)], capture_output=True, text=True, check=True)
+                            "--method", "ee", "--regressors", str(reg)], capture_output=True, text=True, check=True)
         j = json.loads(p.stdout[p.stdout.index("{"):])
         ceres_fit.append(j["fit_s"]), ceres_solve.append(j["solve_s"])
         data = np.genfromtxt(reg, delimiter=",", names=True)
@@ -116,3 +117,49 @@ def table(f):
         f"| largest error against the truth (11 parameters) | {100 * f['ceres_err']:.2f} % | "
         f"{100 * f['scipy_err']:.2f} % | largest difference {100 * f['ceres_vs_scipy']:.3f} % |",
     ]
+
+
+def run_measured(cmd):
+    """a command's stdout and its peak resident memory (KiB), from its own rusage"""
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    out = p.stdout.read()
+    _, status, ru = os.wait4(p.pid, 0)
+    p.returncode = os.waitstatus_to_exitcode(status)
+    return out, ru.ru_maxrss
+
+
+def methods(build, holds=(60, 600)):
+    """the output-error fit beside the equation-error one on identify logs of
+    each length in `holds` (seconds): the whole fit's time, peak memory,
+    largest error against the truth, windows"""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="tandem-bench-oe-") as tmp:
+        for hold in holds:
+            log = Path(tmp) / f"id{hold}.lcm"
+            subprocess.run([str(build / "hil" / "tandem_hil"), "run", str(paths.SCENARIOS / "identify.scn"),
+                            "--bus", "inproc", "--set", f"scenario.hold={hold}", *sets(TRUTH), *sets(NOMINAL),
+                            "--log", str(log), "--quiet"], check=True, capture_output=True)
+            t = truth_values()
+            for method in ("ee", "oe"):
+                out, rss = run_measured([str(build / "calibration" / "tandem_calibrate"), str(log), "--json", "-",
+                                         "--quiet", "--method", method])
+                j = json.loads(out[out.index("{"):])
+                e = [abs(j["parameters"][k]["value"] / t[k] - 1) for k in KEYS if j["parameters"][k]["identified"]]
+                rows.append({"hold": hold, "method": method, "fit_s": j["fit_s"], "rss_mib": rss / 1024,
+                             "err": max(e) if e else float("nan"), "given": len(e),
+                             "windows": j.get("output_error", {}).get("windows", 0)})
+    return rows
+
+
+def methods_table(rows):
+    out = ["| identify log | fit | whole fit | peak memory | largest error (parameters given) | windows |",
+           "|---|---|---|---|---|---|"]
+    for r in rows:
+        name = "output error" if r["method"] == "oe" else "equation error"
+        out.append(f"| {r['hold']} s | {name} | {r['fit_s']:.2f} s | {r['rss_mib']:.0f} MiB | "
+                   f"{100 * r['err']:.2f} % ({r['given']}) | {r['windows'] or ''} |")
+    return out
+
+
+if __name__ == "__main__":
+    print("\n".join(methods_table(methods(paths.BUILD))))

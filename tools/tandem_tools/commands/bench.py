@@ -57,6 +57,8 @@ def run(a):
     print(f"calibration, Ceres vs scipy least_squares on a 60 s identify log ({a.repeats} interleaved repeats)...",
           flush=True)
     cal = bench_calibration.figures(paths.BUILD, a.repeats)
+    print("calibration, output error beside equation error on 60 s and 10 min identify logs ...", flush=True)
+    oe = bench_calibration.methods(paths.BUILD)
 
     print(f"log info on a 1 GiB log vs a plain lcm.EventLog loop ({a.repeats} interleaved repeats)...", flush=True)
     lg = bench_log.figures(a.repeats)
@@ -92,6 +94,8 @@ def run(a):
         f"| runs per wall-second | {swm[1]:.1f} | {swm[2]:.1f} | {swm[2] / swm[1]:.2f} |",
         "",
         *bench_calibration.table(cal),
+        "",
+        *bench_calibration.methods_table(oe),
         "",
         *bench_target.table(tgt),
         "",
