@@ -14,6 +14,7 @@
 #include "cli.hpp"
 #include "tandem_exit.h"
 #include "fit.hpp"
+#include "report.hpp"
 #include "frames.hpp"
 #include "series.hpp"
 #include "param_file.hpp"
@@ -46,6 +47,11 @@ void usage(FILE *o)
                  "                      currents, the residuals on the encoders and deflection sensors (output\n"
                  "                      error; slower, and see docs/calibration.md for where it is biased)\n"
                  "  --window N          samples each output-error window spans (20-5000, default 250)\n"
+                 "  --validate LOG2     check the fitted model on another recording (or '-': on this one, in\n"
+                 "                      sample): per output the fit %% and whether its residuals are white and\n"
+                 "                      uncorrelated with the input, the model integrated from the currents\n"
+                 "  --check             fit nothing: check the nominal model (--init FILE, the log's\n"
+                 "                      TANDEM_PARAMS) on the recording, or on --validate LOG2\n"
                  "  --quiet             no progress lines\n"
                  "  Exit: 0 every parameter identified; 1 some not identified (named, no value given); 2 bad\n"
                  "  input, or a damaged recording (what could be read is fitted and written first).\n");
@@ -107,6 +113,30 @@ int read_init(const std::string &path, std::map<std::string, double> &nom)
     return (int)rows.size();
 }
 
+// the JSON on stdout ('-') or into its file
+void write_json(const nlohmann::json &j, const std::string &path)
+{
+    if (path == "-") {
+        std::printf("%s\n", j.dump(1).c_str());
+    } else {
+        std::ofstream f(path);
+        f << j.dump(1) << "\n";
+        written(f, path);
+    }
+}
+
+// another recording's signals, for a validation (its own nominal values are not read: the model is the fit's)
+Signals load_signals(const std::string &log, const SignalOptions &so)
+{
+    const Recording rec = read_recording(log);
+    const auto cyc = cycles_of(rec);
+    if (cyc.size() < 2000) {
+        throw InputError("'" + log + "' holds " + std::to_string(cyc.size()) + " control cycles only: too short to "
+                         "check a model on");
+    }
+    return signals_of(cyc, so);
+}
+
 }  // namespace
 
 int main(int argc, char **argv)
@@ -115,10 +145,10 @@ int main(int argc, char **argv)
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? TANDEM_EXIT_BAD_INPUT : TANDEM_EXIT_OK;
     }
-    std::string log = argv[1], init, out, json, series, regressors;
+    std::string log = argv[1], init, out, json, series, regressors, validate_log;
     SignalOptions so;
     FitOptions fo;
-    bool quiet = false;
+    bool quiet = false, check = false;
     try {
         tandem::cli::Args a(argc, argv, 2);
         while (!a.done()) {
@@ -145,6 +175,10 @@ int main(int argc, char **argv)
                 fo.method = m == "oe" ? FitOptions::OUTPUT_ERROR : FitOptions::EQUATION_ERROR;
             } else if (o == "--window") {
                 fo.oe_window = (int)a.number(o, 20, 5000);
+            } else if (o == "--check") {
+                check = true;
+            } else if (o == "--validate") {
+                validate_log = a.value(o);
             } else if (o == "--quiet") {
                 quiet = true;
             } else {
@@ -227,6 +261,20 @@ int main(int argc, char **argv)
         for (int p = 0; p < N_PARAMS; ++p) {
             nominal[p] = nom[param_key(p)];
         }
+        if (check) {  // no fit: the nominal model checked on the recording
+            const std::string on = validate_log.empty() || validate_log == "-" ? log : validate_log;
+            const Validation v = validate(on == log ? sig : load_signals(on, so), nominal, fo);
+            FILE *tab = json == "-" ? stderr : stdout;
+            print_validation(tab, v, on + " (the model from " + nominal_from + ")");
+            if (!json.empty()) {
+                nlohmann::json j;
+                j["log"] = log;
+                j["nominal_from"] = nominal_from;
+                j["validation"] = validation_json(v, on);
+                write_json(j, json);
+            }
+            return v.windows ? TANDEM_EXIT_OK : TANDEM_EXIT_FAILED;
+        }
         say("fitting on Ceres (two passes: the channels' noise, then whitened with a Huber loss) ...");
         const auto t_fit = std::chrono::steady_clock::now();
         const FitResult r = fit(sig, nominal, fo);
@@ -239,30 +287,19 @@ int main(int argc, char **argv)
         say(line);
         // the table (on stderr when the JSON goes to stdout)
         FILE *tab = json == "-" ? stderr : stdout;
-        std::fprintf(tab, "%-16s %12s %12s %12s %9s\n", "parameter", "nominal", "fitted", "1 sigma", "change");
-        bool all = true;
-        for (int p = 0; p < N_PARAMS; ++p) {
-            if (r.identified[p]) {
-                std::fprintf(tab, "%-16s %12.5g %12.5g %12.3g %+8.1f %%  %s\n", param_key(p), r.nominal[p], r.value[p], r.sigma[p],
-                            100 * (r.value[p] / r.nominal[p] - 1), param_unit(p));
-            } else {
-                all = false;
-                std::fprintf(tab, "%-16s %12.5g %12s %12s %9s  not identified: %s\n", param_key(p), r.nominal[p], "-", "-", "-",
-                            r.why[p].c_str());
+        const bool all = print_table(tab, r, fo);
+        nlohmann::json vj;
+        if (!validate_log.empty()) {
+            const bool self = validate_log == "-";
+            const std::string on = self ? log + " (the fitted recording: in sample)" : validate_log;
+            say("checking the model on " + on + " ...");
+            double model[N_PARAMS];
+            for (int p = 0; p < N_PARAMS; ++p) {
+                model[p] = r.identified[p] ? r.value[p] : r.nominal[p];
             }
-        }
-        if (r.samples[0] + r.samples[1] + r.samples[2] == 0) {
-            std::fprintf(tab, "no sample to fit: the recording holds no excitation of the held payload (record one with "
-                        "./tandem hil run identify --log FILE)\n");
-        } else {
-            std::fprintf(tab, "residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
-                        r.rms[0], r.rms[1], r.rms[2], r.corr_time);
-            if (r.oe_windows) {
-                std::fprintf(tab, "output error (the values above): %ld windows of %d samples (%ld the model did not "
-                             "follow, dropped); residual rms: encoders %.2f, %.2f um, deflections %.2f, %.2f um\n",
-                             r.oe_windows, fo.oe_window, r.oe_dropped, 1e6 * r.oe_rms[0], 1e6 * r.oe_rms[1],
-                             1e6 * r.oe_rms[2], 1e6 * r.oe_rms[3]);
-            }
+            const Validation v = validate(self ? sig : load_signals(validate_log, so), model, fo);
+            print_validation(tab, v, on);
+            vj = validation_json(v, on);
         }
         if (!json.empty()) {
             nlohmann::json j;
@@ -282,7 +319,10 @@ int main(int argc, char **argv)
                                      {"deflection_rms_m", {r.oe_rms[2], r.oe_rms[3]}},
                                      {"corr_time_samples", {r.oe_corr_time[0], r.oe_corr_time[1], r.oe_corr_time[2], r.oe_corr_time[3]}}};
             }
-            j["normal_min_eigenvalue"] = r.weakest;  // of the normalised normal matrix, as a share of its largest
+            j["normal_min_eigenvalue"] = r.weakest;
+            if (!vj.is_null()) {
+                j["validation"] = vj;
+            }  // of the normalised normal matrix, as a share of its largest
             j["continuity"] = {{"syncs_lost", cont.syncs_lost}, {"cycles_lost_whole", cont.cycles_lost},
                                {"gaps", cont.gaps}, {"frames_out_of_place", cont.out_of_place}};
             for (int p = 0; p < N_PARAMS; ++p) {
@@ -293,6 +333,7 @@ int main(int argc, char **argv)
                 if (r.identified[p]) {
                     e["value"] = r.value[p];
                     e["sigma"] = r.sigma[p];
+                    e["ci95"] = 1.96 * r.sigma[p];
                 } else {
                     e["why"] = r.why[p];
                 }
@@ -302,13 +343,7 @@ int main(int argc, char **argv)
                     j["correlation"][param_key(p)][param_key(q)] = r.correlation[(size_t)p][(size_t)q];
                 }
             }
-            if (json == "-") {
-                std::printf("%s\n", j.dump(1).c_str());
-            } else {
-                std::ofstream f(json);
-                f << j.dump(1) << "\n";
-                written(f, json);
-            }
+            write_json(j, json);
         }
         if (!out.empty()) {
             std::ofstream f(out);

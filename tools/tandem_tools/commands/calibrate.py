@@ -10,6 +10,7 @@ plant's truth in a log is never read. Record an excitation with
 
   calibrate id.lcm --out cal.csv       then: ./tandem hil run vibration --params cal.csv
   calibrate capture.asc --plot plots/ --json cal.json
+  calibrate id.lcm --validate id2.lcm --plot plots/   a second identify run checks the model
 
 Exit: 0 every parameter identified, 1 some not identified (named, no value
 given), 2 bad input.
@@ -84,6 +85,38 @@ def plot(series_csv, out_dir, result):
     return out / "calibration.png"
 
 
+def plot_validation(out_dir, v):
+    """per output: the residuals' autocorrelation and their correlation with
+    the motor force against the 99 % band of white noise (MATLAB resid's
+    picture), the fit % in each title"""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    outs = v.get("outputs", {})
+    f, ax = plt.subplots(len(outs), 2, figsize=(13, 2.4 * max(1, len(outs))), squeeze=False)
+    for r, (name, c) in enumerate(outs.items()):
+        lags = np.arange(1, len(c["autocorr"]) + 1)
+        ax[r][0].bar(lags, c["autocorr"], color="C0")
+        ax[r][0].set_title(f"{name}: fit {c['fit_percent']:.2f} %, residuals' autocorrelation", fontsize=9)
+        xl = np.arange(len(c["xcorr"])) - (len(c["xcorr"]) - 1) // 2
+        ax[r][1].bar(xl, c["xcorr"], color="C1")
+        ax[r][1].set_title(f"{name}: residuals against the motor force", fontsize=9)
+        for k in (0, 1):
+            ax[r][k].axhspan(-c["band"], c["band"], color="0.85", zorder=0, label="99 % band of white noise")
+            ax[r][k].axhline(0, color="0.3", lw=0.5)
+        ax[r][0].legend(fontsize=7, loc="upper right")
+    ax[-1][0].set_xlabel("lag (samples, 1 ms)")
+    ax[-1][1].set_xlabel("lag (samples, 1 ms; positive: the force leads)")
+    f.suptitle(f"validation on {v.get('recording', '')}: the model integrated from the currents, "
+               f"{v.get('windows', 0)} windows")
+    f.tight_layout()
+    path = Path(out_dir) / "validation.png"
+    f.savefig(path, dpi=80)
+    plt.close(f)
+    return path
+
+
 def run(a):
     log = Path(a.log)
     if not log.exists():
@@ -112,7 +145,8 @@ def run(a):
             print(f"calibrate: {log.name}: {n} frames converted to candump text", file=sys.stderr)
         res_json = Path(d) / "r.json"
         cmd = [str(paths.CALIBRATE), str(src), "--json", str(res_json)]
-        for opt, v in (("--out", a.out), ("--init", a.init), ("--cutoff", a.cutoff), ("--max-rel-sigma", a.max_rel_sigma)):
+        for opt, v in (("--out", a.out), ("--init", a.init), ("--cutoff", a.cutoff), ("--max-rel-sigma", a.max_rel_sigma),
+                       ("--method", a.method), ("--validate", a.validate)):
             if v is not None:
                 cmd += [opt, str(v)]
         series = Path(d) / "series.csv"
@@ -131,6 +165,8 @@ def run(a):
             print(p.stdout, end="")
         if a.plot:
             print(f"calibrate: plot {plot(series, a.plot, result)}", file=sys.stderr)
+            if "validation" in result:
+                print(f"calibrate: plot {plot_validation(a.plot, result['validation'])}", file=sys.stderr)
         return p.returncode
 
 
@@ -148,4 +184,8 @@ def add_parser(sub):
     p.add_argument("--max-rel-sigma", type=float, metavar="X", help="a parameter whose 1 sigma exceeds X of its "
                    "value (or of the smallest magnitude of it that matters, the larger) is not given "
                    "(1e-6 to 10, default 0.25)")
+    p.add_argument("--method", choices=("ee", "oe"), help="ee (the default): equation error on low-passed "
+                   "signals; oe: output error, the model integrated from the currents (docs/calibration.md)")
+    p.add_argument("--validate", metavar="LOG2", help="check the fitted model on another recording ('-': on this "
+                   "one): per output the fit %% and the residuals' whiteness, in the table, the JSON and --plot")
     p.set_defaults(func=run)

@@ -1,0 +1,70 @@
+#include "report.hpp"
+
+namespace tandem::calib {
+
+bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
+{
+    std::fprintf(o, "%-16s %12s %12s %12s %12s %9s\n", "parameter", "nominal", "fitted", "1 sigma", "95 % (+-)",
+                 "change");
+    bool all = true;
+    for (int p = 0; p < N_PARAMS; ++p) {
+        if (r.identified[p]) {
+            std::fprintf(o, "%-16s %12.5g %12.5g %12.3g %12.3g %+8.1f %%  %s\n", param_key(p), r.nominal[p],
+                         r.value[p], r.sigma[p], 1.96 * r.sigma[p], 100 * (r.value[p] / r.nominal[p] - 1),
+                         param_unit(p));
+        } else {
+            all = false;
+            std::fprintf(o, "%-16s %12.5g %12s %12s %12s %9s  not identified: %s\n", param_key(p), r.nominal[p], "-",
+                         "-", "-", "-", r.why[p].c_str());
+        }
+    }
+    if (r.samples[0] + r.samples[1] + r.samples[2] == 0) {
+        std::fprintf(o, "no sample to fit: the recording holds no excitation of the held payload (record one with "
+                        "./tandem hil run identify --log FILE)\n");
+        return all;
+    }
+    std::fprintf(o, "residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
+                 r.rms[0], r.rms[1], r.rms[2], r.corr_time);
+    if (r.oe_windows) {
+        std::fprintf(o, "output error (the values above): %ld windows of %d samples (%ld the model did not follow, "
+                        "dropped); residual rms: encoders %.2f, %.2f um, deflections %.2f, %.2f um\n",
+                     r.oe_windows, fo.oe_window, r.oe_dropped, 1e6 * r.oe_rms[0], 1e6 * r.oe_rms[1],
+                     1e6 * r.oe_rms[2], 1e6 * r.oe_rms[3]);
+    }
+    return all;
+}
+
+void print_validation(FILE *o, const Validation &v, const std::string &on)
+{
+    if (!v.windows) {
+        std::fprintf(o, "validation on %s: no window of it to check the model on (no holding, moving excitation)\n",
+                     on.c_str());
+        return;
+    }
+    std::fprintf(o, "validation on %s (%ld windows of %ld samples, the model integrated from the currents):\n",
+                 on.c_str(), v.windows, v.samples / v.windows);
+    std::fprintf(o, "  %-13s %7s   %-34s %s\n", "output", "fit %", "residuals white (lags 1-25)",
+                 "uncorrelated with the input (lags -25..25)");
+    for (const OutputCheck &c : v.out) {
+        char w[64], x[64];
+        std::snprintf(w, sizeof w, "%s (%d outside the 99 %% band)", c.auto_outside ? "no" : "yes", c.auto_outside);
+        std::snprintf(x, sizeof x, "%s (%d outside)", c.x_outside > 1 ? "no" : "yes", c.x_outside);
+        std::fprintf(o, "  %-13s %7.2f   %-34s %s\n", c.name, c.fit_percent, w, x);
+    }
+}
+
+nlohmann::json validation_json(const Validation &v, const std::string &on)
+{
+    nlohmann::json j;
+    j["recording"] = on;
+    j["windows"] = v.windows;
+    j["samples"] = v.samples;
+    for (const OutputCheck &c : v.out) {
+        j["outputs"][c.name] = {{"fit_percent", c.fit_percent}, {"autocorr", c.autocorr}, {"xcorr", c.xcorr},
+                                {"band", c.band}, {"autocorr_outside", c.auto_outside},
+                                {"xcorr_outside", c.x_outside}};
+    }
+    return j;
+}
+
+}  // namespace tandem::calib

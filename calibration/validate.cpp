@@ -1,0 +1,97 @@
+#include "validate.hpp"
+
+#include <cmath>
+#include <thread>
+
+#include "oe.hpp"
+
+namespace tandem::calib {
+namespace {
+
+// the correlation of a with b shifted by lag (b[k - lag]), over the common part
+double corr(const std::vector<double> &a, const std::vector<double> &b, int lag)
+{
+    double ab = 0, aa = 0, bb = 0, ma = 0, mb = 0;
+    const long n = (long)a.size();
+    for (long k = 0; k < n; ++k) {
+        ma += a[(size_t)k];
+        mb += b[(size_t)k];
+    }
+    ma /= (double)n;
+    mb /= (double)n;
+    for (long k = 0; k < n; ++k) {
+        aa += (a[(size_t)k] - ma) * (a[(size_t)k] - ma);
+        bb += (b[(size_t)k] - mb) * (b[(size_t)k] - mb);
+        if (k - lag >= 0 && k - lag < n) {
+            ab += (a[(size_t)k] - ma) * (b[(size_t)(k - lag)] - mb);
+        }
+    }
+    return aa > 0 && bb > 0 ? ab / std::sqrt(aa * bb) : 0.0;
+}
+
+}  // namespace
+
+Validation validate(const Signals &s, const double value[N_PARAMS], const FitOptions &o)
+{
+    Validation v;
+    const char *names[4] = {"encoder 1", "encoder 2", "deflection 1", "deflection 2"};
+    for (int c = 0; c < kOeOutputs; ++c) {
+        v.out[c].name = names[c];
+    }
+    SystemOe oe = system_windows(s, o.oe_window, o.current_bw_hz);
+    if (oe.start.empty()) {
+        return v;
+    }
+    double sc[N_PARAMS], q[N_PARAMS];
+    for (int p = 0; p < N_PARAMS; ++p) {
+        sc[p] = std::max(std::fabs(value[p]), param_floor(p));
+        q[p] = value[p] / sc[p];
+    }
+    ceres::Problem problem;
+    add_system_oe(problem, oe, s, q, sc);
+    problem.SetParameterBlockConstant(q);  // the model as it is; only the windows' starts (and o_2) fitted
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
+    so.logging_type = ceres::SILENT;
+    so.max_num_iterations = 30;
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &problem, &sum);
+    std::vector<double> r[kOeOutputs];
+    system_oe_residuals(problem, oe, r);
+    const size_t L = (size_t)oe.length;
+    v.windows = (long)oe.start.size();
+    v.samples = (long)(oe.start.size() * L);
+    for (int c = 0; c < kOeOutputs; ++c) {
+        const int axis = c % 2;
+        std::vector<double> u;  // the output's axis's motor force, window after window
+        double err = 0, sig = 0;
+        for (size_t w = 0; w < oe.start.size(); ++w) {
+            const size_t k0 = oe.start[w];
+            const std::vector<double> &y = c < 2 ? s.x_raw[axis] : s.d_raw[axis];
+            double mean = 0;
+            for (size_t j = 0; j < L; ++j) {
+                mean += y[k0 + j] / (double)L;
+            }
+            for (size_t j = 0; j < L; ++j) {
+                sig += (y[k0 + j] - mean) * (y[k0 + j] - mean);
+                err += r[c][w * L + j] * r[c][w * L + j];
+                u.push_back(s.f_raw[axis][k0 + j]);
+            }
+        }
+        OutputCheck &out = v.out[c];
+        out.fit_percent = sig > 0 ? 100 * (1 - std::sqrt(err / sig)) : 0.0;
+        out.band = 2.58 / std::sqrt((double)r[c].size());
+        for (int lag = 1; lag <= kLags; ++lag) {
+            out.autocorr.push_back(corr(r[c], r[c], lag));
+            out.auto_outside += std::fabs(out.autocorr.back()) > out.band;
+        }
+        for (int lag = -kLags; lag <= kLags; ++lag) {
+            out.xcorr.push_back(corr(r[c], u, lag));
+            out.x_outside += std::fabs(out.xcorr.back()) > out.band;
+        }
+    }
+    return v;
+}
+
+}  // namespace tandem::calib
