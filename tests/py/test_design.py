@@ -1,0 +1,109 @@
+"""./tandem design: gains by the thesis's pole placement (eq. 3-41) on a
+model, at the fastest poles the pre-flight's rules allow with a margin, or at
+the user's, refused with the rule named. The controller's pre-flight and the
+HIL's judges stay the judges: every scenario is run with the gains."""
+import subprocess
+import sys
+
+import pytest
+
+from calib import NOMINAL, TRUTH, calibrate, sets
+from conftest import SCENARIOS, run_hil
+
+DESIGN = [sys.executable, "-m", "tandem_tools", "design"]
+KINDS = sorted(p.stem for p in SCENARIOS.glob("*.scn"))
+
+
+def design(*args):
+    return subprocess.run([*DESIGN, *map(str, args)], capture_output=True, text=True, timeout=120)
+
+
+def gains(path):
+    rows = [l.split(",") for l in path.read_text().splitlines() if l and not l.startswith(("#", "name,"))]
+    return {r[0]: float(r[2]) for r in rows}
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory):
+    """a testbed 10-40 % off nominal, calibrated from an identify run with the controller on the nominal model"""
+    d = tmp_path_factory.mktemp("design")
+    r = run_hil(d, "identify", "--bus", "inproc", *sets(TRUTH), *sets(NOMINAL))
+    assert r.rc == 0, r.out
+    cal = d / "cal.csv"
+    p, _ = calibrate(r.log, "--out", str(cal))
+    assert p.returncode == 0, p.stdout + p.stderr
+    return d, cal
+
+
+def test_designed_gains_on_a_calibrated_testbed_off_nominal_pass_every_scenario(calibrated):
+    d, cal = calibrated
+    out = d / "gains.csv"
+    p = design("--params", cal, "--out", out)
+    assert p.returncode == 0, p.stdout + p.stderr
+    g = gains(out)
+    assert "model.k1" in g and "ctl.kpmd" in g  # the model's rows and the gains: one file for --params
+    # critically damped (eq. 3-40): K_vd = 2 sqrt(K_pd); the arms 2.5 times (or more) faster than the payload
+    assert g["ctl.kvmd"] == pytest.approx(2 * g["ctl.kpmd"] ** 0.5, rel=1e-4)
+    assert g["ctl.kv1d"] == pytest.approx(2 * g["ctl.kp1d"] ** 0.5, rel=1e-4)
+    assert g["ctl.kp1d"] ** 0.5 >= 2.5 * g["ctl.kpmd"] ** 0.5 * 0.999
+    # faster than params.csv's gains (arms 100, payload 30 rad/s), and inside the period's rule (p T <= 0.25)
+    assert 100 < g["ctl.kp1d"] ** 0.5 <= 250 and g["ctl.kpmd"] ** 0.5 > 30
+    for kind in KINDS:
+        r = run_hil(d, kind, "--bus", "inproc", "--params", str(out), *sets(TRUTH), name=kind)
+        assert r.rc == 0, (kind, r.out)
+
+
+def test_a_heavy_payload_at_its_own_squeeze_gets_slower_payload_poles_and_passes_every_scenario(tmp_path):
+    """1 kg at 12 N: a payload error of 20 times the position sensor's noise
+    would take more than half of the arms' current headroom at 80 rad/s (the
+    vibration scenario was refused for it); the design slows the payload
+    (measured 52.6 rad/s) and every scenario passes."""
+    bed = {"plant.payload_mass": 1.0}
+    cal = tmp_path / "model.csv"
+    cal.write_text("name,unit,default,min,max,description\nmodel.M,kg,1.1,0.01,50,weighed\n")
+    out = tmp_path / "gains.csv"
+    p = design("--params", cal, "--set", "ctl.f_in=12", "--out", out)
+    assert p.returncode == 0, p.stdout + p.stderr
+    g = gains(out)
+    assert 40 < g["ctl.kpmd"] ** 0.5 < 0.8 * 80 and g["ctl.f_in"] == 12
+    for kind in KINDS:
+        r = run_hil(tmp_path, kind, "--bus", "inproc", "--params", str(out), *sets(bed), name=kind)
+        assert r.rc == 0, (kind, r.out)
+
+
+def test_the_users_poles_give_the_gains_of_eq_3_40(tmp_path):
+    out = tmp_path / "g.csv"
+    p = design("--poles", "payload=40,0.8", "arms=150,1", "--out", out)
+    assert p.returncode == 0, p.stdout + p.stderr
+    g = gains(out)
+    assert g["ctl.kpmd"] == pytest.approx(1600) and g["ctl.kvmd"] == pytest.approx(64)
+    assert g["ctl.kp2d"] == pytest.approx(22500) and g["ctl.kv2d"] == pytest.approx(300)
+
+
+@pytest.mark.parametrize("poles,rule", [
+    (["arms=400,1"], "REFUSED_TOO_FAST_FOR_PERIOD"),
+    (["payload=80,1", "arms=120,1"], "REFUSED_ARMS_NOT_FASTER"),
+    (["arms=20,1"], "REFUSED_SPRING_TOO_STIFF"),
+])
+def test_poles_the_rules_do_not_allow_are_refused_with_the_rule_named_and_nothing_written(tmp_path, poles, rule):
+    out = tmp_path / "g.csv"
+    p = design("--poles", *poles, "--out", out)
+    assert p.returncode == 1 and rule in p.stderr, p.stdout + p.stderr
+    assert not out.exists()
+
+
+def test_a_model_that_leaves_the_arms_no_room_is_refused_by_name(tmp_path):
+    """spring 1 so viscous (c/k = 50 ms) that the arms may not be faster than
+    1.5 k/c = 30 rad/s, while they must be sqrt(5 k_2 / W) = 35.5 rad/s (with
+    margin 44) to be five times stiffer than spring 2"""
+    cal = tmp_path / "m.csv"
+    cal.write_text("name,unit,default,min,max,description\nmodel.k1,N/m,400,1,1e6,x\nmodel.c1,N*s/m,20,0,20,x\n")
+    p = design("--params", cal)
+    assert p.returncode == 1 and "REFUSED_SPRING_TOO_STIFF" in p.stderr, p.stdout + p.stderr
+
+
+def test_bad_input_is_refused_in_one_line(tmp_path):
+    for args in (["--poles", "payload=fast"], ["--poles", "wrist=10,1"], ["--params", tmp_path / "none.csv"],
+                 ["--set", "ctl.nothing=1"], ["--set", "model.c1=32"]):
+        p = design(*args)
+        assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, (args, p.stderr)

@@ -1,0 +1,238 @@
+"""Gains for a testbed's model by pole placement (eq. 3-41).
+
+Gains for the cooperative law on a model (a calibrated parameter file, else
+params.csv's defaults) by the thesis's pole placement: the designed error
+system of eq. 3-40, each arm's and the payload's poles chosen, the gains of
+eq. 3-41 following from the model (K_pm = M K_pmd, K_pi = W_i K_pid - k_i).
+Without --poles the arms are made as fast as the controller's pre-flight
+rules allow with a margin (the sampling period, the springs' damping, the
+arm observers' period limit), and the payload's poles 2.5 times slower than
+theirs (the law's premise: arms faster than the payload), or slower where a
+payload error of 20 times the position sensor's noise would take more than
+half of a spring's deflection or of an arm's current headroom; critically
+damped. With --poles the given ones are checked against the same rules, and refused
+with the rule named. The controller's pre-flight stays the judge of every
+command (currents, deflections, friction along each plan).
+
+  design --params cal.csv --out gains.csv       then: ./tandem hil run transport --params gains.csv
+  design --poles payload=40,1 arms=150,1 --out gains.csv
+
+The file written holds the model's rows it was given and the gains (ctl.kpmd,
+ctl.kvmd, ctl.kp1d, ctl.kv1d, ctl.kp2d, ctl.kv2d), in params.csv's columns:
+`./tandem hil run ... --params FILE` and `./tandem params write FILE` take it.
+Exit: 0 written, 1 the poles asked for (or any the rules allow) do not fit
+(the rule named, nothing written), 2 bad input.
+"""
+import math
+import sys
+
+from tandem_tools import cli, exits, paramcsv
+
+PERIOD = 1e-3  # s: the control period (1 kHz, docs/control-law.md)
+MARGIN = 0.8   # the share of each upper limit the automatic design uses
+ARMS_OVER_PAYLOAD = 2.5  # the automatic payload poles: the arms' over this (the rule asks for 2)
+
+
+def poles(w, z):
+    """the magnitudes of a second-order system's poles, s^2 + 2 z w s + w^2: (slowest, fastest)"""
+    if z >= 1:
+        r = math.sqrt(z * z - 1)
+        return w * (z - r), w * (z + r)
+    return w, w
+
+
+def limits(m, arms, payload):
+    """the pre-flight's design rules (docs/control-law.md) for arm poles (w, z) and payload poles (w, z) on
+    the model m: a list of (rule, what is wrong); empty where they fit"""
+    out = []
+    a_slow, a_fast = poles(*arms)
+    p_slow, p_fast = poles(*payload)
+    if a_fast * PERIOD > 0.25:
+        out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the arms' fastest pole {a_fast:.4g} rad/s times the period "
+                    f"is {a_fast * PERIOD:.3g} (at most 0.25)"))
+    if not (a_slow >= 2 * p_slow and a_slow > p_fast):
+        out.append(("REFUSED_ARMS_NOT_FASTER", f"the arms' slowest pole {a_slow:.4g} rad/s is not twice the "
+                    f"payload's slowest ({p_slow:.4g}) and above its fastest ({p_fast:.4g})"))
+    spring_mode = math.sqrt((m["model.k1"] + m["model.k2"]) / m["model.M"])
+    obs = max(4 * p_fast, 2 * spring_mode, 120)  # the payload observer's automatic pole (ctl.obs_pole = 0)
+    if obs * PERIOD > 1:
+        out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the payload observer at {obs:.4g} rad/s (4 times the payload's "
+                    f"fastest pole, twice its spring mode {spring_mode:.4g} rad/s) times the period exceeds 1"))
+    arm_obs = max(3 * a_fast, 600)
+    if arm_obs * PERIOD > 1:
+        out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the arm observers at {arm_obs:.4g} rad/s (3 times the arms' "
+                    "fastest pole) times the period exceed 1"))
+    kpid = arms[0] ** 2
+    for i in (1, 2):
+        k, c, W = m[f"model.k{i}"], m[f"model.c{i}"], m[f"model.W{i}"]
+        if W * kpid < 5 * k:
+            out.append(("REFUSED_SPRING_TOO_STIFF", f"arm {i}'s servo stiffness W{i} K_p{i}d = {W * kpid:.4g} N/m "
+                        f"is under 5 k{i} = {5 * k:.4g} N/m"))
+        if c / k * a_fast > 1.5:
+            out.append(("REFUSED_SPRING_TOO_VISCOUS", f"spring {i}'s c{i}/k{i} = {c / k:.3g} s times the arms' "
+                        f"fastest pole {a_fast:.4g} rad/s is {c / k * a_fast:.3g} (at most 1.5)"))
+    return out
+
+
+def shares(m):
+    """each arm's share of the feedback force (ctl_alloc_shares: -1 stiffness-proportional, -2 as ctl.alloc)"""
+    a = m["ctl.alloc"] if m["ctl.alloc"] >= -0.5 else m["model.k1"] / (m["model.k1"] + m["model.k2"])
+    fb = a if m["ctl.alloc_fb"] <= -1.5 else m["ctl.alloc_fb"]
+    return abs(fb), abs(1 - fb)
+
+
+def headroom_payload_limit(m, w_arm):
+    """the fastest payload pole (rad/s) at which a payload error of 20 times the position sensor's noise
+    floor (the smallest the law is judged on) keeps each spring inside half its deflection headroom and each
+    arm's current step (through K_pi) inside half its current headroom, with the arms at w_arm; and which"""
+    e = 20 * max(m["plant.pos_noise"] * m["plant.noise"], m["plant.pos_res"])  # the sensors' datasheet figures
+    defl_limit = min(m["ctl.fault_defl"], m["model.spring_travel"]) - m["ctl.defl_margin"]
+    force_room = m["ctl.current_headroom"] * m["model.current_limit"] * m["model.force_per_amp"]
+    f_in, M = m["ctl.f_in"], m["model.M"]
+    best, why = math.inf, ""
+    for i, sh in zip((1, 2), shares(m)):
+        if sh < 1e-9:
+            continue
+        k, W, fc = m[f"model.k{i}"], m[f"model.W{i}"], m[f"model.coulomb{i}"]
+        kp = abs(W * w_arm ** 2 - k)
+        for room, name in ((0.5 * (defl_limit * k - f_in) / (sh * M * e), f"spring {i}'s deflection headroom"),
+                           (0.5 * (force_room - f_in - fc) * k / (kp * sh * M * e), f"arm {i}'s current headroom")):
+            w = math.sqrt(room) if room > 0 else 0.0
+            if w < best:
+                best, why = w, name
+    return best, why
+
+
+def automatic(m):
+    """the fastest critically damped arm poles the rules allow with MARGIN, the payload's ARMS_OVER_PAYLOAD
+    slower; or None and the rules that leave no room"""
+    top = 0.25 / PERIOD
+    top = min(top, 1 / (3 * PERIOD))  # the arm observers at three times the arms' pole
+    for i in (1, 2):
+        top = min(top, 1.5 * m[f"model.k{i}"] / m[f"model.c{i}"]) if m[f"model.c{i}"] > 0 else top
+    w = MARGIN * top
+    low = max(math.sqrt(5 * m[f"model.k{i}"] / m[f"model.W{i}"]) for i in (1, 2)) / MARGIN
+    if w < low:
+        return None, [("REFUSED_SPRING_TOO_STIFF", f"the arms' servo must be at least {low:.4g} rad/s to be 5 times "
+                       f"stiffer than the springs (with margin), but the period and the springs' damping allow "
+                       f"{w:.4g} rad/s")]
+    wp_room, why = headroom_payload_limit(m, w)
+    wp = min(w / ARMS_OVER_PAYLOAD, MARGIN * wp_room)
+    if wp < 1:
+        return None, [("HEADROOM", f"{why} leaves no room for a payload loop: a payload error of 20 times the "
+                       "position sensor's noise would use it all")]
+    arms, payload = (w, 1.0), (wp, 1.0)
+    return (arms, payload), limits(m, arms, payload)
+
+
+def parse_poles(items):
+    out = {}
+    for it in items or []:
+        try:
+            name, val = it.split("=")
+            w, z = (float(x) for x in val.split(","))
+        except ValueError:
+            raise SystemExit(f"design: --poles takes payload=OMEGA,ZETA and arms=OMEGA,ZETA, not '{it}'")
+        if name not in ("payload", "arms"):
+            raise SystemExit(f"design: --poles names payload or arms, not '{name}'")
+        if not (w > 0 and z > 0):
+            raise SystemExit(f"design: a pole's omega and zeta are positive, not '{it}'")
+        out[name] = (w, z)
+    return out
+
+
+def run(a):
+    schema = {r["name"]: r for r in paramcsv.rows()}
+    m = paramcsv.defaults()
+    given = []
+    if a.params:
+        try:
+            rows = paramcsv.rows(a.params)
+        except OSError as e:
+            raise SystemExit(f"design: cannot read '{a.params}': {e}")
+        for r in rows:
+            if r.get("name") not in schema:
+                raise SystemExit(f"design: '{a.params}': '{r.get('name')}' is not a parameter of params.csv")
+            try:
+                m[r["name"]] = float(r["default"])
+            except (TypeError, ValueError):
+                raise SystemExit(f"design: '{a.params}': {r['name']} has no number ('{r.get('default')}')")
+            given.append(r)
+    for it in a.set or []:
+        if "=" not in it:
+            raise SystemExit(f"design: --set takes NAME=VALUE, not '{it}'")
+        name, _, val = it.partition("=")
+        if name not in schema:
+            raise SystemExit(f"design: --set: '{name}' is not a parameter of params.csv")
+        try:
+            m[name] = float(val)
+        except ValueError:
+            raise SystemExit(f"design: --set {name}: '{val}' is not a number")
+        given.append(dict(schema[name], default=val, description="set for the design"))
+    for r in given:  # a value outside params.csv's range would design for a testbed the controller refuses
+        lo, hi, v = float(schema[r["name"]]["min"]), float(schema[r["name"]]["max"]), m[r["name"]]
+        if not lo <= v <= hi:
+            raise SystemExit(f"design: {r['name']} = {v:g} is outside params.csv's range [{lo:g}, {hi:g}]")
+    cli.writable(a.out, "--out")
+    asked = parse_poles(a.poles)
+    if asked:
+        (auto, _) = automatic(m)
+        arms = asked.get("arms", auto[0] if auto else (100.0, 1.0))
+        payload = asked.get("payload", (arms[0] / ARMS_OVER_PAYLOAD, 1.0))
+        design, broken = (arms, payload), limits(m, arms, payload)
+    else:
+        design, broken = automatic(m)
+    if broken:
+        for rule, why in broken:
+            print(f"design: {rule}: {why}", file=sys.stderr)
+        print("design: no gains written", file=sys.stderr)
+        return exits.FAILED
+    (wa, za), (wp, zp) = design
+    gains = {"ctl.kpmd": wp * wp, "ctl.kvmd": 2 * zp * wp}  # eq. 3-40's designed error system
+    for i in (1, 2):
+        gains[f"ctl.kp{i}d"], gains[f"ctl.kv{i}d"] = wa * wa, 2 * za * wa
+    for k, v in gains.items():
+        lo, hi = float(schema[k]["min"]), float(schema[k]["max"])
+        if not lo <= v <= hi:
+            print(f"design: {k} = {v:.6g} is outside params.csv's range [{lo:g}, {hi:g}]; no gains written",
+                  file=sys.stderr)
+            return exits.FAILED
+    print(f"arms: poles at {wa:.4g} rad/s, zeta {za:g}; payload: {wp:.4g} rad/s, zeta {zp:g} "
+          f"(period {PERIOD * 1e3:g} ms; {'as asked' if asked else 'the fastest the rules allow, margin ' + str(MARGIN)})")
+    M, k = m["model.M"], (m["model.k1"], m["model.k2"])
+    print(f"  K_pmd {gains['ctl.kpmd']:.6g} 1/s^2, K_vmd {gains['ctl.kvmd']:.6g} 1/s: K_pm = M K_pmd = "
+          f"{M * gains['ctl.kpmd']:.4g} N/m (eq. 3-41), the set compliance 1/(M K_pmd) = "
+          f"{1e3 / (M * gains['ctl.kpmd']):.4g} mm/N")
+    for i in (1, 2):
+        W = m[f"model.W{i}"]
+        print(f"  arm {i}: K_p{i}d {gains[f'ctl.kp{i}d']:.6g} 1/s^2, K_v{i}d {gains[f'ctl.kv{i}d']:.6g} 1/s: "
+              f"K_p{i} = W{i} K_p{i}d - k{i} = {W * gains[f'ctl.kp{i}d'] - k[i - 1]:.5g} N/m (eq. 3-41)")
+    if a.out:
+        lines = ["# tandem design: gains by pole placement (eq. 3-41) on the model below",
+                 "name,unit,default,min,max,description"]
+        for r in given:
+            if r["name"] not in gains:
+                lines.append(",".join(r[c] or "" for c in ("name", "unit", "default", "min", "max", "description")))
+        for k2, v in gains.items():
+            s = schema[k2]
+            lines.append(f"{k2},{s['unit']},{v:.6g},{s['min']},{s['max']},designed (arms {wa:.4g} rad/s zeta {za:g}, "
+                         f"payload {wp:.4g} rad/s zeta {zp:g})")
+        try:
+            with open(a.out, "w") as f:
+                f.write("\n".join(lines) + "\n")
+        except OSError as e:
+            raise SystemExit(f"design: cannot write '{a.out}': {e}")
+        print(f"design: wrote {a.out}", file=sys.stderr)
+    return exits.OK
+
+
+def add_parser(sub):
+    p = cli.add_parser(sub, "design", __doc__)
+    p.add_argument("--params", metavar="CAL.csv", help="the model (a parameter file, e.g. ./tandem calibrate's "
+                   "--out); the rest from params.csv's defaults")
+    p.add_argument("--poles", nargs="+", metavar="NAME=OMEGA,ZETA", help="payload=OMEGA,ZETA and/or "
+                   "arms=OMEGA,ZETA (rad/s, damping ratio): place these instead")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a value the design takes beside the "
+                   "model's (e.g. ctl.f_in, the squeeze it is run at); written to the file with the gains")
+    p.add_argument("--out", metavar="GAINS.csv", help="write the model's rows and the gains as a parameter file")
+    p.set_defaults(func=run)
