@@ -107,3 +107,29 @@ def test_bad_input_is_refused_in_one_line(tmp_path):
                  ["--set", "ctl.nothing=1"], ["--set", "model.c1=32"]):
         p = design(*args)
         assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, (args, p.stderr)
+
+
+def test_on_the_envelope_designed_gains_leave_no_refusal_by_the_rules_they_place(capsys):
+    """examples/sweep/envelope-designed.toml: the property test's random
+    testbeds (the same draws as envelope.toml's), the gains designed for each.
+    The refusals the design rules out (arms not faster, too fast for the
+    period, a servo not stiff enough for the springs) never come; every other
+    refusal is named. Measured on 80 draws: 31 testbeds pass some scenario (23
+    every one) against 17 (10) with envelope.toml's drawn poles; what remains
+    is the springs' travel (REFUSED_DEFLECTION), too viscous springs
+    (REFUSED_SPRING_TOO_VISCOUS, where no arm pole fits) and friction."""
+    from conftest import ROOT
+    from tandem_tools import sweep
+    spec = sweep.load_spec(ROOT / "examples" / "sweep" / "envelope-designed.toml")
+    spec["draws"] = 40
+    rows = sweep.run_spec(spec, workers=2)
+    draws = {r["draw"] for r in rows}
+    some = {r["draw"] for r in rows if r["outcome"] == "passed"}
+    with capsys.disabled():
+        print(f"\ndesigned gains: {len(some)} of {len(draws)} draws pass some scenario")
+    assert not [r for r in rows if r["outcome"] not in ("passed", "refused")]
+    placed = ("REFUSED_ARMS_NOT_FASTER", "REFUSED_TOO_FAST_FOR_PERIOD", "REFUSED_SPRING_TOO_STIFF")
+    assert not [r for r in rows if any(p in r["reason"] for p in placed)]
+    assert all(r["reason"] for r in rows if r["outcome"] == "refused")
+    assert not [r for r in rows if r["payload_dropped"] and r["scenario"] != "drop"]
+    assert len(some) >= 0.3 * len(draws), len(some)

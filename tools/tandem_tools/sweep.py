@@ -11,6 +11,8 @@ A spec is a TOML file:
     draw_seed = 20261215                       # the draw is reproducible
     squeeze = [0.1, 0.9]                       # ctl.f_in drawn between what friction needs (0) and what
                                                # the springs' travel allows (1), for the drawn testbed
+    gains = "designed"                         # ./tandem design's gains for each drawn testbed (no [poles]);
+                                               # "drawn" (the default): [poles], else params.csv's
                                                # (top-level keys come before the first [table])
     [params]
     "plant.k1" = { range = [300, 5000], log = true }
@@ -93,13 +95,30 @@ def parameter_sets(spec):
         sets["ctl.f_in"] = min(max(f, sch["ctl.f_in"][2]), sch["ctl.f_in"][3])
         return sets
 
+    def gains(sets):
+        return designed(sets) if spec.get("gains") == "designed" else sets
+
     if spec["draws"]:
-        return [squeeze(poles({n: draw(n, v) for n, v in spec["params"].items()})) for _ in range(spec["draws"])]
+        return [gains(squeeze(poles({n: draw(n, v) for n, v in spec["params"].items()})))
+                for _ in range(spec["draws"])]
     grid = [{}]
     for n, v in spec["params"].items():
         vals = v["values"] if isinstance(v, dict) else [v]
         grid = [dict(g, **{n: x}) for g in grid for x in vals]
-    return [squeeze(poles(g)) for g in grid]
+    return [gains(squeeze(poles(g))) for g in grid]
+
+
+def designed(sets):
+    """a parameter set with ./tandem design's gains for its testbed (model.* follows plant.*, as in a run
+    without --model nominal); where the design finds none, the set as it is (the controller's pre-flight
+    then judges params.csv's gains) and the design's rule in "design.refused" """
+    from tandem_tools.commands import design
+    from tandem_tools.offnominal import truth_values
+    from tandem_tools import paramcsv
+    m = dict(paramcsv.defaults(), **{k: float(v) for k, v in sets.items()})
+    m.update(truth_values(base={k: float(v) for k, v in sets.items() if k.startswith("plant.")}))
+    g, broken = design.gains_for(m)
+    return dict(sets, **g) if g else sets
 
 
 def runs(spec):

@@ -56,7 +56,7 @@ def load_spec(path):
 
 
 def check_spec(spec, where="spec"):
-    known = {"scenarios", "numeric", "seeds", "draws", "draw_seed", "params", "poles", "squeeze"}
+    known = {"scenarios", "numeric", "seeds", "draws", "draw_seed", "params", "poles", "squeeze", "gains"}
     for k in spec:
         if k not in known:
             raise SpecError(f"{where}: unknown key '{k}' (known: {', '.join(sorted(known))})")
@@ -134,6 +134,12 @@ def check_spec(spec, where="spec"):
             r = v[what]
             if not pair(r) or not 0 < r[0] <= r[1] <= top:
                 raise SpecError(f"{where}: [poles] {k}: {what} wants [lo, hi] with 0 < lo <= hi <= {top:g}, not {r!r}")
+    gains = spec.get("gains", "drawn")
+    if gains not in ("drawn", "designed"):
+        raise SpecError(f"{where}: gains is 'drawn' (the [poles], else params.csv's) or 'designed' (./tandem "
+                        f"design on each drawn testbed), not {gains!r}")
+    if gains == "designed" and poles:
+        raise SpecError(f"{where}: gains = 'designed' places the poles itself: no [poles] with it")
     if draws == 0 and any(isinstance(v, dict) and "range" in v or v == "schema" for v in params.values()):
         raise SpecError(f"{where}: ranges are drawn: set draws > 0")
     squeeze = spec.get("squeeze")
@@ -145,4 +151,4 @@ def check_spec(spec, where="spec"):
         raise SpecError(f"{where}: {n_runs} runs ({len(scn)} scenarios x {len(num)} builds x {len(seeds)} seeds x "
                         f"{max(1, draws)} draws); a sweep takes at most {MAX_RUNS}")
     return dict(scenarios=scn, numeric=num, seeds=seeds, draws=draws, draw_seed=draw_seed,
-                params=params, poles=poles, squeeze=squeeze)
+                params=params, poles=poles, squeeze=squeeze, gains=gains)

@@ -125,6 +125,21 @@ def automatic(m):
     return (arms, payload), limits(m, arms, payload)
 
 
+def gains_of(design):
+    """the gains (ctl.*) of arm and payload poles ((w, z), (w, z)): eq. 3-40's s^2 + 2 z w s + w^2"""
+    (wa, za), (wp, zp) = design
+    g = {"ctl.kpmd": wp * wp, "ctl.kvmd": 2 * zp * wp}
+    for i in (1, 2):
+        g[f"ctl.kp{i}d"], g[f"ctl.kv{i}d"] = wa * wa, 2 * za * wa
+    return g
+
+
+def gains_for(m):
+    """the automatic design's gains for the model m, and the rules it broke (no gains where any)"""
+    d, broken = automatic(m)
+    return (gains_of(d) if d and not broken else None), broken
+
+
 def parse_poles(items):
     out = {}
     for it in items or []:
@@ -188,9 +203,7 @@ def run(a):
         print("design: no gains written", file=sys.stderr)
         return exits.FAILED
     (wa, za), (wp, zp) = design
-    gains = {"ctl.kpmd": wp * wp, "ctl.kvmd": 2 * zp * wp}  # eq. 3-40's designed error system
-    for i in (1, 2):
-        gains[f"ctl.kp{i}d"], gains[f"ctl.kv{i}d"] = wa * wa, 2 * za * wa
+    gains = gains_of(design)  # eq. 3-40's designed error system
     for k, v in gains.items():
         lo, hi = float(schema[k]["min"]), float(schema[k]["max"])
         if not lo <= v <= hi:
