@@ -34,7 +34,7 @@ void output_error(FitResult &res, const Signals &s, const FitOptions &o, double 
                                 : ceres::DENSE_SCHUR;  // the windows' starts eliminated first
     so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
     so.logging_type = ceres::SILENT;
-    so.max_num_iterations = 60;
+    so.max_num_iterations = 200;
     so.function_tolerance = 1e-10;
     so.parameter_tolerance = 1e-10;
     double free[N_PARAMS];

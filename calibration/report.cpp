@@ -37,8 +37,8 @@ bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
 void print_validation(FILE *o, const Validation &v, const std::string &on)
 {
     if (!v.windows) {
-        std::fprintf(o, "validation on %s: no window of it to check the model on (no holding, moving excitation)\n",
-                     on.c_str());
+        std::fprintf(o, "validation on %s: nothing checked (no window of a held payload to integrate over, or a "
+                        "model with a mass not positive)\n", on.c_str());
         return;
     }
     std::fprintf(o, "validation on %s (%ld windows of %ld samples, the model integrated from the currents):\n",
@@ -47,8 +47,10 @@ void print_validation(FILE *o, const Validation &v, const std::string &on)
                  "uncorrelated with the input (lags -25..25)");
     for (const OutputCheck &c : v.out) {
         char w[64], x[64];
-        std::snprintf(w, sizeof w, "%s (%d outside the 99 %% band)", c.auto_outside ? "no" : "yes", c.auto_outside);
-        std::snprintf(x, sizeof x, "%s (%d outside)", c.x_outside > 1 ? "no" : "yes", c.x_outside);
+        std::snprintf(w, sizeof w, "%s (%d outside the 99 %% band)",
+                      c.auto_outside > kAllowed(kLags) ? "no" : "yes", c.auto_outside);
+        std::snprintf(x, sizeof x, "%s (%d outside)", c.x_outside > kAllowed(2 * kLags + 1) ? "no" : "yes",
+                      c.x_outside);
         std::fprintf(o, "  %-13s %7.2f   %-34s %s\n", c.name, c.fit_percent, w, x);
     }
 }

@@ -8,22 +8,25 @@
 namespace tandem::calib {
 namespace {
 
-// the correlation of a with b shifted by lag (b[k - lag]), over the common part
-double corr(const std::vector<double> &a, const std::vector<double> &b, int lag)
+// the correlation of a with b shifted by lag (b[k - lag]: a positive lag
+// pairs a with b's past), over pairs inside one window of L samples (the
+// windows are not contiguous in the recording)
+double corr(const std::vector<double> &a, const std::vector<double> &b, int lag, size_t L)
 {
     double ab = 0, aa = 0, bb = 0, ma = 0, mb = 0;
-    const long n = (long)a.size();
-    for (long k = 0; k < n; ++k) {
-        ma += a[(size_t)k];
-        mb += b[(size_t)k];
+    const size_t n = a.size();
+    for (size_t k = 0; k < n; ++k) {
+        ma += a[k];
+        mb += b[k];
     }
     ma /= (double)n;
     mb /= (double)n;
-    for (long k = 0; k < n; ++k) {
-        aa += (a[(size_t)k] - ma) * (a[(size_t)k] - ma);
-        bb += (b[(size_t)k] - mb) * (b[(size_t)k] - mb);
-        if (k - lag >= 0 && k - lag < n) {
-            ab += (a[(size_t)k] - ma) * (b[(size_t)(k - lag)] - mb);
+    for (size_t k = 0; k < n; ++k) {
+        aa += (a[k] - ma) * (a[k] - ma);
+        bb += (b[k] - mb) * (b[k] - mb);
+        const long j = (long)(k % L) - lag;  // the partner's place in k's window
+        if (j >= 0 && j < (long)L) {
+            ab += (a[k] - ma) * (b[k - k % L + (size_t)j] - mb);
         }
     }
     return aa > 0 && bb > 0 ? ab / std::sqrt(aa * bb) : 0.0;
@@ -39,8 +42,8 @@ Validation validate(const Signals &s, const double value[N_PARAMS], const FitOpt
         v.out[c].name = names[c];
     }
     SystemOe oe = system_windows(s, o.oe_window, o.current_bw_hz);
-    if (oe.start.empty()) {
-        return v;
+    if (oe.start.empty() || !(value[W1] > 0 && value[W2] > 0 && value[M] > 0)) {
+        return v;  // nothing to check on, or no model to integrate (a mass not positive)
     }
     double sc[N_PARAMS], q[N_PARAMS];
     for (int p = 0; p < N_PARAMS; ++p) {
@@ -54,9 +57,12 @@ Validation validate(const Signals &s, const double value[N_PARAMS], const FitOpt
     so.linear_solver_type = ceres::DENSE_SCHUR;
     so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
     so.logging_type = ceres::SILENT;
-    so.max_num_iterations = 30;
+    so.max_num_iterations = 200;
     ceres::Solver::Summary sum;
     ceres::Solve(so, &problem, &sum);
+    if (!sum.IsSolutionUsable()) {
+        return v;
+    }
     std::vector<double> r[kOeOutputs];
     system_oe_residuals(problem, oe, r);
     const size_t L = (size_t)oe.length;
@@ -83,11 +89,11 @@ Validation validate(const Signals &s, const double value[N_PARAMS], const FitOpt
         out.fit_percent = sig > 0 ? 100 * (1 - std::sqrt(err / sig)) : 0.0;
         out.band = 2.58 / std::sqrt((double)r[c].size());
         for (int lag = 1; lag <= kLags; ++lag) {
-            out.autocorr.push_back(corr(r[c], r[c], lag));
+            out.autocorr.push_back(corr(r[c], r[c], lag, L));
             out.auto_outside += std::fabs(out.autocorr.back()) > out.band;
         }
         for (int lag = -kLags; lag <= kLags; ++lag) {
-            out.xcorr.push_back(corr(r[c], u, lag));
+            out.xcorr.push_back(corr(r[c], u, lag, L));
             out.x_outside += std::fabs(out.xcorr.back()) > out.band;
         }
     }

@@ -9,7 +9,10 @@
 //   - the residuals' autocorrelation at lags 1..kLags and their correlation
 //     with the input (the motor force of the output's axis) at lags
 //     -kLags..kLags, against the 99 % band of white noise, 2.58 / sqrt(N)
-//     (MATLAB resid's test).
+//     (MATLAB resid's test), each pair inside one window. A sequence is
+//     called white (uncorrelated) where no more lags fall outside than
+//     kAllowed(lags): 1 of 25, 2 of 51 (a white sequence has one lag of 25
+//     outside the 99 % band 22 % of the time, two 2.4 %).
 #pragma once
 
 #include <string>
@@ -21,6 +24,7 @@
 namespace tandem::calib {
 
 constexpr int kLags = 25;
+constexpr int kAllowed(int lags) { return lags < 40 ? 1 : 2; }
 
 struct OutputCheck {
     const char *name;
@@ -37,7 +41,8 @@ struct Validation {
 };
 
 // The model `value` (each parameter's value; a parameter not identified at
-// its nominal) checked on the signals s. windows = 0 where s has none.
+// its nominal) checked on the signals s. windows = 0 where s has none, or
+// where the model cannot be integrated (a mass not positive, no solution).
 Validation validate(const Signals &s, const double value[N_PARAMS], const FitOptions &o);
 
 }  // namespace tandem::calib

@@ -82,6 +82,7 @@ def test_the_users_poles_give_the_gains_of_eq_3_40(tmp_path):
 
 @pytest.mark.parametrize("poles,rule", [
     (["arms=400,1"], "REFUSED_TOO_FAST_FOR_PERIOD"),
+    (["arms=150,1", "--set", "ctl.arm_obs_pole=250"], "REFUSED_OBSERVER_TOO_SLOW"),
     (["payload=80,1", "arms=120,1"], "REFUSED_ARMS_NOT_FASTER"),
     (["arms=20,1"], "REFUSED_SPRING_TOO_STIFF"),
 ])
@@ -103,8 +104,11 @@ def test_a_model_that_leaves_the_arms_no_room_is_refused_by_name(tmp_path):
 
 
 def test_bad_input_is_refused_in_one_line(tmp_path):
+    (tmp_path / "cols.csv").write_text("name,value\nmodel.k1,900\n")
+    (tmp_path / "bin.csv").write_bytes(b"\xff\xfe\x00name\x80\n")
     for args in (["--poles", "payload=fast"], ["--poles", "wrist=10,1"], ["--params", tmp_path / "none.csv"],
-                 ["--set", "ctl.nothing=1"], ["--set", "model.c1=32"]):
+                 ["--set", "ctl.nothing=1"], ["--set", "model.c1=32"], ["--params", tmp_path / "cols.csv"],
+                 ["--params", tmp_path / "bin.csv"], ["--set", "ctl.f_in"]):
         p = design(*args)
         assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, (args, p.stderr)
 
@@ -128,8 +132,13 @@ def test_on_the_envelope_designed_gains_leave_no_refusal_by_the_rules_they_place
     with capsys.disabled():
         print(f"\ndesigned gains: {len(some)} of {len(draws)} draws pass some scenario")
     assert not [r for r in rows if r["outcome"] not in ("passed", "refused")]
-    placed = ("REFUSED_ARMS_NOT_FASTER", "REFUSED_TOO_FAST_FOR_PERIOD", "REFUSED_SPRING_TOO_STIFF")
-    assert not [r for r in rows if any(p in r["reason"] for p in placed)]
+    # where the design found gains, the rules it places are kept; where it found none (it names the rule),
+    # the run is on params.csv's gains and the controller's pre-flight judges them
+    designed = {r["draw"] for r in rows
+                if not sweep.design_refusal({k[6:]: v for k, v in r.items() if k.startswith("param.")})}
+    placed = ("REFUSED_ARMS_NOT_FASTER", "REFUSED_TOO_FAST_FOR_PERIOD", "REFUSED_SPRING_TOO_STIFF",
+              "REFUSED_OBSERVER_TOO_SLOW")
+    assert not [r for r in rows if r["draw"] in designed and any(p in r["reason"] for p in placed)]
     assert all(r["reason"] for r in rows if r["outcome"] == "refused")
     assert not [r for r in rows if r["payload_dropped"] and r["scenario"] != "drop"]
     assert len(some) >= 0.3 * len(draws), len(some)

@@ -1,6 +1,6 @@
 // The output-error fit (calibration/oe.cpp) on a recording made from a known
 // model: both axes and the payload (fit.hpp's equations) integrated far finer
-// than the fit integrates (64 substeps a sample against its 8), the rails'
+// than the fit integrates (64 substeps a sample against its 32), the rails'
 // Coulomb friction a force capped at f_c that holds a still carriage, each
 // drive's current loop first order at 1.5 kHz, under a PD servo on the
 // quantised encoders (2.44 um) with a squeeze that changes, the deflection
@@ -14,6 +14,7 @@
 
 #include "fit.hpp"
 #include "series.hpp"
+#include "validate.hpp"
 #include "tandem_proto.h"
 
 using namespace tandem::calib;
@@ -138,4 +139,38 @@ TEST(OutputError, AWrongCurrentLoopBandwidthShowsAsResidualsAboveTheSensorsNoise
     const FitResult r = fit(s, kTruth, o);
     ASSERT_GT(r.oe_windows, 20);
     EXPECT_GT(r.oe_rms[2], 1.5 * std::sqrt(4e-12 + 1e-12 / 12));
+}
+
+TEST(Validation, TheTrueModelLeavesSmallDeflectionResidualCorrelationsAndAWrongSpringDoesNot)
+{
+    // on the model's own recording the deflections' residuals are near the
+    // sensors' white noise: their correlations with themselves and with the
+    // motor force stay small (each window's start, fitted, takes 6 of its 250
+    // samples' freedom: a few lags reach the 99 % band), the fit near 100 %;
+    // with k1 30 % off they follow the force and the fit falls
+    const Signals s = signals(8, 3);
+    FitOptions o;
+    const Validation good = validate(s, kTruth, o);
+    ASSERT_GT(good.windows, 20);
+    double off[N_PARAMS];
+    std::copy(kTruth, kTruth + N_PARAMS, off);
+    off[K1] *= 1.3;
+    const Validation bad = validate(s, off, o);
+    auto peak = [](const std::vector<double> &v) {
+        double m = 0;
+        for (double x : v) {
+            m = std::max(m, std::fabs(x));
+        }
+        return m;
+    };
+    for (int c : {2, 3}) {
+        std::printf("%s: fit %.2f %%, autocorrelation peak %.3f, with the force %.3f (band %.3f); k1 off: %.2f %%, "
+                    "%.3f, %.3f\n", good.out[c].name, good.out[c].fit_percent, peak(good.out[c].autocorr),
+                    peak(good.out[c].xcorr), good.out[c].band, bad.out[c].fit_percent, peak(bad.out[c].autocorr),
+                    peak(bad.out[c].xcorr));
+        EXPECT_GT(good.out[c].fit_percent, 95) << good.out[c].name;
+    }
+    EXPECT_LT(peak(good.out[2].xcorr), 0.25 * peak(bad.out[2].xcorr));
+    EXPECT_LT(peak(good.out[2].autocorr), 0.25 * peak(bad.out[2].autocorr));
+    EXPECT_LT(bad.out[2].fit_percent, good.out[2].fit_percent - 20);
 }

@@ -110,15 +110,26 @@ def parameter_sets(spec):
 
 def designed(sets):
     """a parameter set with ./tandem design's gains for its testbed (model.* follows plant.*, as in a run
-    without --model nominal); where the design finds none, the set as it is (the controller's pre-flight
-    then judges params.csv's gains) and the design's rule in "design.refused" """
+    without --model nominal); where the design finds none, the set as it is: the controller's pre-flight
+    then judges params.csv's gains (design_refusal says why the design found none)"""
     from tandem_tools.commands import design
+    g, _ = design.gains_for(design_model(sets))
+    return dict(sets, **g) if g else sets
+
+
+def design_model(sets):
+    """the model ./tandem design takes for a parameter set: model.* following its plant.*"""
     from tandem_tools.offnominal import truth_values
     from tandem_tools import paramcsv
     m = dict(paramcsv.defaults(), **{k: float(v) for k, v in sets.items()})
     m.update(truth_values(base={k: float(v) for k, v in sets.items() if k.startswith("plant.")}))
-    g, broken = design.gains_for(m)
-    return dict(sets, **g) if g else sets
+    return m
+
+
+def design_refusal(sets):
+    """the rules ./tandem design finds no gains for on a parameter set by (empty: it found some)"""
+    from tandem_tools.commands import design
+    return [rule for rule, _ in design.gains_for(design_model(sets))[1]]
 
 
 def runs(spec):

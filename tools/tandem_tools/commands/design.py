@@ -50,18 +50,22 @@ def limits(m, arms, payload):
     if a_fast * PERIOD > 0.25:
         out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the arms' fastest pole {a_fast:.4g} rad/s times the period "
                     f"is {a_fast * PERIOD:.3g} (at most 0.25)"))
-    if not (a_slow >= 2 * p_slow and a_slow > p_fast):
+    if not (a_slow >= 2 * p_slow and a_slow >= p_fast):
         out.append(("REFUSED_ARMS_NOT_FASTER", f"the arms' slowest pole {a_slow:.4g} rad/s is not twice the "
                     f"payload's slowest ({p_slow:.4g}) and above its fastest ({p_fast:.4g})"))
     spring_mode = math.sqrt((m["model.k1"] + m["model.k2"]) / m["model.M"])
-    obs = max(4 * p_fast, 2 * spring_mode, 120)  # the payload observer's automatic pole (ctl.obs_pole = 0)
-    if obs * PERIOD > 1:
-        out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the payload observer at {obs:.4g} rad/s (4 times the payload's "
-                    f"fastest pole, twice its spring mode {spring_mode:.4g} rad/s) times the period exceeds 1"))
-    arm_obs = max(3 * a_fast, 600)
-    if arm_obs * PERIOD > 1:
-        out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the arm observers at {arm_obs:.4g} rad/s (3 times the arms' "
-                    "fastest pole) times the period exceed 1"))
+    # the observers: as set, or (0) the controller's automatic poles (ctl_config.c)
+    obs = m.get("ctl.obs_pole", 0) or max(4 * p_fast, 2 * spring_mode, 120)
+    arm_obs = m.get("ctl.arm_obs_pole", 0) or max(3 * a_fast, 600)
+    if obs < 1.5 * max(p_fast, spring_mode):
+        out.append(("REFUSED_OBSERVER_TOO_SLOW", f"the payload observer at {obs:.4g} rad/s is under 1.5 times the "
+                    f"payload's fastest pole ({p_fast:.4g}) and its spring mode ({spring_mode:.4g} rad/s)"))
+    if arm_obs < 2 * a_fast:
+        out.append(("REFUSED_OBSERVER_TOO_SLOW", f"the arm observers at {arm_obs:.4g} rad/s are under twice the "
+                    f"arms' fastest pole ({a_fast:.4g} rad/s)"))
+    for name, w in (("payload observer", obs), ("arm observers", arm_obs)):
+        if w * PERIOD > 1:
+            out.append(("REFUSED_TOO_FAST_FOR_PERIOD", f"the {name} at {w:.4g} rad/s times the period exceeds 1"))
     kpid = arms[0] ** 2
     for i in (1, 2):
         k, c, W = m[f"model.k{i}"], m[f"model.c{i}"], m[f"model.W{i}"]
@@ -163,9 +167,12 @@ def run(a):
     if a.params:
         try:
             rows = paramcsv.rows(a.params)
-        except OSError as e:
+        except (OSError, UnicodeDecodeError) as e:
             raise SystemExit(f"design: cannot read '{a.params}': {e}")
         for r in rows:
+            if not all(r.get(c) is not None for c in ("name", "unit", "default", "min", "max")):
+                raise SystemExit(f"design: '{a.params}' is not a parameter file (name,unit,default,min,max,"
+                                 "description columns)")
             if r.get("name") not in schema:
                 raise SystemExit(f"design: '{a.params}': '{r.get('name')}' is not a parameter of params.csv")
             try:
@@ -193,7 +200,8 @@ def run(a):
     if asked:
         (auto, _) = automatic(m)
         arms = asked.get("arms", auto[0] if auto else (100.0, 1.0))
-        payload = asked.get("payload", (arms[0] / ARMS_OVER_PAYLOAD, 1.0))
+        payload = asked.get("payload", (min(arms[0] / ARMS_OVER_PAYLOAD,
+                                            MARGIN * headroom_payload_limit(m, arms[0])[0]), 1.0))
         design, broken = (arms, payload), limits(m, arms, payload)
     else:
         design, broken = automatic(m)
@@ -225,7 +233,8 @@ def run(a):
                  "name,unit,default,min,max,description"]
         for r in given:
             if r["name"] not in gains:
-                lines.append(",".join(r[c] or "" for c in ("name", "unit", "default", "min", "max", "description")))
+                lines.append(",".join(r.get(c) or "" for c in ("name", "unit", "default", "min", "max",
+                                                                "description")))
         for k2, v in gains.items():
             s = schema[k2]
             lines.append(f"{k2},{s['unit']},{v:.6g},{s['min']},{s['max']},designed (arms {wa:.4g} rad/s zeta {za:g}, "
