@@ -71,8 +71,11 @@ target_compile_options(bench_narm PRIVATE -O2)
 
 tandem_unit_test(test_fit calib unit/test_fit.cpp)
 target_link_libraries(test_fit PRIVATE tandem_calib)
-tandem_unit_test(test_oe calib unit/test_oe.cpp)
-target_link_libraries(test_oe PRIVATE tandem_calib)
+# the output-error fit and the validation on a simulated recording: seconds (an integration in 32
+# substeps under Ceres' automatic derivatives), so not a unit test: under ASan it ran past 15 minutes
+add_executable(test_oe unit/test_oe.cpp)
+target_link_libraries(test_oe PRIVATE tandem_calib GTest::gtest_main)
+gtest_discover_tests(test_oe TEST_PREFIX "calib." DISCOVERY_TIMEOUT 30 PROPERTIES LABELS calib)
 
 # the HIL with one more scenario kind, from a folder of its own (tests/kinds: a .cpp and a .scn, nothing
 # else): what adding a kind takes (tests/py/test_kinds.py runs it). Beside build/firmware, as tandem_hil.
