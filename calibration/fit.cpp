@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <thread>
 
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
@@ -106,6 +105,7 @@ struct Problem {
     double sc[N_PARAMS];
     double q[N_PARAMS];  // each parameter over its scale
     bool robust = false;  // the Huber loss on (off: the plain residuals, for the channels' rms)
+    int threads = 1;      // Ceres'
     ceres::Problem problem;
     std::vector<ceres::ResidualBlockId> blocks[3];
     long rows[3] = {0, 0, 0};
@@ -182,7 +182,7 @@ int solve(Problem &P, const double start[N_PARAMS], double free[N_PARAMS], std::
     so.linear_solver_type = ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type)
                                 ? ceres::SPARSE_NORMAL_CHOLESKY
                                 : ceres::DENSE_NORMAL_CHOLESKY;
-    so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);  // chunks evaluated in parallel
+    so.num_threads = P.threads;  // chunks evaluated in parallel
     so.jacobi_scaling = false;               // each parameter is fitted over its scale: the columns are O(1) already
     so.initial_trust_region_radius = 1e10;  // the residuals are linear: a Gauss-Newton step at once
     so.logging_type = ceres::SILENT;
@@ -242,6 +242,7 @@ FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions
     std::unique_ptr<Problem> P;
     for (int pass = 0; pass < 2; ++pass) {
         P = std::make_unique<Problem>();
+        P->threads = o.threads;
         std::copy(res.scale, res.scale + N_PARAMS, P->sc);
         std::copy(q0, q0 + N_PARAMS, P->q);
         build(*P, s, sigma, o.robust && pass == 1);

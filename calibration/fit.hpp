@@ -33,6 +33,7 @@ struct FitOptions {
     double weak_vif = 10;      // a parameter whose variance such directions inflate more than this is not given,
     double weak_share = 0.5;   // nor one whose variance is more than this share theirs
     bool robust = true;
+    int threads = 1;           // Ceres' threads (tandem_calibrate --threads)
     // the model in equation-error form, or then in output-error form (oe.hpp)
     // from the equation-error values
     enum Method { EQUATION_ERROR, OUTPUT_ERROR } method = EQUATION_ERROR;

@@ -1,6 +1,7 @@
 // tandem_calibrate LOG: fit the model.* parameters of the axes and the
 // payload from what a bench records on its bus (a candump -l capture, or the
 // TANDEM_CAN channel of a Tandem LCM log; see fit.hpp for the equations).
+#include <algorithm>
 #include <cmath>
 #include <chrono>
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include <fstream>
 #include <map>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -52,6 +54,7 @@ void usage(FILE *o)
                  "                      uncorrelated with the input, the model integrated from the currents\n"
                  "  --check             fit nothing: check the nominal model (--init FILE, the log's\n"
                  "                      TANDEM_PARAMS) on the recording, or on --validate LOG2\n"
+                 "  --threads N         Ceres' threads (1-64, default: this machine's cores, at most 4)\n"
                  "  --quiet             no progress lines\n"
                  "  Exit: 0 every parameter identified; 1 some not identified (named, no value given); 2 bad\n"
                  "  input, or a damaged recording (what could be read is fitted and written first).\n");
@@ -148,6 +151,7 @@ int main(int argc, char **argv)
     std::string log = argv[1], init, out, json, series, regressors, validate_log;
     SignalOptions so;
     FitOptions fo;
+    fo.threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
     bool quiet = false, check = false;
     try {
         tandem::cli::Args a(argc, argv, 2);
@@ -175,6 +179,8 @@ int main(int argc, char **argv)
                 fo.method = m == "oe" ? FitOptions::OUTPUT_ERROR : FitOptions::EQUATION_ERROR;
             } else if (o == "--window") {
                 fo.oe_window = (int)a.number(o, 20, 5000);
+            } else if (o == "--threads") {
+                fo.threads = (int)a.number(o, 1, 64);
             } else if (o == "--check") {
                 check = true;
             } else if (o == "--validate") {

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <thread>
 
 #include "oe.hpp"
 #include "stats.hpp"
@@ -32,7 +31,7 @@ void output_error(FitResult &res, const Signals &s, const FitOptions &o, double 
     so.linear_solver_type = ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type)
                                 ? ceres::SPARSE_SCHUR
                                 : ceres::DENSE_SCHUR;  // the windows' starts eliminated first
-    so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
+    so.num_threads = o.threads;
     so.logging_type = ceres::SILENT;
     so.max_num_iterations = 200;
     so.function_tolerance = 1e-10;

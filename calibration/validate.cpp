@@ -1,7 +1,6 @@
 #include "validate.hpp"
 
 #include <cmath>
-#include <thread>
 
 #include "oe.hpp"
 
@@ -55,7 +54,7 @@ Validation validate(const Signals &s, const double value[N_PARAMS], const FitOpt
     problem.SetParameterBlockConstant(q);  // the model as it is; only the windows' starts (and o_2) fitted
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
-    so.num_threads = (int)std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
+    so.num_threads = o.threads;
     so.logging_type = ceres::SILENT;
     so.max_num_iterations = 200;
     ceres::Solver::Summary sum;

@@ -21,7 +21,9 @@ def bound(key):
 
 
 def calibrate(path, *args):
-    p = subprocess.run([str(CAL), str(path), "--json", "-", "--quiet", *args], capture_output=True, text=True,
-                       timeout=300)
+    # one thread: beside the other test worker's real-time runs (an output-error fit on all cores once
+    # starved a rig run on the hub into a fault)
+    p = subprocess.run([str(CAL), str(path), "--json", "-", "--quiet", "--threads", "1", *args], capture_output=True,
+                       text=True, timeout=600)
     j = json.loads(p.stdout[p.stdout.index("{"):]) if "{" in p.stdout else None
     return p, j

@@ -159,7 +159,8 @@ def test_a_model_is_checked_on_another_recording_and_one_30_percent_off_scores_v
     assert bad["deflection 1"] < good["deflection 1"] - 20, (good, bad)
     # and drawn: the CLI's --plot adds the validation's picture
     plots = tmp_path / "plots"
-    r = subprocess.run([*CLI, str(identify_logs[0]), "--validate", str(identify_logs[1]), "--plot", str(plots)],
+    r = subprocess.run([*CLI, str(identify_logs[0]), "--validate", str(identify_logs[1]), "--plot", str(plots),
+                        "--threads", "1"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert (plots / "validation.png").stat().st_size > 10000

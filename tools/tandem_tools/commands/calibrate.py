@@ -146,7 +146,7 @@ def run(a):
         res_json = Path(d) / "r.json"
         cmd = [str(paths.CALIBRATE), str(src), "--json", str(res_json)]
         for opt, v in (("--out", a.out), ("--init", a.init), ("--cutoff", a.cutoff), ("--max-rel-sigma", a.max_rel_sigma),
-                       ("--method", a.method), ("--validate", a.validate)):
+                       ("--method", a.method), ("--validate", a.validate), ("--threads", a.threads)):
             if v is not None:
                 cmd += [opt, str(v)]
         series = Path(d) / "series.csv"
@@ -188,4 +188,5 @@ def add_parser(sub):
                    "signals; oe: output error, the model integrated from the currents (docs/calibration.md)")
     p.add_argument("--validate", metavar="LOG2", help="check the fitted model on another recording ('-': on this "
                    "one): per output the fit %% and the residuals' whiteness, in the table, the JSON and --plot")
+    p.add_argument("--threads", type=int, metavar="N", help="Ceres' threads (default: the machine's cores, at most 4)")
     p.set_defaults(func=run)
