@@ -126,7 +126,8 @@ def test_on_the_envelope_designed_gains_leave_no_refusal_by_the_rules_they_place
     from tandem_tools import sweep
     spec = sweep.load_spec(ROOT / "examples" / "sweep" / "envelope-designed.toml")
     spec["draws"] = 40
-    rows = sweep.run_spec(spec, workers=2)
+    # one worker: two beside the other test worker's real-time rig runs starved them into faults in CI
+    rows = sweep.run_spec(spec, workers=1)
     draws = {r["draw"] for r in rows}
     some = {r["draw"] for r in rows if r["outcome"] == "passed"}
     with capsys.disabled():
