@@ -22,7 +22,7 @@ namespace {
 // f_c 10 % off at 5 sigma); identify logs have none below 9e-4 (a light
 // payload's k1/k2, identified to 0.01 %).
 void weak_directions(FitResult &res, const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> &es,
-                     const std::vector<int> &live, const FitOptions &o)
+                     const Eigen::MatrixXd &inv, const std::vector<int> &live, const FitOptions &o)
 {
     const Eigen::VectorXd ev = es.eigenvalues();
     const int m = (int)live.size();
@@ -43,13 +43,8 @@ void weak_directions(FitResult &res, const Eigen::SelfAdjointEigenSolver<Eigen::
     // variance is mostly theirs (a transport log's W_i: inflated 3-8 times,
     // 70-90 % of its variance, 0.6-0.8 % off at 4 sigma)
     std::vector<char> weak((size_t)m, 0);
-    for (int a = 0; a < m; ++a) {
-        Eigen::VectorXd u = es.eigenvectors().row(a);
-        double vif = 0;
-        for (int e = 0; e < m; ++e) {
-            vif += ev(e) < 1e-10 * top ? 0.0 : u(e) * u(e) / ev(e);
-        }
-        weak[(size_t)a] = inflation[(size_t)a] > o.weak_vif || inflation[(size_t)a] > o.weak_share * vif;
+    for (int a = 0; a < m; ++a) {  // inv(a, a): its whole variance inflation, the null directions left out
+        weak[(size_t)a] = inflation[(size_t)a] > o.weak_vif || inflation[(size_t)a] > o.weak_share * inv(a, a);
     }
     std::string with;
     for (int a = 0; a < m; ++a) {
@@ -129,7 +124,7 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
             inv += u * u.transpose() / ev(e);
         }
     }
-    weak_directions(res, es, live, o);
+    weak_directions(res, es, inv, live, o);
     for (int a = 0; a < m; ++a) {
         const int pa = live[a];
         const double sq = std::sqrt(inv(a, a) / JtJ(pa, pa));
