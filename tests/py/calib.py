@@ -5,7 +5,7 @@ import json
 import subprocess
 import sys
 
-from conftest import BUILD, ROOT
+from conftest import BUILD, ROOT, run_hil
 from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values  # noqa: F401  (the tests' testbed)
 
 CAL = BUILD / "calibration" / "tandem_calibrate"
@@ -26,4 +26,14 @@ def calibrate(path, *args):
     p = subprocess.run([str(CAL), str(path), "--json", "-", "--quiet", "--threads", "1", *args], capture_output=True,
                        text=True, timeout=600)
     j = json.loads(p.stdout[p.stdout.index("{"):]) if "{" in p.stdout else None
+    return p, j
+
+
+def identify_and_calibrate(d, bed, *args):
+    """identify on testbed `bed` with the controller on the nominal model (in folder d), then the fit with
+    args, which must give every parameter (exit 0): the fit's process and JSON"""
+    r = run_hil(d, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
+    assert r.rc == 0, r.out
+    p, j = calibrate(r.log, *args)
+    assert p.returncode == 0, p.stdout + p.stderr
     return p, j

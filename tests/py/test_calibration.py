@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from calib import CAL, CLI, NOMINAL, TRUTH, bound, calibrate, sets, truth_values
+from calib import CAL, CLI, NOMINAL, TRUTH, bound, calibrate, identify_and_calibrate, sets, truth_values
 from conftest import run_hil
 
 # The plant's springs damp with the velocity at the start of each physics
@@ -151,12 +151,8 @@ ROUND = dict(TRUTH, **{"plant.payload_mass": 0.74})
 
 @pytest.fixture(scope="module")
 def round_trip_model(tmp_path_factory):
-    d = tmp_path_factory.mktemp("round")
-    r = run_hil(d, "identify", "--bus", "inproc", *sets(ROUND), *sets(NOMINAL))
-    assert r.rc == 0, r.out
-    cal = d / "cal.csv"
-    p, _ = calibrate(r.log, "--out", str(cal))
-    assert p.returncode == 0, p.stdout + p.stderr
+    cal = tmp_path_factory.mktemp("round") / "cal.csv"
+    identify_and_calibrate(cal.parent, ROUND, "--out", str(cal))
     return cal
 
 
@@ -246,11 +242,7 @@ def test_the_readme_flow_on_the_nominal_model_then_calibrated(tmp_path):
 def identify_on_nominal_and_fit(tmp_path, bed):
     """identify on testbed `bed` under the nominal model, then the fit, which
     must give every parameter (exit 0); its JSON"""
-    r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed), *sets(NOMINAL))
-    assert r.rc == 0, r.out
-    p, j = calibrate(r.log)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return j
+    return identify_and_calibrate(tmp_path, bed)[1]
 
 
 def test_a_light_payload_on_the_nominal_model_gives_both_springs_though_they_correlate(tmp_path):

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from calib import NOMINAL, TRUTH, calibrate, sets
+from calib import TRUTH, identify_and_calibrate, sets
 from conftest import SCENARIOS, run_hil
 
 DESIGN = [sys.executable, "-m", "tandem_tools", "design"]
@@ -27,12 +27,8 @@ def gains(path):
 def calibrated(tmp_path_factory):
     """a testbed 10-40 % off nominal, calibrated from an identify run with the controller on the nominal model"""
     d = tmp_path_factory.mktemp("design")
-    r = run_hil(d, "identify", "--bus", "inproc", *sets(TRUTH), *sets(NOMINAL))
-    assert r.rc == 0, r.out
-    cal = d / "cal.csv"
-    p, _ = calibrate(r.log, "--out", str(cal))
-    assert p.returncode == 0, p.stdout + p.stderr
-    return d, cal
+    identify_and_calibrate(d, TRUTH, "--out", str(d / "cal.csv"))
+    return d, d / "cal.csv"
 
 
 def test_designed_gains_on_a_calibrated_testbed_off_nominal_pass_every_scenario(calibrated):
