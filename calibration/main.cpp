@@ -323,12 +323,13 @@ int main(int argc, char **argv)
                                      {"window_samples", fo.oe_window},
                                      {"encoder_rms_m", {r.oe_rms[0], r.oe_rms[1]}},
                                      {"deflection_rms_m", {r.oe_rms[2], r.oe_rms[3]}},
-                                     {"corr_time_samples", {r.oe_corr_time[0], r.oe_corr_time[1], r.oe_corr_time[2], r.oe_corr_time[3]}}};
+                                     {"corr_time_samples",
+                                      {r.oe_corr_time[0], r.oe_corr_time[1], r.oe_corr_time[2], r.oe_corr_time[3]}}};
             }
-            j["normal_min_eigenvalue"] = r.weakest;
+            j["normal_min_eigenvalue"] = r.weakest;  // of the normalised normal matrix, as a share of its largest
             if (!vj.is_null()) {
                 j["validation"] = vj;
-            }  // of the normalised normal matrix, as a share of its largest
+            }
             j["continuity"] = {{"syncs_lost", cont.syncs_lost}, {"cycles_lost_whole", cont.cycles_lost},
                                {"gaps", cont.gaps}, {"frames_out_of_place", cont.out_of_place}};
             for (int p = 0; p < N_PARAMS; ++p) {
