@@ -69,4 +69,45 @@ nlohmann::json validation_json(const Validation &v, const std::string &on)
     return j;
 }
 
+// the fit's figures and parameters (with 95 % intervals and the reason for
+// each one refused) as tandem_calibrate --json writes them
+nlohmann::json fit_json(const FitResult &r, const FitOptions &fo)
+{
+    nlohmann::json j;
+    j["samples"] = {r.samples[0], r.samples[1], r.samples[2]};
+    j["residual_rms_n"] = {r.rms[0], r.rms[1], r.rms[2]};
+    j["solve_s"] = r.solve_s;
+    j["iterations"] = r.iterations;
+    j["corr_time_samples"] = r.corr_time;
+    j["method"] = r.oe_windows ? "output error" : "equation error";
+    if (r.oe_windows) {
+        j["output_error"] = {{"windows", r.oe_windows}, {"windows_dropped", r.oe_dropped},
+                             {"window_samples", fo.oe_window},
+                             {"encoder_rms_m", {r.oe_rms[0], r.oe_rms[1]}},
+                             {"deflection_rms_m", {r.oe_rms[2], r.oe_rms[3]}},
+                             {"corr_time_samples",
+                              {r.oe_corr_time[0], r.oe_corr_time[1], r.oe_corr_time[2], r.oe_corr_time[3]}}};
+    }
+    j["normal_min_eigenvalue"] = r.weakest;  // of the normalised normal matrix, as a share of its largest
+    for (int p = 0; p < N_PARAMS; ++p) {
+        auto &e = j["parameters"][param_key(p)];
+        e["nominal"] = r.nominal[p];
+        e["scale"] = r.scale[p];
+        e["identified"] = r.identified[p];
+        if (r.identified[p]) {
+            e["value"] = r.value[p];
+            e["sigma"] = r.sigma[p];
+            e["ci95"] = 1.96 * r.sigma[p];
+        } else {
+            e["why"] = r.why[p];
+        }
+    }
+    for (int p = 0; p < N_PARAMS && !r.correlation.empty(); ++p) {  // the correlation matrix, where fitted
+        for (int q = 0; q < N_PARAMS; ++q) {
+            j["correlation"][param_key(p)][param_key(q)] = r.correlation[(size_t)p][(size_t)q];
+        }
+    }
+    return j;
+}
+
 }  // namespace tandem::calib

@@ -16,6 +16,9 @@ namespace tandem::calib {
 // residuals; returns whether every parameter was identified
 bool print_table(FILE *o, const FitResult &r, const FitOptions &fo);
 
+// the fit as --json writes it
+nlohmann::json fit_json(const FitResult &r, const FitOptions &fo);
+
 // the validation's figures, `on` naming the recording it was checked on
 void print_validation(FILE *o, const Validation &v, const std::string &on);
 nlohmann::json validation_json(const Validation &v, const std::string &on);
