@@ -50,28 +50,35 @@ TEST(Law, allocation_never_changes_the_net_force_only_who_carries_it)
 }
 
 // Ideal plant: W x_i'' = u_i - F_i, M x_m'' = F_1 + F_2 (+ F_ext), F_i = k_i (x_i - x_m) + c_i (v_i - v_m).
-TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
+// The law's errors against the designed error system of eq. 3-39/3-40 from the same initial errors:
+// the worst departure of the arms' and of the payload's, each over its own peak. The law runs every
+// law_every steps of 20 us (50: sampled at 1 kHz), its command held in between.
+struct Departure {
+    double arm, payload;
+};
+static Departure departure_on_an_ideal_plant(const ctl_coop_config_t &c, const double cv[2], int law_every = 1)
 {
-    ctl_coop_config_t c = testbed_config();
-    const double W = 4.7479, M = 0.6, k[2] = {800, 1200}, cv[2] = {2, 2};
+    const double W = 4.7479, M = 0.6, k[2] = {800, 1200};
     double xm = 0.001, vm = 0, am = 0, x[2] = {xm + 8.0 / 800, xm - 8.0 / 1200}, v[2] = {0, 0}, a[2] = {0, 0};
     const double h = 2e-5;
     const int per_ms = 50;
     std::vector<double> em, e1, e2;  // the law's errors every millisecond
     tandem::theory::ErrorState x0;
+    ctl_coop_out_t o;
     for (int n = 0; n < 15000; ++n) {
-        ctl_coop_in_t in{};
-        in.f_in.x = N(8);
-        in.xm = N(xm);
-        in.vm = N(vm);
-        in.am = N(am);
-        for (int i = 0; i < 2; ++i) {
-            in.x[i] = N(x[i]);
-            in.v[i] = N(v[i]);
-            in.a[i] = N(a[i]);
+        if (n % law_every == 0) {  // the command held between the law's samples
+            ctl_coop_in_t in{};
+            in.f_in.x = N(8);
+            in.xm = N(xm);
+            in.vm = N(vm);
+            in.am = N(am);
+            for (int i = 0; i < 2; ++i) {
+                in.x[i] = N(x[i]);
+                in.v[i] = N(v[i]);
+                in.a[i] = N(a[i]);
+            }
+            ctl_coop_step(&c, &in, &o);
         }
-        ctl_coop_out_t o;
-        ctl_coop_step(&c, &in, &o);
         if (n == 0) {
             auto one = [](double val) { return Eigen::VectorXd::Constant(1, val); };
             x0 = {one(D(o.em)), one(D(o.dem)), {one(D(o.e[0])), one(D(o.e[1]))}, {one(D(o.de[0])), one(D(o.de[1]))}};
@@ -94,8 +101,8 @@ TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
         vm += h * am;
         xm += h * vm;
     }
-    // the designed error system of eq. 3-39/3-40 from the same initial errors
-    const auto sys = tandem::theory::linear_axis(0.6, 900, 60, {1e4, 1e4}, {200, 200}, {800, 1200});
+    const auto sys = tandem::theory::linear_axis(0.6, D(c.kpmd), D(c.kvmd), {D(c.kpd[0]), D(c.kpd[1])},
+                                                 {D(c.kvd[0]), D(c.kvd[1])}, {800, 1200});
     const auto des = tandem::theory::simulate(sys, x0, per_ms * h, (int)em.size(), {}, per_ms);
     const auto des_m = tandem::theory::component(des, -1, 0), des_1 = tandem::theory::component(des, 0, 0),
                des_2 = tandem::theory::component(des, 1, 0);
@@ -106,10 +113,39 @@ TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
         peak_arm = std::max({peak_arm, std::fabs(des_1[n]), std::fabs(des_2[n])});
         peak_pay = std::max(peak_pay, std::fabs(des_m[n]));
     }
-    ASSERT_GT(peak_arm, 1e-4);
+    EXPECT_GT(peak_arm, 1e-4);
+    return {worst_arm / peak_arm, worst_pay / peak_pay};
+}
+
+TEST(Law, on_an_ideal_plant_the_errors_follow_the_designed_poles)
+{
+    const double cv[2] = {2, 2};
+    const Departure d = departure_on_an_ideal_plant(testbed_config(), cv);
     // the law leaves out c_i x'''_i / k_i (arm jerk): a few per cent at most
-    EXPECT_LT(worst_arm, 0.03 * peak_arm);
-    EXPECT_LT(worst_pay, 0.03 * peak_pay);
+    EXPECT_LT(d.arm, 0.03);
+    EXPECT_LT(d.payload, 0.03);
+}
+
+// Springs beyond the pre-flight's gate REFUSED_SPRING_TOO_VISCOUS (c/k times the arm's pole at most
+// 1.5): 13 and 20 N s/m on 800 and 1200 N/m, arms at 200 rad/s (c_1/k_1 x pole = 3.3 and 5), payload at
+// 80, the law sampled at 1 kHz on exact states. The viscous term's design-taken acceleration and jerk
+// (ctl_coop_step) still leave the payload on its designed response: on an ideal loop the springs'
+// damping sets no limit (docs/control-law.md, "The viscous gate").
+TEST(Law, on_an_ideal_sampled_loop_viscous_springs_leave_the_payload_on_its_designed_poles)
+{
+    for (const double cc : {13.0, 20.0}) {
+        const double cv[2] = {cc, cc};
+        ctl_coop_config_t c = testbed_config();
+        for (int i = 0; i < 2; ++i) {
+            c.c[i] = N(cc);
+            c.kpd[i] = N(4e4);
+            c.kvd[i] = N(400);
+        }
+        c.kpmd = N(80.0 * 80);
+        c.kvmd = N(160);
+        ctl_law_derive(&c);
+        EXPECT_LT(departure_on_an_ideal_plant(c, cv, 50).payload, 0.03) << "c " << cc;
+    }
 }
 
 TEST(Observer, estimates_velocity_and_an_unknown_constant_force)
