@@ -30,7 +30,9 @@ bool ctl_ctrl_request_mode(const ctl_ctrl_config_t *cfg, ctl_ctrl_state_t *st, c
             *wrong_state = true;
             return false;
         }
-        if (!ctl_check_gains(cfg, rep) || !ctl_check_squeeze(cfg, cfg->f_in, rep)) {
+        /* the physical limits of the squeeze first: a squeeze the springs or
+         * currents cannot give is refused for that, whatever the gains */
+        if (!ctl_check_squeeze(cfg, cfg->f_in, rep) || !ctl_check_gains(cfg, rep)) {
             return false;
         }
         ctl_mode_enter(st, CTL_MODE_APPROACH);

@@ -89,14 +89,44 @@ def test_poles_the_rules_do_not_allow_are_refused_with_the_rule_named_and_nothin
     assert not out.exists()
 
 
-def test_a_model_that_leaves_the_arms_no_room_is_refused_by_name(tmp_path):
-    """spring 1 so viscous (c/k = 50 ms) that the arms may not be faster than
-    1.5 k/c = 30 rad/s, while they must be sqrt(5 k_2 / W) = 35.5 rad/s (with
-    margin 44) to be five times stiffer than spring 2"""
+def test_a_model_that_leaves_an_arm_no_room_is_refused_by_name(tmp_path):
+    """spring 1 so soft and viscous (100 N/m, c/k = 0.2 s) that its arm may not
+    be faster than 1.5 k/c = 7.5 rad/s, while it must be sqrt(5 k_1 / W) =
+    10.3 rad/s to be five times stiffer than the spring"""
     cal = tmp_path / "m.csv"
-    cal.write_text("name,unit,default,min,max,description\nmodel.k1,N/m,400,1,1e6,x\nmodel.c1,N*s/m,20,0,20,x\n")
+    cal.write_text("name,unit,default,min,max,description\nmodel.k1,N/m,100,1,1e6,x\nmodel.c1,N*s/m,20,0,20,x\n"
+                   "ctl.f_in,N,1.5,0,50,x\n")
     p = design("--params", cal)
-    assert p.returncode == 1 and "REFUSED_SPRING_TOO_STIFF" in p.stderr, p.stdout + p.stderr
+    assert p.returncode == 1 and "REFUSED_SPRING_TOO_STIFF" in p.stderr and "arm 1" in p.stderr, p.stdout + p.stderr
+
+
+def test_springs_that_differ_get_each_arm_its_own_poles_and_the_scenarios_pass(tmp_path):
+    """spring 1 at 400 N/m and 20 N*s/m: its arm may be no faster than 1.5 k/c
+    = 30 rad/s and no slower than sqrt(5 k_1 / W) = 20.5 rad/s; with 0.8 of
+    each both cannot hold, so it is placed at their geometric middle, 24.8
+    rad/s. Arm 2 (1200 N/m, 2 N*s/m) keeps 0.8 of the period's 250 rad/s, and
+    the payload is 2.5 times slower than arm 1. One pole for both arms would
+    have had no room (the gate of spring 1 against the period's arm 2 needs)."""
+    bed = {"plant.k1": 400, "plant.c1": 20, "ctl.f_in": 5}
+    out = tmp_path / "g.csv"
+    p = design("--set", "model.k1=400", "--set", "model.c1=20", "--set", "ctl.f_in=5", "--out", out)
+    assert p.returncode == 0, p.stdout + p.stderr
+    g = gains(out)
+    w1 = (1.5 * 400 / 20 * (5 * 400 / 4.7479) ** 0.5) ** 0.5
+    assert g["ctl.kp1d"] ** 0.5 == pytest.approx(w1, rel=1e-3) and g["ctl.kp2d"] ** 0.5 == pytest.approx(200)
+    assert g["ctl.kpmd"] ** 0.5 == pytest.approx(w1 / 2.5, rel=1e-3)
+    for kind in ("transport", "vibration", "step-force", "grasp"):
+        r = run_hil(tmp_path, kind, "--bus", "inproc", "--params", str(out), *sets(bed), name=kind)
+        assert r.rc == 0, (kind, r.out)
+
+
+def test_a_squeeze_the_springs_cannot_give_is_refused_for_that_before_any_gains(tmp_path):
+    """8 N on a 100 N/m spring deflects it 80 mm, beyond the 17 mm its travel
+    leaves (ctl.fault_defl 18 mm less the 1 mm margin): a physical limit, named
+    as the controller names it, whatever poles are asked for"""
+    for extra in ([], ["--poles", "arms=150,1"]):
+        p = design("--set", "model.k1=100", *extra)
+        assert p.returncode == 1 and "REFUSED_DEFLECTION1" in p.stderr and "80 mm" in p.stderr, p.stdout + p.stderr
 
 
 def test_bad_input_is_refused_in_one_line(tmp_path):
@@ -109,15 +139,19 @@ def test_bad_input_is_refused_in_one_line(tmp_path):
         assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, (args, p.stderr)
 
 
-def test_on_the_envelope_designed_gains_leave_no_refusal_by_the_rules_they_place(capsys):
+def test_on_the_envelope_every_refusal_left_names_a_physical_limit(capsys):
     """examples/sweep/envelope-designed.toml: the property test's random
-    testbeds (the same draws as envelope.toml's), the gains designed for each.
-    The refusals the design rules out (arms not faster, too fast for the
-    period, a servo not stiff enough for the springs) never come; every other
-    refusal is named. Measured on 80 draws: 31 testbeds pass some scenario (23
-    every one) against 17 (10) with envelope.toml's drawn poles; what remains
-    is the springs' travel (REFUSED_DEFLECTION), too viscous springs
-    (REFUSED_SPRING_TOO_VISCOUS, where no arm pole fits) and friction."""
+    testbeds (the same draws as envelope.toml's), the gains designed for each,
+    every arm its own poles. No refusal by the law's design rules (arms not
+    faster, too fast for the period, a servo not stiff enough, a spring too
+    viscous, an observer too slow) is left: where the design finds no gains it
+    is the squeeze the springs' travel or the currents cannot give (the
+    squeeze window closed), and the controller, judging params.csv's gains
+    there, names that first. Measured on 80 draws: 24 testbeds pass every
+    scenario and 31 some, against 10 and 17 with envelope.toml's drawn poles;
+    of the 49 that pass none 48 are refused for a spring's deflection (the
+    window closed) and one for friction; the rest lose scenarios to the
+    scenarios' own headroom."""
     from conftest import ROOT
     from tandem_tools import sweep
     spec = sweep.load_spec(ROOT / "examples" / "sweep" / "envelope-designed.toml")
@@ -129,13 +163,14 @@ def test_on_the_envelope_designed_gains_leave_no_refusal_by_the_rules_they_place
     with capsys.disabled():
         print(f"\ndesigned gains: {len(some)} of {len(draws)} draws pass some scenario")
     assert not [r for r in rows if r["outcome"] not in ("passed", "refused")]
-    # where the design found gains, the rules it places are kept; where it found none (it names the rule),
-    # the run is on params.csv's gains and the controller's pre-flight judges them
-    designed = {r["draw"] for r in rows
-                if not sweep.design_refusal({k[6:]: v for k, v in r.items() if k.startswith("param.")})}
-    placed = ("REFUSED_ARMS_NOT_FASTER", "REFUSED_TOO_FAST_FOR_PERIOD", "REFUSED_SPRING_TOO_STIFF",
-              "REFUSED_OBSERVER_TOO_SLOW")
-    assert not [r for r in rows if r["draw"] in designed and any(p in r["reason"] for p in placed)]
+    rules = ("REFUSED_ARMS_NOT_FASTER", "REFUSED_TOO_FAST_FOR_PERIOD", "REFUSED_SPRING_TOO_STIFF",
+             "REFUSED_SPRING_TOO_VISCOUS", "REFUSED_OBSERVER_TOO_SLOW")
+    assert not [r for r in rows if any(p in r["reason"] for p in rules)]
+    physical = ("REFUSED_DEFLECTION", "REFUSED_CURRENT")
+    for d in draws:
+        ps = next(r for r in rows if r["draw"] == d)
+        why = sweep.design_refusal({k[6:]: v for k, v in ps.items() if k.startswith("param.")})
+        assert all(w.startswith(physical) for w in why), (d, why)
     assert all(r["reason"] for r in rows if r["outcome"] == "refused")
     assert not [r for r in rows if r["payload_dropped"] and r["scenario"] != "drop"]
     assert len(some) >= 0.3 * len(draws), len(some)

@@ -155,6 +155,22 @@ TEST(Preflight, refuses_a_grasp_and_a_squeeze_change_that_cannot_hold)
     EXPECT_TRUE(ctl_ctrl_param_allowed(&good.cfg, &st, (uint32_t)ctl_param_find("ctl.f_in"), N(3), &rep));
 }
 
+TEST(Preflight, a_grasp_whose_squeeze_the_springs_cannot_give_is_refused_for_that_whatever_the_gains)
+{
+    // 8 N on a 100 N/m spring: 80 mm, beyond the 17 mm its travel leaves; and arms no faster than the payload
+    Testbed s({{"model.k1", "100"}, {"ctl.kp1d", "900"}, {"ctl.kv1d", "60"}});
+    ctl_ctrl_state_t st;
+    ctl_ctrl_init(&st);
+    ctl_grasp_report_t rep;
+    bool wrong = false;
+    EXPECT_FALSE(ctl_check_gains(&s.cfg, &rep));
+    EXPECT_FALSE(ctl_ctrl_request_mode(&s.cfg, &st, CTL_MODE_GRASP, &rep, &wrong));
+    EXPECT_EQ(rep.limit, CTL_LIMIT_DEFLECTION1);
+    EXPECT_NEAR(D(rep.value), 8.0 / 100, 1e-6);
+    EXPECT_NEAR(D(rep.required), 0.018 - 0.001, 1e-6);
+    EXPECT_EQ(st.mode, CTL_MODE_IDLE);
+}
+
 TEST(Preflight, a_move_checked_a_slice_per_cycle_is_refused_where_and_when_the_whole_check_says)
 {
     // the pad-1 case above, checked as the node does it: 16 instants per cycle. A 0.5 s move at
