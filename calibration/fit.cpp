@@ -21,6 +21,9 @@ const char *kKeys[N_PARAMS] = {"model.W1", "model.k1", "model.c1", "model.viscou
 const char *kUnits[N_PARAMS] = {"kg", "N/m", "N*s/m", "N*s/m", "N", "kg", "N/m", "N*s/m", "N*s/m", "N", "kg"};
 // the smallest scale a parameter is fitted on (a nominal of 0 still gets one)
 const double kFloor[N_PARAMS] = {0.1, 10, 0.1, 0.1, 0.1, 0.1, 10, 0.1, 0.1, 0.1, 0.01};
+// the precision a calibration from a designed recording is held to (docs/calibration.md): k 0.5 %, W and
+// M 2 %, the viscous terms 5 %, Coulomb friction 10 %
+const double kBound[N_PARAMS] = {0.02, 0.005, 0.05, 0.05, 0.10, 0.02, 0.005, 0.05, 0.05, 0.10, 0.02};
 
 // The residuals are linear in the parameters: each is a row of constant
 // coefficients (its terms by the parameters' scales, whitened) less a
@@ -228,6 +231,7 @@ std::vector<double> channel_residuals(Problem &P, int ch, double sigma)
 const char *param_key(int p) { return kKeys[p]; }
 const char *param_unit(int p) { return kUnits[p]; }
 double param_floor(int p) { return kFloor[p]; }
+double param_bound(int p) { return kBound[p]; }
 
 FitResult fit(const Signals &s, const double nominal[N_PARAMS], const FitOptions &o)
 {

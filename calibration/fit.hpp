@@ -25,6 +25,7 @@ enum Param { W1, K1, C1, B1, FC1, W2, K2, C2, B2, FC2, M, N_PARAMS };
 const char *param_key(int p);   // its model.* name
 const char *param_unit(int p);
 double param_floor(int p);      // the smallest magnitude of it that matters (a nominal of 0 is fitted on it)
+double param_bound(int p);      // the precision a calibration is held to, a share of the value
 
 struct FitOptions {
     double max_rel_sigma = 0.25;  // a parameter whose 1 sigma is a larger share of it (or of its floor) is not identified

@@ -1,6 +1,27 @@
 #include "report.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace tandem::calib {
+
+namespace {
+
+// the seconds of the recording the fit used (1 kHz samples; the busiest channel)
+double held_s(const FitResult &r) { return std::max({r.samples[0], r.samples[1], r.samples[2]}) / 1000.0; }
+
+}  // namespace
+
+double record_for_bound(const FitResult &r, int p)
+{
+    // sigma shrinks as one over the root of the samples: the factor that brings the 95 % interval inside
+    // the bound, or 0 where it is already (or the parameter is not given)
+    if (!r.identified[p] || r.value[p] == 0) {
+        return 0;
+    }
+    const double ratio = 1.96 * r.sigma[p] / (param_bound(p) * std::fabs(r.value[p]));
+    return ratio > 1 ? ratio * ratio : 0;
+}
 
 bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
 {
@@ -25,6 +46,15 @@ bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
     }
     std::fprintf(o, "residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
                  r.rms[0], r.rms[1], r.rms[2], r.corr_time);
+    for (int p = 0; p < N_PARAMS; ++p) {
+        const double longer = record_for_bound(r, p);
+        if (longer > 1) {
+            std::fprintf(o, "%s: +-%.1f %% at 95 %%, wider than the %.1f %% a calibration is held to; about %.1f "
+                            "times the %.1f s of excitation this fit used (%.0f s) would pin it\n",
+                         param_key(p), 100 * 1.96 * r.sigma[p] / std::fabs(r.value[p]), 100 * param_bound(p), longer,
+                         held_s(r), std::ceil(longer * held_s(r)));
+        }
+    }
     if (r.oe_windows) {
         std::fprintf(o, "output error (the values above): %ld windows of %d samples (%ld the model did not follow, "
                         "dropped); residual rms: encoders %.2f, %.2f um, deflections %.2f, %.2f um\n",
@@ -98,6 +128,9 @@ nlohmann::json fit_json(const FitResult &r, const FitOptions &fo)
             e["value"] = r.value[p];
             e["sigma"] = r.sigma[p];
             e["ci95"] = 1.96 * r.sigma[p];
+            if (record_for_bound(r, p) > 0) {  // the recording, this many times as long, would pin it to param_bound
+                e["record_longer_for_bound"] = record_for_bound(r, p);
+            }
         } else {
             e["why"] = r.why[p];
         }

@@ -16,6 +16,10 @@ namespace tandem::calib {
 // residuals; returns whether every parameter was identified
 bool print_table(FILE *o, const FitResult &r, const FitOptions &fo);
 
+// how many times as much such recording would bring parameter p's 95 % interval inside the precision a
+// calibration is held to (param_bound); 0 where it is inside already or p is not given
+double record_for_bound(const FitResult &r, int p);
+
 // the fit as --json writes it
 nlohmann::json fit_json(const FitResult &r, const FitOptions &fo);
 

@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from calib import CAL, CLI, NOMINAL, TRUTH, bound, calibrate, identify_and_calibrate, sets, truth_values
+from calib import CAL, CLI, NOMINAL, STIFF_LIGHT, TRUTH, bound, calibrate, identify_and_calibrate, sets, truth_values
 from conftest import run_hil
 
 # The plant's springs damp with the velocity at the start of each physics
@@ -204,9 +204,7 @@ def test_a_stiff_light_testbed_calibrates_within_the_bounds_too(tmp_path):
     once came out 12 % low on target steps of 1 mm (the excitation too small
     against the deflection sensor's noise); identify now steps as far as the
     springs' and currents' headroom allows."""
-    bed = {"plant.payload_mass": 0.15, "plant.k1": 2500, "plant.k2": 4000, "plant.c1": 1, "plant.c2": 3,
-           "ctl.kpmd": 2500, "ctl.kvmd": 100, "ctl.kp1d": 40000, "ctl.kv1d": 400, "ctl.kp2d": 40000, "ctl.kv2d": 400,
-           "ctl.f_in": 4, "ctl.alloc": 0.6}
+    bed = STIFF_LIGHT
     r = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(bed))
     assert r.rc == 0, r.out
     assert r.report["derived"]  # the steps' size was derived, and said so

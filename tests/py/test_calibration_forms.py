@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from calib import CLI, NOMINAL, TRUTH, calibrate, sets, truth_values
+from calib import CLI, HELD_TO, NOMINAL, STIFF_LIGHT, TRUTH, calibrate, sets, truth_values
 from conftest import run_hil
 
 FINE = {"plant.substeps": 8}  # as test_calibration.py: the plant's damper lag below the fit's precision
@@ -164,3 +164,28 @@ def test_a_model_is_checked_on_another_recording_and_one_30_percent_off_scores_v
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert (plots / "validation.png").stat().st_size > 10000
+
+
+def test_a_recording_too_short_to_pin_a_value_says_how_long_and_that_long_pins_every_one(tmp_path):
+    """Little damping in stiff springs on a light payload (c1 = 1 N*s/m on
+    2500 N/m): 20 s of identify pins c1 only to about +-14 % at 95 %, wider
+    than the 5 % a calibration is held to, as sigma over the noise says it
+    must. The fit says so and how much more such recording would pin it;
+    recorded 1.5 times that long, every value is inside the bounds a
+    calibration is held to (k 0.5 %, W and M 2 %, c and b 5 %, f_c 10 %)."""
+    short = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(STIFF_LIGHT), name="short")
+    assert short.rc == 0, short.out
+    p, j = calibrate(short.log)
+    assert p.returncode == 0, p.stderr
+    longer = j["parameters"]["model.c1"]["record_longer_for_bound"]
+    assert longer > 2 and "model.c1: +-" in p.stderr and "would pin it" in p.stderr, p.stderr
+    hold = round(1.5 * longer * 20)
+    long = run_hil(tmp_path, "identify", "--bus", "inproc", *sets(STIFF_LIGHT), "--set", f"scenario.hold={hold}",
+                   name="long")
+    assert long.rc == 0, long.out
+    p, j = calibrate(long.log)
+    assert p.returncode == 0, p.stderr
+    for k, t in truth_values(STIFF_LIGHT, base={}).items():
+        e = j["parameters"][k]
+        assert e["value"] == pytest.approx(t, rel=HELD_TO[k.split(".")[1].rstrip("12")]), (k, e, t)
+        assert "record_longer_for_bound" not in e, (k, e)
