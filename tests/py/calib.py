@@ -6,20 +6,14 @@ import subprocess
 import sys
 
 from conftest import BUILD, ROOT, run_hil
-from tandem_tools.offnominal import NOMINAL, TRUTH, sets, truth_values  # noqa: F401  (the tests' testbed)
+from tandem_tools.offnominal import HELD_TO, NOMINAL, TESTBEDS, TRUTH, sets, truth_values  # noqa: F401
 
 CAL = BUILD / "calibration" / "tandem_calibrate"
 CLI = [sys.executable, "-m", "tandem_tools", "calibrate"]
 
 # the issue's bounds on each parameter's error
 BOUND = {"k": 0.01, "W": 0.03, "M": 0.03, "c": 0.10, "viscous": 0.10, "coulomb": 0.15}
-# the bounds a calibration from a designed recording is held to (docs/calibration.md; tandem_calibrate's own)
-HELD_TO = {"k": 0.005, "W": 0.02, "M": 0.02, "c": 0.05, "viscous": 0.05, "coulomb": 0.10}
-
-# stiff springs on a light payload (the payload's own mode near 26 Hz), little damping, other gains and squeeze
-STIFF_LIGHT = {"plant.payload_mass": 0.15, "plant.k1": 2500, "plant.k2": 4000, "plant.c1": 1, "plant.c2": 3,
-               "ctl.kpmd": 2500, "ctl.kvmd": 100, "ctl.kp1d": 40000, "ctl.kv1d": 400, "ctl.kp2d": 40000,
-               "ctl.kv2d": 400, "ctl.f_in": 4, "ctl.alloc": 0.6}
+STIFF_LIGHT = TESTBEDS["stiff-light"]
 
 
 def bound(key):

@@ -12,6 +12,17 @@ NOMINAL = {"model.k1": 800, "model.k2": 1200, "model.c1": 2, "model.c2": 2, "mod
            "model.viscous1": 2, "model.viscous2": 2, "model.coulomb1": 1.5, "model.coulomb2": 1.5, "model.M": 0.6,
            "model.m_payload": 0.5}
 
+# other testbeds the calibration is measured on (model.* following plant.*): soft springs, a heavy payload at
+# its own squeeze, stiff springs with little damping on a light payload (its own mode near 26 Hz) with other
+# gains and squeeze
+TESTBEDS = {"default": {}, "soft": {"plant.k1": 500, "plant.k2": 600},
+            "heavy": {"plant.payload_mass": 1.0, "ctl.f_in": 12},
+            "stiff-light": {"plant.payload_mass": 0.15, "plant.k1": 2500, "plant.k2": 4000, "plant.c1": 1,
+                            "plant.c2": 3, "ctl.kpmd": 2500, "ctl.kvmd": 100, "ctl.kp1d": 40000, "ctl.kv1d": 400,
+                            "ctl.kp2d": 40000, "ctl.kv2d": 400, "ctl.f_in": 4, "ctl.alloc": 0.6}}
+# the precision a calibration from a designed recording is held to (docs/calibration.md; tandem_calibrate's own)
+HELD_TO = {"k": 0.005, "W": 0.02, "M": 0.02, "c": 0.05, "viscous": 0.05, "coulomb": 0.10}
+
 
 def sets(d):
     return [a for k, v in d.items() for a in ("--set", f"{k}={v}")]
