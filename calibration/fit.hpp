@@ -44,6 +44,9 @@ struct FitOptions {
     // plant's, the current loop's shape, the dampers' substeps): measured,
     // 0.3-0.5 % on the viscous terms of transport logs at 3 sigma without it
     double oe_model_error = 0.003;
+    // the equation-error model's own error, likewise: the plant's integration at its substeps against the
+    // continuous model (measured at the HIL's default 2 substeps: M 0.07-0.19 % low at 2-3 sigma without it)
+    double ee_model_error = 0.001;
     double current_bw_hz = 1500;  // the drives' current loop, first order (a datasheet figure, like the motor constant)
 };
 

@@ -247,14 +247,15 @@ def test_a_light_payload_on_the_nominal_model_gives_both_springs_though_they_cor
     """A 0.12 kg payload (M 0.22 kg) under a controller that thinks 0.6 kg: the
     springs' forces on it nearly cancel, so its equation fixes k1/k2 sharply and
     the arms' equations their common scale; k1 and k2 correlate at 0.998, yet
-    each is known to well under 0.1 %. They were once refused for that
+    each is known to well under 0.1 % (the noise's share of its sigma). They were once refused for that
     correlation alone; the marginal 1 sigma is what decides."""
     bed = dict(TRUTH, **{"plant.payload_mass": 0.12})
     j = identify_on_nominal_and_fit(tmp_path, bed)
     for k, t in truth_values(base=bed).items():
         assert j["parameters"][k]["value"] == pytest.approx(t, rel=bound(k)), (k, j["parameters"][k], t)
-    for k in ("model.k1", "model.k2"):
-        assert j["parameters"][k]["sigma"] < 0.001 * j["parameters"][k]["value"], j["parameters"][k]
+    for k in ("model.k1", "model.k2"):  # the noise's share of sigma, beside the 0.1 % model error added to it
+        e = j["parameters"][k]
+        assert (e["sigma"] ** 2 - (0.001 * e["value"]) ** 2) ** 0.5 < 0.001 * e["value"], e
     assert abs(j["correlation"]["model.k1"]["model.k2"]) > 0.99
 
 

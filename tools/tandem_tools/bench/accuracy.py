@@ -35,7 +35,7 @@ def record(kind, bed, seed, log, extra):
 def fit(log, method):
     p = subprocess.run([str(paths.CALIBRATE), str(log), "--json", "-", "--quiet", "--method", method],
                        capture_output=True, text=True, timeout=1800)
-    if p.returncode != 0 or "{" not in p.stdout:
+    if p.returncode not in (0, 1) or "{" not in p.stdout:  # 1: some not identified (named)
         raise SystemExit(f"accuracy: tandem_calibrate failed on {log}: {p.stderr.strip()[-300:]}")
     return json.loads(p.stdout[p.stdout.index("{"):])
 
