@@ -125,10 +125,11 @@ void judge(FitResult &res, const Eigen::MatrixXd &JtJ, const FitOptions &o)
         }
     }
     weak_directions(res, es, inv, live, o);
+    res.model_error = res.oe_windows ? o.oe_model_error : o.ee_model_error;
     for (int a = 0; a < m; ++a) {
         const int pa = live[a];
         const double sq = std::sqrt(inv(a, a) / JtJ(pa, pa));
-        res.sigma[pa] = std::hypot(sq * res.scale[pa], (res.oe_windows ? o.oe_model_error : o.ee_model_error) * res.value[pa]);
+        res.sigma[pa] = std::hypot(sq * res.scale[pa], res.model_error * res.value[pa]);
         for (int b = 0; b < m; ++b) {
             res.correlation[pa][live[b]] = inv(a, b) / std::sqrt(inv(a, a) * inv(b, b));
         }

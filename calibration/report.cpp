@@ -14,13 +14,21 @@ double held_s(const FitResult &r) { return std::max({r.samples[0], r.samples[1],
 
 double record_for_bound(const FitResult &r, int p)
 {
-    // sigma shrinks as one over the root of the samples: the factor that brings the 95 % interval inside
-    // the bound, or 0 where it is already (or the parameter is not given)
-    if (!r.identified[p] || r.value[p] == 0) {
+    // the noise's share of sigma shrinks as one over the root of the samples, the model error's does not:
+    // the factor that brings the 95 % interval inside the bound; 0 where it is inside already, where the
+    // parameter is not given, or where the model error alone is wider (no recording would do). A value
+    // near zero is held to the bound of its floor, as the judge holds it.
+    if (!r.identified[p]) {
         return 0;
     }
-    const double ratio = 1.96 * r.sigma[p] / (param_bound(p) * std::fabs(r.value[p]));
-    return ratio > 1 ? ratio * ratio : 0;
+    const double v = std::max(std::fabs(r.value[p]), param_floor(p)), model = r.model_error * r.value[p];
+    const double noise2 = r.sigma[p] * r.sigma[p] - model * model;
+    const double half = param_bound(p) * v / 1.96;  // the 1 sigma that puts the 95 % interval on the bound
+    const double room2 = half * half - model * model;
+    if (room2 <= 0 || noise2 <= room2) {
+        return 0;
+    }
+    return noise2 / room2;
 }
 
 bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
@@ -51,7 +59,8 @@ bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
         if (longer > 1) {
             std::fprintf(o, "%s: +-%.1f %% at 95 %%, wider than the %.1f %% a calibration is held to; about %.1f "
                             "times the %.1f s of excitation this fit used (%.0f s) would pin it\n",
-                         param_key(p), 100 * 1.96 * r.sigma[p] / std::fabs(r.value[p]), 100 * param_bound(p), longer,
+                         param_key(p), 100 * 1.96 * r.sigma[p] / std::max(std::fabs(r.value[p]), param_floor(p)),
+                         100 * param_bound(p), longer,
                          held_s(r), std::ceil(longer * held_s(r)));
         }
     }

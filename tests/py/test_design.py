@@ -74,6 +74,15 @@ def test_the_users_poles_give_the_gains_of_eq_3_40(tmp_path):
     g = gains(out)
     assert g["ctl.kpmd"] == pytest.approx(1600) and g["ctl.kvmd"] == pytest.approx(64)
     assert g["ctl.kp2d"] == pytest.approx(22500) and g["ctl.kv2d"] == pytest.approx(300)
+    # each arm its own: arm 2 at 60 rad/s, and the payload (not given) 2.5 times slower than that slower arm
+    p = design("--poles", "arm1=200,1", "arm2=60,0.9", "--out", out)
+    assert p.returncode == 0, p.stdout + p.stderr
+    g = gains(out)
+    assert g["ctl.kp1d"] == pytest.approx(40000) and g["ctl.kv1d"] == pytest.approx(400)
+    assert g["ctl.kp2d"] == pytest.approx(3600) and g["ctl.kv2d"] == pytest.approx(108)
+    assert g["ctl.kpmd"] ** 0.5 == pytest.approx(60 / 2.5, rel=1e-3)
+    assert "arm 1 200 rad/s zeta 1 and arm 2 60 rad/s zeta 0.9, payload 24 rad/s" in p.stdout, p.stdout
+    assert "designed (arm 1 200 rad/s zeta 1 and arm 2 60 rad/s zeta 0.9, payload 24 rad/s zeta 1)" in out.read_text()
 
 
 @pytest.mark.parametrize("poles,rule", [

@@ -74,7 +74,8 @@ def main(argv=None):
                     inside += ok
                     covered += abs(z) <= 2
                     if not ok or abs(z) > 2:
-                        misses.append(f"{name} {seed} {key[6:]} {100 * (e['value'] / truth - 1):+.2f} % ({z:+.1f} sigma)")
+                        off = 100 * (e["value"] / truth - 1)
+                        misses.append(f"{name} {seed} {key[6:]} {off:+.2f} % ({z:+.1f} sigma)")
                 print(f"accuracy: {name} seed {seed} done", file=sys.stderr, flush=True)
     print(f"{a.kind} ({a.method}, {len(TESTBEDS)} testbeds x {a.seeds} seeds): {n} values, {given} given, "
           f"{n - given} refused by name; within the bounds {inside} of {given}; the truth inside +-2 sigma "

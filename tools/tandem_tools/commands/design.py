@@ -255,8 +255,8 @@ def run(a):
         print("design: no gains written", file=sys.stderr)
         return exits.FAILED
     arms, (wp, zp) = design
-    said = (f"{arms[0][0]:.4g} rad/s zeta {arms[0][1]:g}" if arms[0] == arms[1] else
-            "; ".join(f"arm {i} {w:.4g} rad/s zeta {z:g}" for i, (w, z) in zip((1, 2), arms)))
+    said = (f"arms {arms[0][0]:.4g} rad/s zeta {arms[0][1]:g}" if arms[0] == arms[1] else
+            " and ".join(f"arm {i} {w:.4g} rad/s zeta {z:g}" for i, (w, z) in zip((1, 2), arms)))
     gains = gains_of(design)  # eq. 3-40's designed error system
     for k, v in gains.items():
         lo, hi = float(schema[k]["min"]), float(schema[k]["max"])
@@ -264,7 +264,7 @@ def run(a):
             print(f"design: {k} = {v:.6g} is outside params.csv's range [{lo:g}, {hi:g}]; no gains written",
                   file=sys.stderr)
             return exits.FAILED
-    print(f"arms: poles at {said}; payload: {wp:.4g} rad/s, zeta {zp:g} "
+    print(f"poles: {said}, payload {wp:.4g} rad/s zeta {zp:g} "
           f"(period {PERIOD * 1e3:g} ms; {'as asked' if asked else 'the fastest the rules allow, margin ' + str(MARGIN)})")
     M, k = m["model.M"], (m["model.k1"], m["model.k2"])
     print(f"  K_pmd {gains['ctl.kpmd']:.6g} 1/s^2, K_vmd {gains['ctl.kvmd']:.6g} 1/s: K_pm = M K_pmd = "
@@ -283,7 +283,7 @@ def run(a):
                                                                 "description")))
         for k2, v in gains.items():
             s = schema[k2]
-            lines.append(f"{k2},{s['unit']},{v:.6g},{s['min']},{s['max']},designed (arms {said}, "
+            lines.append(f"{k2},{s['unit']},{v:.6g},{s['min']},{s['max']},designed ({said}, "
                          f"payload {wp:.4g} rad/s zeta {zp:g})")
         try:
             with open(a.out, "w") as f:
