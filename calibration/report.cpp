@@ -55,13 +55,12 @@ bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
     std::fprintf(o, "residual rms: axis 1 %.4f N, axis 2 %.4f N, payload %.4f N (correlation time %.1f samples)\n",
                  r.rms[0], r.rms[1], r.rms[2], r.corr_time);
     for (int p = 0; p < N_PARAMS; ++p) {
-        const double longer = record_for_bound(r, p);
+        const double longer = record_for_bound(r, p), used = held_s(r);
         if (longer > 1) {
             std::fprintf(o, "%s: +-%.1f %% at 95 %%, wider than the %.1f %% a calibration is held to; about %.1f "
                             "times the %.1f s of excitation this fit used (%.0f s) would pin it\n",
                          param_key(p), 100 * 1.96 * r.sigma[p] / std::max(std::fabs(r.value[p]), param_floor(p)),
-                         100 * param_bound(p), longer,
-                         held_s(r), std::ceil(longer * held_s(r)));
+                         100 * param_bound(p), longer, used, std::ceil(longer * used));
         }
     }
     if (r.oe_windows) {
@@ -137,8 +136,8 @@ nlohmann::json fit_json(const FitResult &r, const FitOptions &fo)
             e["value"] = r.value[p];
             e["sigma"] = r.sigma[p];
             e["ci95"] = 1.96 * r.sigma[p];
-            if (record_for_bound(r, p) > 0) {  // the recording, this many times as long, would pin it to param_bound
-                e["record_longer_for_bound"] = record_for_bound(r, p);
+            if (const double longer = record_for_bound(r, p); longer > 0) {  // this many times as long would pin it
+                e["record_longer_for_bound"] = longer;
             }
         } else {
             e["why"] = r.why[p];

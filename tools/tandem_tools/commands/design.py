@@ -89,14 +89,20 @@ def shares(m):
     return abs(fb), abs(1 - fb)
 
 
+def rooms(m):
+    """what the pre-flight leaves each spring and each arm: the deflection (m) inside min(fault_defl,
+    spring_travel) less the margin, and the carriage force (N) inside the current headroom"""
+    return (min(m["ctl.fault_defl"], m["model.spring_travel"]) - m["ctl.defl_margin"],
+            m["ctl.current_headroom"] * m["model.current_limit"] * m["model.force_per_amp"])
+
+
 def headroom_payload_limit(m, w_arms):
     """the fastest payload pole (rad/s) at which a payload error of 20 times the position sensor's noise
     floor (the smallest the law is judged on) keeps each spring inside half its deflection headroom and each
     arm's current step (through K_pi) inside half its current headroom, with arm i at w_arms[i - 1]; and
     which"""
     e = 20 * max(m["plant.pos_noise"] * m["plant.noise"], m["plant.pos_res"])  # the sensors' datasheet figures
-    defl_limit = min(m["ctl.fault_defl"], m["model.spring_travel"]) - m["ctl.defl_margin"]
-    force_room = m["ctl.current_headroom"] * m["model.current_limit"] * m["model.force_per_amp"]
+    defl_limit, force_room = rooms(m)
     f_in, M = m["ctl.f_in"], m["model.M"]
     best, why = math.inf, ""
     for i, sh, w_arm in zip((1, 2), shares(m), w_arms):
@@ -135,8 +141,7 @@ def squeeze_limits(m):
     f_in / k_i beyond its headroom, each arm's current for f_in and its friction beyond its headroom (the
     pre-flight's REFUSED_DEFLECTION1/2 and REFUSED_CURRENT1/2 at rest)"""
     out = []
-    defl_limit = min(m["ctl.fault_defl"], m["model.spring_travel"]) - m["ctl.defl_margin"]
-    force_room = m["ctl.current_headroom"] * m["model.current_limit"] * m["model.force_per_amp"]
+    defl_limit, force_room = rooms(m)
     f_in = m["ctl.f_in"]
     for i in (1, 2):
         k, fc = m[f"model.k{i}"], m[f"model.coulomb{i}"]
