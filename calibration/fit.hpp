@@ -61,6 +61,7 @@ struct FitResult {
     double weakest;                // the normalised normal matrix's smallest eigenvalue, as a share of its largest
     double corr_time;              // the residuals' integrated autocorrelation (samples)
     long oe_dropped = 0;           // its windows the model did not follow (dropped)
+    bool oe_restarted = false;     // its first solve followed no window: solved again from the nominal model
     long oe_windows = 0;           // the output-error fit's windows (0: the equation-error fit's values stand)
     double model_error = 0;        // the share of each value its sigma holds for the model's own error
     double oe_rms[4] = {0, 0, 0, 0};  // there, each output's residual rms (m): encoders 1, 2, deflections 1, 2

@@ -147,12 +147,13 @@ void system_oe_residuals(ceres::Problem &problem, const SystemOe &oe, std::vecto
     }
 }
 
-long drop_outlying_windows(ceres::Problem &problem, SystemOe &oe)
+// each window's whitened rms (every window is live yet)
+static std::vector<double> window_scores(ceres::Problem &problem, SystemOe &oe)
 {
     std::vector<double> r[kOeOutputs];
     system_oe_residuals(problem, oe, r);
     const size_t L = (size_t)oe.length;
-    std::vector<double> score(oe.start.size(), 0.0);  // each window's whitened rms (every window is live yet)
+    std::vector<double> score(oe.start.size(), 0.0);
     for (size_t w = 0; w < oe.start.size(); ++w) {
         double sum = 0;
         for (int c = 0; c < kOeOutputs; ++c) {
@@ -162,9 +163,21 @@ long drop_outlying_windows(ceres::Problem &problem, SystemOe &oe)
         }
         score[w] = std::sqrt(sum / (double)(L * kOeOutputs));
     }
-    std::vector<double> sorted(score);
-    std::nth_element(sorted.begin(), sorted.begin() + (long)sorted.size() / 2, sorted.end());
-    const double limit = kOutlier * sorted[sorted.size() / 2];
+    return score;
+}
+
+static double median(std::vector<double> v)
+{
+    std::nth_element(v.begin(), v.begin() + (long)v.size() / 2, v.end());
+    return v[v.size() / 2];
+}
+
+double median_window_score(ceres::Problem &problem, SystemOe &oe) { return median(window_scores(problem, oe)); }
+
+long drop_outlying_windows(ceres::Problem &problem, SystemOe &oe)
+{
+    const std::vector<double> score = window_scores(problem, oe);
+    const double limit = kOutlier * median(score);
     long dropped = 0;
     std::vector<ceres::ResidualBlockId> blocks;
     for (size_t w = 0; w < oe.start.size(); ++w) {

@@ -66,6 +66,10 @@ void add_system_oe(ceres::Problem &problem, SystemOe &oe, const Signals &s, doub
 // model lacks); returns how many.
 long drop_outlying_windows(ceres::Problem &problem, SystemOe &oe);
 
+// The median window's whitened rms: about 0.7 where the model follows the
+// recording to its sensors' noise.
+double median_window_score(ceres::Problem &problem, SystemOe &oe);
+
 // Each output's residuals (m), live window after window, at the present values.
 void system_oe_residuals(ceres::Problem &problem, const SystemOe &oe, std::vector<double> out[kOeOutputs]);
 

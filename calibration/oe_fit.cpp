@@ -10,6 +10,30 @@
 
 namespace tandem::calib {
 
+namespace {
+// A first solve whose median window the model follows no closer than this
+// many times the sensors' noise (a fit that follows: 0.6-0.8) sits in a wrong
+// minimum: 1 in 8 transport logs of a testbed 25 % off nominal did so from the
+// equation-error values, every window 9-60 times the noise.
+constexpr double kLost = 3;
+
+// the windows' starts solved on the parameters held, then everything together
+ceres::Solver::Summary solve_from(ceres::Problem &problem, const ceres::Solver::Options &so, SystemOe &oe, double *q,
+                                  int &iterations)
+{
+    ceres::Solver::Summary sum;
+    problem.SetParameterBlockConstant(q);
+    problem.SetParameterBlockConstant(&oe.do2);
+    ceres::Solve(so, &problem, &sum);
+    iterations += (int)sum.iterations.size();
+    problem.SetParameterBlockVariable(q);
+    problem.SetParameterBlockVariable(&oe.do2);
+    ceres::Solve(so, &problem, &sum);
+    iterations += (int)sum.iterations.size();
+    return sum;
+}
+}  // namespace
+
 // The model in output-error form (oe.hpp), from the equation-error values.
 // Two solves, the second weighted by each output's residual rms from the
 // first; a third with the bounds only where a parameter came out negative.
@@ -38,14 +62,27 @@ void output_error(FitResult &res, const Signals &s, const FitOptions &o, double 
     so.parameter_tolerance = 1e-10;
     double free[N_PARAMS];
     std::vector<double> r[kOeOutputs];
-    {  // each window's start first, on the equation-error values
-        problem.SetParameterBlockConstant(q);
-        problem.SetParameterBlockConstant(&oe.do2);
-        ceres::Solver::Summary sum;
-        ceres::Solve(so, &problem, &sum);
-        res.iterations += (int)sum.iterations.size();
-        problem.SetParameterBlockVariable(q);
-        problem.SetParameterBlockVariable(&oe.do2);
+    const auto dz0 = oe.dz;
+    const double do20 = oe.do2;
+    ceres::Solver::Summary sum = solve_from(problem, so, oe, q, res.iterations);
+    if (sum.IsSolutionUsable() && median_window_score(problem, oe) > kLost) {
+        // again from the nominal model (each parameter at its scale), the better kept
+        double q1[N_PARAMS];
+        std::copy(q, q + N_PARAMS, q1);
+        const auto dz1 = oe.dz;
+        const double do21 = oe.do2;
+        std::fill(q, q + N_PARAMS, 1.0);
+        std::copy(dz0.begin(), dz0.end(), oe.dz.begin());  // in place: the blocks point into it
+        oe.do2 = do20;
+        const ceres::Solver::Summary again = solve_from(problem, so, oe, q, res.iterations);
+        res.oe_restarted = true;
+        if (again.IsSolutionUsable() && again.final_cost < sum.final_cost) {
+            sum = again;
+        } else {
+            std::copy(q1, q1 + N_PARAMS, q);
+            std::copy(dz1.begin(), dz1.end(), oe.dz.begin());
+            oe.do2 = do21;
+        }
     }
     for (int pass = 0; pass < 3; ++pass) {
         if (pass == 2) {
@@ -57,9 +94,10 @@ void output_error(FitResult &res, const Signals &s, const FitOptions &o, double 
                 q[j] = std::max(q[j], 0.0);
             }
         }
-        ceres::Solver::Summary sum;
-        ceres::Solve(so, &problem, &sum);
-        res.iterations += (int)sum.iterations.size();
+        if (pass > 0) {
+            ceres::Solve(so, &problem, &sum);
+            res.iterations += (int)sum.iterations.size();
+        }
         if (!sum.IsSolutionUsable()) {
             return;  // the equation-error result stands
         }

@@ -68,6 +68,11 @@ bool print_table(FILE *o, const FitResult &r, const FitOptions &fo)
                         "dropped); residual rms: encoders %.2f, %.2f um, deflections %.2f, %.2f um\n",
                      r.oe_windows, fo.oe_window, r.oe_dropped, 1e6 * r.oe_rms[0], 1e6 * r.oe_rms[1],
                      1e6 * r.oe_rms[2], 1e6 * r.oe_rms[3]);
+        if (r.oe_restarted) {
+            std::fprintf(o, "output error: from the equation-error values the model followed no window to 3 times "
+                            "the sensors' noise (a wrong minimum); solved again from the nominal model, the better "
+                            "of the two kept\n");
+        }
     }
     return all;
 }
@@ -120,6 +125,7 @@ nlohmann::json fit_json(const FitResult &r, const FitOptions &fo)
     j["method"] = r.oe_windows ? "output error" : "equation error";
     if (r.oe_windows) {
         j["output_error"] = {{"windows", r.oe_windows}, {"windows_dropped", r.oe_dropped},
+                             {"restarted_from_nominal", r.oe_restarted},
                              {"window_samples", fo.oe_window},
                              {"encoder_rms_m", {r.oe_rms[0], r.oe_rms[1]}},
                              {"deflection_rms_m", {r.oe_rms[2], r.oe_rms[3]}},

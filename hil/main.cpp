@@ -23,6 +23,7 @@
 #include "replay.hpp"
 #include "runner.hpp"
 #include "scenario.hpp"
+#include "serve.hpp"
 
 using namespace tandem;
 
@@ -39,6 +40,7 @@ void usage(FILE *o)
                  "       tandem_hil plant --bus URL [options]   the testbed as plant nodes only (plant --help)\n"
                  "       tandem_hil rig SCENARIO.scn --bus URL [options]   the host alone on a live testbed (rig --help)\n"
                  "       tandem_hil session [--seed N]   the session a run of seed N (default 1) gives its controller\n"
+                 "       tandem_hil serve   one command after another in this process (serve --help)\n"
                  "  Runs a scenario on the simulated two-axis testbed against the controller firmware.\n"
                  "  --set KEY=VALUE        override any parameter (repeatable; see firmware/params/params.csv)\n"
                  "  --model truth|nominal  model.* not given follow plant.* (truth: as if calibrated, the default)\n"
@@ -310,16 +312,9 @@ int run(int argc, char **argv, const std::string &fw_dir)
     return r.run();
 }
 
-}  // namespace
-
-int main(int argc, char **argv)
+// one command line, argv[0] this program: its exit status
+int dispatch(int argc, char **argv)
 {
-    signal(SIGPIPE, SIG_IGN);
-    setvbuf(stdout, nullptr, _IOLBF, 0);  // the run's event lines as they happen, through a pipe too
-    if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
-        usage(argc < 2 ? stderr : stdout);
-        return argc < 2 ? TANDEM_EXIT_BAD_INPUT : TANDEM_EXIT_OK;
-    }
     const std::string cmd = argv[1];
     const std::string fw_dir = firmware_dir_default(argv[0]);
     try {
@@ -374,4 +369,20 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "tandem_hil: %s\n", e.what());
         return TANDEM_EXIT_BROKE;
     }
+}
+
+}  // namespace
+
+int main(int argc, char **argv)
+{
+    signal(SIGPIPE, SIG_IGN);
+    setvbuf(stdout, nullptr, _IOLBF, 0);  // the run's event lines as they happen, through a pipe too
+    if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? TANDEM_EXIT_BAD_INPUT : TANDEM_EXIT_OK;
+    }
+    if (std::string(argv[1]) == "serve") {
+        return tandem::serve(argc, argv, dispatch);
+    }
+    return dispatch(argc, argv);
 }

@@ -39,6 +39,59 @@ ErrorState axpy(const ErrorState &x, const ErrorState &d, double h)
     return y;
 }
 
+// one sample of RK4 with `substeps` steps, the arms' terms AKA as at that sample
+ErrorState rk4_sample(const Deriv &f, ErrorState x, double h, int substeps)
+{
+    for (int j = 0; j < substeps; ++j) {
+        const ErrorState k1 = f(x);
+        const ErrorState k2 = f(axpy(x, k1, h / 2));
+        const ErrorState k3 = f(axpy(x, k2, h / 2));
+        const ErrorState k4 = f(axpy(x, k3, h));
+        x = axpy(x, k1, h / 6);
+        x = axpy(x, k2, h / 3);
+        x = axpy(x, k3, h / 3);
+        x = axpy(x, k4, h / 6);
+    }
+    return x;
+}
+
+// the state as one vector (e, de, then each arm's ei, dei) and back
+Eigen::VectorXd flatten(const ErrorState &x)
+{
+    Eigen::Index n = x.e.size() + x.de.size();
+    for (size_t i = 0; i < x.ei.size(); ++i) {
+        n += x.ei[i].size() + x.dei[i].size();
+    }
+    Eigen::VectorXd v(n);
+    Eigen::Index at = 0;
+    auto put = [&](const Eigen::VectorXd &p) {
+        v.segment(at, p.size()) = p;
+        at += p.size();
+    };
+    put(x.e);
+    put(x.de);
+    for (size_t i = 0; i < x.ei.size(); ++i) {
+        put(x.ei[i]);
+        put(x.dei[i]);
+    }
+    return v;
+}
+
+void unflatten(const Eigen::VectorXd &v, ErrorState &x)
+{
+    Eigen::Index at = 0;
+    auto get = [&](Eigen::VectorXd &p) {
+        p = v.segment(at, p.size());
+        at += p.size();
+    };
+    get(x.e);
+    get(x.de);
+    for (size_t i = 0; i < x.ei.size(); ++i) {
+        get(x.ei[i]);
+        get(x.dei[i]);
+    }
+}
+
 }  // namespace
 
 std::vector<ErrorState> simulate(const ErrorSystem &s, ErrorState x, double dt, int n,
@@ -48,27 +101,34 @@ std::vector<ErrorState> simulate(const ErrorSystem &s, ErrorState x, double dt, 
     out.reserve(std::max(n, 0));
     Deriv f{s, s.M.inverse(), {}};
     const double h = dt / substeps;
+    if (!rotation) {
+        // time-invariant: one sample of the RK4 steps is a linear map, taken
+        // once from the unit states and then applied per sample (the same
+        // arithmetic, without an allocation per derivative)
+        f.AKA = s.K;
+        const Eigen::VectorXd x0 = flatten(x);
+        Eigen::MatrixXd step(x0.size(), x0.size());
+        for (Eigen::Index c = 0; c < x0.size(); ++c) {
+            ErrorState u = x;
+            unflatten(Eigen::VectorXd::Unit(x0.size(), c), u);
+            step.col(c) = flatten(rk4_sample(f, u, h, substeps));
+        }
+        Eigen::VectorXd v = x0;
+        for (int k = 0; k < n; ++k) {
+            unflatten(v, x);
+            out.push_back(x);
+            v = step * v;
+        }
+        return out;
+    }
     for (int k = 0; k < n; ++k) {
         out.push_back(x);
         f.AKA.clear();
         for (const auto &K : s.K) {
-            if (rotation) {
-                const Eigen::MatrixXd A = rotation(k);
-                f.AKA.push_back(A * K * A.transpose());
-            } else {
-                f.AKA.push_back(K);
-            }
+            const Eigen::MatrixXd A = rotation(k);
+            f.AKA.push_back(A * K * A.transpose());
         }
-        for (int j = 0; j < substeps; ++j) {
-            const ErrorState k1 = f(x);
-            const ErrorState k2 = f(axpy(x, k1, h / 2));
-            const ErrorState k3 = f(axpy(x, k2, h / 2));
-            const ErrorState k4 = f(axpy(x, k3, h));
-            x = axpy(x, k1, h / 6);
-            x = axpy(x, k2, h / 3);
-            x = axpy(x, k3, h / 3);
-            x = axpy(x, k4, h / 6);
-        }
+        x = rk4_sample(f, x, h, substeps);
     }
     return out;
 }

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from calib import CLI, HELD_TO, NOMINAL, STIFF_LIGHT, TRUTH, calibrate, sets, truth_values
+from calib import CAL, CLI, HELD_TO, NOMINAL, STIFF_LIGHT, TRUTH, calibrate, sets, truth_values
 from conftest import run_hil
 
 FINE = {"plant.substeps": 8}  # as test_calibration.py: the plant's damper lag below the fit's precision
@@ -92,6 +92,27 @@ def test_a_transport_log_calibrates_the_masses_and_springs_by_output_error(trans
             else:
                 assert e["why"], (k, e)
     assert inside >= 0.9 * total, (inside, total)
+
+
+def test_an_output_error_fit_that_follows_no_window_starts_again_from_the_nominal_model(tmp_path):
+    """Seed 5's transport log (of 8 tried, the one whose fit did so): from the
+    equation-error values the fit settled where every window was 5-28 times
+    the sensors' noise off (a fit that follows: 0.6-0.8), dropped two of five
+    good windows and left k1 weak. Solved again from the nominal model, the
+    model follows all five to the noise and k, M and W meet the bounds."""
+    truth = truth_values()
+    r = run_hil(tmp_path, "transport", "--bus", "inproc", "--seed", 5, *sets(TRUTH), *sets(FINE), *sets(NOMINAL))
+    p, j = calibrate(r.log, "--method", "oe")
+    oe = j["output_error"]
+    assert oe["restarted_from_nominal"] and oe["windows_dropped"] == 0, oe
+    text = subprocess.run([str(CAL), str(r.log), "--method", "oe", "--threads", "1"], capture_output=True, text=True,
+                          timeout=600).stdout
+    assert "solved again from the nominal model" in text, text
+    for k in ("encoder_rms_m", "deflection_rms_m"):
+        assert max(oe[k]) < 3e-6, oe  # the sensors' noise: encoder 0.7 um, deflection 2 um (measured)
+    for k, b in (("model.k1", "k"), ("model.k2", "k"), ("model.M", "M"), ("model.W1", "W"), ("model.W2", "W")):
+        e = j["parameters"][k]
+        assert e["identified"] and e["value"] == pytest.approx(truth[k], rel=TRANSPORT_BOUND[b]), (k, e)
 
 
 def test_in_equation_error_form_a_transport_log_names_what_it_pins_only_together(transport_logs):

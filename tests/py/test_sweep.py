@@ -174,3 +174,34 @@ def test_help_tells_what_a_sweep_is_and_how_to_point_it_at_a_scheduler():
     for word in ("SPEC", "--scheduler", "--out", "--plot", ".parquet"):
         assert word in r.stdout
     assert (BUILD / "hil" / "tandem_hil").exists()
+
+
+def test_runs_served_one_after_another_in_one_process_give_the_logs_and_reports_of_separate_processes(tmp_path):
+    """`tandem_hil serve` (what a sweep's worker keeps for all its runs): each run leaves nothing behind for
+    the next, so every log is byte for byte and every report figure for figure what a process of its own
+    gives; a bad request is answered and the server goes on."""
+    from conftest import HIL, SCENARIOS
+    runs = [["vibration", "--seed", "3"], ["transport", "--numeric", "fixed", "--set", "plant.k1=2000"],
+            ["vibration", "--seed", "3"]]
+
+    def cmd(i, r, where):
+        return ["run", str(SCENARIOS / f"{r[0]}.scn"), "--bus", "inproc", "--quiet", *r[1:],
+                "--report", str(tmp_path / f"{where}{i}.json"), "--log", str(tmp_path / f"{where}{i}.lcm")]
+    for i, r in enumerate(runs):
+        subprocess.run([str(HIL), *cmd(i, r, "own")], check=True, capture_output=True, timeout=300)
+    requests = [json.dumps(cmd(i, r, "served")) for i, r in enumerate(runs)]
+    requests.insert(1, "[1, 2]")
+    p = subprocess.run([str(HIL), "serve"], input="\n".join(requests) + "\n", capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    replies = [json.loads(l) for l in p.stdout.splitlines()]
+    assert [r["rc"] for r in replies] == [0, 2, 0, 0], replies
+    assert "JSON array of strings" in replies[1]["text"]
+    assert "PASSED" in replies[0]["text"]
+
+    def figures(path):
+        r = json.loads(path.read_text())
+        return {k: v for k, v in r.items() if k not in ("wall_s", "timing")}
+    for i in range(len(runs)):
+        assert (tmp_path / f"served{i}.lcm").read_bytes() == (tmp_path / f"own{i}.lcm").read_bytes(), i
+        assert figures(tmp_path / f"served{i}.json") == figures(tmp_path / f"own{i}.json"), i

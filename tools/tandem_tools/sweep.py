@@ -148,8 +148,9 @@ def fmt(v):
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def run_one(r, hil=str(HIL), scenarios=str(SCENARIOS)):
-    """One HIL run (on a worker): its row."""
+def run_one(r, hil=str(HIL), scenarios=str(SCENARIOS), served=True):
+    """One HIL run (on a worker): its row. served: on the worker's kept `tandem_hil serve` (served_run),
+    else a process of its own"""
     with tempfile.TemporaryDirectory() as d:
         rep = Path(d) / "r.json"
         cmd = [hil, "run", f"{scenarios}/{r['scenario']}.scn", "--bus", "inproc", "--numeric", r["numeric"],
@@ -157,7 +158,7 @@ def run_one(r, hil=str(HIL), scenarios=str(SCENARIOS)):
         for k, v in r["params"].items():
             cmd += ["--set", f"{k}={fmt(v)}"]
         t0 = time.monotonic()
-        rc, text, report = hil_run(cmd, rep)
+        rc, text, report = (served_run if served else hil_run)(cmd, rep)
     row = {k: r[k] for k in ("run", "draw", "scenario", "numeric", "seed")}
     row.update({f"param.{k}": v for k, v in r["params"].items()})
     row["outcome"] = OUTCOMES.get(rc, f"exit {rc}")
@@ -178,7 +179,50 @@ def hil_run(cmd, report_path, timeout=600):
         rc, text = p.returncode, p.stdout + p.stderr
     except subprocess.TimeoutExpired:
         rc, text = 3, f"timed out after {timeout} s"
-    return rc, text, json.loads(Path(report_path).read_text()) if Path(report_path).exists() else {}
+    return rc, text, read_report(report_path)
+
+
+def read_report(path):
+    return json.loads(Path(path).read_text()) if Path(path).exists() else {}
+
+
+def served_run(cmd, report_path, timeout=600):
+    """as hil_run, on a `tandem_hil serve` process that this process and thread keep for every run after
+    it (no process start, linking and set-up per run). The servers live in sys.modules: this function
+    travels to a worker by value, where a module global would not outlast the run."""
+    import selectors
+    import threading
+    import types
+    reg = sys.modules.get("_tandem_hil_serve")
+    if reg is None:
+        reg = sys.modules["_tandem_hil_serve"] = types.ModuleType("_tandem_hil_serve")
+        reg.servers = {}
+    key = (cmd[0], threading.get_ident())
+    srv = reg.servers.get(key)
+    if srv is None or srv.poll() is not None:
+        srv = reg.servers[key] = subprocess.Popen([cmd[0], "serve"], stdin=subprocess.PIPE,
+                                                  stdout=subprocess.PIPE, text=True)
+    line = ""
+    try:
+        srv.stdin.write(json.dumps(cmd[1:]) + "\n")
+        srv.stdin.flush()
+        with selectors.DefaultSelector() as sel:
+            sel.register(srv.stdout, selectors.EVENT_READ)
+            if sel.select(timeout):
+                line = srv.stdout.readline()
+    except OSError:  # the server is gone (its stdin closed)
+        pass
+    if line:
+        reply = json.loads(line)
+        return reply["rc"], reply["text"], read_report(report_path)
+    # no answer: the run timed out or the server died with it; the next run starts a new one
+    del reg.servers[key]
+    timed_out = srv.poll() is None
+    if timed_out:
+        srv.kill()
+    rc = srv.wait()
+    return (3, f"timed out after {timeout} s", {}) if timed_out else (rc, f"tandem_hil serve ended with {rc}",
+                                                                       read_report(report_path))
 
 
 def reason(rc, report, text):
@@ -217,36 +261,41 @@ class _Run:
     neither the scheduler nor a worker started anywhere needs this package;
     a worker needs the build at the same path."""
 
-    def __init__(self, r):
-        self.r = r
+    def __init__(self, r, served):
+        self.r, self.served = r, served
 
     def __reduce__(self):
-        return run_one, (self.r, str(HIL), str(SCENARIOS))
+        return run_one, (self.r, str(HIL), str(SCENARIOS), self.served)
 
 
-def packed(r):
+def packed(r, served=True):
     import cloudpickle
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    return cloudpickle.dumps(_Run(r))
+    return cloudpickle.dumps(_Run(r, served))
 
 
 def run_spec(spec, scheduler=None, workers=0, progress=None):
     """Run every run of spec on Dask; the rows, in run order."""
-    from dask.distributed import as_completed
-    todo = runs(spec)
     client, cluster = client_for(scheduler, workers)
     try:
-        import pickle
-        futures = client.map(pickle.loads, [packed(r) for r in todo], pure=False)
-        rows, t0 = [], time.monotonic()
-        for fut in as_completed(futures):
-            rows.append(fut.result())
-            if progress:
-                progress(len(rows), len(todo), time.monotonic() - t0)
+        return run_on(client, spec, progress)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def run_on(client, spec, progress=None, served=True):
+    """every run of spec on a Dask client's workers; the rows, in run order"""
+    import pickle
+    from dask.distributed import as_completed
+    todo = runs(spec)
+    futures = client.map(pickle.loads, [packed(r, served) for r in todo], pure=False)
+    rows, t0 = [], time.monotonic()
+    for fut in as_completed(futures):
+        rows.append(fut.result())
+        if progress:
+            progress(len(rows), len(todo), time.monotonic() - t0)
     return sorted(rows, key=lambda r: r["run"])
 
 

@@ -26,18 +26,34 @@ static void on_stop(int sig)
     g_stop = 1;
 }
 
+/* what the app sends while it handles one frame (or its clock) goes out in
+ * one write after it, in order: one wake-up of the hub and of the HIL per
+ * cycle instead of one per frame */
+#define HOST_BATCH 32
+
 typedef struct {
     tandem_bus_t *bus;
     int trace_fd;
     int bus_dead;
+    hal_can_frame_t batch[HOST_BATCH];
+    int n_batch;
 } host_t;
+
+static void flush(host_t *h)
+{
+    if (h->n_batch > 0 && tandem_bus_send_many(h->bus, h->batch, h->n_batch) != 0) {
+        h->bus_dead = 1;
+    }
+    h->n_batch = 0;
+}
 
 static void on_send(void *ctx, const hal_can_frame_t *f)
 {
     host_t *h = ctx;
-    if (tandem_bus_send(h->bus, f) != 0) {
-        h->bus_dead = 1;
+    if (h->n_batch == HOST_BATCH) {
+        flush(h);
     }
+    h->batch[h->n_batch++] = *f;
 }
 
 static void on_trace(void *ctx, const fw_trace_t *t)
@@ -94,6 +110,7 @@ static bool enter_boot(void *ctx)
     memmove(argv + app + 1, argv + app, (size_t)(n - app) * sizeof argv[0]);
     argv[app] = "--stay";
     argv[n + 1] = NULL;
+    flush(h); /* what the app said before it hands over (its reply to the request) */
     tandem_bus_close(h->bus);
     execvp(argv[0], argv);
     fprintf(stderr, "tandem_fw: cannot hand over to the bootloader %s: %s\n", argv[0], strerror(errno));
@@ -204,6 +221,7 @@ int main(int argc, char **argv)
                         .key = no_key ? NULL : key,
                         .session = session >= 0 ? (uint32_t)session : tandem_key_session()};
     fw_app_init(&app, &hooks, &p);
+    flush(&h);
     memset(key, 0, sizeof key); /* the node holds its expanded copy */
     /* started by tandem_boot: it waits for a byte once this node has run a second, as a board's bootloader
      * counts the start until the node clears its count (ports/cortexm/main.c); not passed on by an exec */
@@ -224,6 +242,7 @@ int main(int argc, char **argv)
         const long long now_ms = (t.tv_sec - started.tv_sec) * 1000LL + (t.tv_nsec - started.tv_nsec) / 1000000;
         if (now_ms >= next_clock_ms) {
             fw_app_clock(&app);
+            flush(&h);
             next_clock_ms += FW_HB_CLOCK_MS;
             if (next_clock_ms <= now_ms) { /* a stall (a stopped process): on from now, no burst */
                 next_clock_ms = now_ms + FW_HB_CLOCK_MS;
@@ -242,6 +261,7 @@ int main(int argc, char **argv)
         }
         if (r == 1) {
             fw_app_on_frame(&app, &f);
+            flush(&h);
         }
     }
     tandem_bus_close(h.bus);

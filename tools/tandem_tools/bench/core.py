@@ -1,11 +1,11 @@
-"""The controller step (float, fixed point, the n-arm library), the lock-step
-HIL (in process, over the hub) and the sweep's throughput: wall-clock figures,
-and callgrind's instruction counts, which do not depend on the machine's load."""
+"""The controller step (float, fixed point, the n-arm library) and a lock-step
+HIL run's rate (in process, over the hub; bench/hil.py puts them together):
+wall-clock figures, and callgrind's instruction counts, which do not depend on
+the machine's load."""
 import json
 import re
 import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 from tandem_tools import paths
@@ -42,14 +42,3 @@ def hil_report(bus, scenario="transport"):
 def hil_rate(bus, scenario="transport"):
     r = json.loads(hil_report(bus, scenario))
     return r["cycles"] / r["wall_s"], r["sim_s"] / r["wall_s"]
-
-
-def sweep_rate(workers, draws=8):
-    """runs per wall-second of the envelope spec (every scenario on `draws`
-    drawn testbeds) on a local Dask cluster of `workers` processes"""
-    from tandem_tools import sweep
-    spec = sweep.load_spec(paths.ROOT / "examples" / "sweep" / "envelope.toml")
-    spec["draws"] = draws
-    t0 = time.monotonic()
-    rows = sweep.run_spec(spec, workers=workers)
-    return len(rows) / (time.monotonic() - t0), len(rows)

@@ -7,7 +7,6 @@ Each comparison is measured side by side in one run, interleaved, median of
 several repeats; instruction counts come from callgrind and QEMU's -icount and
 do not depend on the machine's load. Takes tens of minutes.
 """
-import json
 import os
 import platform
 import statistics
@@ -23,7 +22,8 @@ def run(a):
     from tandem_tools.bench import laws as bench_laws
     from tandem_tools.bench import log as bench_log
     from tandem_tools.bench import target as bench_target
-    from tandem_tools.bench.core import callgrind_instr, hil_rate, hil_report, step_ns, sweep_rate
+    from tandem_tools.bench import hil as bench_hil
+    from tandem_tools.bench.core import callgrind_instr, step_ns
 
     print(f"controller step, float vs fixed ({a.repeats} interleaved repeats of 200000 steps)...", flush=True)
     ns = {"float": [], "fixed": [], "narm": []}
@@ -37,22 +37,7 @@ def run(a):
     for k in ("float", "fixed", "narm"):
         instr[k] = (callgrind_instr(k, 12000) - callgrind_instr(k, 2000)) / 10000
 
-    print(f"lock-step HIL, inproc vs hub ({a.repeats} interleaved runs of 'transport')...", flush=True)
-    rates = {"inproc": [], "hub": []}
-    for _ in range(a.repeats):
-        for b in rates:
-            rates[b].append(hil_rate(b))
-    cps = {b: statistics.median([x[0] for x in v]) for b, v in rates.items()}
-    rt = {b: statistics.median([x[1] for x in v]) for b, v in rates.items()}
-
-    print(f"sweep throughput, 1 vs 2 local Dask workers ({a.repeats} interleaved repeats)...", flush=True)
-    sw = {1: [], 2: []}
-    for _ in range(a.repeats):
-        for w in sw:
-            rate, n_runs = sweep_rate(w)
-            sw[w].append(rate)
-    swm = {w: statistics.median(v) for w, v in sw.items()}
-    cycles = json.loads(hil_report("inproc"))["cycles"]
+    hl = bench_hil.figures(a.repeats, 24)
 
     print(f"calibration, Ceres vs scipy least_squares on a 60 s identify log ({a.repeats} interleaved repeats)...",
           flush=True)
@@ -84,14 +69,7 @@ def run(a):
         "|---|---|---|",
         f"| elastic law, 6-D task space, 2 arms (`TaskSpaceLaw<6, 2>::step`) | {med['narm']:.0f} | {instr['narm']:.0f} |",
         "",
-        f"| lock-step HIL (`transport`, {cycles} cycles) | inproc | hub (separate firmware process) | inproc / hub |",
-        "|---|---|---|---|",
-        f"| cycles per wall-second | {cps['inproc']:.0f} | {cps['hub']:.0f} | {cps['inproc'] / cps['hub']:.2f} |",
-        f"| simulated seconds per wall-second (x real time) | {rt['inproc']:.1f} | {rt['hub']:.1f} | |",
-        "",
-        f"| `./tandem sweep` (envelope spec, {n_runs} runs, in-process HIL runs) | 1 worker | 2 workers | 2 / 1 |",
-        "|---|---|---|---|",
-        f"| runs per wall-second | {swm[1]:.1f} | {swm[2]:.1f} | {swm[2] / swm[1]:.2f} |",
+        *bench_hil.table(hl),
         "",
         *bench_calibration.table(cal),
         "",
