@@ -113,10 +113,13 @@ private:
     bool have_trace_ = false;
 };
 
+// how long a wait for the controller polls the hub before it sleeps (us)
+constexpr long kSpinUs = 150;
+
 // The firmware as its own process on a real transport.
 class ProcessLink : public Link {
 public:
-    explicit ProcessLink(const LinkOptions &o) : keyed_(o.key != nullptr), external_(o.external)
+    explicit ProcessLink(const LinkOptions &o) : keyed_(o.key != nullptr), external_(o.external), lockstep_(o.lockstep)
     {
         std::string url = o.bus;
         if (url == "hub") {
@@ -187,16 +190,18 @@ public:
     {
         if (bus_) {
             tandem_bus_send(bus_, &f);
+            pump(0);
         }
     }
     void send_all(const std::vector<hal_can_frame_t> &frames) override
     {
         if (bus_ && !frames.empty()) {
             tandem_bus_send_many(bus_, frames.data(), (int)frames.size());
+            pump(0);
         }
     }
 
-    int recv(hal_can_frame_t &f, int timeout_ms) override { return bus_ ? tandem_bus_recv(bus_, &f, timeout_ms) : -1; }
+    int recv(hal_can_frame_t &f, int timeout_ms) override { return bus_ ? recv_us(f, 1000L * timeout_ms) : -1; }
 
     bool firmware_gone() override
     {
@@ -218,6 +223,12 @@ public:
             }
             // the boot-up heartbeat, whole: with its MAC frame where the controller has a key
             if (r == 1 && f.id == (keyed_ ? TANDEM_PROTO_HB_CTRL_MAC_FRAME_ID : TANDEM_PROTO_HB_CTRL_FRAME_ID)) {
+                if (hub_ && lockstep_) {
+                    // both ends are on the hub: in lock-step this thread serves it from now on, while it
+                    // waits for the controller (two wake-ups of a cycle's four saved)
+                    tandem_hub_take(hub_);
+                    pumped_ = true;
+                }
                 return true;
             }
             if (r == 0 && firmware_gone()) {
@@ -241,7 +252,7 @@ public:
             }
             const int left = (int)(left_us / 1000);
             hal_can_frame_t f;
-            int r = tandem_bus_recv_us(bus_, &f, std::min(left_us, 20000L));
+            int r = recv_us(f, std::min(left_us, 20000L));
             if (r < 0) {
                 return false;
             }
@@ -313,10 +324,46 @@ private:
             hub_ = nullptr;
         }
     }
+    // one frame within timeout_us: where this thread serves the hub, its turns until one came
+    int recv_us(hal_can_frame_t &f, long timeout_us)
+    {
+        if (!pumped_) {
+            return tandem_bus_recv_us(bus_, &f, timeout_us);
+        }
+        using clk = std::chrono::steady_clock;
+        const auto start = clk::now(), deadline = start + std::chrono::microseconds(timeout_us);
+        for (;;) {
+            const int r = tandem_bus_recv_us(bus_, &f, 0);
+            if (r != 0) {
+                last_wait_ = clk::now() - start;
+                return r;
+            }
+            const auto now = clk::now();
+            const long left = (long)std::chrono::duration_cast<std::chrono::microseconds>(deadline - now).count();
+            if (left <= 0) {
+                return 0;
+            }
+            // the controller's answer takes tens of microseconds: looked for without sleeping that long
+            // first, so that this thread is not woken after it (a wake-up costs about as much again); only
+            // while answers come that soon (on a busy machine they do not, and the turn sleeps at once)
+            const auto spin_for = std::chrono::microseconds(kSpinUs);
+            const bool spin = last_wait_ < spin_for && now - start < spin_for;
+            pump(spin ? 0 : (int)std::max(1L, left / 1000));  // a turn returns as soon as a client sends
+        }
+    }
+    void pump(int max_ms)
+    {
+        if (pumped_) {
+            tandem_hub_pump(hub_, max_ms);
+        }
+    }
     tandem_hub_t *hub_ = nullptr;
+    bool pumped_ = false;
+    std::chrono::steady_clock::duration last_wait_{};  // how long the last frame waited for took
     tandem_bus_t *bus_ = nullptr;
     bool keyed_;  // the controller has a key: its heartbeats come with their MAC frame
     bool external_;  // no firmware process of ours
+    bool lockstep_;  // a lock-step run: once all are on its own hub, this thread serves it
     Child child_;
     int trace_fd_ = -1;
 };

@@ -82,6 +82,7 @@ struct LinkOptions {
     bool external = false;      // start no controller: the one on the bus is the run's (--controller external)
     std::string qemu_image = "";  // --controller qemu: the image QEMU's mps2-an386 runs (qemu_link.cpp)
     bool qemu_lockstep = false; // ... with the bus as the cycle's deadline, under -icount
+    bool lockstep = false;      // a lock-step run (not --realtime): the hub the link starts is served in its thread
 };
 
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.

@@ -314,6 +314,7 @@ int Runner::run()
         LinkOptions lo{o_.bus, o_.numeric, o_.firmware_dir, params.path(),
                        o_.trace == 1 || (o_.trace < 0 && (!o_.log.empty() || !o_.lcm_url.empty())), &key_,
                        auth_->session()};
+        lo.lockstep = !o_.realtime;
         link_ = open_link(lo);
         booted = link_->wait_boot(10000);
     }

@@ -52,6 +52,7 @@ struct tandem_hub {
     int lfd, port;
     int wake[2];
     pthread_t th;
+    int threaded; /* its thread serves it (else tandem_hub_pump, in the caller's) */
     client_t c[MAX_CLIENTS];
     int n;
     _Atomic unsigned long dropped, malformed, timed_out, stalled; /* read by other threads while it serves */
@@ -174,11 +175,12 @@ static void serve(tandem_hub_t *h, int i)
     }
 }
 
-static void *run(void *arg)
+/* One turn of the hub: wait up to max_ms (-1: until something happens) for
+ * clients, serve what came. 1: the wake pipe asked it to stop. */
+static int turn(tandem_hub_t *h, int max_ms)
 {
-    tandem_hub_t *h = arg;
     struct pollfd p[MAX_CLIENTS + 2];
-    for (;;) {
+    {
         p[0] = (struct pollfd){.fd = h->lfd, .events = POLLIN};
         p[1] = (struct pollfd){.fd = h->wake[0], .events = POLLIN};
         for (int i = 0; i < h->n; ++i) {
@@ -197,14 +199,14 @@ static void *run(void *arg)
                 p[i + 2].events = POLLIN; /* nothing to send before then */
             }
         }
+        if (max_ms >= 0 && (timeout < 0 || timeout > max_ms)) {
+            timeout = max_ms;
+        }
         if (poll(p, (nfds_t)(nc + 2), timeout) < 0) {
-            if (errno == EINTR) {
-                continue;
-            }
-            break;
+            return errno == EINTR ? 0 : 1;
         }
         if (p[1].revents) {
-            break;
+            return 1;
         }
         /* serve clients in index order: deterministic for a given arrival order */
         for (int i = nc - 1; i >= 0; --i) {
@@ -277,7 +279,33 @@ static void *run(void *arg)
             }
         }
     }
+    return 0;
+}
+
+static void *run(void *arg)
+{
+    tandem_hub_t *h = arg;
+    while (!turn(h, -1)) {
+    }
     return NULL;
+}
+
+void tandem_hub_take(tandem_hub_t *h)
+{
+    if (h->threaded) {
+        (void)!write(h->wake[1], "x", 1);
+        pthread_join(h->th, NULL);
+        h->threaded = 0;
+        char x;
+        (void)!read(h->wake[0], &x, 1); /* the pipe empty again: a turn is not taken for a stop */
+    }
+}
+
+void tandem_hub_pump(tandem_hub_t *h, int max_ms)
+{
+    if (!h->threaded) {
+        (void)turn(h, max_ms < 0 ? 0 : max_ms);
+    }
 }
 
 tandem_hub_t *tandem_hub_start(const char *host, int port, char *err, unsigned long errlen)
@@ -313,6 +341,7 @@ tandem_hub_t *tandem_hub_start_token(const char *host, int port, const char *tok
         free(h);
         return NULL;
     }
+    h->threaded = 1;
     return h;
 }
 
@@ -327,8 +356,7 @@ void tandem_hub_stop(tandem_hub_t *h)
     if (!h) {
         return;
     }
-    (void)!write(h->wake[1], "x", 1);
-    pthread_join(h->th, NULL);
+    tandem_hub_take(h);
     for (int i = 0; i < h->n; ++i) {
         close(h->c[i].fd);
         free(h->c[i].out);

@@ -30,6 +30,13 @@ unsigned long tandem_hub_malformed(const tandem_hub_t *h);
 unsigned long tandem_hub_timed_out(const tandem_hub_t *h);
 /* clients closed because they stopped reading (nothing read for 3 s with a full queue) or made room for a new one */
 unsigned long tandem_hub_stalled(const tandem_hub_t *h);
+/* From now on the caller serves the hub, in its own thread: its thread stops
+ * (what it had read is served), and each tandem_hub_pump takes one turn,
+ * waiting up to max_ms (0: only what is there) for a client to send. A
+ * lock-step run saves the hub thread's wake-ups on each frame's way (two of
+ * a cycle's four); between pumps nobody is served. */
+void tandem_hub_take(tandem_hub_t *h);
+void tandem_hub_pump(tandem_hub_t *h, int max_ms);
 /* Stop serving, close every client, free. */
 void tandem_hub_stop(tandem_hub_t *h);
 

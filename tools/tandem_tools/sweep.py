@@ -265,13 +265,26 @@ class _Run:
         self.r, self.served = r, served
 
     def __reduce__(self):
-        return run_one, (self.r, str(HIL), str(SCENARIOS), self.served)
+        return run_many, (self.r, str(HIL), str(SCENARIOS), self.served)
 
 
-def packed(r, served=True):
+def run_many(rs, hil, scenarios, served):
+    """runs one after another on a worker: their rows"""
+    return [run_one(r, hil, scenarios, served) for r in rs]
+
+
+def packed(rs, served=True):
     import cloudpickle
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    return cloudpickle.dumps(_Run(r, served))
+    return cloudpickle.dumps(_Run(rs, served))
+
+
+def chunks(todo, workers):
+    """the runs in tasks of a few: fewer tasks for the scheduler to hand out (a run takes tens of
+    milliseconds, about what the scheduler and the client spend on a task), yet eight tasks a worker or
+    more, so that the last ones still spread"""
+    k = max(1, min(8, len(todo) // (8 * max(1, workers))))
+    return [todo[i:i + k] for i in range(0, len(todo), k)]
 
 
 def run_spec(spec, scheduler=None, workers=0, progress=None):
@@ -290,10 +303,11 @@ def run_on(client, spec, progress=None, served=True):
     import pickle
     from dask.distributed import as_completed
     todo = runs(spec)
-    futures = client.map(pickle.loads, [packed(r, served) for r in todo], pure=False)
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    futures = client.map(pickle.loads, [packed(c, served) for c in chunks(todo, workers)], pure=False)
     rows, t0 = [], time.monotonic()
     for fut in as_completed(futures):
-        rows.append(fut.result())
+        rows.extend(fut.result())
         if progress:
             progress(len(rows), len(todo), time.monotonic() - t0)
     return sorted(rows, key=lambda r: r["run"])
