@@ -25,7 +25,7 @@ add_custom_target(tandem_lcmtypes DEPENDS ${LCM_HPP})
 # everything but the command line and the scenario kinds, as a library (the executable, the scenario
 # parser's fuzz target, the kinds' registration test)
 add_library(tandem_hil_lib STATIC runner.cpp serve.cpp runner_frames.cpp runner_report.cpp runner_external.cpp plant_run.cpp rig.cpp run_cli.cpp realtime.cpp external.cpp qemu_link.cpp scenario.cpp judge.cpp settle.cpp report.cpp target.cpp
-            nodes.cpp telemetry.cpp plant.cpp params.cpp link.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp
+            nodes.cpp telemetry.cpp plant.cpp params.cpp link.cpp link_inproc.cpp replay.cpp replay_export.cpp derive.cpp faults.cpp
             foreign.cpp auth.cpp)
 add_dependencies(tandem_hil_lib tandem_lcmtypes tandem_params_gen)
 target_include_directories(tandem_hil_lib PUBLIC ${LCM_CPP_OUT} ${TANDEM_GEN} ${CMAKE_CURRENT_SOURCE_DIR})

@@ -87,6 +87,8 @@ struct LinkOptions {
 
 // Open the link (start the hub and the firmware as needed); throws std::runtime_error.
 std::unique_ptr<Link> open_link(const LinkOptions &o);
+// The firmware in this process (link_inproc.cpp).
+std::unique_ptr<Link> open_inproc_link(const LinkOptions &o);
 // The processor-in-the-loop link (qemu_link.cpp).
 std::unique_ptr<Link> open_qemu_link(const LinkOptions &o);
 

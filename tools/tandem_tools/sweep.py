@@ -256,10 +256,10 @@ def client_for(scheduler, workers):
 
 
 class _Run:
-    """One run as a self-contained pickle: unpickling it (pickle.loads, on a
-    worker) runs it and gives its row. The run function travels by value, so
-    neither the scheduler nor a worker started anywhere needs this package;
-    a worker needs the build at the same path."""
+    """A task of a few runs as a self-contained pickle: unpickling it
+    (pickle.loads, on a worker) runs them and gives their rows. The run
+    function travels by value, so neither the scheduler nor a worker started
+    anywhere needs this package; a worker needs the build at the same path."""
 
     def __init__(self, r, served):
         self.r, self.served = r, served

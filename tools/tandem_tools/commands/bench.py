@@ -14,6 +14,8 @@ import time
 
 from tandem_tools import cli, paths
 
+RESULTS, END = "<!-- results -->", "<!-- end of results -->"
+
 
 def run(a):
     if a.repeats < 1:
@@ -86,8 +88,11 @@ def run(a):
     print(text)
     if a.write:
         path = paths.ROOT / "BENCHMARKS.md"
-        head = path.read_text().split("<!-- results -->")[0] if path.exists() else ""
-        path.write_text(head + "<!-- results -->\n" + text + "\n")
+        old = path.read_text() if path.exists() else ""
+        head = old.split(RESULTS)[0]
+        # what follows the results (sections measured by hand or by other scripts) stays
+        tail = old.split(END, 1)[1] if END in old else ""
+        path.write_text(head + RESULTS + "\n" + text + "\n" + END + tail)
         print(f"\nwritten to {path}")
 
 
