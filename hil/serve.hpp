@@ -10,8 +10,9 @@ namespace tandem {
 // "inproc", ...]). Runs each with dispatch (argv[0] is this program's) and
 // answers on stdout, one line per request: {"rc": its exit status, "text":
 // what it printed on stdout and stderr}. A request that is not such an array
-// is answered with rc 2 and why. Returns 0 at the end of stdin, or the signal's
-// exit status where SIGINT or SIGTERM stopped a request.
+// is answered with rc 2 and why, and so is a request for what would change the
+// process for the requests after it (--realtime, plant, rig). Returns 0 at
+// the end of stdin, or 128 + the signal where SIGINT or SIGTERM stopped it.
 int serve(int argc, char **argv, int (*dispatch)(int argc, char **argv));
 
 }  // namespace tandem

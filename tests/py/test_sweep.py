@@ -179,7 +179,8 @@ def test_help_tells_what_a_sweep_is_and_how_to_point_it_at_a_scheduler():
 def test_runs_served_one_after_another_in_one_process_give_the_logs_and_reports_of_separate_processes(tmp_path):
     """`tandem_hil serve` (what a sweep's worker keeps for all its runs): each run leaves nothing behind for
     the next, so every log is byte for byte and every report figure for figure what a process of its own
-    gives; a bad request is answered and the server goes on."""
+    gives; a bad request, and one that would change the process for the runs after it, is answered and the
+    server goes on."""
     from conftest import HIL, SCENARIOS
     runs = [["vibration", "--seed", "3"], ["transport", "--numeric", "fixed", "--set", "plant.k1=2000"],
             ["vibration", "--seed", "3"]]
@@ -191,12 +192,14 @@ def test_runs_served_one_after_another_in_one_process_give_the_logs_and_reports_
         subprocess.run([str(HIL), *cmd(i, r, "own")], check=True, capture_output=True, timeout=300)
     requests = [json.dumps(cmd(i, r, "served")) for i, r in enumerate(runs)]
     requests.insert(1, "[1, 2]")
+    requests.insert(2, json.dumps(["run", str(SCENARIOS / "transport.scn"), "--realtime"]))
     p = subprocess.run([str(HIL), "serve"], input="\n".join(requests) + "\n", capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 0, p.stderr
     replies = [json.loads(l) for l in p.stdout.splitlines()]
-    assert [r["rc"] for r in replies] == [0, 2, 0, 0], replies
+    assert [r["rc"] for r in replies] == [0, 2, 2, 0, 0], replies
     assert "JSON array of strings" in replies[1]["text"]
+    assert "not --realtime" in replies[2]["text"]  # it would leave the process real-time for the runs after it
     assert "PASSED" in replies[0]["text"]
 
     def figures(path):
@@ -205,3 +208,17 @@ def test_runs_served_one_after_another_in_one_process_give_the_logs_and_reports_
     for i in range(len(runs)):
         assert (tmp_path / f"served{i}.lcm").read_bytes() == (tmp_path / f"own{i}.lcm").read_bytes(), i
         assert figures(tmp_path / f"served{i}.json") == figures(tmp_path / f"own{i}.json"), i
+
+
+def test_a_run_that_takes_its_server_down_is_run_again_alone_and_its_row_says_what_happened(tmp_path):
+    """A stand-in for a tandem_hil whose run crashes (a script, since no real run is known to crash): its
+    `serve` dies on the request, as a server that aborts mid-run does, taking the run's output with it. The
+    run is repeated in a process of its own, whose exit status and message are the row's."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from tandem_tools import sweep
+    fake = tmp_path / "tandem_hil"
+    fake.write_text("#!/bin/sh\nif [ \"$1\" = serve ]; then read -r line; kill -ABRT $$; fi\n"
+                    "echo 'tandem_hil: ODE: LCP internal error' >&2; exit 3\n")
+    fake.chmod(0o755)
+    rc, text, report = sweep.served_run([str(fake), "run", "x.scn"], tmp_path / "r.json", timeout=60)
+    assert rc == 3 and "LCP internal error" in text and report == {}, (rc, text)

@@ -188,8 +188,9 @@ def read_report(path):
 
 def served_run(cmd, report_path, timeout=600):
     """as hil_run, on a `tandem_hil serve` process that this process and thread keep for every run after
-    it (no process start, linking and set-up per run). The servers live in sys.modules: this function
-    travels to a worker by value, where a module global would not outlast the run."""
+    it (no process start, linking and set-up per run), one per build of the program (a rebuild starts a
+    new one). The servers live in sys.modules: this function travels to a worker by value, where a module
+    global would not outlast the run."""
     import selectors
     import threading
     import types
@@ -197,32 +198,37 @@ def served_run(cmd, report_path, timeout=600):
     if reg is None:
         reg = sys.modules["_tandem_hil_serve"] = types.ModuleType("_tandem_hil_serve")
         reg.servers = {}
-    key = (cmd[0], threading.get_ident())
+    st = os.stat(cmd[0])
+    key = (cmd[0], st.st_ino, st.st_mtime_ns, threading.get_ident())
     srv = reg.servers.get(key)
     if srv is None or srv.poll() is not None:
         srv = reg.servers[key] = subprocess.Popen([cmd[0], "serve"], stdin=subprocess.PIPE,
                                                   stdout=subprocess.PIPE, text=True)
-    line = ""
+    line, answered = "", False
     try:
         srv.stdin.write(json.dumps(cmd[1:]) + "\n")
         srv.stdin.flush()
         with selectors.DefaultSelector() as sel:
             sel.register(srv.stdout, selectors.EVENT_READ)
-            if sel.select(timeout):
+            answered = bool(sel.select(timeout))
+            if answered:
                 line = srv.stdout.readline()
     except OSError:  # the server is gone (its stdin closed)
-        pass
+        answered = True
     if line:
         reply = json.loads(line)
         return reply["rc"], reply["text"], read_report(report_path)
-    # no answer: the run timed out or the server died with it; the next run starts a new one
+    # no answer: the server died with the run (what it printed went with it) or the run timed out; the
+    # next run starts a new server
     del reg.servers[key]
-    timed_out = srv.poll() is None
-    if timed_out:
+    if not answered:
         srv.kill()
-    rc = srv.wait()
-    return (3, f"timed out after {timeout} s", {}) if timed_out else (rc, f"tandem_hil serve ended with {rc}",
-                                                                       read_report(report_path))
+        srv.wait()
+        return 3, f"timed out after {timeout} s", {}
+    srv.wait()
+    # the run again in a process of its own (runs are deterministic), whose exit and output say what
+    # happened
+    return hil_run(cmd, report_path, timeout)
 
 
 def reason(rc, report, text):
