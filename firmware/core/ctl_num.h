@@ -84,8 +84,15 @@ static inline num_t num_neg(num_t a) { return a == INT64_MIN ? NUM_MAX : -a; }
 static inline num_t num_sub(num_t a, num_t b) { return num_add(a, num_neg(b)); }
 
 /* a * b in Q31.32: 128-bit accumulator from four partial products, rounded to
- * nearest, saturating. */
+ * nearest, saturating. On a Cortex-M0/M0+ (ARMv6-M: a 32x32->32 multiply
+ * only) each 64-bit partial product is a library call, and inlined at every
+ * product the node's code doubled: out of line there, the M0+ image is 63 KB
+ * where it was 126 KB (BENCHMARKS.md). */
+#if defined(__ARM_ARCH_6M__)
+static __attribute__((noinline)) num_t num_mul(num_t a, num_t b)
+#else
 static inline num_t num_mul(num_t a, num_t b)
+#endif
 {
     bool neg = (a < 0) != (b < 0);
     uint64_t ua = num_mag_(a), ub = num_mag_(b);

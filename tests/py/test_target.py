@@ -81,6 +81,15 @@ def test_the_size_report_fits_the_boards(g474, m0plus):
         assert 0 < f < flash and 0 < r and r + s < ram, out
 
 
+def test_the_m0plus_image_fits_a_64_kib_part_with_a_4_kib_stack(m0plus):
+    """The size a Cortex-M0+ without a 32x32->64 multiplier is bought in: at most 64 KiB of flash and a
+    stack bound of 4 KiB. The Q31.32 product inlined at each use had doubled it (126 KB, 7.7 KB)."""
+    _, out = m0plus
+    f = int(re.search(r"flash\s+(\d+) of", out).group(1))
+    s = int(re.search(r"stack\s+(\d+) bytes at most", out).group(1))
+    assert f <= 64 * 1024 and s <= 4 * 1024, out
+
+
 def test_a_board_without_fpu_refuses_the_float_core_and_unknown_boards_are_named():
     p = build("m0plus", "--numeric", "float")
     assert p.returncode == 2 and "no FPU" in p.stderr
